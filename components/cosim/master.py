@@ -1,0 +1,397 @@
+"""Fixed-step master algorithm on FMPy's ``FMU2Slave`` (DESIGN section 8).
+
+Gauss-Seidel (default): at every communication point ``t_k = t_start + k*H``
+outputs are read and inputs set in the topological order of the
+feedthrough graph built from the modelDescriptions' output ``dependencies``
+(a cycle is an algebraic loop and is refused by name), then every instance
+steps over ``[t_k, t_k + H]``. Jacobi: every output is read before any input
+is set, as parallel engines such as libcosim do, so a feedthrough output
+reaches its readers one step late. Both initialise by propagating outputs
+in dependency order in initialization mode.
+
+The inner loop makes raw FMI calls on ctypes arrays built once. An FMU
+error stops the run with :class:`MasterError`, which names the instance, the
+time, the FMI call and the FMU's log lines, and keeps the results so far.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import tempfile
+import time as clock
+from pathlib import Path
+from typing import Sequence
+
+import fmpy
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (FMU2Slave, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE,
+                       fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                       fmi2CallbackLoggerTYPE, fmi2Integer, fmi2Real, fmi2True,
+                       fmi2ValueReference)
+
+from ..reference import SimulationError, number_of_steps
+from ..results import structured
+from ..schedule import gauss_seidel_schedule
+from .description import System
+
+__all__ = ["MasterError", "Master", "simulate"]
+
+MODES = ("gauss-seidel", "jacobi")
+
+
+class MasterError(SimulationError):
+    """An FMU call failed during a run.
+
+    Attributes
+    ----------
+    instance, call : str
+        Where it failed (``"plant"``, ``"fmi2DoStep"``).
+    time : float
+        The communication point.
+    log : list of str
+        The instance's log lines.
+    results : ndarray
+        Every communication point recorded before the failure.
+    """
+
+    def __init__(self, instance: str, call: str, time: float, status, log: list[str],
+                 results: np.ndarray):
+        self.instance, self.call, self.time, self.log = instance, call, time, list(log)
+        lines = "\n".join(f"  {line}" for line in log[-20:]) or "  (no log lines)"
+        super().__init__(f"{instance}: {call} failed at t = {time} (status {status})\n"
+                         f"FMU log of {instance}:\n{lines}", results)
+
+
+def _inputs_of(md) -> list[str]:
+    return [v.name for v in md.modelVariables if v.causality == "input"]
+
+
+def _output_dependencies(md) -> dict[str, list[str]]:
+    """output -> the inputs it depends on at the same instant (all if undeclared)."""
+    inputs = _inputs_of(md)
+    deps = {}
+    for unknown in md.outputs:
+        if unknown.dependencies is None:   # FMI: no attribute means every input
+            deps[unknown.variable.name] = list(inputs)
+        else:
+            deps[unknown.variable.name] = [v.name for v in unknown.dependencies
+                                           if v.causality == "input"]
+    return deps
+
+
+class _Instance:
+    """One FMU instance of a run and the log lines it produced."""
+
+    def __init__(self, name: str, unzipdir: str, model_description, logging_on: bool):
+        self.name = name
+        self.variables = {v.name: v for v in model_description.modelVariables}
+        self.log: list[str] = []
+        self.logging_on = logging_on
+        self.fmu = FMU2Slave(guid=model_description.guid, unzipDirectory=unzipdir,
+                             modelIdentifier=model_description.coSimulation.modelIdentifier,
+                             instanceName=name)
+
+        def logger(env, instance_name, status, category, message):
+            text = message.decode("utf-8", "replace") if message else ""
+            self.log.append(f"[status {status}] {text}")
+
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+        self.component = None
+
+    def instantiate(self) -> None:
+        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=self.logging_on)
+        self.component = self.fmu.component
+
+
+class Master:
+    """Runs a :class:`System` of FMUs on FMPy.
+
+    Parameters
+    ----------
+    system : System
+        Instances, connections, parameters.
+    mode : {"gauss-seidel", "jacobi"}
+    logging_on : bool
+        Ask the FMUs for debug logging.
+
+    Raises
+    ------
+    AlgebraicLoopError
+        In Gauss-Seidel mode, if the feedthrough graph has a cycle.
+    ValueError
+        For an unknown mode, variable or parameter.
+    """
+
+    def __init__(self, system: System, mode: str = "gauss-seidel", logging_on: bool = False):
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        self.system, self.mode, self.logging_on = system, mode, logging_on
+        self._tmp = tempfile.mkdtemp(prefix="idobfuzzy_master_")
+        self._unzipped: dict[Path, tuple[str, object]] = {}
+        for path in system.components.values():
+            path = Path(path).resolve()
+            if path not in self._unzipped:
+                md = read_model_description(str(path))
+                if md.coSimulation is None:
+                    raise ValueError(f"{path.name} is not a co-simulation FMU")
+                unzipdir = extract(str(path), unzipdir=tempfile.mkdtemp(dir=self._tmp))
+                self._unzipped[path] = (unzipdir, md)
+        self._descriptions = {name: self._unzipped[Path(p).resolve()][1]
+                              for name, p in system.components.items()}
+        names = list(system.components)
+        for n, values in system.parameters.items():
+            variables = {v.name: v for v in self._descriptions[n].modelVariables}
+            for parameter in values:
+                v = variables.get(parameter)
+                if v is None or v.causality != "parameter":
+                    raise ValueError(f"{n} has no parameter {parameter!r}")
+        self._outputs = {n: _output_dependencies(self._descriptions[n]) for n in names}
+        self._inputs = {n: _inputs_of(self._descriptions[n]) for n in names}
+        # Gauss-Seidel order; also used to initialise in Jacobi mode, so a
+        # loop is refused in both (an engine would need to iterate it)
+        self.schedule = gauss_seidel_schedule(names, self._outputs, self._inputs,
+                                              system.connections)
+
+    # -- context manager -----------------------------------------------------
+    def close(self) -> None:
+        """Remove the extracted FMUs."""
+        shutil.rmtree(self._tmp, ignore_errors=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # -- run -------------------------------------------------------------------
+    def simulate(self, step_size: float, stop_time: float, start_time: float = 0.0,
+                 record: Sequence[str] | None = None, progress: bool | None = None,
+                 parameter_changes: Sequence[tuple[float, str, float]] = ()) -> np.ndarray:
+        """Run once from fresh instances and record every communication point.
+
+        Parameters
+        ----------
+        step_size, stop_time, start_time : float
+            Communication step H and the interval.
+        record : sequence of str, optional
+            ``"instance.variable"`` outputs or inputs; every output by default.
+        progress : bool, optional
+            Progress bar on stderr; by default only on a terminal, for runs
+            longer than two seconds.
+        parameter_changes : sequence of (time, "instance.parameter", value)
+            Tunable parameters to set at the first communication point at
+            or after ``time`` (before that point's propagation).
+
+        Returns
+        -------
+        ndarray
+            Structured array, ``time`` first.
+
+        Raises
+        ------
+        MasterError
+            If an FMU call fails; ``results`` holds the points before it.
+        """
+        steps = number_of_steps(start_time, stop_time, step_size)
+        names = list(self.system.components)
+        instances = {n: _Instance(n, self._unzipped[Path(p).resolve()][0],
+                                  self._descriptions[n], self.logging_on)
+                     for n, p in self.system.components.items()}
+        # value slots: every output of every instance, read into ctypes arrays
+        reads, slot = {}, {}
+        for n in names:
+            outs = list(self._outputs[n])
+            vrs = (fmi2ValueReference * len(outs))(
+                *[instances[n].variables[o].valueReference for o in outs])
+            values = (fmi2Real * len(outs))()
+            reads[n] = (vrs, values, len(outs))
+            for k, o in enumerate(outs):
+                slot[f"{n}.{o}"] = (values, k)
+        writes = {}
+        for action in self.schedule:
+            if action.kind == "set":
+                n = action.instance
+                vrs = (fmi2ValueReference * len(action.variables))(
+                    *[instances[n].variables[v].valueReference for v in action.variables])
+                values = (fmi2Real * len(action.variables))()
+                sources = [slot[s] for s in action.sources]
+                writes.setdefault(n, []).append((vrs, values, len(action.variables), sources))
+                for k, v in enumerate(action.variables):
+                    slot[f"{n}.{v}"] = (values, k)
+        record = list(record) if record is not None else [
+            f"{n}.{o}" for n in names for o in self._outputs[n]]
+        missing = [r for r in record if r not in slot]
+        if missing:
+            raise ValueError(f"cannot record {missing}: only outputs and connected inputs")
+        record_slots = [slot[r] for r in record]
+        changes = sorted(parameter_changes)
+        for _, target, _ in changes:
+            inst, _, parameter = target.partition(".")
+            v = instances.get(inst) and instances[inst].variables.get(parameter)
+            if not v or v.causality != "parameter":
+                raise ValueError(f"parameter change of unknown parameter {target!r}")
+        data = np.zeros((steps + 1, len(record) + 1))
+        state = {"instance": names[0], "call": "fmi2Instantiate", "time": start_time, "rows": 0}
+
+        gets = [(instances[a.instance], reads[a.instance]) if a.kind == "get" else None
+                for a in self.schedule]
+        sets = []
+        counters = {}
+        for a in self.schedule:
+            if a.kind == "set":
+                k = counters.get(a.instance, 0)
+                counters[a.instance] = k + 1
+                sets.append((instances[a.instance], writes[a.instance][k]))
+            else:
+                sets.append(None)
+        plan = [(g, s) for g, s in zip(gets, sets)]
+        stepping = [instances[n] for n in names]
+
+        def propagate():
+            for get, put in plan:
+                if get is not None:
+                    inst, (vrs, values, count) = get
+                    state["instance"], state["call"] = inst.name, "fmi2GetReal"
+                    inst.fmu.fmi2GetReal(inst.component, vrs, count, values)
+                else:
+                    inst, (vrs, values, count, sources) = put
+                    for k, (array, index) in enumerate(sources):
+                        values[k] = array[index]
+                    state["instance"], state["call"] = inst.name, "fmi2SetReal"
+                    inst.fmu.fmi2SetReal(inst.component, vrs, count, values)
+
+        def read_all():
+            for inst in stepping:
+                vrs, values, count = reads[inst.name]
+                state["instance"], state["call"] = inst.name, "fmi2GetReal"
+                inst.fmu.fmi2GetReal(inst.component, vrs, count, values)
+
+        def write_all():
+            for get, put in plan:
+                if put is not None:
+                    inst, (vrs, values, count, sources) = put
+                    for k, (array, index) in enumerate(sources):
+                        values[k] = array[index]
+                    state["instance"], state["call"] = inst.name, "fmi2SetReal"
+                    inst.fmu.fmi2SetReal(inst.component, vrs, count, values)
+
+        bar = _Progress(steps, progress)
+        try:
+            for inst in stepping:
+                state["instance"], state["call"] = inst.name, "fmi2Instantiate"
+                try:
+                    inst.instantiate()
+                except Exception as error:  # FMPy raises a bare Exception here
+                    raise FMICallException("fmi2Instantiate", None) from error
+                state["call"] = "fmi2SetupExperiment"
+                inst.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
+                for parameter, value in self.system.parameters.get(inst.name, {}).items():
+                    state["call"] = f"set parameter {parameter}"
+                    _set_typed(inst, parameter, value)
+                state["call"] = "fmi2EnterInitializationMode"
+                inst.fmu.enterInitializationMode()
+            propagate()
+            for inst in stepping:
+                state["instance"], state["call"] = inst.name, "fmi2ExitInitializationMode"
+                inst.fmu.exitInitializationMode()
+            next_change = 0
+            gauss_seidel = self.mode == "gauss-seidel"
+            for k in range(steps + 1):
+                t = start_time + k * step_size
+                state["time"] = t
+                while next_change < len(changes) and \
+                        changes[next_change][0] <= t + 1e-9 * step_size:
+                    _, target, value = changes[next_change]
+                    inst_name, _, parameter = target.partition(".")
+                    state["instance"], state["call"] = inst_name, f"set parameter {parameter}"
+                    _set_typed(instances[inst_name], parameter, value)
+                    next_change += 1
+                if gauss_seidel or k == 0:
+                    propagate()
+                else:
+                    read_all()
+                    write_all()
+                row = data[k]
+                row[0] = t
+                for j, (array, index) in enumerate(record_slots, start=1):
+                    row[j] = array[index]
+                state["rows"] = k + 1
+                if k == steps:
+                    break
+                for inst in stepping:
+                    state["instance"], state["call"] = inst.name, "fmi2DoStep"
+                    inst.fmu.fmi2DoStep(inst.component, t, step_size, fmi2True)
+                bar.update(k + 1)
+            for inst in stepping:
+                state["instance"], state["call"] = inst.name, "fmi2Terminate"
+                inst.fmu.terminate()
+        except FMICallException as error:
+            inst = instances[state["instance"]]
+            raise MasterError(inst.name, state["call"], state["time"], error.status,
+                              inst.log, structured(data[:state["rows"]], record)) from None
+        finally:
+            bar.close()
+            for inst in stepping:
+                if inst.component is not None:
+                    try:
+                        inst.fmu.freeInstance()
+                    except Exception:  # noqa: BLE001 - freeing must not hide the error
+                        pass
+        return structured(data, record)
+
+
+def _set_typed(inst: _Instance, name: str, value) -> None:
+    v = inst.variables[name]
+    vr = (fmi2ValueReference * 1)(v.valueReference)
+    if v.type == "Real":
+        inst.fmu.fmi2SetReal(inst.component, vr, 1, (fmi2Real * 1)(float(value)))
+    elif v.type == "Integer":
+        inst.fmu.fmi2SetInteger(inst.component, vr, 1, (fmi2Integer * 1)(int(value)))
+    elif v.type == "Boolean":
+        inst.fmu.fmi2SetBoolean(inst.component, vr, 1, (fmi2Boolean * 1)(bool(value)))
+    else:
+        raise ValueError(f"{inst.name}.{name}: unsupported type {v.type}")
+
+
+class _Progress:
+    """A progress bar on stderr, shown after two seconds, only on a terminal."""
+
+    def __init__(self, total: int, enabled: bool | None):
+        self.total = max(total, 1)
+        self.enabled = sys.stderr.isatty() if enabled is None else enabled
+        self.start = clock.monotonic()
+        self.last = 0.0
+        self.shown = False
+
+    def update(self, done: int) -> None:
+        if not self.enabled or done % 64:
+            return
+        now = clock.monotonic()
+        if now - self.start < 2.0 or now - self.last < 0.2:
+            return
+        self.last, self.shown = now, True
+        fraction = done / self.total
+        bar = "#" * int(30 * fraction)
+        eta = (now - self.start) * (1.0 - fraction) / max(fraction, 1e-9)
+        sys.stderr.write(f"\r[{bar:<30}] {100 * fraction:5.1f}%  eta {eta:5.1f} s")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.shown:
+            sys.stderr.write("\r" + " " * 60 + "\r")
+            sys.stderr.flush()
+
+
+def simulate(system: System, step_size: float, stop_time: float, start_time: float = 0.0,
+             record: Sequence[str] | None = None, mode: str = "gauss-seidel",
+             progress: bool | None = None, parameter_changes=()) -> np.ndarray:
+    """Run ``system`` once with a :class:`Master` and return the results."""
+    with Master(system, mode) as master:
+        return master.simulate(step_size, stop_time, start_time, record, progress,
+                               parameter_changes)

@@ -1,0 +1,202 @@
+"""SSP 1.0 archives of a :class:`System`: write once, run in any engine.
+
+The archive holds ``SystemStructure.ssd`` and the FMUs under ``resources/``.
+Each instance is an ``ssd:Component`` with its inputs and outputs as
+connectors and its parameter values bound inline (``ssd:ParameterBindings``
+with an ``ssv:ParameterSet``, plain variable names); the connections are
+``ssd:Connection`` elements. ``ssd:DefaultExperiment`` carries the start
+and stop time and, as the OSP annotation libcosim reads, the fixed step
+(``osp:FixedStepAlgorithm baseStepSize``). The prefixes ``ssd ssc ssv osp``
+are written literally because libcosim's parser matches them as text.
+"""
+
+from __future__ import annotations
+
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from fmpy import read_model_description
+
+from .description import System
+
+__all__ = ["Experiment", "write_ssp", "read_ssp", "fmpy_parameter_set"]
+
+NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+}
+for _prefix, _uri in NS.items():
+    ET.register_namespace(_prefix, _uri)
+
+SSD_NAME = "SystemStructure.ssd"
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """The run an archive describes."""
+
+    start_time: float = 0.0
+    stop_time: float | None = None
+    step_size: float | None = None
+
+
+def _q(prefix: str, tag: str) -> str:
+    return f"{{{NS[prefix]}}}{tag}"
+
+
+def _literal(kind: str, value) -> str:
+    if kind == "Boolean":
+        return "true" if bool(value) else "false"
+    if kind == "Integer":
+        return str(int(value))
+    return repr(float(value))
+
+
+def write_ssp(path: Path, system: System, experiment: Experiment = Experiment(),
+              name: str = "idob_fuzzy_loop") -> Path:
+    """Write ``system`` as an SSP archive at ``path`` (parent folders are created).
+
+    Raises
+    ------
+    ValueError
+        If a parameter or connector is not a variable of its FMU.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    sources, descriptions = {}, {}
+    for instance, fmu in system.components.items():
+        fmu = Path(fmu).resolve()
+        if fmu not in descriptions:
+            descriptions[fmu] = read_model_description(str(fmu))
+            sources[fmu] = f"resources/{fmu.name}"
+    root = ET.Element(_q("ssd", "SystemStructureDescription"),
+                      {"version": "1.0", "name": name})
+    system_element = ET.SubElement(root, _q("ssd", "System"), {"name": name})
+    elements = ET.SubElement(system_element, _q("ssd", "Elements"))
+    for instance, fmu in system.components.items():
+        fmu = Path(fmu).resolve()
+        variables = {v.name: v for v in descriptions[fmu].modelVariables}
+        component = ET.SubElement(elements, _q("ssd", "Component"), {
+            "name": instance, "type": "application/x-fmu-sharedlibrary",
+            "source": sources[fmu]})
+        connectors = ET.SubElement(component, _q("ssd", "Connectors"))
+        for v in descriptions[fmu].modelVariables:
+            if v.causality in ("input", "output"):
+                connector = ET.SubElement(connectors, _q("ssd", "Connector"),
+                                          {"name": v.name, "kind": v.causality})
+                ET.SubElement(connector, _q("ssc", v.type))
+        values = system.parameters.get(instance, {})
+        if values:
+            bindings = ET.SubElement(component, _q("ssd", "ParameterBindings"))
+            binding = ET.SubElement(bindings, _q("ssd", "ParameterBinding"))
+            holder = ET.SubElement(binding, _q("ssd", "ParameterValues"))
+            parameter_set = ET.SubElement(holder, _q("ssv", "ParameterSet"),
+                                          {"version": "1.0", "name": instance})
+            parameters = ET.SubElement(parameter_set, _q("ssv", "Parameters"))
+            for parameter, value in values.items():
+                v = variables.get(parameter)
+                if v is None or v.causality != "parameter":
+                    raise ValueError(f"{instance} has no parameter {parameter!r}")
+                element = ET.SubElement(parameters, _q("ssv", "Parameter"), {"name": parameter})
+                ET.SubElement(element, _q("ssv", v.type), {"value": _literal(v.type, value)})
+    connections = ET.SubElement(system_element, _q("ssd", "Connections"))
+    for source, target in system.connections:
+        start_element, start_connector = source.split(".", 1)
+        end_element, end_connector = target.split(".", 1)
+        ET.SubElement(connections, _q("ssd", "Connection"), {
+            "startElement": start_element, "startConnector": start_connector,
+            "endElement": end_element, "endConnector": end_connector})
+    attributes = {"startTime": repr(float(experiment.start_time))}
+    if experiment.stop_time is not None:
+        attributes["stopTime"] = repr(float(experiment.stop_time))
+    default = ET.SubElement(root, _q("ssd", "DefaultExperiment"), attributes)
+    if experiment.step_size is not None:
+        annotations = ET.SubElement(default, _q("ssd", "Annotations"))
+        annotation = ET.SubElement(annotations, _q("ssc", "Annotation"),
+                                   {"type": "com.opensimulationplatform"})
+        algorithm = ET.SubElement(annotation, _q("osp", "Algorithm"))
+        ET.SubElement(algorithm, _q("osp", "FixedStepAlgorithm"),
+                      {"baseStepSize": repr(float(experiment.step_size))})
+    ET.indent(root)
+    xml = ET.tostring(root, encoding="utf-8", xml_declaration=True)
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr(SSD_NAME, xml)
+        for fmu, source in sources.items():
+            archive.write(fmu, source)
+    return path
+
+
+def _value(kind: str, text: str):
+    if kind == "Boolean":
+        if text not in ("true", "false", "1", "0"):
+            raise ValueError(f"not a Boolean literal: {text!r}")
+        return text in ("true", "1")
+    if kind == "Integer":
+        return int(text)
+    return float(text)
+
+
+def read_ssp(path: Path, directory: Path) -> tuple[System, Experiment]:
+    """Read an archive written by :func:`write_ssp`; its FMUs go to ``directory``.
+
+    Raises
+    ------
+    ValueError
+        If the archive has no ``SystemStructure.ssd`` or it is malformed.
+    """
+    directory = Path(directory)
+    with zipfile.ZipFile(path) as archive:
+        if SSD_NAME not in archive.namelist():
+            raise ValueError(f"{path} has no {SSD_NAME}")
+        archive.extractall(directory)
+    root = ET.parse(directory / SSD_NAME).getroot()
+    system_element = root.find("ssd:System", NS)
+    if system_element is None:
+        raise ValueError(f"{path}: no ssd:System")
+    components, parameters = {}, {}
+    for component in system_element.findall("ssd:Elements/ssd:Component", NS):
+        instance = component.get("name")
+        components[instance] = directory / component.get("source")
+        values = {}
+        for parameter in component.findall(
+                "ssd:ParameterBindings/ssd:ParameterBinding/ssd:ParameterValues/"
+                "ssv:ParameterSet/ssv:Parameters/ssv:Parameter", NS):
+            typed = list(parameter)[0]
+            kind = typed.tag.split("}", 1)[1]
+            values[parameter.get("name")] = _value(kind, typed.get("value"))
+        if values:
+            parameters[instance] = values
+    connections = [(f"{c.get('startElement')}.{c.get('startConnector')}",
+                    f"{c.get('endElement')}.{c.get('endConnector')}")
+                   for c in system_element.findall("ssd:Connections/ssd:Connection", NS)]
+    default = root.find("ssd:DefaultExperiment", NS)
+    experiment = Experiment()
+    if default is not None:
+        step = default.find("ssd:Annotations/ssc:Annotation/osp:Algorithm/"
+                            "osp:FixedStepAlgorithm", NS)
+        stop = default.get("stopTime")
+        experiment = Experiment(float(default.get("startTime", 0.0)),
+                                float(stop) if stop is not None else None,
+                                float(step.get("baseStepSize")) if step is not None else None)
+    return System(components, connections, parameters), experiment
+
+
+def fmpy_parameter_set(system: System):
+    """The parameters as the ``parameter_set`` that ``fmpy.ssp.simulate_ssp`` applies.
+
+    FMPy's SSP runner ignores the parameter bindings of the SSD; it takes
+    one set with names ``instance.parameter`` instead.
+    """
+    from fmpy.ssp.ssd import Parameter, ParameterSet
+    parameter_set = ParameterSet(name="parameters")
+    for instance, values in system.parameters.items():
+        for name, value in values.items():
+            kind = "Boolean" if isinstance(value, bool) else \
+                "Integer" if isinstance(value, int) else "Real"
+            parameter_set.parameters.append(Parameter(name=f"{instance}.{name}", type=kind,
+                                                      value=value))
+    return parameter_set

@@ -1,0 +1,1541 @@
+/*
+ * fmi2_bridge.c -- FMI 2.0 co-simulation bridge to pythonfmu slaves.
+ *
+ * Drop-in replacement for pythonfmu's libpythonfmu-export.so.  The FMU's
+ * binary (binaries/linux64/<modelIdentifier>.so) is this library; it imports
+ * the module named in resources/slavemodule.txt, instantiates the class named
+ * in resources/slaveclass.txt (a pythonfmu.Fmi2Slave subclass) and forwards
+ * every FMI call to the corresponding Python method.
+ *
+ * Differences from pythonfmu's own binary:
+ *   - a Python exception never becomes fmi2Fatal and never destroys the
+ *     instance: the call returns the exception's integer attribute
+ *     `fmi2_status` if it has one (2 = fmi2Discard, 3 = fmi2Error, ...),
+ *     otherwise fmi2Error, and str(exception) is sent to the FMI logger;
+ *   - the instance stays usable after an error, fmi2FreeInstance is always
+ *     safe, calls with a NULL / unknown component return fmi2Error.
+ *
+ * Python runtime
+ * --------------
+ * The library is deliberately NOT linked against libpython: the Python C-API
+ * symbols are resolved from the host process.  A Python host (FMPy, or any
+ * program embedding Python) therefore works as is.  A host that is not a
+ * Python process (e.g. libcosim, OMSimulator, a C++ master) must make
+ * libpython available globally before loading the FMU, e.g.
+ *
+ *     LD_PRELOAD=/path/to/libpython3.11.so.1.0 cosim run ...
+ *
+ * (the libpython must be the one whose headers the bridge was compiled
+ * with).  If Python is not yet initialised, fmi2Instantiate initialises it
+ * with Py_InitializeEx(0) and releases the GIL; Python is never finalised.
+ * Every entry point takes the GIL with PyGILState_Ensure/Release, so the
+ * FMU may be called from any thread (one thread per instance at a time, as
+ * FMI requires).
+ *
+ * Build (see components/fmu/native.py):
+ *     cc -shared -fPIC -O2 -fvisibility=hidden -I<python include>
+ *        -I<fmpy>/c-code fmi2_bridge.c -o <modelIdentifier>.so
+ * Only the fmi2* functions are exported (FMI2_Export = default visibility,
+ * everything else is static / hidden).
+ */
+
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include <limits.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+/* ------------------------------------------------------------------------ */
+/* Global state                                                             */
+/* ------------------------------------------------------------------------ */
+
+static pthread_mutex_t g_init_lock = PTHREAD_MUTEX_INITIALIZER;
+static int g_py_initialized = 0; /* Python is initialised */
+static int g_py_ready = 0;       /* ... and the names below are interned */
+
+/* Interned names (created once, under the GIL, never released). */
+static struct {
+    PyObject *setup_experiment, *enter_initialization_mode,
+        *exit_initialization_mode, *terminate, *do_step, *get_real,
+        *get_integer, *get_boolean, *get_string, *set_real, *set_integer,
+        *set_boolean, *set_string, *get_fmu_state, *set_fmu_state,
+        *fmu_state_to_bytes, *fmu_state_from_bytes, *log_queue, *status,
+        *category, *msg, *fmi2_status, *instance_name, *resources, *visible,
+        *logging_on, *empty_tuple;
+} S;
+
+typedef struct Bridge Bridge;
+
+/* An fmi2FMUstate: a Python object from _get_fmu_state plus a cache of its
+ * serialisation (filled by SerializedFMUstateSize, consumed by
+ * SerializeFMUstate).  All live states are kept in a registry so invalid or
+ * already freed pointers are detected instead of dereferenced. */
+typedef struct State {
+    struct State *prev, *next;
+    Bridge *owner;
+    PyObject *obj;
+    PyObject *ser; /* bytes or NULL */
+} State;
+
+struct Bridge {
+    Bridge *next;         /* registry of live instances */
+    PyObject *cls;        /* slave class */
+    PyObject *kwargs;     /* constructor kwargs (reused by fmi2Reset) */
+    PyObject *inst;       /* slave instance */
+    PyObject *strings;    /* tuple keeping fmi2GetString results alive */
+    PyObject *categories; /* set of enabled categories, NULL = all */
+    fmi2CallbackLogger logger;
+    fmi2ComponentEnvironment env;
+    char *name;
+    int logging_on;
+    int last_step_discarded;
+    double last_time;
+};
+
+/* Both registries are protected by the GIL. */
+static Bridge *g_instances = NULL;
+static State *g_states = NULL;
+
+/* ------------------------------------------------------------------------ */
+/* Small helpers                                                            */
+/* ------------------------------------------------------------------------ */
+
+static char *str_dup(const char *s)
+{
+    size_t n = strlen(s ? s : "");
+    char *r = (char *)malloc(n + 1);
+    if (r) memcpy(r, s ? s : "", n + 1);
+    return r;
+}
+
+static char *fmt_alloc(const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    int n = vsnprintf(NULL, 0, fmt, ap);
+    va_end(ap);
+    if (n < 0) return NULL;
+    char *buf = (char *)malloc((size_t)n + 1);
+    if (!buf) return NULL;
+    va_start(ap, fmt);
+    vsnprintf(buf, (size_t)n + 1, fmt, ap);
+    va_end(ap);
+    return buf;
+}
+
+static const char *category_for(int status)
+{
+    switch (status) {
+    case fmi2Warning: return "logStatusWarning";
+    case fmi2Discard: return "logStatusDiscard";
+    case fmi2Error: return "logStatusError";
+    case fmi2Fatal: return "logStatusFatal";
+    default: return "logAll";
+    }
+}
+
+/* Send one message to the FMI logger.  The logger's message is a printf
+ * format string, so '%' is escaped. */
+static void emit_raw(fmi2CallbackLogger logger, fmi2ComponentEnvironment env,
+                     const char *name, fmi2Status status, const char *category,
+                     const char *msg)
+{
+    if (!logger) return;
+    if (!msg) msg = "";
+    if (!category) category = category_for(status);
+    if (!name) name = "";
+    if (!strchr(msg, '%')) {
+        logger(env, name, status, category, msg);
+        return;
+    }
+    size_t n = strlen(msg), extra = 0;
+    for (size_t i = 0; i < n; i++) extra += (msg[i] == '%');
+    char *esc = (char *)malloc(n + extra + 1);
+    if (!esc) {
+        logger(env, name, status, category, "(out of memory formatting message)");
+        return;
+    }
+    char *o = esc;
+    for (size_t i = 0; i < n; i++) {
+        *o++ = msg[i];
+        if (msg[i] == '%') *o++ = '%';
+    }
+    *o = '\0';
+    logger(env, name, status, category, esc);
+    free(esc);
+}
+
+static void emit(Bridge *b, fmi2Status status, const char *category, const char *msg)
+{
+    emit_raw(b->logger, b->env, b->name, status, category, msg);
+}
+
+static void emitf(Bridge *b, fmi2Status status, const char *fmt, ...)
+{
+    va_list ap;
+    char small[512];
+    va_start(ap, fmt);
+    vsnprintf(small, sizeof small, fmt, ap);
+    va_end(ap);
+    emit(b, status, NULL, small);
+}
+
+/* ------------------------------------------------------------------------ */
+/* Python initialisation                                                    */
+/* ------------------------------------------------------------------------ */
+
+static int intern_names(void)
+{
+#define I(field, text)                                                          \
+    if (!(S.field = PyUnicode_InternFromString(text))) return -1;
+    I(setup_experiment, "setup_experiment")
+    I(enter_initialization_mode, "enter_initialization_mode")
+    I(exit_initialization_mode, "exit_initialization_mode")
+    I(terminate, "terminate")
+    I(do_step, "do_step")
+    I(get_real, "get_real")
+    I(get_integer, "get_integer")
+    I(get_boolean, "get_boolean")
+    I(get_string, "get_string")
+    I(set_real, "set_real")
+    I(set_integer, "set_integer")
+    I(set_boolean, "set_boolean")
+    I(set_string, "set_string")
+    I(get_fmu_state, "_get_fmu_state")
+    I(set_fmu_state, "_set_fmu_state")
+    I(fmu_state_to_bytes, "_fmu_state_to_bytes")
+    I(fmu_state_from_bytes, "_fmu_state_from_bytes")
+    I(log_queue, "log_queue")
+    I(status, "status")
+    I(category, "category")
+    I(msg, "msg")
+    I(fmi2_status, "fmi2_status")
+    I(instance_name, "instance_name")
+    I(resources, "resources")
+    I(visible, "visible")
+    I(logging_on, "logging_on")
+#undef I
+    if (!(S.empty_tuple = PyTuple_New(0))) return -1;
+    return 0;
+}
+
+/* Initialise Python if needed (never finalised).  Returns 0 on success.
+ * Does not take the GIL, so it cannot deadlock with a thread holding it. */
+static int ensure_python(void)
+{
+    if (__atomic_load_n(&g_py_initialized, __ATOMIC_ACQUIRE)) return 0;
+    int rc = 0;
+    pthread_mutex_lock(&g_init_lock);
+    if (!g_py_initialized) {
+        if (!Py_IsInitialized()) {
+            Py_InitializeEx(0);
+            if (Py_IsInitialized())
+                /* Release the GIL held by this thread; every entry point takes
+                 * it with PyGILState_Ensure. */
+                (void)PyEval_SaveThread();
+        }
+        if (Py_IsInitialized()) __atomic_store_n(&g_py_initialized, 1, __ATOMIC_RELEASE);
+        else rc = -1;
+    }
+    pthread_mutex_unlock(&g_init_lock);
+    return rc;
+}
+
+/* Intern the method names once; GIL held (the GIL serialises this). */
+static int ensure_names(void)
+{
+    if (__atomic_load_n(&g_py_ready, __ATOMIC_ACQUIRE)) return 0;
+    if (intern_names() != 0) return -1;
+    __atomic_store_n(&g_py_ready, 1, __ATOMIC_RELEASE);
+    return 0;
+}
+
+/* ------------------------------------------------------------------------ */
+/* Registries (GIL held)                                                    */
+/* ------------------------------------------------------------------------ */
+
+static Bridge *lookup_instance(void *c)
+{
+    for (Bridge *b = g_instances; b; b = b->next)
+        if ((void *)b == c) return b;
+    return NULL;
+}
+
+static State *lookup_state(void *p)
+{
+    if (!p) return NULL;
+    for (State *s = g_states; s; s = s->next)
+        if ((void *)s == p) return s;
+    return NULL;
+}
+
+static State *new_state(Bridge *owner, PyObject *obj /* stolen */)
+{
+    State *s = (State *)calloc(1, sizeof(State));
+    if (!s) {
+        Py_DECREF(obj);
+        PyErr_NoMemory();
+        return NULL;
+    }
+    s->owner = owner;
+    s->obj = obj;
+    s->next = g_states;
+    if (g_states) g_states->prev = s;
+    g_states = s;
+    return s;
+}
+
+static void delete_state(State *s)
+{
+    if (s->prev) s->prev->next = s->next;
+    else g_states = s->next;
+    if (s->next) s->next->prev = s->prev;
+    Py_XDECREF(s->obj);
+    Py_XDECREF(s->ser);
+    free(s);
+}
+
+/* ------------------------------------------------------------------------ */
+/* Logging: drain the slave's log_queue                                     */
+/* ------------------------------------------------------------------------ */
+
+static int category_enabled(Bridge *b, PyObject *cat)
+{
+    if (!b->categories || !cat) return 1;
+    int r = PySet_Contains(b->categories, cat);
+    if (r < 0) {
+        PyErr_Clear();
+        return 1;
+    }
+    return r;
+}
+
+static void forward_log_msg(Bridge *b, PyObject *item)
+{
+    long status = fmi2OK;
+    PyObject *st = PyObject_GetAttr(item, S.status);
+    if (st) {
+        status = PyLong_AsLong(st);
+        Py_DECREF(st);
+        if (status == -1 && PyErr_Occurred()) {
+            PyErr_Clear();
+            status = fmi2OK;
+        }
+    } else {
+        PyErr_Clear();
+    }
+    if (status < fmi2OK) status = fmi2OK;
+    if (status > fmi2Fatal) status = fmi2Fatal;
+
+    PyObject *cat = PyObject_GetAttr(item, S.category);
+    if (!cat) PyErr_Clear();
+    if (status == fmi2OK && !(b->logging_on && category_enabled(b, cat))) {
+        Py_XDECREF(cat);
+        return;
+    }
+    const char *cat_s = NULL;
+    if (cat && PyUnicode_Check(cat)) {
+        cat_s = PyUnicode_AsUTF8(cat);
+        if (!cat_s) PyErr_Clear();
+    }
+    PyObject *m = PyObject_GetAttr(item, S.msg);
+    PyObject *ms = NULL;
+    if (m) {
+        ms = PyObject_Str(m);
+        Py_DECREF(m);
+    }
+    const char *msg_s = ms ? PyUnicode_AsUTF8(ms) : NULL;
+    if (!msg_s) {
+        PyErr_Clear();
+        msg_s = "(unprintable log message)";
+    }
+    emit(b, (fmi2Status)status, cat_s ? cat_s : category_for((int)status), msg_s);
+    Py_XDECREF(ms);
+    Py_XDECREF(cat);
+}
+
+static void drain_log(Bridge *b)
+{
+    if (!b->inst) return;
+    PyObject *q = PyObject_GetAttr(b->inst, S.log_queue);
+    if (!q) {
+        PyErr_Clear();
+        return;
+    }
+    if (PyList_Check(q)) {
+        Py_ssize_t n = PyList_GET_SIZE(q);
+        if (n > 0) { /* fast path: empty queue does nothing */
+            PyObject *items = PyList_GetSlice(q, 0, n);
+            if (items && PyList_SetSlice(q, 0, n, NULL) == 0) {
+                for (Py_ssize_t i = 0; i < n; i++)
+                    forward_log_msg(b, PyList_GET_ITEM(items, i));
+            }
+            Py_XDECREF(items);
+            if (PyErr_Occurred()) PyErr_Clear();
+        }
+    }
+    Py_DECREF(q);
+}
+
+/* ------------------------------------------------------------------------ */
+/* Exceptions                                                               */
+/* ------------------------------------------------------------------------ */
+
+/* Returns a new str "Type: message" (or NULL) for an exception value. */
+static PyObject *exception_text(PyObject *exc, int with_type)
+{
+    PyObject *s = PyObject_Str(exc);
+    if (!s) PyErr_Clear();
+    const char *tname = Py_TYPE(exc)->tp_name;
+    const char *dot = strrchr(tname, '.');
+    if (dot) tname = dot + 1;
+    PyObject *r;
+    if (!s || PyUnicode_GetLength(s) == 0)
+        r = PyUnicode_FromString(tname);
+    else if (with_type)
+        r = PyUnicode_FromFormat("%s: %U", tname, s);
+    else {
+        r = s;
+        Py_INCREF(r);
+    }
+    Py_XDECREF(s);
+    if (!r) PyErr_Clear();
+    return r;
+}
+
+static PyObject *fetch_exception(void)
+{
+#if PY_VERSION_HEX >= 0x030C0000
+    return PyErr_GetRaisedException();
+#else
+    PyObject *t, *v, *tb;
+    PyErr_Fetch(&t, &v, &tb);
+    if (!t) return NULL;
+    PyErr_NormalizeException(&t, &v, &tb);
+    if (v && tb) PyException_SetTraceback(v, tb);
+    Py_XDECREF(t);
+    Py_XDECREF(tb);
+    if (!v) {
+        PyErr_Clear();
+        return NULL;
+    }
+    return v;
+#endif
+}
+
+/* With debug logging on, also send the formatted traceback (status OK). */
+static void log_traceback(fmi2CallbackLogger logger, fmi2ComponentEnvironment env,
+                          const char *name, PyObject *exc)
+{
+    PyObject *tbmod = PyImport_ImportModule("traceback");
+    PyObject *lines = NULL, *joined = NULL, *empty = NULL;
+    if (!tbmod) goto done;
+    lines = PyObject_CallMethod(tbmod, "format_exception", "O", exc);
+    if (!lines) goto done;
+    empty = PyUnicode_FromString("");
+    if (!empty) goto done;
+    joined = PyUnicode_Join(empty, lines);
+    if (!joined) goto done;
+    {
+        const char *s = PyUnicode_AsUTF8(joined);
+        if (s) emit_raw(logger, env, name, fmi2OK, "logAll", s);
+    }
+done:
+    Py_XDECREF(tbmod);
+    Py_XDECREF(lines);
+    Py_XDECREF(empty);
+    Py_XDECREF(joined);
+    PyErr_Clear();
+}
+
+/* Handle the pending Python exception raised while serving `where`:
+ * returns the FMI status to report, logs the message, keeps the instance. */
+static fmi2Status fail(Bridge *b, const char *where)
+{
+    PyObject *exc = fetch_exception();
+    /* forward what the slave logged before failing (keeps the order) */
+    drain_log(b);
+    if (!exc) {
+        emitf(b, fmi2Error, "%s failed (unknown error)", where);
+        return fmi2Error;
+    }
+    fmi2Status status = fmi2Error;
+    PyObject *st = PyObject_GetAttr(exc, S.fmi2_status);
+    if (st) {
+        if (PyLong_Check(st)) {
+            long v = PyLong_AsLong(st);
+            if (v >= fmi2OK && v <= fmi2Fatal) status = (fmi2Status)v;
+        }
+        Py_DECREF(st);
+    }
+    PyErr_Clear();
+    PyObject *text = exception_text(exc, 0);
+    const char *s = text ? PyUnicode_AsUTF8(text) : NULL;
+    if (!s) {
+        PyErr_Clear();
+        s = Py_TYPE(exc)->tp_name;
+    }
+    emit(b, status, category_for(status), s);
+    Py_XDECREF(text);
+    if (b->logging_on) log_traceback(b->logger, b->env, b->name, exc);
+    Py_DECREF(exc);
+    PyErr_Clear();
+    return status;
+}
+
+/* ------------------------------------------------------------------------ */
+/* Calling methods                                                          */
+/* ------------------------------------------------------------------------ */
+
+static PyObject *call0(Bridge *b, PyObject *name)
+{
+    PyObject *stack[2] = {NULL, b->inst};
+    return PyObject_VectorcallMethod(name, stack + 1, 1 | PY_VECTORCALL_ARGUMENTS_OFFSET, NULL);
+}
+
+static PyObject *call1(Bridge *b, PyObject *name, PyObject *a)
+{
+    PyObject *stack[3] = {NULL, b->inst, a};
+    return PyObject_VectorcallMethod(name, stack + 1, 2 | PY_VECTORCALL_ARGUMENTS_OFFSET, NULL);
+}
+
+static PyObject *call2(Bridge *b, PyObject *name, PyObject *a, PyObject *a2)
+{
+    PyObject *stack[4] = {NULL, b->inst, a, a2};
+    return PyObject_VectorcallMethod(name, stack + 1, 3 | PY_VECTORCALL_ARGUMENTS_OFFSET, NULL);
+}
+
+static PyObject *call3(Bridge *b, PyObject *name, PyObject *a, PyObject *a2, PyObject *a3)
+{
+    PyObject *stack[5] = {NULL, b->inst, a, a2, a3};
+    return PyObject_VectorcallMethod(name, stack + 1, 4 | PY_VECTORCALL_ARGUMENTS_OFFSET, NULL);
+}
+
+/* Finish an entry point: forward queued log messages, make sure no Python
+ * exception is left set. */
+static fmi2Status finish(Bridge *b, fmi2Status status)
+{
+    drain_log(b);
+    if (PyErr_Occurred()) PyErr_Clear();
+    return status;
+}
+
+/* Entry/exit of every component function.  A NULL or unknown component
+ * returns fmi2Error without touching it. */
+#define ENTER(c)                                                                \
+    if (!(c) || !__atomic_load_n(&g_py_ready, __ATOMIC_ACQUIRE))                \
+        return fmi2Error;                                                       \
+    PyGILState_STATE gil_ = PyGILState_Ensure();                                \
+    Bridge *b = lookup_instance(c);                                             \
+    if (!b) {                                                                   \
+        PyGILState_Release(gil_);                                               \
+        return fmi2Error;                                                       \
+    }                                                                           \
+    fmi2Status st_ = fmi2OK
+
+#define RETURN(status)                                                          \
+    do {                                                                        \
+        st_ = finish(b, (status));                                              \
+        PyGILState_Release(gil_);                                               \
+        return st_;                                                             \
+    } while (0)
+
+#define FAIL(where) RETURN(fail(b, (where)))
+
+/* Call a method whose result is ignored. */
+static fmi2Status simple_call(Bridge *b, PyObject *name, const char *where)
+{
+    PyObject *r = call0(b, name);
+    if (!r) return fail(b, where);
+    Py_DECREF(r);
+    return fmi2OK;
+}
+
+static PyObject *vr_list(const fmi2ValueReference vr[], size_t n)
+{
+    PyObject *l = PyList_New((Py_ssize_t)n);
+    if (!l) return NULL;
+    for (size_t i = 0; i < n; i++) {
+        PyObject *v = PyLong_FromUnsignedLong(vr[i]);
+        if (!v) {
+            Py_DECREF(l);
+            return NULL;
+        }
+        PyList_SET_ITEM(l, (Py_ssize_t)i, v);
+    }
+    return l;
+}
+
+/* Call get_xxx(vrs) and return a "fast sequence" of exactly n items. */
+static PyObject *get_values(Bridge *b, PyObject *method, const char *pyname,
+                            const fmi2ValueReference vr[], size_t n)
+{
+    PyObject *vrs = vr_list(vr, n);
+    if (!vrs) return NULL;
+    PyObject *r = call1(b, method, vrs);
+    Py_DECREF(vrs);
+    if (!r) return NULL;
+    PyObject *seq;
+    if (PyList_CheckExact(r) || PyTuple_CheckExact(r)) {
+        seq = r;
+    } else {
+        seq = PySequence_Fast(r, "get_* must return a sequence");
+        Py_DECREF(r);
+        if (!seq) return NULL;
+    }
+    if ((size_t)PySequence_Fast_GET_SIZE(seq) != n) {
+        PyErr_Format(PyExc_ValueError, "%s returned %zd values for %zu value references",
+                     pyname, PySequence_Fast_GET_SIZE(seq), n);
+        Py_DECREF(seq);
+        return NULL;
+    }
+    return seq;
+}
+
+#define CHECK_ARRAYS(where, vr, nvr, value)                                     \
+    if ((nvr) > 0 && (!(vr) || !(value))) {                                     \
+        emitf(b, fmi2Error, "%s: NULL array argument", where);                  \
+        RETURN(fmi2Error);                                                      \
+    }                                                                           \
+    if ((nvr) == 0) RETURN(fmi2OK)
+
+/* ------------------------------------------------------------------------ */
+/* Instantiation                                                            */
+/* ------------------------------------------------------------------------ */
+
+static int hexval(char ch)
+{
+    if (ch >= '0' && ch <= '9') return ch - '0';
+    if (ch >= 'a' && ch <= 'f') return ch - 'a' + 10;
+    if (ch >= 'A' && ch <= 'F') return ch - 'A' + 10;
+    return -1;
+}
+
+/* file:///a/b%20c/ -> /a/b c   (also file:/a, file://localhost/a, plain paths) */
+static char *uri_to_path(const char *uri)
+{
+    const char *p = uri;
+    const char *prefix_host = NULL;
+    if (strncmp(p, "file:", 5) == 0) {
+        p += 5;
+        if (strncmp(p, "//", 2) == 0) {
+            p += 2;
+            if (strncmp(p, "localhost/", 10) == 0) p += 9;
+            else if (*p != '/') prefix_host = "//"; /* file://host/share */
+        }
+    }
+    size_t n = strlen(p);
+    char *out = (char *)malloc(n + 3);
+    if (!out) return NULL;
+    char *o = out;
+    if (prefix_host) {
+        *o++ = '/';
+        *o++ = '/';
+    }
+    for (size_t i = 0; i < n; i++) {
+        int h1, h2;
+        if (p[i] == '%' && i + 2 < n && (h1 = hexval(p[i + 1])) >= 0 &&
+            (h2 = hexval(p[i + 2])) >= 0) {
+            *o++ = (char)(h1 * 16 + h2);
+            i += 2;
+        } else {
+            *o++ = p[i];
+        }
+    }
+    *o = '\0';
+    /* strip trailing slashes (keep "/") */
+    size_t len = strlen(out);
+    while (len > 1 && out[len - 1] == '/') out[--len] = '\0';
+    return out;
+}
+
+/* Read a small text file dir/name, strip surrounding whitespace. */
+static char *read_stripped(const char *dir, const char *name)
+{
+    char *path = fmt_alloc("%s/%s", dir, name);
+    if (!path) return NULL;
+    FILE *f = fopen(path, "rb");
+    free(path);
+    if (!f) return NULL;
+    char buf[1024];
+    size_t n = fread(buf, 1, sizeof buf - 1, f);
+    fclose(f);
+    buf[n] = '\0';
+    char *s = buf;
+    while (*s == ' ' || *s == '\t' || *s == '\r' || *s == '\n') s++;
+    size_t len = strlen(s);
+    while (len > 0 && (s[len - 1] == ' ' || s[len - 1] == '\t' || s[len - 1] == '\r' ||
+                       s[len - 1] == '\n'))
+        s[--len] = '\0';
+    if (len == 0) return NULL;
+    return str_dup(s);
+}
+
+/* Does cls(...) accept **kwargs?  (inspect.signature; 0 on any doubt) */
+static int accepts_var_kwargs(PyObject *cls)
+{
+    int result = 0;
+    PyObject *inspect = NULL, *sig = NULL, *params = NULL, *values = NULL, *it = NULL,
+             *param_cls = NULL, *var_kw = NULL, *p;
+    inspect = PyImport_ImportModule("inspect");
+    if (!inspect) goto done;
+    sig = PyObject_CallMethod(inspect, "signature", "O", cls);
+    if (!sig) goto done;
+    params = PyObject_GetAttrString(sig, "parameters");
+    if (!params) goto done;
+    values = PyObject_CallMethod(params, "values", NULL);
+    if (!values) goto done;
+    param_cls = PyObject_GetAttrString(inspect, "Parameter");
+    if (!param_cls) goto done;
+    var_kw = PyObject_GetAttrString(param_cls, "VAR_KEYWORD");
+    if (!var_kw) goto done;
+    it = PyObject_GetIter(values);
+    if (!it) goto done;
+    while ((p = PyIter_Next(it))) {
+        PyObject *kind = PyObject_GetAttrString(p, "kind");
+        Py_DECREF(p);
+        if (!kind) break;
+        int eq = PyObject_RichCompareBool(kind, var_kw, Py_EQ);
+        Py_DECREF(kind);
+        if (eq == 1) {
+            result = 1;
+            break;
+        }
+    }
+done:
+    Py_XDECREF(inspect);
+    Py_XDECREF(sig);
+    Py_XDECREF(params);
+    Py_XDECREF(values);
+    Py_XDECREF(param_cls);
+    Py_XDECREF(var_kw);
+    Py_XDECREF(it);
+    PyErr_Clear();
+    return result;
+}
+
+/* The single Fmi2Slave subclass defined in `module` (new ref) or NULL with a
+ * Python exception set. */
+static PyObject *find_slave_class(PyObject *module, PyObject *modname)
+{
+    PyObject *pfmu = PyImport_ImportModule("pythonfmu");
+    if (!pfmu) return NULL;
+    PyObject *base = PyObject_GetAttrString(pfmu, "Fmi2Slave");
+    Py_DECREF(pfmu);
+    if (!base) return NULL;
+    PyObject *dict = PyModule_GetDict(module); /* borrowed */
+    PyObject *found = NULL, *names = PyList_New(0);
+    if (!dict || !names) goto fail;
+    PyObject *key, *val;
+    Py_ssize_t pos = 0;
+    while (PyDict_Next(dict, &pos, &key, &val)) {
+        if (!PyType_Check(val) || val == base) continue;
+        int sub = PyObject_IsSubclass(val, base);
+        if (sub < 0) {
+            PyErr_Clear();
+            continue;
+        }
+        if (!sub) continue;
+        PyObject *m = PyObject_GetAttrString(val, "__module__");
+        if (!m) {
+            PyErr_Clear();
+            continue;
+        }
+        int same = PyObject_RichCompareBool(m, modname, Py_EQ);
+        Py_DECREF(m);
+        if (same != 1) {
+            PyErr_Clear();
+            continue;
+        }
+        if (PyList_Append(names, key) < 0) goto fail;
+        if (!found) {
+            found = val;
+            Py_INCREF(found);
+        }
+    }
+    if (PyList_GET_SIZE(names) != 1) {
+        if (PyList_GET_SIZE(names) == 0)
+            PyErr_Format(PyExc_LookupError,
+                         "no pythonfmu.Fmi2Slave subclass defined in module %R", modname);
+        else
+            PyErr_Format(PyExc_LookupError,
+                         "several pythonfmu.Fmi2Slave subclasses in module %R: %R "
+                         "(write the class name to resources/slaveclass.txt)",
+                         modname, names);
+        Py_CLEAR(found);
+    }
+    Py_DECREF(names);
+    Py_DECREF(base);
+    return found;
+fail:
+    Py_XDECREF(found);
+    Py_XDECREF(names);
+    Py_DECREF(base);
+    return NULL;
+}
+
+/* Log the pending Python exception as an instantiation failure. */
+static void instantiate_error(fmi2CallbackLogger logger, fmi2ComponentEnvironment env,
+                              const char *name, int logging_on, const char *what)
+{
+    PyObject *exc = fetch_exception();
+    PyObject *text = exc ? exception_text(exc, 1) : NULL;
+    const char *s = text ? PyUnicode_AsUTF8(text) : NULL;
+    if (!s) {
+        PyErr_Clear();
+        s = "unknown error";
+    }
+    char *m = fmt_alloc("fmi2Instantiate: %s: %s", what, s);
+    emit_raw(logger, env, name, fmi2Error, "logStatusError", m ? m : s);
+    free(m);
+    Py_XDECREF(text);
+    if (exc && logging_on) log_traceback(logger, env, name, exc);
+    Py_XDECREF(exc);
+    PyErr_Clear();
+}
+
+FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
+                                          fmi2String fmuGUID, fmi2String fmuResourceLocation,
+                                          const fmi2CallbackFunctions *functions,
+                                          fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    (void)fmuGUID;
+    fmi2CallbackLogger logger = functions ? functions->logger : NULL;
+    fmi2ComponentEnvironment env = functions ? functions->componentEnvironment : NULL;
+    const char *name = instanceName ? instanceName : "";
+
+    if (fmuType != fmi2CoSimulation) {
+        emit_raw(logger, env, name, fmi2Error, "logStatusError",
+                 "fmi2Instantiate: this FMU supports only fmi2CoSimulation");
+        return NULL;
+    }
+    if (!fmuResourceLocation || !*fmuResourceLocation) {
+        emit_raw(logger, env, name, fmi2Error, "logStatusError",
+                 "fmi2Instantiate: no resource location given");
+        return NULL;
+    }
+    char *resdir = uri_to_path(fmuResourceLocation);
+    if (!resdir) return NULL;
+
+    char *modname = read_stripped(resdir, "slavemodule.txt");
+    if (!modname) {
+        char *m = fmt_alloc("fmi2Instantiate: cannot read %s/slavemodule.txt", resdir);
+        emit_raw(logger, env, name, fmi2Error, "logStatusError", m ? m : "slavemodule.txt");
+        free(m);
+        free(resdir);
+        return NULL;
+    }
+    char *clsname = read_stripped(resdir, "slaveclass.txt"); /* optional */
+
+    if (ensure_python() != 0) {
+        emit_raw(logger, env, name, fmi2Error, "logStatusError",
+                 "fmi2Instantiate: could not initialise Python");
+        free(resdir);
+        free(modname);
+        free(clsname);
+        return NULL;
+    }
+
+    PyGILState_STATE gil = PyGILState_Ensure();
+    Bridge *b = NULL;
+    PyObject *pydir = NULL, *pymod = NULL, *module = NULL, *cls = NULL, *kwargs = NULL,
+             *inst = NULL;
+    char *what = NULL;
+
+    if (ensure_names() != 0) {
+        what = str_dup("cannot create the Python method names");
+        goto py_fail;
+    }
+
+    /* sys.path[0] = resources dir (once per directory) */
+    pydir = PyUnicode_DecodeFSDefault(resdir);
+    if (!pydir) {
+        what = fmt_alloc("bad resource path '%s'", resdir);
+        goto py_fail;
+    }
+    {
+        PyObject *path = PySys_GetObject("path"); /* borrowed */
+        if (path && PyList_Check(path)) {
+            int has = PySequence_Contains(path, pydir);
+            if (has == 0) has = PyList_Insert(path, 0, pydir);
+            if (has < 0) {
+                what = str_dup("cannot update sys.path");
+                goto py_fail;
+            }
+        }
+    }
+
+    module = PyImport_ImportModule(modname);
+    if (!module) {
+        what = fmt_alloc("cannot import module '%s' (resources '%s')", modname, resdir);
+        goto py_fail;
+    }
+    pymod = PyUnicode_FromString(modname);
+    if (!pymod) goto py_fail;
+    if (clsname) {
+        cls = PyObject_GetAttrString(module, clsname);
+        if (!cls) {
+            PyErr_Clear();
+            cls = find_slave_class(module, pymod);
+            if (!cls) {
+                what = fmt_alloc("class '%s' not found in module '%s'", clsname, modname);
+                goto py_fail;
+            }
+            char *m = fmt_alloc("fmi2Instantiate: class '%s' (slaveclass.txt) not found in "
+                                "module '%s'; using its only Fmi2Slave subclass",
+                                clsname, modname);
+            emit_raw(logger, env, name, fmi2Warning, "logStatusWarning", m ? m : clsname);
+            free(m);
+        }
+    } else {
+        cls = find_slave_class(module, pymod);
+        if (!cls) {
+            what = fmt_alloc("cannot find the slave class in module '%s'", modname);
+            goto py_fail;
+        }
+    }
+
+    kwargs = PyDict_New();
+    if (!kwargs) goto py_fail;
+    {
+        PyObject *n = PyUnicode_DecodeUTF8(name, (Py_ssize_t)strlen(name), "replace");
+        if (!n || PyDict_SetItem(kwargs, S.instance_name, n) < 0) {
+            Py_XDECREF(n);
+            goto py_fail;
+        }
+        Py_DECREF(n);
+    }
+    if (PyDict_SetItem(kwargs, S.resources, pydir) < 0 ||
+        PyDict_SetItem(kwargs, S.visible, visible ? Py_True : Py_False) < 0)
+        goto py_fail;
+    if (accepts_var_kwargs(cls) &&
+        PyDict_SetItem(kwargs, S.logging_on, loggingOn ? Py_True : Py_False) < 0)
+        goto py_fail;
+
+    inst = PyObject_Call(cls, S.empty_tuple, kwargs);
+    if (!inst) {
+        PyObject *pending_t, *pending_v, *pending_tb;
+        PyErr_Fetch(&pending_t, &pending_v, &pending_tb);
+        PyObject *cn = PyObject_GetAttrString(cls, "__qualname__");
+        const char *cs = cn && PyUnicode_Check(cn) ? PyUnicode_AsUTF8(cn) : NULL;
+        what = fmt_alloc("constructing %s.%s failed", modname, cs ? cs : "?");
+        Py_XDECREF(cn);
+        PyErr_Clear();
+        PyErr_Restore(pending_t, pending_v, pending_tb);
+        goto py_fail;
+    }
+
+    b = (Bridge *)calloc(1, sizeof(Bridge));
+    char *name_copy = str_dup(name);
+    if (!b || !name_copy) {
+        free(b);
+        free(name_copy);
+        b = NULL;
+        PyErr_NoMemory();
+        what = str_dup("out of memory");
+        goto py_fail;
+    }
+    b->cls = cls;
+    b->kwargs = kwargs;
+    b->inst = inst;
+    b->logger = logger;
+    b->env = env;
+    b->name = name_copy;
+    b->logging_on = loggingOn ? 1 : 0;
+    b->next = g_instances;
+    g_instances = b;
+    drain_log(b);
+    if (PyErr_Occurred()) PyErr_Clear();
+    Py_XDECREF(pydir);
+    Py_XDECREF(pymod);
+    Py_XDECREF(module);
+    PyGILState_Release(gil);
+    free(resdir);
+    free(modname);
+    free(clsname);
+    return (fmi2Component)b;
+
+py_fail:
+    instantiate_error(logger, env, name, loggingOn, what ? what : "Python error");
+    free(what);
+    Py_XDECREF(pydir);
+    Py_XDECREF(pymod);
+    Py_XDECREF(module);
+    Py_XDECREF(cls);
+    Py_XDECREF(kwargs);
+    Py_XDECREF(inst);
+    PyGILState_Release(gil);
+    free(resdir);
+    free(modname);
+    free(clsname);
+    return NULL;
+}
+
+FMI2_Export void fmi2FreeInstance(fmi2Component c)
+{
+    if (!c || !__atomic_load_n(&g_py_ready, __ATOMIC_ACQUIRE)) return;
+    PyGILState_STATE gil = PyGILState_Ensure();
+    Bridge *b = lookup_instance(c);
+    if (b) {
+        drain_log(b);
+        /* unregister */
+        Bridge **pp = &g_instances;
+        while (*pp && *pp != b) pp = &(*pp)->next;
+        if (*pp) *pp = b->next;
+        /* free the states this instance created and the host forgot */
+        State *s = g_states;
+        while (s) {
+            State *nx = s->next;
+            if (s->owner == b) delete_state(s);
+            s = nx;
+        }
+        Py_CLEAR(b->inst);
+        Py_CLEAR(b->cls);
+        Py_CLEAR(b->kwargs);
+        Py_CLEAR(b->strings);
+        Py_CLEAR(b->categories);
+        if (PyErr_Occurred()) PyErr_Clear();
+        free(b->name);
+        free(b);
+    }
+    PyGILState_Release(gil);
+}
+
+/* ------------------------------------------------------------------------ */
+/* Common functions                                                         */
+/* ------------------------------------------------------------------------ */
+
+FMI2_Export const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+
+FMI2_Export const char *fmi2GetVersion(void) { return fmi2Version; }
+
+FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn,
+                                           size_t nCategories, const fmi2String categories[])
+{
+    ENTER(c);
+    b->logging_on = loggingOn ? 1 : 0;
+    Py_CLEAR(b->categories);
+    if (loggingOn && nCategories > 0 && categories) {
+        PyObject *set = PySet_New(NULL);
+        int all = 0;
+        if (!set) FAIL("fmi2SetDebugLogging");
+        for (size_t i = 0; i < nCategories; i++) {
+            if (!categories[i]) continue;
+            if (strcmp(categories[i], "logAll") == 0) all = 1;
+            PyObject *s = PyUnicode_FromString(categories[i]);
+            if (!s || PySet_Add(set, s) < 0) {
+                Py_XDECREF(s);
+                Py_DECREF(set);
+                FAIL("fmi2SetDebugLogging");
+            }
+            Py_DECREF(s);
+        }
+        if (all) Py_DECREF(set);
+        else b->categories = set;
+    }
+    RETURN(fmi2OK);
+}
+
+FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
+                                           fmi2Real tolerance, fmi2Real startTime,
+                                           fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    ENTER(c);
+    PyObject *t0 = PyFloat_FromDouble(startTime);
+    PyObject *t1 = stopTimeDefined ? PyFloat_FromDouble(stopTime) : Py_NewRef(Py_None);
+    PyObject *tol = toleranceDefined ? PyFloat_FromDouble(tolerance) : Py_NewRef(Py_None);
+    PyObject *r = NULL;
+    if (t0 && t1 && tol) r = call3(b, S.setup_experiment, t0, t1, tol);
+    Py_XDECREF(t0);
+    Py_XDECREF(t1);
+    Py_XDECREF(tol);
+    if (!r) FAIL("setup_experiment");
+    Py_DECREF(r);
+    b->last_time = startTime;
+    b->last_step_discarded = 0;
+    RETURN(fmi2OK);
+}
+
+FMI2_Export fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+{
+    ENTER(c);
+    RETURN(simple_call(b, S.enter_initialization_mode, "enter_initialization_mode"));
+}
+
+FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    ENTER(c);
+    RETURN(simple_call(b, S.exit_initialization_mode, "exit_initialization_mode"));
+}
+
+FMI2_Export fmi2Status fmi2Terminate(fmi2Component c)
+{
+    ENTER(c);
+    RETURN(simple_call(b, S.terminate, "terminate"));
+}
+
+FMI2_Export fmi2Status fmi2Reset(fmi2Component c)
+{
+    ENTER(c);
+    PyObject *fresh = PyObject_Call(b->cls, S.empty_tuple, b->kwargs);
+    if (!fresh) FAIL("reset"); /* the old instance stays in place */
+    drain_log(b);              /* messages of the old instance */
+    PyObject *old = b->inst;
+    b->inst = fresh;
+    Py_DECREF(old);
+    Py_CLEAR(b->strings);
+    b->last_time = 0.0;
+    b->last_step_discarded = 0;
+    RETURN(fmi2OK);
+}
+
+/* ------------------------------------------------------------------------ */
+/* Getting and setting variables                                            */
+/* ------------------------------------------------------------------------ */
+
+FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                   fmi2Real value[])
+{
+    ENTER(c);
+    CHECK_ARRAYS("fmi2GetReal", vr, nvr, value);
+    PyObject *seq = get_values(b, S.get_real, "get_real", vr, nvr);
+    if (!seq) FAIL("get_real");
+    PyObject **items = PySequence_Fast_ITEMS(seq);
+    for (size_t i = 0; i < nvr; i++) {
+        PyObject *o = items[i];
+        double d = PyFloat_CheckExact(o) ? PyFloat_AS_DOUBLE(o) : PyFloat_AsDouble(o);
+        if (d == -1.0 && PyErr_Occurred()) {
+            Py_DECREF(seq);
+            FAIL("get_real");
+        }
+        value[i] = d;
+    }
+    Py_DECREF(seq);
+    RETURN(fmi2OK);
+}
+
+FMI2_Export fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[],
+                                      size_t nvr, fmi2Integer value[])
+{
+    ENTER(c);
+    CHECK_ARRAYS("fmi2GetInteger", vr, nvr, value);
+    PyObject *seq = get_values(b, S.get_integer, "get_integer", vr, nvr);
+    if (!seq) FAIL("get_integer");
+    PyObject **items = PySequence_Fast_ITEMS(seq);
+    for (size_t i = 0; i < nvr; i++) {
+        long v = PyLong_AsLong(items[i]);
+        if (v == -1 && PyErr_Occurred()) {
+            Py_DECREF(seq);
+            FAIL("get_integer");
+        }
+        if (v < INT_MIN || v > INT_MAX) {
+            PyErr_Format(PyExc_OverflowError,
+                         "get_integer: value %ld (value reference %u) does not fit fmi2Integer",
+                         v, vr[i]);
+            Py_DECREF(seq);
+            FAIL("get_integer");
+        }
+        value[i] = (fmi2Integer)v;
+    }
+    Py_DECREF(seq);
+    RETURN(fmi2OK);
+}
+
+FMI2_Export fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[],
+                                      size_t nvr, fmi2Boolean value[])
+{
+    ENTER(c);
+    CHECK_ARRAYS("fmi2GetBoolean", vr, nvr, value);
+    PyObject *seq = get_values(b, S.get_boolean, "get_boolean", vr, nvr);
+    if (!seq) FAIL("get_boolean");
+    PyObject **items = PySequence_Fast_ITEMS(seq);
+    for (size_t i = 0; i < nvr; i++) {
+        int t = PyObject_IsTrue(items[i]);
+        if (t < 0) {
+            Py_DECREF(seq);
+            FAIL("get_boolean");
+        }
+        value[i] = t ? fmi2True : fmi2False;
+    }
+    Py_DECREF(seq);
+    RETURN(fmi2OK);
+}
+
+FMI2_Export fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[],
+                                     size_t nvr, fmi2String value[])
+{
+    ENTER(c);
+    CHECK_ARRAYS("fmi2GetString", vr, nvr, value);
+    PyObject *seq = get_values(b, S.get_string, "get_string", vr, nvr);
+    if (!seq) FAIL("get_string");
+    PyObject *keep = PyTuple_New((Py_ssize_t)nvr);
+    if (!keep) {
+        Py_DECREF(seq);
+        FAIL("get_string");
+    }
+    PyObject **items = PySequence_Fast_ITEMS(seq);
+    for (size_t i = 0; i < nvr; i++) {
+        PyObject *s = PyUnicode_Check(items[i]) ? Py_NewRef(items[i]) : PyObject_Str(items[i]);
+        if (!s) {
+            Py_DECREF(keep);
+            Py_DECREF(seq);
+            FAIL("get_string");
+        }
+        PyTuple_SET_ITEM(keep, (Py_ssize_t)i, s);
+        const char *u = PyUnicode_AsUTF8(s); /* cached in s: valid while s lives */
+        if (!u) {
+            Py_DECREF(keep);
+            Py_DECREF(seq);
+            FAIL("get_string");
+        }
+        value[i] = u;
+    }
+    Py_DECREF(seq);
+    /* keep the strings alive until the next fmi2GetString / reset / free */
+    Py_XSETREF(b->strings, keep);
+    RETURN(fmi2OK);
+}
+
+/* Build the values list for set_xxx; returns new list or NULL. */
+typedef PyObject *(*conv_fn)(const void *arr, size_t i);
+
+static PyObject *conv_real(const void *a, size_t i) { return PyFloat_FromDouble(((const fmi2Real *)a)[i]); }
+static PyObject *conv_int(const void *a, size_t i) { return PyLong_FromLong(((const fmi2Integer *)a)[i]); }
+static PyObject *conv_bool(const void *a, size_t i) { return PyBool_FromLong(((const fmi2Boolean *)a)[i] != fmi2False); }
+static PyObject *conv_str(const void *a, size_t i)
+{
+    const char *s = ((const fmi2String *)a)[i];
+    if (!s) s = "";
+    return PyUnicode_DecodeUTF8(s, (Py_ssize_t)strlen(s), "replace");
+}
+
+static fmi2Status set_values(Bridge *b, PyObject *method, const char *pyname,
+                             const fmi2ValueReference vr[], size_t n, const void *arr,
+                             conv_fn conv)
+{
+    PyObject *vrs = vr_list(vr, n);
+    if (!vrs) return fail(b, pyname);
+    PyObject *vals = PyList_New((Py_ssize_t)n);
+    if (!vals) {
+        Py_DECREF(vrs);
+        return fail(b, pyname);
+    }
+    for (size_t i = 0; i < n; i++) {
+        PyObject *v = conv(arr, i);
+        if (!v) {
+            Py_DECREF(vrs);
+            Py_DECREF(vals);
+            return fail(b, pyname);
+        }
+        PyList_SET_ITEM(vals, (Py_ssize_t)i, v);
+    }
+    PyObject *r = call2(b, method, vrs, vals);
+    Py_DECREF(vrs);
+    Py_DECREF(vals);
+    if (!r) return fail(b, pyname);
+    Py_DECREF(r);
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                   const fmi2Real value[])
+{
+    ENTER(c);
+    CHECK_ARRAYS("fmi2SetReal", vr, nvr, value);
+    RETURN(set_values(b, S.set_real, "set_real", vr, nvr, value, conv_real));
+}
+
+FMI2_Export fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[],
+                                      size_t nvr, const fmi2Integer value[])
+{
+    ENTER(c);
+    CHECK_ARRAYS("fmi2SetInteger", vr, nvr, value);
+    RETURN(set_values(b, S.set_integer, "set_integer", vr, nvr, value, conv_int));
+}
+
+FMI2_Export fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[],
+                                      size_t nvr, const fmi2Boolean value[])
+{
+    ENTER(c);
+    CHECK_ARRAYS("fmi2SetBoolean", vr, nvr, value);
+    RETURN(set_values(b, S.set_boolean, "set_boolean", vr, nvr, value, conv_bool));
+}
+
+FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[],
+                                     size_t nvr, const fmi2String value[])
+{
+    ENTER(c);
+    CHECK_ARRAYS("fmi2SetString", vr, nvr, value);
+    RETURN(set_values(b, S.set_string, "set_string", vr, nvr, value, conv_str));
+}
+
+/* ------------------------------------------------------------------------ */
+/* FMU state                                                                */
+/* ------------------------------------------------------------------------ */
+
+FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    ENTER(c);
+    if (!FMUstate) {
+        emit(b, fmi2Error, NULL, "fmi2GetFMUstate: NULL FMUstate pointer");
+        RETURN(fmi2Error);
+    }
+    PyObject *obj = call0(b, S.get_fmu_state);
+    if (!obj) FAIL("_get_fmu_state");
+    State *s = lookup_state(*FMUstate);
+    if (s) { /* overwrite the given state in place */
+        Py_XSETREF(s->obj, obj);
+        Py_CLEAR(s->ser);
+    } else {
+        s = new_state(b, obj);
+        if (!s) FAIL("fmi2GetFMUstate");
+        *FMUstate = (fmi2FMUstate)s;
+    }
+    RETURN(fmi2OK);
+}
+
+FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
+{
+    ENTER(c);
+    State *s = lookup_state(FMUstate);
+    if (!s) {
+        emit(b, fmi2Error, NULL, "fmi2SetFMUstate: invalid or freed FMU state");
+        RETURN(fmi2Error);
+    }
+    PyObject *r = call1(b, S.set_fmu_state, s->obj);
+    if (!r) FAIL("_set_fmu_state");
+    Py_DECREF(r);
+    RETURN(fmi2OK);
+}
+
+FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    ENTER(c);
+    if (!FMUstate || !*FMUstate) RETURN(fmi2OK);
+    State *s = lookup_state(*FMUstate);
+    if (!s) {
+        emit(b, fmi2Error, NULL, "fmi2FreeFMUstate: invalid or already freed FMU state");
+        RETURN(fmi2Error);
+    }
+    delete_state(s);
+    *FMUstate = NULL;
+    RETURN(fmi2OK);
+}
+
+/* bytes for a state (cached); new reference or NULL with exception set */
+static PyObject *state_bytes(Bridge *b, State *s)
+{
+    if (s->ser) return Py_NewRef(s->ser);
+    PyObject *r = call1(b, S.fmu_state_to_bytes, s->obj);
+    if (!r) return NULL;
+    if (!PyBytes_Check(r)) {
+        PyObject *by = PyBytes_FromObject(r);
+        Py_DECREF(r);
+        if (!by) return NULL;
+        r = by;
+    }
+    s->ser = Py_NewRef(r);
+    return r;
+}
+
+FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate,
+                                                  size_t *size)
+{
+    ENTER(c);
+    State *s = lookup_state(FMUstate);
+    if (!s || !size) {
+        emit(b, fmi2Error, NULL, "fmi2SerializedFMUstateSize: invalid FMU state or size pointer");
+        RETURN(fmi2Error);
+    }
+    PyObject *by = state_bytes(b, s);
+    if (!by) FAIL("_fmu_state_to_bytes");
+    *size = (size_t)PyBytes_GET_SIZE(by);
+    Py_DECREF(by);
+    RETURN(fmi2OK);
+}
+
+FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
+                                             fmi2Byte serializedState[], size_t size)
+{
+    ENTER(c);
+    State *s = lookup_state(FMUstate);
+    if (!s || (!serializedState && size > 0)) {
+        emit(b, fmi2Error, NULL, "fmi2SerializeFMUstate: invalid FMU state or buffer");
+        RETURN(fmi2Error);
+    }
+    PyObject *by = state_bytes(b, s);
+    if (!by) FAIL("_fmu_state_to_bytes");
+    size_t n = (size_t)PyBytes_GET_SIZE(by);
+    if (size < n) {
+        Py_DECREF(by);
+        emitf(b, fmi2Error, "fmi2SerializeFMUstate: buffer of %zu bytes too small (%zu needed)",
+              size, n);
+        RETURN(fmi2Error);
+    }
+    memcpy(serializedState, PyBytes_AS_STRING(by), n);
+    Py_DECREF(by);
+    Py_CLEAR(s->ser); /* computed once per Size+Serialize pair */
+    RETURN(fmi2OK);
+}
+
+FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[],
+                                               size_t size, fmi2FMUstate *FMUstate)
+{
+    ENTER(c);
+    if (!FMUstate || (!serializedState && size > 0)) {
+        emit(b, fmi2Error, NULL, "fmi2DeSerializeFMUstate: NULL argument");
+        RETURN(fmi2Error);
+    }
+    PyObject *by = PyBytes_FromStringAndSize((const char *)serializedState, (Py_ssize_t)size);
+    if (!by) FAIL("fmi2DeSerializeFMUstate");
+    PyObject *obj = call1(b, S.fmu_state_from_bytes, by);
+    Py_DECREF(by);
+    if (!obj) FAIL("_fmu_state_from_bytes");
+    State *s = lookup_state(*FMUstate);
+    if (s) {
+        Py_XSETREF(s->obj, obj);
+        Py_CLEAR(s->ser);
+    } else {
+        s = new_state(b, obj);
+        if (!s) FAIL("fmi2DeSerializeFMUstate");
+        *FMUstate = (fmi2FMUstate)s;
+    }
+    RETURN(fmi2OK);
+}
+
+/* ------------------------------------------------------------------------ */
+/* Unsupported functions                                                    */
+/* ------------------------------------------------------------------------ */
+
+#define UNSUPPORTED(fname)                                                      \
+    ENTER(c);                                                                   \
+    emit(b, fmi2Error, "logStatusError", fname " is not supported by this FMU"); \
+    RETURN(fmi2Error)
+
+FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c,
+                                                    const fmi2ValueReference vUnknown_ref[],
+                                                    size_t nUnknown,
+                                                    const fmi2ValueReference vKnown_ref[],
+                                                    size_t nKnown, const fmi2Real dvKnown[],
+                                                    fmi2Real dvUnknown[])
+{
+    (void)vUnknown_ref; (void)nUnknown; (void)vKnown_ref; (void)nKnown; (void)dvKnown;
+    (void)dvUnknown;
+    UNSUPPORTED("fmi2GetDirectionalDerivative");
+}
+
+FMI2_Export fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
+                                                   size_t nvr, const fmi2Integer order[],
+                                                   const fmi2Real value[])
+{
+    (void)vr; (void)nvr; (void)order; (void)value;
+    UNSUPPORTED("fmi2SetRealInputDerivatives");
+}
+
+FMI2_Export fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
+                                                    size_t nvr, const fmi2Integer order[],
+                                                    fmi2Real value[])
+{
+    (void)vr; (void)nvr; (void)order; (void)value;
+    UNSUPPORTED("fmi2GetRealOutputDerivatives");
+}
+
+FMI2_Export fmi2Status fmi2CancelStep(fmi2Component c)
+{
+    UNSUPPORTED("fmi2CancelStep");
+}
+
+/* ------------------------------------------------------------------------ */
+/* Stepping and status                                                      */
+/* ------------------------------------------------------------------------ */
+
+FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
+                                  fmi2Real communicationStepSize,
+                                  fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    (void)noSetFMUStatePriorToCurrentPoint;
+    ENTER(c);
+    PyObject *t = PyFloat_FromDouble(currentCommunicationPoint);
+    PyObject *h = PyFloat_FromDouble(communicationStepSize);
+    PyObject *r = (t && h) ? call2(b, S.do_step, t, h) : NULL;
+    Py_XDECREF(t);
+    Py_XDECREF(h);
+    if (!r) {
+        fmi2Status st = fail(b, "do_step");
+        b->last_step_discarded = (st == fmi2Discard);
+        RETURN(st);
+    }
+    int ok = PyObject_IsTrue(r);
+    Py_DECREF(r);
+    if (ok < 0) {
+        b->last_step_discarded = 0;
+        FAIL("do_step");
+    }
+    if (!ok) {
+        b->last_step_discarded = 1;
+        emitf(b, fmi2Discard, "do_step(%g, %g) returned False", currentCommunicationPoint,
+              communicationStepSize);
+        RETURN(fmi2Discard);
+    }
+    b->last_step_discarded = 0;
+    b->last_time = currentCommunicationPoint + communicationStepSize;
+    RETURN(fmi2OK);
+}
+
+FMI2_Export fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+{
+    (void)value;
+    ENTER(c);
+    emitf(b, fmi2Discard, "fmi2GetStatus: status kind %d is not available "
+                          "(fmi2DoStep never returns fmi2Pending)", (int)s);
+    RETURN(fmi2Discard);
+}
+
+FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
+{
+    ENTER(c);
+    if (s == fmi2LastSuccessfulTime && value) {
+        *value = b->last_time;
+        RETURN(fmi2OK);
+    }
+    emitf(b, fmi2Discard, "fmi2GetRealStatus: status kind %d is not available", (int)s);
+    RETURN(fmi2Discard);
+}
+
+FMI2_Export fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s,
+                                            fmi2Integer *value)
+{
+    (void)value;
+    ENTER(c);
+    emitf(b, fmi2Discard, "fmi2GetIntegerStatus: status kind %d is not available", (int)s);
+    RETURN(fmi2Discard);
+}
+
+FMI2_Export fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s,
+                                            fmi2Boolean *value)
+{
+    ENTER(c);
+    if (s == fmi2Terminated && value) {
+        /* after a discarded step the slave cannot continue: tell the master
+         * to stop (FMPy asks exactly this after fmi2Discard) */
+        *value = b->last_step_discarded ? fmi2True : fmi2False;
+        RETURN(fmi2OK);
+    }
+    emitf(b, fmi2Discard, "fmi2GetBooleanStatus: status kind %d is not available", (int)s);
+    RETURN(fmi2Discard);
+}
+
+FMI2_Export fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s,
+                                           fmi2String *value)
+{
+    (void)value;
+    ENTER(c);
+    emitf(b, fmi2Discard, "fmi2GetStringStatus: status kind %d is not available", (int)s);
+    RETURN(fmi2Discard);
+}

@@ -1,0 +1,328 @@
+"""Improved disturbance observer (IDOB): design and sampled runtime (DESIGN section 5).
+
+Design. The nominal model ``g_n = K (zero s + 1) e^{-delay s} / ((T1 s+1)(T2 s+1))``
+is factorised into its delay, an all-pass for its right-half-plane zero and
+a minimum-phase rest. The paper's Eq. (1) filter is
+
+    q = e^{-delay s} A(s) / (alpha s + 1)^order,
+    A = (1 + zero s)/(1 - zero s) if zero < 0 (RHP zero z = -1/zero), else 1,
+
+and the observer runs two stable filters
+
+    F_y = q/g_n = (T1 s+1)(T2 s+1) / (K (1 + |zero| s)(alpha s+1)^order)
+    F_u = q      (strictly proper, with the delay).
+
+``order`` defaults to the relative degree of the rational part of ``g_n``
+(the paper's design case); Eq. (1) as printed uses ``relative degree + 1``.
+
+Runtime. At each Idob sample ``d_hat = F_y[y] - F_u[u]`` and
+``u = clip(u0 - d_hat, u_min, u_max)`` when enabled, else ``u = u0``
+(estimation continues); both are held until the next sample. Since
+``q = F_y g_n``, the runtime realises ``F_u[u]`` as ``F_y`` applied to the
+nominal model's response to the ``u`` actually sent out, sampled and held
+exactly like ``y``:
+
+    d_hat = F_y[ZOH(y - g_n[u])]
+
+(the classic model form of the DOB). Both paths then see the same
+zero-order hold, so on the nominal plant ``d_hat`` is zero to round-off at
+any communication step; feeding ``q`` directly with the held ``u`` would
+leave an O(H) residue, because ``F_y`` only ever sees ``y`` held. The
+nominal model and ``F_y`` start relaxed. Standard library and numpy only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .interface import Interface, Parameter, Port, checked_limits
+from .lti import DelayedLTI, strip_leading_zeros
+from .plant import NOMINAL
+from .sampling import SampleClock
+
+__all__ = ["IdobDesign", "design_idob", "relative_degree", "Idob",
+           "INTERFACE", "DEFAULT_ALPHA"]
+
+#: Default filter time constant alpha in s; how it was chosen is in the README.
+DEFAULT_ALPHA = 20.0
+
+
+def relative_degree(K: float, zero: float, T1: float, T2: float) -> int:
+    """Relative degree of ``K (zero s + 1) / ((T1 s + 1)(T2 s + 1))``."""
+    den_degree = int(T1 != 0.0) + int(T2 != 0.0)
+    return den_degree - int(zero != 0.0)
+
+
+@dataclass(frozen=True)
+class IdobDesign:
+    """A validated Idob design and its two filters.
+
+    Attributes
+    ----------
+    K, zero, T1, T2, delay : float
+        The nominal model (see module docstring).
+    alpha : float
+        Time constant of the low-pass part of ``q`` in s.
+    order : int
+        Order of the low-pass part.
+    fy_num, fy_den : ndarray
+        ``F_y = q/g_n`` (no delay), highest power first.
+    fu_num, fu_den : ndarray
+        The rational part of ``F_u = q``; its delay is ``delay``.
+    """
+
+    K: float
+    zero: float
+    T1: float
+    T2: float
+    delay: float
+    alpha: float
+    order: int
+    fy_num: np.ndarray
+    fy_den: np.ndarray
+    fu_num: np.ndarray
+    fu_den: np.ndarray
+
+    @property
+    def rhp_zeros(self) -> tuple[float, ...]:
+        """Right-half-plane zeros ``z = -1/zero`` of the nominal model."""
+        return (-1.0 / self.zero,) if self.zero < 0.0 else ()
+
+    def q_num_den(self):
+        """``(num, den, delay)`` of ``q``, which equals ``F_u``."""
+        return self.fu_num, self.fu_den, self.delay
+
+    def nominal_num_den(self):
+        """``(num, den)`` of the rational part of the nominal model ``g_n``."""
+        return (strip_leading_zeros(self.K * np.array([self.zero, 1.0])),
+                strip_leading_zeros(np.polymul([self.T1, 1.0], [self.T2, 1.0])))
+
+
+def design_idob(K: float, zero: float, T1: float, T2: float, delay: float,
+                alpha: float = DEFAULT_ALPHA, order: int | None = None) -> IdobDesign:
+    """Design the Idob filters of Eq. (1) for a nominal SOPDT-with-zero model.
+
+    Parameters
+    ----------
+    K, zero, T1, T2, delay : float
+        Nominal ``K (zero s + 1) e^{-delay s} / ((T1 s+1)(T2 s+1))``.
+    alpha : float
+        Low-pass time constant in s (> 0).
+    order : int, optional
+        Low-pass order; default the relative degree of the rational part
+        (at least 1). Must be at least the relative degree so that
+        ``F_y = q/g_n`` is proper, and at least 1 so that ``F_u`` is strictly
+        proper (no algebraic loop inside the observer).
+
+    Returns
+    -------
+    IdobDesign
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter and the rule it breaks.
+    """
+    values = {"K": K, "zero": zero, "T1": T1, "T2": T2, "delay": delay,
+              "alpha": alpha}
+    for name, value in values.items():
+        if not isinstance(value, (int, float)) or isinstance(value, bool) \
+                or not math.isfinite(value):
+            raise ValueError(f"{name} must be a finite number, got {value!r}")
+    if alpha <= 0.0:
+        raise ValueError(f"alpha must be > 0 (the time constant of q's "
+                         f"low-pass (alpha s + 1)^order), got {alpha}")
+    if K == 0.0:
+        raise ValueError("K must be nonzero: F_y = q/g_n divides by the "
+                         "nominal gain K")
+    for name in ("T1", "T2", "delay"):
+        if values[name] < 0.0:
+            raise ValueError(f"{name} must be >= 0 (a time constant or delay "
+                             f"of the nominal model), got {values[name]}")
+    if T1 == 0.0 and T2 == 0.0 and zero != 0.0:
+        raise ValueError(f"zero={zero} with T1 = T2 = 0 makes the nominal "
+                         f"model improper")
+    degree = relative_degree(K, zero, T1, T2)
+    if order is None:
+        order = max(1, degree)
+    if isinstance(order, bool) or not float(order).is_integer():
+        raise ValueError(f"order must be an integer, got {order!r}")
+    order = int(order)
+    if order < max(1, degree):
+        raise ValueError(
+            f"order must be >= max(1, relative degree {degree}) of the "
+            f"nominal model so that F_y = q/g_n is proper and F_u = q strictly "
+            f"proper, got {order}")
+    lowpass = np.array([1.0])
+    for _ in range(order):
+        lowpass = np.polymul(lowpass, [alpha, 1.0])
+    lag = np.polymul([T1, 1.0], [T2, 1.0])
+    zero_factor = np.array([abs(zero), 1.0])
+    fy_num = strip_leading_zeros(lag)
+    fy_den = strip_leading_zeros(K * np.polymul(zero_factor, lowpass))
+    if zero < 0.0:
+        fu_num = np.array([zero, 1.0])           # 1 - |zero| s
+        fu_den = np.polymul([-zero, 1.0], lowpass)  # (1 + |zero| s)(...)
+    else:
+        fu_num = np.array([1.0])
+        fu_den = lowpass
+    return IdobDesign(float(K), float(zero), float(T1), float(T2), float(delay),
+                      float(alpha), order, fy_num, fy_den,
+                      strip_leading_zeros(fu_num), strip_leading_zeros(fu_den))
+
+
+_G11 = NOMINAL["g11"]
+# at the first sample d_hat = F_y(infinity) y: the design fixes the gain
+_DESIGN_PARAMETERS = ("K", "zero", "T1", "T2", "alpha", "order")
+
+INTERFACE = Interface(
+    name="Idob",
+    description="SISO improved disturbance observer for a delayed model "
+                "with a right-half-plane zero",
+    inputs=(
+        Port("u0", "control action from the outer-loop controller"),
+        Port("y", "measured output of the loop"),
+    ),
+    outputs=(
+        Port("u", "compensated control action clip(u0 - d_hat) sent to the plant",
+             ("u0", "y"), _DESIGN_PARAMETERS + ("enabled", "u_min", "u_max")),
+        Port("d_hat", "disturbance estimate F_y[y] - F_u[u]", ("u0", "y"),
+             _DESIGN_PARAMETERS),
+    ),
+    parameters=(
+        Parameter("K", _G11.K, "nominal gain"),
+        Parameter("zero", _G11.zero,
+                  "nominal numerator time constant in s (negative: RHP zero)"),
+        Parameter("T1", _G11.T1, "nominal first lag time constant in s"),
+        Parameter("T2", _G11.T2, "nominal second lag time constant in s"),
+        Parameter("delay", _G11.delay, "nominal dead time in s"),
+        Parameter("alpha", DEFAULT_ALPHA, "time constant of q's low-pass in s"),
+        Parameter("order", 0,
+                  "order of q's low-pass; 0 selects the relative degree"),
+        Parameter("sample_time", 0.0,
+                  "sample time in s; 0 samples at every communication point"),
+        Parameter("enabled", True,
+                  "true: u = clip(u0 - d_hat); false: u = u0 (estimation "
+                  "continues)", tunable=True),
+        Parameter("u_min", -1e10, "lower limit of u", tunable=True),
+        Parameter("u_max", 1e10, "upper limit of u", tunable=True),
+    ),
+)
+
+
+class Idob:
+    """Sampled Idob runtime: exact nominal model and exact ``F_y``.
+
+    Parameters
+    ----------
+    design : IdobDesign
+        The filters.
+    sample_time : float
+        Sample time in s; 0 samples at every communication point.
+    enabled : bool
+        Whether the estimate is subtracted from ``u0``.
+    u_min, u_max : float
+        Saturation of ``u``.
+    t_start : float
+        Time of the first sample instant.
+    """
+
+    interface = INTERFACE
+
+    def __init__(self, design: IdobDesign, sample_time: float = 0.0,
+                 enabled: bool = True, u_min: float = -1e10,
+                 u_max: float = 1e10, t_start: float = 0.0):
+        self.design = design
+        self.clock = SampleClock(sample_time, t_start)
+        self.set_limits(u_min, u_max)
+        self.enabled = bool(enabled)
+        self.f_y = DelayedLTI(design.fy_num, design.fy_den, 0.0)
+        self.model = DelayedLTI(*design.nominal_num_den(), design.delay)
+        self.t_start = float(t_start)
+        self.time = self.t_start
+        self.held = (0.0, 0.0)
+
+    @classmethod
+    def from_parameters(cls, values=None, t_start: float = 0.0) -> "Idob":
+        """Build from the parameters of :data:`INTERFACE`."""
+        p = INTERFACE.resolve(values)
+        order = p["order"] if p["order"] != 0 else None
+        if order is not None and order < 0:
+            raise ValueError(f"order must be >= 0 (0 selects the relative "
+                             f"degree), got {order}")
+        design = design_idob(p["K"], p["zero"], p["T1"], p["T2"], p["delay"],
+                             p["alpha"], order)
+        return cls(design, p["sample_time"], p["enabled"], p["u_min"],
+                   p["u_max"], t_start)
+
+    def tune(self, values: dict) -> None:
+        """Change tunable parameters (``enabled``, ``u_min``, ``u_max``) between steps."""
+        unknown = set(values) - {"enabled", "u_min", "u_max"}
+        if unknown:
+            raise ValueError(f"Idob parameters {sorted(unknown)} are fixed after "
+                             f"initialisation")
+        self.set_limits(values.get("u_min", self.u_min), values.get("u_max", self.u_max))
+        self.enabled = bool(values.get("enabled", self.enabled))
+
+    def set_limits(self, u_min: float, u_max: float) -> None:
+        """Change the saturation; ``ValueError`` if ``u_min > u_max``."""
+        self.u_min, self.u_max = checked_limits(u_min, u_max)
+
+    def reset(self) -> None:
+        self.f_y.reset()
+        self.model.reset()
+        self.clock = SampleClock(self.clock.sample_time, self.t_start)
+        self.time = self.t_start
+        self.held = (0.0, 0.0)
+
+    def evaluate(self, inputs) -> tuple[float, float]:
+        """``(u, d_hat)`` at the current communication point.
+
+        ``inputs`` are ``(u0, y)``. At a sample point the outputs reflect
+        these inputs; between samples they are the held values.
+        """
+        u0, y = INTERFACE.check_inputs(inputs)
+        if not self.clock.is_due(self.time):
+            return self.held
+        return self._compute(u0, y)
+
+    def _compute(self, u0: float, y: float) -> tuple[float, float]:
+        d_hat = self.f_y.peek_output(y - self.model.output())
+        if self.enabled:
+            u = min(max(u0 - d_hat, self.u_min), self.u_max)
+        else:
+            u = u0
+        return u, d_hat
+
+    def do_step(self, t: float, h: float, inputs) -> None:
+        """Commit the sample at ``t`` (if due) and advance both filters."""
+        u0, y = INTERFACE.check_inputs(inputs)
+        self.time = t
+        if self.clock.is_due(t):
+            u, d_hat = self._compute(u0, y)
+            self.f_y.set_input(y - self.model.output(), t)
+            self.model.set_input(u, t)
+            self.held = (u, d_hat)
+            self.clock.consume(t)
+        t_next = t + h
+        self.f_y.advance(t, t_next)
+        self.model.advance(t, t_next)
+        self.time = t_next
+
+    def to_state(self) -> dict:
+        return {"f_y": self.f_y.to_state(), "model": self.model.to_state(),
+                "clock": self.clock.to_state(), "held": list(self.held),
+                "time": self.time, "enabled": self.enabled,
+                "u_min": self.u_min, "u_max": self.u_max}
+
+    def from_state(self, state: dict) -> None:
+        self.f_y.from_state(state["f_y"])
+        self.model.from_state(state["model"])
+        self.clock.from_state(state["clock"])
+        self.held = tuple(float(v) for v in state["held"])
+        self.time = float(state["time"])
+        self.enabled = bool(state["enabled"])
+        self.set_limits(state["u_min"], state["u_max"])

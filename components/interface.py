@@ -1,0 +1,211 @@
+"""Block interfaces: the one table of every block's ports and parameters.
+
+Each core block declares its inputs, outputs (with the inputs they depend on
+at the same instant) and parameters (with defaults and descriptions) once,
+as an :class:`Interface`. The FMU adapters register their variables and
+write their modelDescription from it; the reference simulator orders its
+blocks by the same dependencies. Standard library only.
+
+Every runtime block follows one protocol, which the FMU adapters and the
+reference simulator rely on:
+
+- ``Block.from_parameters(values)`` builds it from parameter values
+  (defaults for the rest); invalid values raise ``ValueError``;
+- ``evaluate(inputs)`` returns the outputs (interface order) at the current
+  communication point for the inputs (interface order), without
+  committing anything, so it may be called any number of times;
+- ``do_step(t, h, inputs)`` commits the inputs held at ``t`` and advances
+  the block to ``t + h``;
+- ``reset()``, ``to_state()`` (plain Python values, a deep copy) and
+  ``from_state(state)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Mapping
+
+__all__ = ["Port", "Parameter", "Interface", "require_finite", "checked_limits"]
+
+
+@dataclass(frozen=True)
+class Port:
+    """An input or output signal of a block.
+
+    Attributes
+    ----------
+    name : str
+        Variable name.
+    description : str
+        What the signal holds, with its unit.
+    depends_on : tuple of str
+        For outputs: the inputs this output depends on at the same instant
+        (direct feedthrough). Empty for inputs.
+    initial_parameters : tuple of str
+        For outputs: the parameters its value at the start time depends on
+        (with ``depends_on``, the InitialUnknowns dependencies).
+    """
+
+    name: str
+    description: str
+    depends_on: tuple[str, ...] = ()
+    initial_parameters: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A parameter of a block.
+
+    Attributes
+    ----------
+    name : str
+        Variable name.
+    default : float, int or bool
+        Default value; its Python type is the parameter's type.
+    description : str
+        What the parameter means, with its unit.
+    tunable : bool
+        True if it may change between communication steps.
+    """
+
+    name: str
+    default: float | int | bool
+    description: str
+    tunable: bool = False
+
+    @property
+    def kind(self) -> type:
+        """``float``, ``int`` or ``bool``."""
+        return type(self.default)
+
+    def coerce(self, value):
+        """Convert ``value`` to this parameter's type, rejecting bad values.
+
+        Raises
+        ------
+        TypeError
+            If ``value`` cannot represent this parameter's type.
+        ValueError
+            If a Real is NaN or infinite.
+        """
+        kind = self.kind
+        if kind is bool:
+            if isinstance(value, (bool, int)) and value in (0, 1):
+                return bool(value)
+            raise TypeError(f"parameter {self.name} is a Boolean, got {value!r}")
+        if kind is int:
+            if isinstance(value, bool) or not float(value).is_integer():
+                raise TypeError(
+                    f"parameter {self.name} is an Integer, got {value!r}")
+            return int(value)
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            raise TypeError(
+                f"parameter {self.name} is a Real, got {value!r}") from None
+        if not math.isfinite(number):
+            raise ValueError(f"parameter {self.name} must be finite, got {number}")
+        return number
+
+
+@dataclass(frozen=True)
+class Interface:
+    """Ports and parameters of one block type."""
+
+    name: str
+    description: str
+    inputs: tuple[Port, ...]
+    outputs: tuple[Port, ...]
+    parameters: tuple[Parameter, ...]
+    _by_name: dict = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        names = [p.name for p in self.inputs + self.outputs + self.parameters]
+        duplicates = {n for n in names if names.count(n) > 1}
+        if duplicates:
+            raise ValueError(f"{self.name}: duplicate variable names {sorted(duplicates)}")
+        inputs = {p.name for p in self.inputs}
+        parameters = {p.name for p in self.parameters}
+        for port in self.outputs:
+            unknown = set(port.depends_on) - inputs
+            if unknown:
+                raise ValueError(
+                    f"{self.name}.{port.name} depends on unknown inputs {sorted(unknown)}")
+            unknown = set(port.initial_parameters) - parameters
+            if unknown:
+                raise ValueError(f"{self.name}.{port.name} depends initially on "
+                                 f"unknown parameters {sorted(unknown)}")
+        object.__setattr__(self, "_by_name", {p.name: p for p in self.parameters})
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.inputs)
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.outputs)
+
+    def parameter(self, name: str) -> Parameter:
+        """The parameter called ``name``; ``KeyError`` names the block."""
+        try:
+            return self._by_name[name]
+        except KeyError:
+            raise KeyError(f"{self.name} has no parameter {name!r}; it has "
+                           f"{sorted(self._by_name)}") from None
+
+    def check_inputs(self, values) -> list[float]:
+        """The inputs as floats, in interface order, each checked finite.
+
+        Raises
+        ------
+        ValueError
+            If the count is wrong or a value is NaN or infinite; the message
+            names the block and the signal.
+        """
+        names = self.input_names
+        if len(values) != len(names):
+            raise ValueError(f"{self.name} needs {len(names)} inputs {names}, "
+                             f"got {len(values)}")
+        return [require_finite(self.name, name, value)
+                for name, value in zip(names, values)]
+
+    def defaults(self) -> dict:
+        """A fresh dict of every parameter's default value."""
+        return {p.name: p.default for p in self.parameters}
+
+    def resolve(self, values: Mapping | None = None) -> dict:
+        """Defaults overridden by ``values``, each checked and converted.
+
+        Raises
+        ------
+        KeyError
+            If ``values`` names a parameter the block does not have.
+        TypeError, ValueError
+            If a value does not fit its parameter.
+        """
+        resolved = self.defaults()
+        for name, value in (values or {}).items():
+            resolved[name] = self.parameter(name).coerce(value)
+        return resolved
+
+
+def require_finite(block: str, signal: str, value) -> float:
+    """``float(value)``, or ``ValueError`` naming ``block.signal`` if not finite.
+
+    Every runtime block passes its inputs through this, so no block silently
+    propagates NaN or infinity.
+    """
+    number = float(value)
+    if not math.isfinite(number):
+        raise ValueError(f"{block}: input {signal} must be finite, got {number}")
+    return number
+
+
+def checked_limits(u_min, u_max) -> tuple[float, float]:
+    """``(u_min, u_max)`` as floats; ``ValueError`` if not finite or ``u_min > u_max``."""
+    if not (math.isfinite(u_min) and math.isfinite(u_max)):
+        raise ValueError(f"u_min and u_max must be finite, got {u_min}, {u_max}")
+    if u_min > u_max:
+        raise ValueError(f"u_min must be <= u_max, got u_min={u_min} > u_max={u_max}")
+    return float(u_min), float(u_max)

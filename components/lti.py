@@ -1,0 +1,321 @@
+"""Delayed LTI blocks solved exactly for piecewise-constant inputs (DESIGN section 3).
+
+A block is ``G(s) = N(s)/D(s) * exp(-delay*s)`` with ``deg N <= deg D``,
+realised in controllable canonical form ``(A, B, C, D)``. Its input is
+piecewise constant with arbitrary switch times; the delayed input switches
+at those times plus ``delay``. Over an interval of length ``tau`` with a
+constant delayed input ``v`` the state moves exactly as
+
+    [x; v] <- expm([[A, B], [0, 0]] * tau) [x; v]
+
+which is valid for singular ``A``. A step crosses every delayed switch that
+falls inside it. The matrix exponentials are cached per block by interval
+length; lengths are rounded to 45 significant bits (relative 3e-14) so that
+intervals which differ only by floating-point noise share one entry. The
+end time of every step is the caller's, so the rounding never accumulates
+into the time axis.
+
+Only the standard library and numpy are used: FMUs run this module.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+__all__ = [
+    "expm",
+    "strip_leading_zeros",
+    "realise",
+    "DelayedLTI",
+    "switch_tolerance",
+]
+
+# Pade coefficients of degree 13 and the 1-norm bounds for degrees 3..13
+# (Higham, "The scaling and squaring method for the matrix exponential
+# revisited", SIAM J. Matrix Anal. Appl. 26(4), 2005, Table 2.3).
+_PADE_THETA = {3: 1.495585217958292e-2, 5: 2.539398330063230e-1,
+               7: 9.504178996162932e-1, 9: 2.097847961257068e0,
+               13: 5.371920351148152e0}
+_PADE_COEFFS = {
+    3: (120.0, 60.0, 12.0, 1.0),
+    5: (30240.0, 15120.0, 3360.0, 420.0, 30.0, 1.0),
+    7: (17297280.0, 8648640.0, 1995840.0, 277200.0, 25200.0, 1512.0, 56.0,
+        1.0),
+    9: (17643225600.0, 8821612800.0, 2075673600.0, 302702400.0, 30270240.0,
+        2162160.0, 110880.0, 3960.0, 90.0, 1.0),
+    13: (64764752532480000.0, 32382376266240000.0, 7771770303897600.0,
+         1187353796428800.0, 129060195264000.0, 10559470521600.0,
+         670442572800.0, 33522128640.0, 1323241920.0, 40840800.0, 960960.0,
+         16380.0, 182.0, 1.0),
+}
+
+
+def expm(matrix: np.ndarray) -> np.ndarray:
+    """Matrix exponential by scaling and squaring with Pade approximants.
+
+    Parameters
+    ----------
+    matrix : ndarray, shape (n, n)
+        A real square matrix.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        ``exp(matrix)``, accurate to a few units of round-off for the
+        well-scaled matrices of this project (tested against
+        ``scipy.linalg.expm``).
+
+    Raises
+    ------
+    ValueError
+        If ``matrix`` is not square or not finite.
+    """
+    a = np.asarray(matrix, dtype=float)
+    if a.ndim != 2 or a.shape[0] != a.shape[1]:
+        raise ValueError(f"expm needs a square matrix, got shape {a.shape}")
+    n = a.shape[0]
+    if n == 0:
+        return np.zeros((0, 0))
+    if not np.all(np.isfinite(a)):
+        raise ValueError("expm needs a finite matrix")
+    norm = float(np.max(np.sum(np.abs(a), axis=0)))
+    identity = np.eye(n)
+    for degree in (3, 5, 7, 9):
+        if norm <= _PADE_THETA[degree]:
+            return _pade_solve(a, identity, degree, 0)
+    squarings = max(0, int(math.ceil(math.log2(norm / _PADE_THETA[13]))))
+    return _pade_solve(a / 2.0**squarings, identity, 13, squarings)
+
+
+def _pade_solve(a: np.ndarray, identity: np.ndarray, degree: int,
+                squarings: int) -> np.ndarray:
+    b = _PADE_COEFFS[degree]
+    a2 = a @ a
+    if degree < 13:
+        power = identity
+        u = b[1] * identity
+        v = b[0] * identity
+        for k in range(1, degree // 2 + 1):
+            power = power @ a2
+            u = u + b[2 * k + 1] * power
+            v = v + b[2 * k] * power
+        u = a @ u
+    else:
+        a4 = a2 @ a2
+        a6 = a4 @ a2
+        u = a @ (a6 @ (b[13] * a6 + b[11] * a4 + b[9] * a2)
+                 + b[7] * a6 + b[5] * a4 + b[3] * a2 + b[1] * identity)
+        v = (a6 @ (b[12] * a6 + b[10] * a4 + b[8] * a2)
+             + b[6] * a6 + b[4] * a4 + b[2] * a2 + b[0] * identity)
+    result = np.linalg.solve(v - u, v + u)
+    for _ in range(squarings):
+        result = result @ result
+    return result
+
+
+def strip_leading_zeros(coefficients) -> np.ndarray:
+    """Drop leading zero coefficients of a polynomial (highest power first).
+
+    Parameters
+    ----------
+    coefficients : sequence of float
+        Polynomial coefficients, highest power first.
+
+    Returns
+    -------
+    ndarray
+        The coefficients without leading zeros; ``[0.0]`` for the zero
+        polynomial.
+    """
+    c = np.atleast_1d(np.asarray(coefficients, dtype=float))
+    nonzero = np.flatnonzero(c)
+    if nonzero.size == 0:
+        return np.zeros(1)
+    return c[nonzero[0]:]
+
+
+def realise(num, den) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Controllable canonical realisation of a proper ``num/den``.
+
+    Parameters
+    ----------
+    num, den : sequence of float
+        Numerator and denominator coefficients, highest power first.
+
+    Returns
+    -------
+    A, B, C : ndarray
+        Shapes (n, n), (n,), (n,) with ``n = deg den``.
+    D : float
+        The direct feedthrough.
+
+    Raises
+    ------
+    ValueError
+        If the denominator is zero, the function is improper or a
+        coefficient is not finite.
+    """
+    num = strip_leading_zeros(num)
+    den = strip_leading_zeros(den)
+    if not (np.all(np.isfinite(num)) and np.all(np.isfinite(den))):
+        raise ValueError("transfer function coefficients must be finite")
+    if den[0] == 0.0:
+        raise ValueError("the denominator polynomial is zero")
+    n = den.size - 1
+    if num.size - 1 > n:
+        raise ValueError(
+            f"transfer function is improper: numerator degree {num.size - 1} "
+            f"exceeds denominator degree {n}")
+    a = den[1:] / den[0]
+    b = np.zeros(n + 1)
+    b[n + 1 - num.size:] = num / den[0]
+    d = float(b[0])
+    c = b[1:] - d * a
+    A = np.zeros((n, n))
+    if n:
+        A[0, :] = -a
+        A[1:, :-1] = np.eye(n - 1)
+    B = np.zeros(n)
+    if n:
+        B[0] = 1.0
+    return A, B, c.copy(), d
+
+
+def switch_tolerance(t: float) -> float:
+    """Distance below which a delayed switch counts as falling on ``t``.
+
+    Switch times are sums such as ``t_j + delay`` and communication points
+    are ``t_start + k*H``; both carry round-off of a few ulps of ``t``.
+    A switch closer than this to a communication point is applied at that
+    point, so no interval shorter than round-off is ever integrated.
+    """
+    return 1e-12 * max(1.0, abs(t))
+
+
+def _cache_key(tau: float) -> float:
+    mantissa, exponent = math.frexp(tau)
+    return math.ldexp(round(mantissa * 2.0**45), exponent - 45)
+
+
+class DelayedLTI:
+    """SISO ``num/den * exp(-delay*s)`` under piecewise-constant input.
+
+    Parameters
+    ----------
+    num, den : sequence of float
+        Proper rational part, highest power first.
+    delay : float, optional
+        Input delay in seconds (>= 0).
+
+    Notes
+    -----
+    Usage per communication step ``[t, t + h]``: ``set_input(u, t)`` when
+    the input takes a new value at ``t``, read ``output()`` (or
+    ``peek_output(u)`` before committing ``u``), then ``advance(t, t + h)``.
+    The block starts relaxed: zero state and zero (delayed) input.
+    """
+
+    def __init__(self, num, den, delay: float = 0.0):
+        delay = float(delay)
+        if not math.isfinite(delay) or delay < 0.0:
+            raise ValueError(f"delay must be finite and >= 0, got {delay}")
+        self.A, self.B, self.C, self.D = realise(num, den)
+        self.delay = delay
+        self.n_states = self.A.shape[0]
+        n = self.n_states
+        self._augmented = np.zeros((n + 1, n + 1))
+        self._augmented[:n, :n] = self.A
+        self._augmented[:n, n] = self.B
+        self._cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        self.reset()
+
+    # -- state -------------------------------------------------------------
+    def reset(self) -> None:
+        """Return to the relaxed state (zero state, zero input, no queue)."""
+        self.x = np.zeros(self.n_states)
+        self.v = 0.0          # delayed input acting on the state now
+        self.last_input = 0.0  # most recent undelayed input value
+        self.pending: deque[tuple[float, float]] = deque()
+
+    def to_state(self) -> dict:
+        """Everything needed to resume exactly, as plain Python values."""
+        return {"x": [float(value) for value in self.x], "v": self.v,
+                "last_input": self.last_input,
+                "pending": [[s, u] for s, u in self.pending]}
+
+    def from_state(self, state: dict) -> None:
+        """Restore a state produced by :meth:`to_state` (copied, not shared)."""
+        x = np.array(state["x"], dtype=float)
+        if x.shape != (self.n_states,):
+            raise ValueError(
+                f"state vector has shape {x.shape}, block needs "
+                f"({self.n_states},)")
+        self.x = x
+        self.v = float(state["v"])
+        self.last_input = float(state["last_input"])
+        self.pending = deque((float(s), float(u)) for s, u in state["pending"])
+
+    # -- signals -----------------------------------------------------------
+    def set_input(self, u: float, t: float) -> None:
+        """The undelayed input takes the value ``u`` from time ``t`` on."""
+        u = float(u)
+        if u == self.last_input:
+            return
+        self.last_input = u
+        if self.delay == 0.0:
+            self.v = u
+        else:
+            self.pending.append((t + self.delay, u))
+
+    def output(self) -> float:
+        """``y = C x + D v`` at the current time."""
+        return float(self.C @ self.x) + self.D * self.v if self.n_states \
+            else self.D * self.v
+
+    def peek_output(self, u: float) -> float:
+        """Output if the undelayed input took the value ``u`` now.
+
+        Differs from :meth:`output` only for a delay-free block with direct
+        feedthrough; nothing is committed.
+        """
+        v = float(u) if self.delay == 0.0 else self.v
+        return (float(self.C @ self.x) if self.n_states else 0.0) + self.D * v
+
+    def advance(self, t_from: float, t_to: float) -> None:
+        """Propagate exactly from ``t_from`` to ``t_to``.
+
+        Delayed switches inside the interval are crossed; a switch within
+        :func:`switch_tolerance` of ``t_to`` is applied at ``t_to`` so that
+        ``output()`` at ``t_to`` already sees it.
+        """
+        tol = switch_tolerance(t_to)
+        t = t_from
+        pending = self.pending
+        while pending and pending[0][0] < t_to - tol:
+            switch_time, value = pending.popleft()
+            if switch_time > t + tol:
+                self._propagate(switch_time - t)
+                t = switch_time
+            self.v = value
+        if t_to - t > tol:
+            self._propagate(t_to - t)
+        while pending and pending[0][0] <= t_to + tol:
+            self.v = pending.popleft()[1]
+
+    def _propagate(self, tau: float) -> None:
+        if not self.n_states:
+            return
+        key = _cache_key(tau)
+        entry = self._cache.get(key)
+        if entry is None:
+            if len(self._cache) >= 256:
+                self._cache.clear()
+            exp = expm(self._augmented * key)
+            n = self.n_states
+            entry = (exp[:n, :n].copy(), exp[:n, n].copy())
+            self._cache[key] = entry
+        phi, gamma = entry
+        self.x = phi @ self.x + gamma * self.v

@@ -1,0 +1,207 @@
+"""The 2x2 ball-mill grinding circuit (DESIGN section 4).
+
+``y_i = sum_j g_ij (u_j + d_in_j) + d_out_i`` and ``y_i_meas = y_i + n_i``
+with ``g_ij(s) = K (zero*s + 1) exp(-delay*s) / ((T1 s + 1)(T2 s + 1))``.
+All signals are deviations from the operating point: y1 product particle
+size, y2 circulating load, u1 fresh ore feed rate, u2 dilution water flow.
+``NOMINAL`` is the paper's first matrix (what the Idobs are designed on),
+``REAL`` its second (the plant's default). Standard library and numpy only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .interface import Interface, Parameter, Port
+from .lti import DelayedLTI
+
+__all__ = ["ElementParameters", "NOMINAL", "REAL", "ELEMENTS",
+           "element_transfer_function", "GrindingCircuit", "INTERFACE"]
+
+
+@dataclass(frozen=True)
+class ElementParameters:
+    """``K (zero s + 1) exp(-delay s) / ((T1 s + 1)(T2 s + 1))``.
+
+    Attributes
+    ----------
+    K : float
+        Static gain.
+    zero : float
+        Numerator time constant in s; negative means a right-half-plane
+        zero at ``-1/zero``.
+    T1, T2 : float
+        Lag time constants in s (>= 0; 0 drops the factor).
+    delay : float
+        Dead time in s (>= 0).
+    """
+
+    K: float
+    zero: float
+    T1: float
+    T2: float
+    delay: float
+
+    def validate(self, name: str = "element") -> None:
+        """Raise ``ValueError`` naming ``name`` if a value is not allowed."""
+        for field_name in ("K", "zero", "T1", "T2", "delay"):
+            value = getattr(self, field_name)
+            if not math.isfinite(value):
+                raise ValueError(f"{name}_{field_name} must be finite, got {value}")
+        for field_name in ("T1", "T2", "delay"):
+            value = getattr(self, field_name)
+            if value < 0.0:
+                raise ValueError(
+                    f"{name}_{field_name} must be >= 0 (a time constant or "
+                    f"delay), got {value}")
+        if self.T1 == 0.0 and self.T2 == 0.0 and self.zero != 0.0:
+            raise ValueError(
+                f"{name}: zero={self.zero} with T1 = T2 = 0 makes the element "
+                f"improper")
+
+
+ELEMENTS = ("g11", "g12", "g21", "g22")
+
+NOMINAL = {
+    "g11": ElementParameters(-0.5, -2.2, 1.2, 20.0, 8.5),
+    "g12": ElementParameters(0.057, 70.0, 1.8, 17.0, 1.5),
+    "g21": ElementParameters(2.67, 0.0, 14.0, 2.0, 6.0),
+    "g22": ElementParameters(0.91, -4.8, 3.6, 2.2, 0.8),
+}
+
+REAL = {
+    "g11": ElementParameters(-0.45, -1.8, 0.9, 17.0, 9.0),
+    "g12": ElementParameters(0.06, 64.0, 2.0, 20.0, 1.8),
+    "g21": ElementParameters(3.15, 0.0, 16.0, 2.5, 6.4),
+    "g22": ElementParameters(1.05, -5.0, 4.0, 2.8, 1.1),
+}
+
+
+def element_transfer_function(p: ElementParameters):
+    """``(num, den, delay)`` of an element, polynomials highest power first."""
+    num = p.K * np.array([p.zero, 1.0])
+    den = np.polymul([p.T1, 1.0], [p.T2, 1.0])
+    return num, den, p.delay
+
+
+_FIELD_TEXT = {
+    "K": "static gain",
+    "zero": "numerator time constant in s (negative: right-half-plane zero)",
+    "T1": "first lag time constant in s",
+    "T2": "second lag time constant in s",
+    "delay": "dead time in s",
+}
+
+INTERFACE = Interface(
+    name="GrindingCircuit",
+    description="2x2 grinding circuit with delays and right-half-plane zeros",
+    inputs=(
+        Port("u1", "fresh ore feed rate (deviation)"),
+        Port("u2", "dilution water flow (deviation)"),
+        Port("d_in1", "input disturbance added to u1"),
+        Port("d_in2", "input disturbance added to u2"),
+        Port("d_out1", "output disturbance added to y1"),
+        Port("d_out2", "output disturbance added to y2"),
+        Port("n1", "measurement noise added to y1_meas"),
+        Port("n2", "measurement noise added to y2_meas"),
+    ),
+    outputs=(
+        Port("y1", "product particle size (deviation), true", ("d_out1",)),
+        Port("y2", "circulating load (deviation), true", ("d_out2",)),
+        Port("y1_meas", "measured product particle size y1 + n1",
+             ("d_out1", "n1")),
+        Port("y2_meas", "measured circulating load y2 + n2", ("d_out2", "n2")),
+    ),
+    parameters=tuple(
+        Parameter(f"{element}_{field_name}",
+                  float(getattr(REAL[element], field_name)),
+                  f"{element} {_FIELD_TEXT[field_name]}")
+        for element in ELEMENTS
+        for field_name in ("K", "zero", "T1", "T2", "delay")),
+)
+
+
+class GrindingCircuit:
+    """The plant as four exact delayed LTI elements.
+
+    Parameters
+    ----------
+    elements : mapping of str to ElementParameters, optional
+        ``g11 g12 g21 g22``; the real plant by default.
+    """
+
+    interface = INTERFACE
+
+    def __init__(self, elements=None):
+        elements = dict(REAL if elements is None else elements)
+        missing = set(ELEMENTS) - set(elements)
+        if missing:
+            raise ValueError(f"missing plant elements {sorted(missing)}")
+        self.elements = {}
+        for name in ELEMENTS:
+            p = elements[name]
+            p.validate(name)
+            self.elements[name] = p
+        self._blocks = [[DelayedLTI(*_num_den(elements[f"g{i}{j}"]),
+                                    elements[f"g{i}{j}"].delay)
+                         for j in (1, 2)] for i in (1, 2)]
+
+    @classmethod
+    def from_parameters(cls, values=None, t_start: float = 0.0) -> "GrindingCircuit":
+        """Build from FMU-style parameters ``g11_K ... g22_delay``."""
+        p = INTERFACE.resolve(values)
+        return cls({name: ElementParameters(
+            *(p[f"{name}_{f}"] for f in ("K", "zero", "T1", "T2", "delay")))
+            for name in ELEMENTS})
+
+    def tune(self, values: dict) -> None:
+        """The plant has no tunable parameters."""
+        if values:
+            raise ValueError(f"GrindingCircuit parameters {sorted(values)} are fixed "
+                             f"after initialisation")
+
+    def reset(self) -> None:
+        for row in self._blocks:
+            for block in row:
+                block.reset()
+
+    def evaluate(self, inputs) -> tuple[float, float, float, float]:
+        """``(y1, y2, y1_meas, y2_meas)`` at the current time.
+
+        ``inputs`` are ``u1 u2 d_in1 d_in2 d_out1 d_out2 n1 n2`` in that
+        order; only ``d_out`` and ``n`` act at the same instant.
+        """
+        _, _, _, _, d_out1, d_out2, n1, n2 = INTERFACE.check_inputs(inputs)
+        (b11, b12), (b21, b22) = self._blocks
+        y1 = b11.output() + b12.output() + d_out1
+        y2 = b21.output() + b22.output() + d_out2
+        return y1, y2, y1 + n1, y2 + n2
+
+    def do_step(self, t: float, h: float, inputs) -> None:
+        """Hold ``u + d_in`` over ``[t, t + h]`` and propagate exactly."""
+        u1, u2, d_in1, d_in2 = INTERFACE.check_inputs(inputs)[:4]
+        w1, w2 = u1 + d_in1, u2 + d_in2
+        t_next = t + h
+        for row in self._blocks:
+            row[0].set_input(w1, t)
+            row[1].set_input(w2, t)
+            row[0].advance(t, t_next)
+            row[1].advance(t, t_next)
+
+    def to_state(self) -> dict:
+        return {f"g{i + 1}{j + 1}": self._blocks[i][j].to_state()
+                for i in range(2) for j in range(2)}
+
+    def from_state(self, state: dict) -> None:
+        for i in range(2):
+            for j in range(2):
+                self._blocks[i][j].from_state(state[f"g{i + 1}{j + 1}"])
+
+
+def _num_den(p: ElementParameters):
+    num, den, _ = element_transfer_function(p)
+    return num, den
+

@@ -1,0 +1,161 @@
+"""Reference simulator: the closed loop in plain Python, no FMI.
+
+It runs the core blocks of the loop (:mod:`components.system`) with the
+Gauss-Seidel semantics of DESIGN section 8: at every communication point
+``t_k = t_start + k*H`` outputs are read and inputs set in the topological
+order of the feedthrough graph, then every block steps over ``[t_k, t_k + H]``.
+The co-simulation master is checked against it, and it is the speed floor.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from .fuzzy import FuzzyPI
+from .idob import Idob
+from .plant import GrindingCircuit
+from .results import structured
+from .schedule import gauss_seidel_schedule
+from .signals import Excitation
+from .system import COMPONENTS, CONNECTIONS, INSTANCES
+
+__all__ = ["BLOCKS", "SimulationError", "number_of_steps", "simulate"]
+
+#: component type -> core block class
+BLOCKS = {"Excitation": Excitation, "GrindingCircuit": GrindingCircuit,
+          "FuzzyPrefilter": FuzzyPI, "Idob": Idob}
+
+
+class SimulationError(RuntimeError):
+    """A run failed; ``results`` holds every communication point before the failure."""
+
+    def __init__(self, message: str, results: np.ndarray):
+        super().__init__(message)
+        self.results = results
+
+
+def number_of_steps(start_time: float, stop_time: float, step_size: float) -> int:
+    """Communication steps from ``start_time`` to ``stop_time``.
+
+    Raises
+    ------
+    ValueError
+        If the step is not positive or the interval not a whole number of
+        steps (within 1e-9 of a step).
+    """
+    if not (math.isfinite(step_size) and step_size > 0.0):
+        raise ValueError(f"step_size must be finite and > 0, got {step_size}")
+    if not (math.isfinite(start_time) and math.isfinite(stop_time)) \
+            or stop_time < start_time:
+        raise ValueError(f"need finite start_time <= stop_time, got "
+                         f"{start_time}, {stop_time}")
+    ratio = (stop_time - start_time) / step_size
+    steps = round(ratio)
+    if abs(ratio - steps) > 1e-9 * max(1.0, ratio):
+        raise ValueError(f"stop_time - start_time = {stop_time - start_time} is "
+                         f"not a whole number of steps of {step_size}")
+    return int(steps)
+
+
+def simulate(parameters: Mapping[str, Mapping] | None = None,
+             step_size: float = 0.1, stop_time: float = 1500.0,
+             start_time: float = 0.0,
+             record: Sequence[str] | None = None) -> np.ndarray:
+    """Run the closed loop and record it at every communication point.
+
+    Parameters
+    ----------
+    parameters : mapping, optional
+        instance -> {parameter: value}, e.g. from
+        :func:`components.system.loop_parameters`.
+    step_size : float
+        Communication step H in s.
+    stop_time, start_time : float
+        The run covers ``[start_time, stop_time]``.
+    record : sequence of str, optional
+        ``"instance.variable"`` names (outputs or inputs); every output of
+        every instance by default.
+
+    Returns
+    -------
+    ndarray
+        Structured array with a ``time`` field first, then one field per
+        recorded variable, one row per communication point.
+
+    Raises
+    ------
+    SimulationError
+        If a block fails; its ``results`` hold the rows before the failure.
+    ValueError
+        For an invalid parameter, step or variable name (before running).
+    """
+    parameters = parameters or {}
+    unknown = set(parameters) - set(INSTANCES)
+    if unknown:
+        raise ValueError(f"unknown instances {sorted(unknown)}")
+    steps = number_of_steps(start_time, stop_time, step_size)
+    names = list(INSTANCES)
+    blocks = [BLOCKS[INSTANCES[n]].from_parameters(parameters.get(n), start_time)
+              for n in names]
+    interfaces = [COMPONENTS[INSTANCES[n]] for n in names]
+    schedule = gauss_seidel_schedule(
+        names,
+        {n: {p.name: p.depends_on for p in itf.outputs} for n, itf in zip(names, interfaces)},
+        {n: itf.input_names for n, itf in zip(names, interfaces)},
+        CONNECTIONS)
+
+    # one flat value table: every output and input of every instance
+    slot = {}
+    for n, itf in zip(names, interfaces):
+        for var in itf.input_names + itf.output_names:
+            slot[f"{n}.{var}"] = len(slot)
+    values = [0.0] * len(slot)
+    index = {n: i for i, n in enumerate(names)}
+    input_slots = [[slot[f"{n}.{v}"] for v in itf.input_names]
+                   for n, itf in zip(names, interfaces)]
+    plan = []
+    for action in schedule:
+        i = index[action.instance]
+        if action.kind == "get":
+            itf = interfaces[i]
+            wanted = [itf.output_names.index(v) for v in action.variables]
+            plan.append((True, i, [(k, slot[f"{action.instance}.{itf.output_names[k]}"])
+                                   for k in wanted]))
+        else:
+            plan.append((False, i, [(slot[s], slot[f"{action.instance}.{v}"])
+                                    for s, v in zip(action.sources, action.variables)]))
+    record = list(record) if record is not None else [
+        f"{n}.{v}" for n, itf in zip(names, interfaces) for v in itf.output_names]
+    missing = [r for r in record if r not in slot]
+    if missing:
+        raise ValueError(f"cannot record unknown variables {missing}")
+    record_slots = [slot[r] for r in record]
+    data = np.zeros((steps + 1, len(record) + 1))
+
+    k = rows = 0
+    try:
+        for k in range(steps + 1):
+            t = start_time + k * step_size
+            for is_get, i, pairs in plan:
+                if is_get:
+                    outputs = blocks[i].evaluate([values[s] for s in input_slots[i]])
+                    for out_index, target in pairs:
+                        values[target] = outputs[out_index]
+                else:
+                    for source, target in pairs:
+                        values[target] = values[source]
+            data[k, 0] = t
+            data[k, 1:] = [values[s] for s in record_slots]
+            rows = k + 1
+            if k == steps:
+                break
+            for i, block in enumerate(blocks):
+                block.do_step(t, step_size, [values[s] for s in input_slots[i]])
+    except (ValueError, ArithmeticError) as error:
+        raise SimulationError(f"reference simulation failed at t = "
+                              f"{start_time + k * step_size}: {error}",
+                              structured(data[:rows], record)) from error
+    return structured(data, record)

@@ -1,0 +1,58 @@
+"""Sample clock of the discrete blocks (DESIGN section 2).
+
+A discrete block with sample time ``Ts`` samples at the first communication
+point at or after each sample instant ``t_start + j*Ts`` (tolerance
+``1e-9*Ts``); several sample instants inside one communication step give a
+single sample. ``Ts = 0`` samples at every communication point. The clock
+counts sample instants with an integer, never by summing ``Ts``.
+Standard library only.
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["SampleClock"]
+
+SAMPLE_TOLERANCE = 1e-9
+
+
+class SampleClock:
+    """Decides at which communication points a discrete block samples.
+
+    Parameters
+    ----------
+    sample_time : float
+        ``Ts`` in seconds; 0 means every communication point.
+    t_start : float
+        Time of sample instant 0.
+    """
+
+    def __init__(self, sample_time: float, t_start: float = 0.0):
+        sample_time = float(sample_time)
+        if not math.isfinite(sample_time) or sample_time < 0.0:
+            raise ValueError(
+                f"sample_time must be finite and >= 0, got {sample_time}")
+        self.sample_time = sample_time
+        self.t_start = float(t_start)
+        self.next_index = 0
+
+    def is_due(self, t: float) -> bool:
+        """True if the communication point ``t`` is a sample point."""
+        if self.sample_time == 0.0:
+            return True
+        instant = self.t_start + self.next_index * self.sample_time
+        return t >= instant - SAMPLE_TOLERANCE * self.sample_time
+
+    def consume(self, t: float) -> None:
+        """Mark the sample taken at ``t``: skip every instant up to ``t``."""
+        if self.sample_time == 0.0:
+            return
+        ratio = (t - self.t_start) / self.sample_time + SAMPLE_TOLERANCE
+        self.next_index = max(self.next_index + 1, math.floor(ratio) + 1)
+
+    def to_state(self) -> dict:
+        return {"next_index": self.next_index}
+
+    def from_state(self, state: dict) -> None:
+        self.next_index = int(state["next_index"])

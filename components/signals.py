@@ -1,0 +1,173 @@
+"""Excitation signals: set points, disturbances and noise (DESIGN section 7).
+
+Each of the eight channels ``r1 r2 d_in1 d_in2 d_out1 d_out2 n1 n2`` is
+
+    A_step 1(t >= t_step) + A_sine sin(w (t - t_sine)) 1(t >= t_sine)
+
+evaluated at the communication point. ``n1`` and ``n2`` add zero-mean
+Gaussian noise of standard deviation ``std``, held over ``noise_period``
+seconds: the value on ``[m P, (m+1) P)`` is a pure function of
+``(seed, m)`` (SplitMix64 hashing and Box-Muller), so every engine, every
+communication step and every restored FMU state sees the same noise.
+Standard library only.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .interface import Interface, Parameter, Port
+
+__all__ = ["CHANNELS", "NOISE_CHANNELS", "gaussian", "channel_value",
+           "Excitation", "INTERFACE"]
+
+CHANNELS = ("r1", "r2", "d_in1", "d_in2", "d_out1", "d_out2", "n1", "n2")
+NOISE_CHANNELS = ("n1", "n2")
+
+_CHANNEL_TEXT = {
+    "r1": "set point of y1", "r2": "set point of y2",
+    "d_in1": "input disturbance on u1", "d_in2": "input disturbance on u2",
+    "d_out1": "output disturbance on y1", "d_out2": "output disturbance on y2",
+    "n1": "measurement noise on y1", "n2": "measurement noise on y2",
+}
+
+_MASK = (1 << 64) - 1
+
+
+def _splitmix64(value: int) -> int:
+    value = (value + 0x9E3779B97F4A7C15) & _MASK
+    value = ((value ^ (value >> 30)) * 0xBF58476D1CE4E5B9) & _MASK
+    value = ((value ^ (value >> 27)) * 0x94D049BB133111EB) & _MASK
+    return value ^ (value >> 31)
+
+
+def gaussian(seed: int, index: int) -> float:
+    """Standard normal sample number ``index`` of the stream ``seed``.
+
+    A counter-based generator: the value depends only on ``(seed, index)``.
+    """
+    h1 = _splitmix64((int(seed) & _MASK) ^ _splitmix64(int(index) & _MASK))
+    h2 = _splitmix64(h1)
+    u1 = ((h1 >> 11) + 0.5) * 2.0**-53  # in (0, 1)
+    u2 = (h2 >> 11) * 2.0**-53
+    return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+
+
+def _parameters():
+    for channel in CHANNELS:
+        what = _CHANNEL_TEXT[channel]
+        yield Parameter(f"{channel}_step_amplitude", 0.0,
+                        f"{what}: step amplitude", tunable=True)
+        yield Parameter(f"{channel}_step_time", 0.0,
+                        f"{what}: step time in s", tunable=True)
+        yield Parameter(f"{channel}_sine_amplitude", 0.0,
+                        f"{what}: sine amplitude", tunable=True)
+        yield Parameter(f"{channel}_sine_frequency", 0.0,
+                        f"{what}: sine angular frequency in rad/s", tunable=True)
+        yield Parameter(f"{channel}_sine_time", 0.0,
+                        f"{what}: sine start time in s", tunable=True)
+        if channel in NOISE_CHANNELS:
+            yield Parameter(f"{channel}_noise_std", 0.0,
+                            f"{what}: Gaussian noise standard deviation",
+                            tunable=True)
+            yield Parameter(f"{channel}_noise_seed", 1 + CHANNELS.index(channel),
+                            f"{what}: noise seed")
+            yield Parameter(f"{channel}_noise_period", 0.1,
+                            f"{what}: noise hold period in s (> 0)")
+
+
+INTERFACE = Interface(
+    name="Excitation",
+    description="set points, input/output disturbances and measurement noise",
+    inputs=(),
+    outputs=tuple(Port(channel, _CHANNEL_TEXT[channel], (),
+                       tuple(p.name for p in _parameters()
+                             if p.name.startswith(channel + "_")))
+                  for channel in CHANNELS),
+    parameters=tuple(_parameters()),
+)
+
+
+def _reached(t: float, t_event: float) -> bool:
+    # communication points carry round-off: an event at t_event fires at the
+    # first point at or after it, like a sample instant (DESIGN section 2)
+    return t >= t_event - 1e-9 * max(1.0, abs(t_event))
+
+
+def channel_value(p: dict, channel: str, t: float) -> float:
+    """Value of ``channel`` at time ``t`` for resolved parameters ``p``."""
+    value = 0.0
+    if _reached(t, p[f"{channel}_step_time"]):
+        value += p[f"{channel}_step_amplitude"]
+    t_sine = p[f"{channel}_sine_time"]
+    if _reached(t, t_sine):
+        value += p[f"{channel}_sine_amplitude"] * math.sin(
+            p[f"{channel}_sine_frequency"] * max(0.0, t - t_sine))
+    if channel in NOISE_CHANNELS:
+        std = p[f"{channel}_noise_std"]
+        if std != 0.0:
+            index = math.floor(t / p[f"{channel}_noise_period"] + 1e-9)
+            value += std * gaussian(p[f"{channel}_noise_seed"], index)
+    return value
+
+
+class Excitation:
+    """Source block with the outputs :data:`CHANNELS` and no inputs.
+
+    Parameters
+    ----------
+    values : mapping, optional
+        Parameters of :data:`INTERFACE`; defaults for the rest.
+    t_start : float
+        Start time (the signals use absolute time).
+    """
+
+    interface = INTERFACE
+
+    def __init__(self, values=None, t_start: float = 0.0):
+        self.parameters = {}
+        self.update(INTERFACE.resolve(values))
+        self.t_start = float(t_start)
+        self.time = self.t_start
+
+    @classmethod
+    def from_parameters(cls, values=None, t_start: float = 0.0) -> "Excitation":
+        return cls(values, t_start)
+
+    def update(self, values: dict) -> None:
+        """Change parameters (checked); ``ValueError`` names a bad one."""
+        merged = dict(self.parameters, **values)
+        for channel in NOISE_CHANNELS:
+            period = merged.get(f"{channel}_noise_period", 1.0)
+            if not period > 0.0:
+                raise ValueError(f"{channel}_noise_period must be > 0, got {period}")
+            if merged.get(f"{channel}_noise_std", 0.0) < 0.0:
+                raise ValueError(f"{channel}_noise_std must be >= 0, got "
+                                 f"{merged[f'{channel}_noise_std']}")
+        self.parameters = merged
+
+    def tune(self, values: dict) -> None:
+        """Change parameters between steps (all but the noise seed and period)."""
+        fixed = {n for n in values if n.endswith(("_noise_seed", "_noise_period"))}
+        if fixed:
+            raise ValueError(f"Excitation parameters {sorted(fixed)} are fixed after "
+                             f"initialisation")
+        self.update(values)
+
+    def reset(self) -> None:
+        self.time = self.t_start
+
+    def evaluate(self, inputs=()) -> tuple[float, ...]:
+        """All channels at the current communication point."""
+        t = self.time
+        return tuple(channel_value(self.parameters, c, t) for c in CHANNELS)
+
+    def do_step(self, t: float, h: float, inputs=()) -> None:
+        self.time = t + h
+
+    def to_state(self) -> dict:
+        return {"time": self.time, "parameters": dict(self.parameters)}
+
+    def from_state(self, state: dict) -> None:
+        self.time = float(state["time"])
+        self.parameters = dict(state["parameters"])

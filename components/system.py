@@ -1,0 +1,116 @@
+"""The closed loop of DESIGN section 1, as data.
+
+Six instances (excitation, plant, fuzzy1, fuzzy2, idob1, idob2), their
+component types, the connections between them and the parameter values of
+a run. The reference simulator, the FMPy master and the SSP writer all read
+the loop from here, so it is written once.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+from . import fuzzy, idob, plant, signals
+
+__all__ = ["COMPONENTS", "INSTANCES", "CONNECTIONS", "loop_parameters",
+           "merge_parameters"]
+
+#: component type -> its interface (the FMU of the same name implements it)
+COMPONENTS = {
+    "Excitation": signals.INTERFACE,
+    "GrindingCircuit": plant.INTERFACE,
+    "FuzzyPrefilter": fuzzy.INTERFACE,
+    "Idob": idob.INTERFACE,
+}
+
+#: instance name -> component type, in a valid Gauss-Seidel order
+INSTANCES = {
+    "excitation": "Excitation",
+    "plant": "GrindingCircuit",
+    "fuzzy1": "FuzzyPrefilter",
+    "fuzzy2": "FuzzyPrefilter",
+    "idob1": "Idob",
+    "idob2": "Idob",
+}
+
+
+def _loop_connections(i: int):
+    return (
+        (f"excitation.r{i}", f"fuzzy{i}.r"),
+        (f"plant.y{i}_meas", f"fuzzy{i}.y"),
+        (f"fuzzy{i}.u0", f"idob{i}.u0"),
+        (f"plant.y{i}_meas", f"idob{i}.y"),
+        (f"idob{i}.u", f"plant.u{i}"),
+        (f"excitation.d_in{i}", f"plant.d_in{i}"),
+        (f"excitation.d_out{i}", f"plant.d_out{i}"),
+        (f"excitation.n{i}", f"plant.n{i}"),
+    )
+
+
+#: (source "instance.output", target "instance.input")
+CONNECTIONS = _loop_connections(1) + _loop_connections(2)
+
+
+def loop_parameters(alpha=(idob.DEFAULT_ALPHA, idob.DEFAULT_ALPHA),
+                    idob_enabled: bool = True, nominal=None, plant_elements=None,
+                    gains=None, excitation: Mapping | None = None,
+                    idob_extra: Mapping | None = None,
+                    fuzzy_extra: Mapping | None = None) -> dict[str, dict]:
+    """Parameter values of every instance for one run of the loop.
+
+    Parameters
+    ----------
+    alpha : (float, float)
+        Idob filter time constants of loops 1 and 2.
+    idob_enabled : bool
+        False gives the FUZZY-only baseline (estimation continues).
+    nominal : mapping, optional
+        Nominal elements the Idobs are designed on (``g11`` for loop 1,
+        ``g22`` for loop 2); the paper's nominal model by default.
+    plant_elements : mapping, optional
+        Plant elements; the plant's defaults (the real plant) if omitted.
+    gains : mapping int -> (GE, GCE, GU), optional
+        Fuzzy gains per loop; :data:`components.fuzzy.DEFAULT_GAINS` by default.
+    excitation : mapping, optional
+        Excitation parameters (``d_in1_sine_amplitude`` ...).
+    idob_extra, fuzzy_extra : mapping, optional
+        Further parameters applied to both Idobs or both fuzzy blocks
+        (``order``, ``sample_time``, ``u_min`` ...).
+
+    Returns
+    -------
+    dict
+        instance name -> {parameter name: value}; only non-default values
+        need to appear, but every value given is applied.
+    """
+    nominal = plant.NOMINAL if nominal is None else nominal
+    gains = fuzzy.DEFAULT_GAINS if gains is None else gains
+    params: dict[str, dict] = {name: {} for name in INSTANCES}
+    if plant_elements is not None:
+        for element, p in plant_elements.items():
+            for field in ("K", "zero", "T1", "T2", "delay"):
+                params["plant"][f"{element}_{field}"] = float(getattr(p, field))
+    for i in (1, 2):
+        g = nominal[f"g{i}{i}"]
+        params[f"idob{i}"].update(K=g.K, zero=g.zero, T1=g.T1, T2=g.T2,
+                                  delay=g.delay, alpha=float(alpha[i - 1]),
+                                  enabled=bool(idob_enabled))
+        params[f"idob{i}"].update(idob_extra or {})
+        GE, GCE, GU = gains[i]
+        params[f"fuzzy{i}"].update(GE=GE, GCE=GCE, GU=GU)
+        params[f"fuzzy{i}"].update(fuzzy_extra or {})
+    params["excitation"].update(excitation or {})
+    return params
+
+
+def merge_parameters(base: Mapping[str, Mapping],
+                     changes: Mapping[str, Mapping]) -> dict[str, dict]:
+    """``base`` with ``changes`` applied per instance (neither is modified)."""
+    unknown = set(changes) - set(INSTANCES)
+    if unknown:
+        raise KeyError(f"unknown instances {sorted(unknown)}; the loop has "
+                       f"{list(INSTANCES)}")
+    merged = {name: dict(base.get(name, {})) for name in INSTANCES}
+    for name, values in changes.items():
+        merged[name].update(values)
+    return merged

@@ -1,0 +1,71 @@
+"""Remark 4 and the alpha trade-off: measurement noise on y, small vs large alpha.
+
+Gaussian noise (std 0.005 on y1, 0.02 on y2, held 0.1 s) all along, and
+the step output disturbances of Fig. 4 (0.1 on y1 at 600 s, 0.1 on y2 at
+1100 s) after a noise-only stretch. A small alpha rejects the steps faster
+and passes more noise into u; an alpha below the stability bound makes the
+loop diverge (the ``alpha = 4`` case, measured, not plotted).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import plots
+from .api import Case, Scenario, loop_parameters, scenario_main
+from .step_output_disturbance import STATIC_GAIN
+
+NOISE = {"n1_noise_std": 0.005, "n2_noise_std": 0.02,
+         "n1_noise_period": 0.1, "n2_noise_period": 0.1}
+STEPS = {"d_out1_step_amplitude": 0.1, "d_out1_step_time": 600.0,
+         "d_out2_step_amplitude": 0.1, "d_out2_step_time": 1100.0}
+NOISE_ONLY_UNTIL = 600.0
+ALPHAS = (15.0, 40.0)
+UNSTABLE_ALPHA = 4.0
+
+
+def cases() -> list[Case]:
+    excitation = {**NOISE, **STEPS}
+    out = [Case(f"idob_fuzzy_alpha{a:g}", f"IDOB-FUZZY, alpha = {a:g} s",
+                loop_parameters(alpha=(a, a), excitation=excitation)) for a in ALPHAS]
+    out.append(Case("fuzzy", "FUZZY", loop_parameters(idob_enabled=False, excitation=excitation),
+                    idob=False))
+    out.append(Case(f"idob_fuzzy_alpha{UNSTABLE_ALPHA:g}",
+                    f"IDOB-FUZZY, alpha = {UNSTABLE_ALPHA:g} s",
+                    loop_parameters(alpha=(UNSTABLE_ALPHA,) * 2, excitation=excitation)))
+    return out
+
+
+def extra(scenario, results):
+    """Noise in the true outputs and in u over the noise-only stretch; divergence."""
+    out = {}
+    for r in results:
+        if not len(r.data):
+            continue
+        t = r.data["time"]
+        quiet = (t >= 100.0) & (t < NOISE_ONLY_UNTIL)
+        entry = {"diverged": bool(r.error) or not np.all(np.abs(r.data["plant.y2"]) < 10.0)}
+        for i in (1, 2):
+            entry[f"y{i}_std_noise_only"] = float(np.std(r.data[f"plant.y{i}"][quiet]))
+            entry[f"n{i}_std_noise_only"] = float(np.std(r.data[f"excitation.n{i}"][quiet]))
+            entry[f"u{i}_total_variation_noise_only"] = float(
+                np.sum(np.abs(np.diff(r.data[f"idob{i}.u"][quiet]))))
+        entry["max_abs_y"] = float(max(np.max(np.abs(r.data[f"plant.y{i}"])) for i in (1, 2)))
+        out[r.case.key] = entry
+    return out
+
+
+def plot(scenario, results, folder):
+    shown = [r for r in results if not r.case.key.endswith(f"alpha{UNSTABLE_ALPHA:g}")]
+    data = next(r.data for r in shown if len(r.data))
+    actual = plots.input_equivalent(data, STATIC_GAIN)
+    return plots.save(plots.disturbance_figures(scenario, shown, actual), folder)
+
+
+def build() -> Scenario:
+    return Scenario("measurement_noise", "Remark 4: measurement noise and the alpha trade-off",
+                    cases(), events={1: 600.0, 2: 1100.0}, plot=plot, extra_metrics=extra)
+
+
+if __name__ == "__main__":
+    raise SystemExit(scenario_main(build))

@@ -1,0 +1,131 @@
+"""Figures of the scenarios, laid out like the paper's (matplotlib, Agg backend).
+
+Every panel plots one signal against time with its name and the unit of
+the deviation variable on the axis, one line per scheme, and a legend.
+The paper prints no units; ours are the usual ones of the grinding-circuit
+model (% for particle size, t/h for loads and ore feed, m^3/h for water).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+__all__ = ["SIGNAL_LABELS", "disturbance_figures", "tracking_figures", "save"]
+
+SIGNAL_LABELS = {
+    "y1": "y1 product particle size deviation (%)",
+    "y2": "y2 circulating load deviation (t/h)",
+    "u1": "u1 fresh ore feed rate deviation (t/h)",
+    "u2": "u2 dilution water flow deviation (m³/h)",
+    "d1": "disturbance in the u1 channel (t/h)",
+    "d2": "disturbance in the u2 channel (m³/h)",
+}
+TIME_LABEL = "time (s)"
+
+
+def _panel_pair(title: str):
+    fig, axes = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
+    fig.suptitle(title)
+    axes[1].set_xlabel(TIME_LABEL)
+    return fig, axes
+
+
+def _finish(fig, axes):
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def _usable(results):
+    return [r for r in results if len(r.data)]
+
+
+def rejection_figure(title: str, results, reference=None):
+    """(a) ``y1``, ``y2`` of every case; ``reference`` adds the set point."""
+    fig, axes = _panel_pair(title)
+    for i, ax in enumerate(axes, start=1):
+        for r in _usable(results):
+            ax.plot(r.data["time"], r.data[f"plant.y{i}"], label=r.case.label, lw=1.1)
+        if reference is not None:
+            ax.plot(reference["time"], reference[f"excitation.r{i}"], "k--", lw=0.9,
+                    label=f"set point r{i}")
+        ax.set_ylabel(SIGNAL_LABELS[f"y{i}"])
+    return _finish(fig, axes)
+
+
+def estimation_figure(title: str, results, actual: dict):
+    """(b) ``d_hat`` of the Idob cases against the actual disturbance ``actual[i]``."""
+    fig, axes = _panel_pair(title)
+    for i, ax in enumerate(axes, start=1):
+        label, (t, values) = actual[i]
+        ax.plot(t, values, "k--", lw=1.0, label=label)
+        for r in _usable(results):
+            if r.case.idob:
+                ax.plot(r.data["time"], r.data[f"idob{i}.d_hat"],
+                        label=f"d_hat{i}, {r.case.label}", lw=1.1)
+        ax.set_ylabel(SIGNAL_LABELS[f"d{i}"])
+    return _finish(fig, axes)
+
+
+def manipulated_figure(title: str, results):
+    """The manipulated variables ``u1``, ``u2`` sent to the plant."""
+    fig, axes = _panel_pair(title)
+    for i, ax in enumerate(axes, start=1):
+        for r in _usable(results):
+            ax.plot(r.data["time"], r.data[f"idob{i}.u"], label=r.case.label, lw=1.0)
+        ax.set_ylabel(SIGNAL_LABELS[f"u{i}"])
+    return _finish(fig, axes)
+
+
+def disturbance_figures(scenario, results, actual: dict) -> dict:
+    """Fig. 4 / Fig. 6 layout: (a) rejection, (b) estimation, manipulated variables."""
+    head = scenario.title
+    return {
+        f"{scenario.name}_a_rejection.png": rejection_figure(f"{head}\n(a) disturbance rejection",
+                                                             results),
+        f"{scenario.name}_b_estimation.png": estimation_figure(
+            f"{head}\n(b) disturbance estimation", results, actual),
+        f"{scenario.name}_u.png": manipulated_figure(f"{head}\nmanipulated variables", results),
+    }
+
+
+def tracking_figures(scenario, results) -> dict:
+    """Set-point tracking: outputs with the set point, and the manipulated variables."""
+    reference = _usable(results)[0].data if _usable(results) else None
+    return {
+        f"{scenario.name}_a_tracking.png": rejection_figure(
+            f"{scenario.title}\n(a) set-point tracking", results, reference),
+        f"{scenario.name}_u.png": manipulated_figure(f"{scenario.title}\nmanipulated variables",
+                                                     results),
+    }
+
+
+def save(figures: dict, folder: Path) -> list[Path]:
+    """Write each figure as PNG into ``folder`` and close it."""
+    paths = []
+    for name, fig in figures.items():
+        path = Path(folder) / name
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def input_equivalent(data: np.ndarray, gain_matrix: np.ndarray) -> dict:
+    """Steady-state input-equivalent of output disturbances: ``G(0)^-1 d_out``.
+
+    At steady state each Idob's estimate equals the input disturbance that
+    would cause the same outputs, which is what panel (b) compares it to.
+    """
+    d_out = np.vstack([data["excitation.d_out1"], data["excitation.d_out2"]])
+    equivalent = np.linalg.solve(gain_matrix, d_out)
+    return {i: (f"G(0)^-1 d_out, channel {i}", (data["time"], equivalent[i - 1]))
+            for i in (1, 2)}

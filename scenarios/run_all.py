@@ -1,0 +1,60 @@
+"""The main job: build the FMUs if missing, run every scenario, write results/REPORT.md.
+
+    python -m scenarios.run_all [--out results] [--fmus fmus] [--workers 2]
+
+Scenarios run in parallel worker processes (each FMU instance lives in its
+worker's interpreter).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from .api import DEFAULT_FMUS, DEFAULT_RESULTS, ensure_fmus, run_scenario
+from .report import CLAIMS, fig6_iae_statement, write_report
+
+SCENARIOS = ("step_output_disturbance", "sinusoidal_input_disturbance", "setpoint_tracking",
+             "measurement_noise")
+
+
+def _run(name: str, out: Path, fmus: Path, stop_time) -> tuple[str, list[str]]:
+    module = importlib.import_module(f"scenarios.{name}")
+    results = run_scenario(module.build(), out, fmus, stop_time=stop_time, verbose=False)
+    return name, [f"{r.case.key}: " + ("ok" if not r.error else "failed: " +
+                                       r.error.splitlines()[0]) for r in results]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=DEFAULT_RESULTS)
+    parser.add_argument("--fmus", type=Path, default=DEFAULT_FMUS)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--stop-time", type=float, default=None,
+                        help="shorter runs for a quick look (the report then says so)")
+    parser.add_argument("--only", nargs="+", choices=SCENARIOS, default=list(SCENARIOS))
+    args = parser.parse_args(argv)
+    ensure_fmus(args.fmus)
+    failed = False
+    with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
+        jobs = [pool.submit(_run, name, args.out, args.fmus, args.stop_time) for name in args.only]
+        for job in jobs:
+            name, lines = job.result()
+            print(name)
+            for line in lines:
+                print(f"  {line}")
+                failed |= "failed" in line
+    report = write_report(args.out, list(args.only))
+    print(f"wrote {report}")
+    from .report import _load
+    metrics = {n: m for n in args.only if (m := _load(args.out, n))}
+    if "sinusoidal_input_disturbance" in metrics:
+        print(fig6_iae_statement(metrics))
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

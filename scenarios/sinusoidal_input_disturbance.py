@@ -1,0 +1,64 @@
+"""Fig. 6: sinusoidal input disturbances, IDOB-FUZZY (two alphas) vs FUZZY.
+
+``d_in1 = d_in2 = 0.1 sin(0.01 t)`` from t = 0, real plant, H = 0.1 s,
+1500 s. Panel (b) compares each Idob's estimate with the actual input
+disturbance; the estimate also carries the cross-coupling and the model
+error, which is what it is for.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import plots
+from .api import Case, Scenario, loop_parameters, scenario_main
+
+EXCITATION = {"d_in1_sine_amplitude": 0.1, "d_in1_sine_frequency": 0.01,
+              "d_in2_sine_amplitude": 0.1, "d_in2_sine_frequency": 0.01}
+ALPHAS = (15.0, 40.0)
+
+
+def cases() -> list[Case]:
+    out = [Case(f"idob_fuzzy_alpha{a:g}", f"IDOB-FUZZY, alpha = {a:g} s",
+                loop_parameters(alpha=(a, a), excitation=EXCITATION)) for a in ALPHAS]
+    out.append(Case("fuzzy", "FUZZY", loop_parameters(idob_enabled=False, excitation=EXCITATION),
+                    idob=False))
+    return out
+
+
+def dominant_frequency(t, y) -> float:
+    """Angular frequency (rad/s) of the largest spectral peak of ``y`` (mean removed)."""
+    y = np.asarray(y) - np.mean(y)
+    spectrum = np.abs(np.fft.rfft(y * np.hanning(len(y))))
+    frequencies = np.fft.rfftfreq(len(y), d=t[1] - t[0]) * 2 * np.pi
+    return float(frequencies[1 + int(np.argmax(spectrum[1:]))])
+
+
+def extra(scenario, results):
+    """Dominant fluctuation frequency of each output after the transient."""
+    out = {}
+    for r in results:
+        if r.error:
+            continue
+        t = r.data["time"]
+        keep = t >= scenario.transient
+        out[r.case.key] = {f"y{i}_dominant_frequency_rad_s":
+                           dominant_frequency(t[keep], r.data[f"plant.y{i}"][keep])
+                           for i in (1, 2)}
+    return out
+
+
+def plot(scenario, results, folder):
+    data = next(r.data for r in results if len(r.data))
+    actual = {i: (f"actual d_in{i}", (data["time"], data[f"excitation.d_in{i}"])) for i in (1, 2)}
+    return plots.save(plots.disturbance_figures(scenario, results, actual), folder)
+
+
+def build() -> Scenario:
+    return Scenario("sinusoidal_input_disturbance", "Fig. 6: sinusoidal input disturbances",
+                    cases(), input_disturbance=True, transient=300.0, plot=plot,
+                    extra_metrics=extra)
+
+
+if __name__ == "__main__":
+    raise SystemExit(scenario_main(build))

@@ -1,0 +1,60 @@
+"""Fig. 4: step output disturbances on y1 and y2, IDOB-FUZZY (two alphas) vs FUZZY.
+
+A step of 0.1 on y1 at t = 100 s and of 0.1 on y2 at t = 600 s (the paper
+gives no amplitudes or times), real plant, H = 0.1 s, 1500 s. Panel (b)
+compares each Idob's estimate with the steady-state input equivalent
+``G(0)^-1 d_out`` of the output disturbances.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from components.plant import REAL
+
+from . import plots
+from .api import Case, Scenario, loop_parameters, scenario_main
+
+EXCITATION = {"d_out1_step_amplitude": 0.1, "d_out1_step_time": 100.0,
+              "d_out2_step_amplitude": 0.1, "d_out2_step_time": 600.0}
+ALPHAS = (15.0, 40.0)
+STATIC_GAIN = np.array([[REAL["g11"].K, REAL["g12"].K], [REAL["g21"].K, REAL["g22"].K]])
+
+
+def cases(excitation=EXCITATION) -> list[Case]:
+    """IDOB-FUZZY at the two alphas, then the FUZZY baseline."""
+    out = [Case(f"idob_fuzzy_alpha{a:g}", f"IDOB-FUZZY, alpha = {a:g} s",
+                loop_parameters(alpha=(a, a), excitation=excitation)) for a in ALPHAS]
+    out.append(Case("fuzzy", "FUZZY", loop_parameters(idob_enabled=False, excitation=excitation),
+                    idob=False))
+    return out
+
+
+def extra(scenario, results):
+    """How far each Idob's final estimate is from ``G(0)^-1 d_out``."""
+    out = {}
+    for r in results:
+        if r.error or not r.case.idob:
+            continue
+        actual = plots.input_equivalent(r.data, STATIC_GAIN)
+        out[r.case.key] = {}
+        for i in (1, 2):
+            target = actual[i][1][1][-1]
+            out[r.case.key][f"d_hat{i}_final_relative_error"] = float(
+                abs(r.data[f"idob{i}.d_hat"][-1] - target) / abs(target))
+    return out
+
+
+def plot(scenario, results, folder):
+    data = next(r.data for r in results if len(r.data))
+    actual = plots.input_equivalent(data, STATIC_GAIN)
+    return plots.save(plots.disturbance_figures(scenario, results, actual), folder)
+
+
+def build() -> Scenario:
+    return Scenario("step_output_disturbance", "Fig. 4: step output disturbances", cases(),
+                    events={1: 100.0, 2: 600.0}, plot=plot, extra_metrics=extra)
+
+
+if __name__ == "__main__":
+    raise SystemExit(scenario_main(build))

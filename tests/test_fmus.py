@@ -1,0 +1,394 @@
+"""The four FMUs: modelDescription, equivalence with the core, state, errors, other engines."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+import textwrap
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy.fmi2 import fmi2Error
+from fmpy.validation import validate_fmu
+
+from components import fuzzy, idob, plant, signals
+from components.plant import REAL
+from components.system import COMPONENTS
+from conftest import sopdt_step
+from fmi_helpers import Opened, status_of
+
+MODELS = ["GrindingCircuit", "Idob", "FuzzyPrefilter", "Excitation"]
+CORE = {"GrindingCircuit": plant.GrindingCircuit, "Idob": idob.Idob,
+        "FuzzyPrefilter": fuzzy.FuzzyPI, "Excitation": signals.Excitation}
+
+# DESIGN sections 4-7: inputs, outputs -> same-instant dependencies
+DESIGN_PORTS = {
+    "GrindingCircuit": (["u1", "u2", "d_in1", "d_in2", "d_out1", "d_out2", "n1", "n2"],
+                        {"y1": {"d_out1"}, "y2": {"d_out2"}, "y1_meas": {"d_out1", "n1"},
+                         "y2_meas": {"d_out2", "n2"}}),
+    "Idob": (["u0", "y"], {"u": {"u0", "y"}, "d_hat": {"u0", "y"}}),
+    "FuzzyPrefilter": (["r", "y"], {"u0": {"r", "y"}}),
+    "Excitation": ([], {c: set() for c in ("r1", "r2", "d_in1", "d_in2", "d_out1", "d_out2",
+                                           "n1", "n2")}),
+}
+DESIGN_PARAMETERS = {
+    "GrindingCircuit": {f"{g}_{f}" for g in ("g11", "g12", "g21", "g22")
+                        for f in ("K", "zero", "T1", "T2", "delay")},
+    "Idob": {"K", "zero", "T1", "T2", "delay", "alpha", "order", "sample_time", "enabled",
+             "u_min", "u_max"},
+    "FuzzyPrefilter": {"GE", "GCE", "GU", "sample_time", "u_min", "u_max", "u_start"},
+}
+
+
+@pytest.fixture
+def open_fmu(extracted):
+    opened = []
+
+    def make(name, instance="instance", logging_on=False):
+        fmu, unzipdir = extracted[name]
+        o = Opened(fmu, unzipdir, instance, logging_on)
+        opened.append(o)
+        return o
+
+    yield make
+    for o in opened:
+        o.close()
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_built_and_valid(fmu_dir, name):
+    fmu = fmu_dir / f"{name}.fmu"
+    assert fmu.is_file()
+    assert validate_fmu(str(fmu)) == []
+    with zipfile.ZipFile(fmu) as zf:
+        names = zf.namelist()
+    assert "documentation/index.html" in names
+    assert f"binaries/linux64/{name}.so" in names
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_model_description_is_the_design(extracted, name):
+    from fmpy import read_model_description
+    md = read_model_description(str(extracted[name][0]))
+    variables = {v.name: v for v in md.modelVariables}
+    inputs, outputs = DESIGN_PORTS[name]
+    assert [v.name for v in md.modelVariables if v.causality == "input"] == inputs
+    deps = {u.variable.name: {d.name for d in u.dependencies} for u in md.outputs}
+    assert deps == outputs
+    assert {u.variable.name for u in md.initialUnknowns} == set(outputs)
+    parameters = {v.name for v in md.modelVariables if v.causality == "parameter"}
+    if name in DESIGN_PARAMETERS:
+        assert parameters == DESIGN_PARAMETERS[name]
+    assert all(v.description for v in md.modelVariables)
+    defaults = COMPONENTS[name].defaults()
+    for p in parameters:
+        start = variables[p].start
+        expected = defaults[p]
+        assert (start.lower() == str(expected).lower()) if isinstance(expected, bool) \
+            else float(start) == float(expected), p
+    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+    assert md.coSimulation.needsExecutionTool
+    if name == "Idob":
+        assert variables["order"].type == "Integer"
+        assert variables["enabled"].type == "Boolean"
+
+
+def run_fmu(o: Opened, H, inputs_of_k, steps, parameters=None, start_time=0.0):
+    """Outputs (interface order) at every communication point before each step."""
+    o.start(start_time, parameters)
+    itf = COMPONENTS[o.model_description.coSimulation.modelIdentifier]
+    rows = []
+    for k in range(steps):
+        t = start_time + k * H
+        o.set(**dict(zip(itf.input_names, inputs_of_k(k))))
+        rows.append(o.get(*itf.output_names))
+        o.fmu.doStep(t, H)
+    return np.array(rows)
+
+
+def run_core(name, H, inputs_of_k, steps, parameters=None, start_time=0.0):
+    block = CORE[name].from_parameters(parameters, start_time)
+    rows = []
+    for k in range(steps):
+        t = start_time + k * H
+        inputs = list(inputs_of_k(k))
+        rows.append(block.evaluate(inputs))
+        block.do_step(t, H, inputs)
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("H", [0.1, 0.37])
+def test_plant_fmu_step_response_is_analytic(open_fmu, H):
+    steps = int(round(100 / H))
+    rows = run_fmu(open_fmu("GrindingCircuit"), H, lambda k: [1.0] + [0.0] * 7, steps)
+    t = np.arange(steps) * H
+    assert np.max(np.abs(rows[:, 0] - sopdt_step(REAL["g11"], t))) < 1e-12
+    assert np.max(np.abs(rows[:, 1] - sopdt_step(REAL["g21"], t))) < 1e-12
+
+
+def random_inputs(name, seed, steps):
+    rng = np.random.default_rng(seed)
+    n = len(COMPONENTS[name].inputs)
+    table = rng.normal(scale=0.2, size=(steps, n))
+    hold = rng.integers(1, 6, size=steps)  # hold values for a few steps now and then
+    for k in range(1, steps):
+        if hold[k] > 3:
+            table[k] = table[k - 1]
+    return lambda k: table[k]
+
+
+CORE_CASES = [
+    ("GrindingCircuit", 0.37, {}),
+    ("Idob", 0.1, {}),
+    ("Idob", 0.37, {"sample_time": 1.0, "alpha": 2.0, "order": 2}),
+    ("Idob", 0.3, {"sample_time": 0.0, "u_min": -0.1, "u_max": 0.1, "K": 0.91,
+                   "zero": -4.8, "T1": 3.6, "T2": 2.2, "delay": 0.8}),
+    ("FuzzyPrefilter", 0.1, {}),
+    ("FuzzyPrefilter", 0.7, {"sample_time": 2.0, "GE": 3.0, "GCE": 5.0, "GU": 0.2,
+                             "u_start": 0.1}),
+    ("Excitation", 0.37, {"r1_step_amplitude": 0.5, "r1_step_time": 3.0,
+                          "d_in2_sine_amplitude": 0.1, "d_in2_sine_frequency": 0.3,
+                          "n1_noise_std": 0.01, "n2_noise_std": 0.02, "n2_noise_period": 0.5}),
+]
+
+
+@pytest.mark.parametrize("name, H, parameters", CORE_CASES)
+def test_fmu_reproduces_its_core_block(open_fmu, name, H, parameters):
+    steps = 300
+    inputs = random_inputs(name, 11, steps)
+    from_fmu = run_fmu(open_fmu(name), H, inputs, steps, parameters)
+    from_core = run_core(name, H, inputs, steps, parameters)
+    assert np.max(np.abs(from_fmu - from_core)) <= 1e-12
+    assert np.ptp(from_fmu) > 0.0  # something happened
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_state_get_set_serialize_and_reset(open_fmu, name):
+    H, inputs = 0.37, random_inputs(name, 5, 300)
+    parameters = {"n1_noise_std": 0.01} if name == "Excitation" else {}
+    itf = COMPONENTS[name]
+    o = open_fmu(name, "first")
+    o.start(0.0, parameters)
+
+    def advance(fmu_o, k_from, k_to):
+        rows = []
+        for k in range(k_from, k_to):
+            fmu_o.set(**dict(zip(itf.input_names, inputs(k))))
+            rows.append(fmu_o.get(*itf.output_names))
+            fmu_o.fmu.doStep(k * H, H)
+        return rows
+
+    first = advance(o, 0, 200)
+    state = o.fmu.getFMUstate()
+    original = advance(o, 200, 300)
+    o.fmu.setFMUstate(state)
+    assert advance(o, 200, 300) == original          # bit for bit
+    data = o.fmu.serializeFMUstate(state)
+    o.fmu.freeFMUstate(state)
+
+    fresh = open_fmu(name, "fresh")
+    fresh.fmu.setFMUstate(fresh.fmu.deSerializeFMUstate(data))
+    assert advance(fresh, 200, 300) == original
+
+    o.fmu.reset()
+    o.start(0.0, parameters)
+    assert advance(o, 0, 200) == first
+
+
+def test_two_idob_instances_stay_independent(open_fmu):
+    params_a = {"alpha": 2.0}
+    params_b = {"alpha": 9.0, "K": 0.91, "zero": -4.8, "T1": 3.6, "T2": 2.2, "delay": 0.8,
+                "sample_time": 0.5}
+    a, b = open_fmu("Idob", "a"), open_fmu("Idob", "b")
+    a.start(0.0, params_a)
+    b.start(0.0, params_b)
+    inputs = random_inputs("Idob", 3, 200)
+    rows_a, rows_b = [], []
+    for k in range(200):
+        for o, rows in ((a, rows_a), (b, rows_b)):
+            o.set(u0=inputs(k)[0], y=inputs(k)[1])
+            rows.append(o.get("u", "d_hat"))
+            o.fmu.doStep(k * 0.1, 0.1)
+    assert np.array_equal(rows_a, run_core("Idob", 0.1, inputs, 200, params_a))
+    assert np.array_equal(rows_b, run_core("Idob", 0.1, inputs, 200, params_b))
+
+
+LIBCOSIM_CASES = {
+    "GrindingCircuit": {"u1": 1.0, "u2": -0.5, "d_out2": 0.05, "n1": 0.01},
+    "Idob": {"u0": 0.3, "y": 0.1, "alpha": 3.0},
+    "FuzzyPrefilter": {"r": 0.5, "y": 0.1},
+    "Excitation": {"r1_step_amplitude": 0.5, "r1_step_time": 1.0, "d_in1_sine_amplitude": 0.1,
+                   "d_in1_sine_frequency": 0.2, "n2_noise_std": 0.01},
+}
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_libcosim_runs_each_fmu_like_fmpy(fmu_dir, open_fmu, name):
+    pytest.importorskip("libcosimpy")
+    values = LIBCOSIM_CASES[name]
+    H, steps = 0.1, 50
+    itf = COMPONENTS[name]
+    script = textwrap.dedent(f"""
+        import json, sys
+        from libcosimpy.CosimEnums import CosimVariableType
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+        from libcosimpy.CosimObserver import CosimObserver
+        from libcosimpy.CosimSlave import CosimLocalSlave
+        log_output_level(CosimLogLevel.ERROR)
+        ex = CosimExecution.from_step_size({int(H * 1e9)})
+        i = ex.add_local_slave(CosimLocalSlave(fmu_path={str(fmu_dir / (name + '.fmu'))!r},
+                                               instance_name="x"))
+        refs = {{v.name.decode(): (v.reference, v.type) for v in ex.slave_variables(i)}}
+        for name, value in json.loads(sys.argv[1]).items():
+            ref, kind = refs[name]
+            kind = CosimVariableType(kind)
+            if kind == CosimVariableType.REAL:
+                ex.real_initial_value(i, ref, float(value))
+            elif kind == CosimVariableType.INTEGER:
+                ex.integer_initial_value(i, ref, int(value))
+            else:
+                ex.boolean_initial_value(i, ref, bool(value))
+        observer = CosimObserver.create_last_value()
+        ex.add_observer(observer)
+        outputs = [refs[n][0] for n in {list(itf.output_names)!r}]
+        rows = []
+        for _ in range({steps}):
+            ex.step(1)
+            rows.append(observer.last_real_values(i, outputs))
+        print(json.dumps(rows))
+    """)
+    import json
+    result = subprocess.run([sys.executable, "-c", script, json.dumps(values)],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr[-3000:]
+    cosim = np.array(json.loads(result.stdout.strip().splitlines()[-1]))
+    o = open_fmu(name)
+    parameters = {k: v for k, v in values.items() if k not in itf.input_names}
+    o.start(0.0, parameters)
+    o.set(**{k: v for k, v in values.items() if k in itf.input_names})
+    rows = []
+    for k in range(steps):
+        o.fmu.doStep(k * H, H)
+        rows.append(o.get(*itf.output_names))
+    assert np.max(np.abs(cosim - np.array(rows))) <= 1e-12
+    assert np.ptp(cosim) > 0.0
+
+
+def test_bundle_runs_without_the_repository(fmu_dir, tmp_path):
+    script = textwrap.dedent("""
+        import sys
+        sys.modules["components"] = None      # the repository's package cannot be imported
+        import fmpy
+        from pathlib import Path
+        for name in ("GrindingCircuit", "Idob", "FuzzyPrefilter", "Excitation"):
+            unzipdir = Path(fmpy.extract(sys.argv[1] + "/" + name + ".fmu", unzipdir=name)).resolve()
+            result = fmpy.simulate_fmu(str(unzipdir), stop_time=5.0, output_interval=0.5)
+            modules = [m for n, m in sys.modules.items() if n.startswith("idobfuzzy_")
+                       and n.endswith("fmu." + {"GrindingCircuit": "grinding_circuit",
+                                                "Idob": "idob",
+                                                "FuzzyPrefilter": "fuzzy_prefilter",
+                                                "Excitation": "excitation"}[name])]
+            assert len(modules) == 1, modules
+            loaded = Path(modules[0].__file__).resolve()
+            assert loaded.is_relative_to(unzipdir.resolve() / "resources"), loaded
+            print(name, len(result), loaded.relative_to(unzipdir.resolve()))
+    """)
+    result = subprocess.run([sys.executable, "-c", script, str(fmu_dir)], cwd=tmp_path,
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert len(result.stdout.strip().splitlines()) == 4
+
+
+# -- errors: an error status, a log line naming the cause, and the FMU lives on --------
+
+def in_init(o: Opened):
+    o.fmu.setupExperiment(startTime=0.0)
+    o.fmu.enterInitializationMode()
+
+
+def started(o: Opened):
+    o.start(0.0)
+
+
+ERROR_CASES = [
+    # (FMU, how far to bring it, the failing call, text that must be logged)
+    ("Idob", started, lambda o: o.set(y=math.nan), "input y must be finite"),
+    ("Idob", started, lambda o: o.set(u0=math.inf), "input u0 must be finite"),
+    ("GrindingCircuit", started, lambda o: o.set(d_in2=math.nan), "input d_in2 must be finite"),
+    ("FuzzyPrefilter", started, lambda o: o.set(r=-math.inf), "input r must be finite"),
+    ("Idob", in_init, lambda o: (o.set(alpha=0.0), o.fmu.exitInitializationMode()),
+     "alpha must be > 0"),
+    ("Idob", in_init, lambda o: (o.set(K=0.0), o.fmu.exitInitializationMode()),
+     "K must be nonzero"),
+    ("Idob", in_init, lambda o: (o.set(zero=0.0, order=1), o.fmu.exitInitializationMode()),
+     "order must be >= max(1, relative degree 2)"),
+    ("Idob", in_init, lambda o: (o.set(T1=-1.0), o.fmu.exitInitializationMode()),
+     "T1 must be >= 0"),
+    ("Idob", in_init, lambda o: (o.set(delay=-2.0), o.fmu.exitInitializationMode()),
+     "delay must be >= 0"),
+    ("Idob", in_init, lambda o: (o.set(u_min=1.0, u_max=0.0), o.fmu.exitInitializationMode()),
+     "u_min must be <= u_max"),
+    ("Idob", in_init, lambda o: o.set(alpha=math.nan), "alpha must be finite"),
+    ("GrindingCircuit", in_init, lambda o: (o.set(g12_T1=-1.0), o.fmu.exitInitializationMode()),
+     "g12_T1 must be >= 0"),
+    ("GrindingCircuit", in_init,
+     lambda o: (o.set(g21_delay=-0.5), o.fmu.exitInitializationMode()), "g21_delay must be >= 0"),
+    ("FuzzyPrefilter", in_init,
+     lambda o: (o.set(sample_time=-1.0), o.fmu.exitInitializationMode()),
+     "sample_time must be finite and >= 0"),
+    ("Excitation", in_init,
+     lambda o: (o.set(n1_noise_period=0.0), o.fmu.exitInitializationMode()),
+     "n1_noise_period must be > 0"),
+    ("Idob", started, lambda o: o.fmu.doStep(0.0, 0.0), "step size must be finite and > 0"),
+    ("Idob", started, lambda o: o.fmu.doStep(0.0, -0.1), "step size must be finite and > 0"),
+    ("Idob", started, lambda o: o.fmu.doStep(5.0, 0.1),
+     "currentCommunicationPoint 5.0 is not the FMU's current time 0.0"),
+    ("Idob", lambda o: None, lambda o: o.fmu.doStep(0.0, 0.1),
+     "fmi2DoStep is not allowed in state instantiated"),
+    ("Idob", lambda o: None, lambda o: o.fmu.exitInitializationMode(),
+     "fmi2ExitInitializationMode is not allowed in state instantiated"),
+    ("Idob", started, lambda o: o.fmu.setupExperiment(startTime=0.0),
+     "fmi2SetupExperiment is not allowed in state stepComplete"),
+    ("Idob", started, lambda o: o.set(alpha=3.0), "parameter alpha is fixed"),
+    ("FuzzyPrefilter", started, lambda o: o.set(GU=math.nan), "GU must be finite"),
+    ("Idob", lambda o: None, lambda o: o.get("u"), "outputs can be read from initialization mode"),
+    ("Idob", started, lambda o: o.fmu.setReal([o.vr["u"]], [1.0]), "u is an output"),
+    ("Idob", started, lambda o: o.fmu.setInteger([o.vr["alpha"]], [1]),
+     "(alpha) is a float, not a int"),
+    ("Idob", started, lambda o: o.fmu.getReal([999]), "unknown value reference 999"),
+]
+
+
+@pytest.mark.parametrize("name, prepare, call, message", ERROR_CASES,
+                         ids=[f"{c[0]}-{c[3][:40]}" for c in ERROR_CASES])
+def test_errors_return_an_error_status_and_a_log_line(open_fmu, name, prepare, call, message):
+    o = open_fmu(name)
+    prepare(o)
+    assert status_of(call, o) == fmi2Error
+    assert any(message in text for text in o.texts()), o.texts()
+    # the FMU lives on: a valid call still succeeds (FMPy would raise otherwise)
+    value = o.fmu.getReal([o.vr[COMPONENTS[name].parameters[0].name]])
+    assert len(value) == 1 and math.isfinite(value[0])
+
+
+def test_rejected_input_loses_nothing(open_fmu):
+    o = open_fmu("Idob")
+    o.start(0.0)
+    o.set(u0=0.25, y=0.0)
+    before = o.get("u", "d_hat")
+    assert status_of(lambda: o.set(y=math.nan)) == fmi2Error
+    assert o.get("y") == [0.0] and o.get("u", "d_hat") == before
+    o.fmu.doStep(0.0, 0.1)  # and the run goes on
+
+
+def test_invalid_design_can_be_fixed_in_initialization_mode(open_fmu):
+    o = open_fmu("Idob")
+    in_init(o)
+    o.set(alpha=-1.0)
+    assert status_of(o.fmu.exitInitializationMode) == fmi2Error
+    o.set(alpha=4.0)
+    o.fmu.exitInitializationMode()
+    o.fmu.doStep(0.0, 0.1)

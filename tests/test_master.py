@@ -1,0 +1,106 @@
+"""The FMPy master against the reference simulator; its errors (DESIGN section 8)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from components.cosim.description import System, loop_system
+from components.cosim.master import Master, MasterError, _Progress, simulate
+from components.results import read_csv, write_csv
+from components.reference import simulate as reference
+from components.schedule import AlgebraicLoopError
+from components.system import CONNECTIONS, loop_parameters
+
+FIG4 = {"d_out1_step_amplitude": 0.1, "d_out1_step_time": 100.0,
+        "d_out2_step_amplitude": 0.1, "d_out2_step_time": 600.0}
+
+
+def assert_same_signals(a, b, tolerance):
+    assert a.dtype.names == b.dtype.names
+    worst = max(float(np.max(np.abs(a[n] - b[n]))) for n in a.dtype.names)
+    assert worst <= tolerance, worst
+
+
+def test_gauss_seidel_equals_the_reference_on_fig6(fmu_dir, fig6_excitation):
+    parameters = loop_parameters(excitation=fig6_excitation)
+    master = simulate(loop_system(fmu_dir, parameters), 0.1, 1500.0)
+    assert len(master) == 15001
+    assert_same_signals(master, reference(parameters, 0.1, 1500.0), 1e-9)
+    assert np.max(np.abs(master["idob1.d_hat"])) > 0.05   # the loop is really excited
+
+
+def test_gauss_seidel_equals_the_reference_on_fig4_at_half_second_steps(fmu_dir):
+    # H = 0.5 divides none of the real delays 9.0 (it does), 1.8, 6.4, 1.1 (it does not)
+    parameters = loop_parameters(excitation=FIG4)
+    master = simulate(loop_system(fmu_dir, parameters), 0.5, 1500.0)
+    assert_same_signals(master, reference(parameters, 0.5, 1500.0), 1e-9)
+
+
+def test_jacobi_reads_every_output_before_setting_inputs(fmu_dir, fig6_excitation):
+    system = loop_system(fmu_dir, loop_parameters(excitation=fig6_excitation))
+    gs = simulate(system, 0.1, 100.0)
+    jacobi = simulate(system, 0.1, 100.0, mode="jacobi")
+    # same start (initialisation propagates in dependency order), one-step lag later
+    assert np.array_equal(gs[:1].tolist(), jacobi[:1].tolist())
+    assert 0.0 < np.max(np.abs(gs["idob1.u"] - jacobi["idob1.u"])) < 1e-2
+
+
+def test_algebraic_loop_is_refused_by_name(fmu_dir):
+    connections = [c for c in CONNECTIONS if c != ("plant.y1_meas", "fuzzy1.y")]
+    connections.append(("idob1.d_hat", "fuzzy1.y"))
+    system = loop_system(fmu_dir)
+    system = System(system.components, connections)
+    with pytest.raises(AlgebraicLoopError) as info:
+        Master(system)
+    assert info.value.loop == ["fuzzy1.u0", "idob1.u0", "idob1.d_hat", "fuzzy1.y", "fuzzy1.u0"]
+    assert "fuzzy1.u0 -> idob1.u0 -> idob1.d_hat -> fuzzy1.y -> fuzzy1.u0" in str(info.value)
+
+
+def test_nan_parameter_mid_run_stops_with_the_culprit_and_keeps_results(fmu_dir, fig6_excitation):
+    system = loop_system(fmu_dir, loop_parameters(excitation=fig6_excitation))
+    with pytest.raises(MasterError) as info:
+        simulate(system, 0.1, 100.0, parameter_changes=[(50.0, "fuzzy1.GU", math.nan)])
+    error = info.value
+    assert (error.instance, error.call, error.time) == ("fuzzy1", "set parameter GU", 50.0)
+    assert any("GU must be finite" in line for line in error.log)
+    assert "fuzzy1: set parameter GU failed at t = 50.0" in str(error)
+    assert len(error.results) == 500 and error.results["time"][-1] == pytest.approx(49.9)
+    clean = simulate(system, 0.1, 49.9)
+    assert_same_signals(error.results, clean, 0.0)
+
+
+def test_failing_fmu_call_names_instance_time_and_call(fmu_dir):
+    # an overflowing disturbance reaches the plant as +inf at t = 20 s
+    huge = {"d_out1_step_amplitude": 1e308, "d_out1_step_time": 20.0,
+            "d_out1_sine_amplitude": 1e308, "d_out1_sine_frequency": 1.0,
+            "d_out1_sine_time": 18.5}
+    system = loop_system(fmu_dir, loop_parameters(excitation=huge))
+    with pytest.raises(MasterError) as info:
+        simulate(system, 0.1, 60.0)
+    error = info.value
+    assert error.instance == "plant" and error.call == "fmi2SetReal"
+    assert any("input d_out1 must be finite" in line for line in error.log)
+    assert len(error.results) == round(error.time / 0.1)
+
+
+def test_unknown_parameter_is_refused_before_running(fmu_dir):
+    with pytest.raises(ValueError, match="idob1 has no parameter 'beta'"):
+        Master(loop_system(fmu_dir, {"idob1": {"beta": 1.0}}))
+
+
+def test_results_round_trip_through_csv(tmp_path, fmu_dir):
+    results = simulate(loop_system(fmu_dir, loop_parameters(excitation=FIG4)), 0.5, 200.0)
+    back = read_csv(write_csv(tmp_path / "run.csv", results))
+    assert back.dtype.names == results.dtype.names
+    assert_same_signals(back, results, 0.0)
+
+
+def test_progress_bar_is_silent_off_a_terminal(capsys):
+    bar = _Progress(100, None)   # pytest's stderr is not a terminal
+    for k in range(0, 100, 64):
+        bar.update(k)
+    bar.close()
+    assert capsys.readouterr().err == ""

@@ -1,0 +1,87 @@
+"""Scenario scripts: files, metrics, legible figures, and the report's claim table."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import pytest
+
+from scenarios import plots, report
+from scenarios.api import run_scenario
+from scenarios.run_all import SCENARIOS
+
+
+def build(name):
+    import importlib
+    return importlib.import_module(f"scenarios.{name}").build()
+
+
+@pytest.fixture(scope="module")
+def short_runs(fmu_dir, tmp_path_factory):
+    """Every scenario, 300 s, on the FMUs (the Fig. 6 one at full length for its claim)."""
+    out = tmp_path_factory.mktemp("results")
+    runs = {}
+    for name in SCENARIOS:
+        stop = None if name == "sinusoidal_input_disturbance" else 300.0
+        runs[name] = run_scenario(build(name), out, fmu_dir, stop_time=stop, verbose=False)
+    return out, runs
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_each_run_leaves_csv_ssp_metrics_and_figures(short_runs, name):
+    out, runs = short_runs
+    folder = out / name
+    for result in runs[name]:
+        assert (folder / f"{result.case.key}.csv").is_file()
+        assert (folder / f"{result.case.key}.ssp").is_file()
+    summary = json.loads((folder / "metrics.json").read_text())
+    assert summary["figures"] and all((folder / f).is_file() for f in summary["figures"])
+    for key, entry in summary["cases"].items():
+        if entry["error"] is None:
+            assert set(entry["metrics"]) == {"y1", "y2"}
+            assert {"IAE", "ISE", "peak_deviation", "settling_time", "total_variation_u"} <= \
+                set(entry["metrics"]["y1"])
+
+
+def test_input_disturbance_metrics_include_the_estimation_error(short_runs):
+    out, _ = short_runs
+    summary = json.loads((out / "sinusoidal_input_disturbance" / "metrics.json").read_text())
+    rms = summary["cases"]["idob_fuzzy_alpha15"]["metrics"]["y1"]["rms_d_hat_minus_d_in"]
+    assert 0.0 < rms < 0.1
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_figures_are_labelled_with_signals_units_and_schemes(short_runs, name):
+    _, runs = short_runs
+    scenario, results = build(name), runs[name]
+    if name == "setpoint_tracking":
+        figures = plots.tracking_figures(scenario, results)
+    else:
+        actual = {i: (f"d{i}", (results[0].data["time"], results[0].data["time"] * 0))
+                  for i in (1, 2)}
+        figures = plots.disturbance_figures(scenario, results, actual)
+    labels = {r.case.label for r in results}
+    for figure in figures.values():
+        for ax in figure.axes:
+            ylabel = ax.get_ylabel()
+            assert re.search(r"\b[yud][12]\b", ylabel) and re.search(r"\(.+\)$", ylabel), ylabel
+            legend = [t.get_text() for t in ax.get_legend().get_texts()]
+            assert any(label in text for text in legend for label in labels), legend
+        assert figure.axes[-1].get_xlabel() == "time (s)"
+    plots.save(figures, short_runs[0] / name)
+
+
+def test_report_holds_the_claim_table_and_the_fig6_ratio(short_runs):
+    out, _ = short_runs
+    text = report.write_report(out, list(SCENARIOS)).read_text()
+    assert "| source | claim | measured | verdict |" in text
+    for claim in report.CLAIMS:
+        assert claim.text in text
+    rows = [line for line in text.splitlines() if line.startswith("| ") and " | " in line
+            and line.rstrip().endswith(("holds |", "not measured |")) or "does not hold" in line]
+    assert len(rows) >= len(report.CLAIMS)
+    match = re.search(r"IDOB-FUZZY \(.*\) reduces the IAE on both outputs against FUZZY: "
+                      r"IAE\(IDOB-FUZZY\)/IAE\(FUZZY\) = (0\.\d+) on y1 and (0\.\d+) on y2", text)
+    assert match, text[:2000]
+    assert all(0.0 < float(r) < 1.0 for r in match.groups())
