@@ -133,6 +133,13 @@ class Master:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         self.system, self.mode, self.logging_on = system, mode, logging_on
         self._tmp = tempfile.mkdtemp(prefix="idobfuzzy_master_")
+        try:
+            self._load(system)
+        except BaseException:
+            self.close()
+            raise
+
+    def _load(self, system: System) -> None:
         self._unzipped: dict[Path, tuple[str, object]] = {}
         for path in system.components.values():
             path = Path(path).resolve()
