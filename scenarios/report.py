@@ -170,6 +170,18 @@ def _remark4(all_metrics):
     return "; ".join(parts), ok
 
 
+def _alpha_bound(all_metrics):
+    sweep = all_metrics["alpha_sweep"]
+    predicted, simulated = sweep["predicted_alpha_min"], sweep["simulated_alpha_min"]
+    ratio = sweep["grid_ratio"]
+    ok = simulated is not None and abs(math.log(simulated / predicted)) <= math.log(ratio) + 1e-9
+    text = (f"predicted {_fmt(predicted)} s (sampled 2x2 loop, fuzzy linearised at the origin); "
+            f"simulated {_fmt(simulated)} s with steps of {sweep['small_amplitude']:g} on a grid of "
+            f"ratio {ratio:g}; with steps of {sweep['large_amplitude']:g} the loop settles only "
+            f"from {_fmt(sweep.get('simulated_alpha_min_large_signal'))} s")
+    return text, ok
+
+
 CLAIMS = [
     Claim("Fig. 4", "IDOB-FUZZY converges faster than FUZZY (smaller IAE) on y1 and y2",
           _compare("IAE", lambda a, b: a < b, "step_output_disturbance"),
@@ -194,6 +206,9 @@ CLAIMS = [
           "on both outputs"),
     Claim("Sec. IV", "too small an alpha makes the loop sensitive to noise and destroys stability",
           _alpha_noise, "the measured loop did not behave as stated"),
+    Claim("DESIGN 9", "the stability bound on alpha predicted by analysis agrees with "
+          "co-simulation (within one grid step)", _alpha_bound,
+          "the prediction and the simulated boundary differ by more than one grid step"),
     Claim("Fig. 6", "the Idob estimates the sinusoidal disturbances very well "
           "(RMS error below 10 % of the amplitude)", _fig6_estimation,
           "d_hat estimates everything that makes y differ from the nominal model: besides "
@@ -247,10 +262,55 @@ def _metric_table(scenario: dict) -> list[str]:
     return lines
 
 
+def _analysis_section(all_metrics: dict) -> list[str]:
+    from components.analysis.ise import predicted_ise
+    from components.analysis.recommend import format_table, recommend_alpha
+    from components.analysis.robustness import robust_alpha_min
+    from components.idob import DEFAULT_ALPHA, design_idob
+    from components.plant import NOMINAL, REAL
+    lines = ["## Design analysis (components/analysis)", ""]
+    bounds = [robust_alpha_min(NOMINAL[f"g{i}{i}"], plants=[REAL[f"g{i}{i}"]]) for i in (1, 2)]
+    lines.append(f"SISO robust stability against the real element (||q Delta|| < 1): alpha > "
+                 f"{bounds[0]:.3g} s (loop 1), > {bounds[1]:.3g} s (loop 2). This is a "
+                 f"continuous-time bound: it needs H well below alpha.")
+    ise = [predicted_ise(design_idob(*(getattr(NOMINAL[f"g{i}{i}"], f) for f in
+                                       ("K", "zero", "T1", "T2", "delay")), DEFAULT_ALPHA))
+           for i in (1, 2)]
+    lines.append(f"Predicted ISE of a unit output step under the nominal Idob at alpha = "
+                 f"{DEFAULT_ALPHA:g} s: {ise[0]:.4g} (loop 1), {ise[1]:.4g} (loop 2) = delay + "
+                 f"2/z + alpha/2.")
+    if "alpha_sweep" in all_metrics:
+        sweep = all_metrics["alpha_sweep"]
+        lines += ["", f"Coupled sampled loop (H = {sweep['step_size']:g} s): unstable below "
+                  f"alpha = {sweep['predicted_alpha_min']:.3g} s on both loops; the co-simulation "
+                  f"sweep finds {_fmt(sweep['simulated_alpha_min'])} s for small steps and "
+                  f"{_fmt(sweep.get('simulated_alpha_min_large_signal'))} s for steps of "
+                  f"{sweep['large_amplitude']:g} (the fuzzy PI is flat at the origin, so only "
+                  f"large signals feel its gain).", "", f"![alpha sweep](alpha_sweep/"
+                  f"{sweep['figure']})"]
+    lines += ["", "Recommended alpha per loop:", "", "```", format_table(recommend_alpha()), "```", ""]
+    if "monte_carlo" in all_metrics:
+        mc = all_metrics["monte_carlo"]
+        lines += [f"## Monte Carlo ({mc['samples']} plants, parameters x U[{1 - mc['spread']:g}, "
+                  f"{1 + mc['spread']:g}], seed {mc['seed']}, Fig. 6 case)", "",
+                  "| scheme | stable | median IAE y1 | median IAE y2 | p90 IAE y1 | p90 IAE y2 |",
+                  "|---|---|---|---|---|---|"]
+        for scheme, label in (("idob_fuzzy", "IDOB-FUZZY"), ("fuzzy", "FUZZY")):
+            s = mc[scheme]
+            cells = [_fmt(s[o][k]) if s[o] else "-" for k in ("median",) for o in ("IAE_y1", "IAE_y2")]
+            cells += [_fmt(s[o]["p90"]) if s[o] else "-" for o in ("IAE_y1", "IAE_y2")]
+            lines.append(f"| {label} | {s['stable']}/{s['samples']} | " + " | ".join(cells) + " |")
+        if mc.get("failed_samples"):
+            lines += ["", f"Failed samples: {mc['failed_samples']}"]
+        lines += ["", f"![Monte Carlo](monte_carlo/{mc['figure']})", ""]
+    return lines
+
+
 def write_report(results: Path, scenarios: list[str]) -> Path:
     """Write ``results/REPORT.md`` from the scenarios' metrics and figures."""
     results = Path(results)
-    all_metrics = {name: m for name in scenarios if (m := _load(results, name))}
+    all_metrics = {name: m for name in list(scenarios) + ["alpha_sweep", "monte_carlo"]
+                   if (m := _load(results, name))}
     lines = ["# IDOB-FUZZY reproduction report", "",
              "Generated by `python -m scenarios.run_all` from the runs in this folder "
              "(FMPy master, Gauss-Seidel, on the FMUs). Deviation variables; the paper's "
@@ -270,7 +330,10 @@ def write_report(results: Path, scenarios: list[str]) -> Path:
                                          else f"does not hold, because {claim.reason}")
         lines.append(f"| {claim.source} | {claim.text} | {measured} | {verdict} |")
     lines.append("")
+    lines += _analysis_section(all_metrics)
     for name, scenario in all_metrics.items():
+        if name in ("alpha_sweep", "monte_carlo"):
+            continue
         lines += [f"## {scenario['title']}", "", f"`results/{name}/`, {scenario['stop_time']:g} s "
                   f"at H = {scenario['step_size']:g} s.", ""]
         lines += _metric_table(scenario) + [""]

@@ -1,9 +1,11 @@
 """The main job: build the FMUs if missing, run every scenario, write results/REPORT.md.
 
     python -m scenarios.run_all [--out results] [--fmus fmus] [--workers 2]
+                                [--samples 16] [--scheduler tcp://host:8786]
 
-Scenarios run in parallel worker processes (each FMU instance lives in its
-worker's interpreter).
+The four paper scenarios run in parallel worker processes (each FMU instance
+lives in its worker's interpreter); the alpha sweep and the Monte Carlo
+study run on Dask (a local cluster, or the scheduler given).
 """
 
 from __future__ import annotations
@@ -14,8 +16,9 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from . import alpha_sweep, monte_carlo
 from .api import DEFAULT_FMUS, DEFAULT_RESULTS, ensure_fmus, run_scenario
-from .report import CLAIMS, fig6_iae_statement, write_report
+from .report import fig6_iae_statement, write_report
 
 SCENARIOS = ("step_output_disturbance", "sinusoidal_input_disturbance", "setpoint_tracking",
              "measurement_noise")
@@ -36,6 +39,11 @@ def main(argv=None) -> int:
     parser.add_argument("--stop-time", type=float, default=None,
                         help="shorter runs for a quick look (the report then says so)")
     parser.add_argument("--only", nargs="+", choices=SCENARIOS, default=list(SCENARIOS))
+    parser.add_argument("--samples", type=int, default=16, help="Monte Carlo plants")
+    parser.add_argument("--scheduler", default=None,
+                        help="a running Dask scheduler for the sweeps (tcp://host:8786)")
+    parser.add_argument("--no-sweeps", action="store_true",
+                        help="skip the alpha sweep and the Monte Carlo study")
     args = parser.parse_args(argv)
     ensure_fmus(args.fmus)
     failed = False
@@ -47,6 +55,17 @@ def main(argv=None) -> int:
             for line in lines:
                 print(f"  {line}")
                 failed |= "failed" in line
+    if not args.no_sweeps:
+        sweep = alpha_sweep.run_sweep(args.out, args.fmus, workers=args.workers,
+                                      scheduler=args.scheduler)
+        print(f"alpha_sweep: predicted alpha_min {sweep['predicted_alpha_min']:.3g} s, "
+              f"simulated {sweep['simulated_alpha_min']} s (small steps), "
+              f"{sweep['simulated_alpha_min_large_signal']} s (steps of 0.1)")
+        study = monte_carlo.run_monte_carlo(args.samples, out=args.out, fmus=args.fmus,
+                                            workers=args.workers, scheduler=args.scheduler)
+        for scheme in monte_carlo.SCHEMES:
+            print(f"monte_carlo: {scheme} {study[scheme]['stable']}/{study[scheme]['samples']} "
+                  f"stable")
     report = write_report(args.out, list(args.only))
     print(f"wrote {report}")
     from .report import _load

@@ -1,0 +1,108 @@
+"""A recommended alpha per loop, with the reasons, as a short table.
+
+Three requirements, each giving a lower bound on alpha for loop i:
+
+- robust stability against the real element (SISO, small gain) with a
+  margin: ``||q Delta||_inf <= 1 - margin`` (:mod:`.robustness`);
+- stability of the coupled sampled loop along the ray through the two
+  loops' own bounds, times a safety factor (:mod:`.sampled_loop`);
+- a noise gain ``max_w |F_y(jw)|`` (measurement noise to u) no larger than
+  ``noise_gain_limit``.
+
+The recommendation is the largest of the three bounds. The fuzzy PI enters
+only through its linearisation at the origin, which is zero for the paper's
+rule base: large signals (steps of 0.1) need more, see the alpha sweep.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..idob import design_idob
+from ..plant import NOMINAL, REAL
+from .robustness import FREQUENCIES, robust_alpha_min
+from .sampled_loop import spectral_radius
+
+__all__ = ["Recommendation", "recommend_alpha", "format_table"]
+
+
+@dataclass(frozen=True)
+class Recommendation:
+    loop: int
+    robust_bound: float       # smallest alpha with ||q Delta|| <= 1 - margin
+    coupled_bound: float      # alpha_i where the coupled sampled loop turns stable (on the ray)
+    noise_bound: float        # smallest alpha with noise gain <= the limit
+    alpha: float
+    noise_gain: float         # max |F_y(jw)| at the recommended alpha
+    reason: str
+
+
+def noise_gain(nominal, alpha: float, order=None) -> float:
+    """``max_w |F_y(jw)|``: how much of the measurement noise reaches u."""
+    d = design_idob(nominal.K, nominal.zero, nominal.T1, nominal.T2, nominal.delay, alpha, order)
+    s = 1j * FREQUENCIES
+    return float(np.max(np.abs(np.polyval(d.fy_num, s) / np.polyval(d.fy_den, s))))
+
+
+def _bisect(unsafe, lo: float, hi: float, rel: float = 1e-3) -> float:
+    while hi / lo > 1.0 + rel:
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if unsafe(mid) else (lo, mid)
+    return hi
+
+
+def recommend_alpha(step: float = 0.1, plant=REAL, nominal=NOMINAL, margin: float = 0.5,
+                    safety: float = 1.5, noise_gain_limit: float = 5.0) -> list[Recommendation]:
+    """One :class:`Recommendation` per loop.
+
+    First each loop's own bounds (robust stability with ``margin``, noise
+    gain); then the coupled sampled loop is checked along the ray through
+    that pair: its stability boundary on the ray, times ``safety``, is the
+    coupled bound. The recommendation is the largest bound of each loop.
+    """
+    from .robustness import robust_norm
+
+    own, robust, noise = {}, {}, {}
+    for i in (1, 2):
+        g_n, g = nominal[f"g{i}{i}"], plant[f"g{i}{i}"]
+        unsafe = (lambda a, g_n=g_n, g=g: robust_norm(g_n, a, plants=[g]) > 1.0 - margin)
+        robust[i] = _bisect(unsafe, 1e-3, 1e4) if unsafe(1e-3) else 0.0
+        noisy = (lambda a, g_n=g_n: noise_gain(g_n, a) > noise_gain_limit)
+        noise[i] = _bisect(noisy, 1e-3, 1e4) if noisy(1e-3) else 0.0
+        own[i] = max(robust[i], noise[i], 1e-3)
+
+    def coupled_unsafe(c):
+        return spectral_radius((c * own[1], c * own[2]), step, plant=plant,
+                               nominal=nominal) >= 1.0
+
+    scale = _bisect(coupled_unsafe, 1e-3, 1e4) if coupled_unsafe(1e-3) else 0.0
+    out = []
+    for i in (1, 2):
+        coupled = scale * own[i]
+        bounds = {f"robust stability, margin {margin:g}": robust[i],
+                  f"coupled loop stability x {safety:g}": safety * coupled,
+                  f"noise gain <= {noise_gain_limit:g}": noise[i]}
+        reason, alpha = max(bounds.items(), key=lambda kv: kv[1])
+        out.append(Recommendation(i, robust[i], coupled, noise[i], alpha,
+                                  noise_gain(nominal[f"g{i}{i}"], alpha), reason))
+    return out
+
+
+def format_table(recommendations) -> str:
+    """The recommendations as a fixed-width text table."""
+    lines = [f"{'loop':>4} {'robust':>9} {'coupled':>9} {'noise':>9} {'alpha':>9} "
+             f"{'|F_y|max':>9}  reason",
+             f"{'':>4} {'bound':>9} {'bound':>9} {'bound':>9} {'(s)':>9} {'':>9}"]
+    for r in recommendations:
+        lines.append(f"{r.loop:>4} {r.robust_bound:9.3g} {r.coupled_bound:9.3g} "
+                     f"{r.noise_bound:9.3g} {r.alpha:9.3g} {r.noise_gain:9.3g}  {r.reason}")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(f"SISO robust bounds without margin: "
+          f"{[round(robust_alpha_min(NOMINAL[f'g{i}{i}'], plants=[REAL[f'g{i}{i}']]), 3) for i in (1, 2)]}")
+    print(format_table(recommend_alpha()))

@@ -1,0 +1,107 @@
+"""SISO robust stability of one Idob loop: ``||q Delta||_inf < 1``.
+
+The real element is ``g = g_n (1 + Delta)``; ``Delta`` comes from a list of
+plants (``Delta = g/g_n - 1``, the largest magnitude at each frequency) or
+from a weight ``|Delta(jw)| <= |W(jw)|``. The Idob loop with the real
+element is ``y = (1 - q) d`` on the nominal model and stays stable for every
+such ``Delta`` if ``max_w |q(jw) Delta(jw)| < 1`` (small gain). Because
+``|q(jw)| = (1 + alpha^2 w^2)^(-order/2)`` (the delay and all-pass have unit
+magnitude), the norm falls as alpha grows, so the smallest admissible alpha
+is found by bisection.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Sequence
+
+import numpy as np
+
+from ..idob import design_idob
+from ..plant import ElementParameters, element_transfer_function
+
+__all__ = ["FREQUENCIES", "uncertainty_magnitude", "q_magnitude", "robust_norm",
+           "robust_margin", "robust_alpha_min"]
+
+#: frequency grid (rad/s) of the sweeps: fine enough for delays of ~10 s
+FREQUENCIES = np.logspace(-4, 2, 20001)
+
+
+def _response(p: ElementParameters, w: np.ndarray) -> np.ndarray:
+    num, den, delay = element_transfer_function(p)
+    s = 1j * w
+    return np.polyval(num, s) / np.polyval(den, s) * np.exp(-delay * s)
+
+
+def uncertainty_magnitude(nominal: ElementParameters,
+                          plants: Sequence[ElementParameters] | None = None,
+                          weight: Callable[[np.ndarray], np.ndarray] | None = None,
+                          w: np.ndarray = FREQUENCIES) -> np.ndarray:
+    """``max over plants |g/g_n - 1|`` (or ``|weight(jw)|``) on the grid ``w``.
+
+    Raises
+    ------
+    ValueError
+        Unless exactly one of ``plants`` and ``weight`` is given.
+    """
+    if (plants is None) == (weight is None):
+        raise ValueError("give either plants (a list of real elements) or a weight")
+    if weight is not None:
+        return np.abs(np.asarray(weight(1j * w)))
+    g_n = _response(nominal, w)
+    return np.max([np.abs(_response(p, w) / g_n - 1.0) for p in plants], axis=0)
+
+
+def q_magnitude(alpha: float, order: int, w: np.ndarray = FREQUENCIES) -> np.ndarray:
+    """``|q(jw)| = (1 + alpha^2 w^2)^(-order/2)``."""
+    return (1.0 + (alpha * w) ** 2) ** (-order / 2.0)
+
+
+def _order(nominal: ElementParameters, order: int | None) -> int:
+    return design_idob(nominal.K, nominal.zero, nominal.T1, nominal.T2, nominal.delay,
+                       1.0, order).order
+
+
+def robust_norm(nominal: ElementParameters, alpha: float, order: int | None = None,
+                plants=None, weight=None, w: np.ndarray = FREQUENCIES) -> float:
+    """``max_w |q(jw) Delta(jw)|`` at ``alpha``."""
+    delta = uncertainty_magnitude(nominal, plants, weight, w)
+    return float(np.max(q_magnitude(alpha, _order(nominal, order), w) * delta))
+
+
+def robust_margin(nominal: ElementParameters, alpha: float, order: int | None = None,
+                  plants=None, weight=None) -> float:
+    """``1 - ||q Delta||_inf``: positive means robustly stable, with that much to spare."""
+    return 1.0 - robust_norm(nominal, alpha, order, plants, weight)
+
+
+def robust_alpha_min(nominal: ElementParameters, order: int | None = None, plants=None,
+                     weight=None, w: np.ndarray = FREQUENCIES,
+                     bracket=(1e-3, 1e4)) -> float:
+    """Smallest alpha with ``||q Delta||_inf < 1`` (to a relative 1e-6).
+
+    Returns 0.0 if even the smallest alpha of ``bracket`` satisfies it.
+
+    Raises
+    ------
+    ValueError
+        If ``|Delta| >= 1`` at zero frequency (no alpha helps: ``q(0) = 1``)
+        or no alpha in ``bracket`` suffices.
+    """
+    n = _order(nominal, order)
+    delta = uncertainty_magnitude(nominal, plants, weight, w)
+    if delta[0] >= 1.0:
+        raise ValueError(f"|Delta| = {delta[0]:.3g} >= 1 at low frequency: no filter "
+                         f"q with q(0) = 1 can be robustly stable")
+
+    def norm(alpha):
+        return float(np.max(q_magnitude(alpha, n, w) * delta))
+
+    lo, hi = bracket
+    if norm(lo) < 1.0:
+        return 0.0
+    if norm(hi) >= 1.0:
+        raise ValueError(f"no alpha up to {hi} makes ||q Delta||_inf < 1")
+    while hi / lo > 1.0 + 1e-6:
+        mid = np.sqrt(lo * hi)
+        lo, hi = (mid, hi) if norm(mid) >= 1.0 else (lo, mid)
+    return float(hi)

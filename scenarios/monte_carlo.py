@@ -1,0 +1,187 @@
+"""Monte Carlo robustness: N real plants around the nominal one, IDOB-FUZZY vs FUZZY, on Dask.
+
+Sample ``i`` scales each of the 20 plant parameters of the *nominal* model
+by a factor uniform in ``[1 - p, 1 + p]`` drawn from
+``numpy.random.default_rng([seed, i])``, so a sample is the same whatever
+the number of workers or the order they finish in. Each sample runs the
+Fig. 6 case (sinusoidal input disturbances) with IDOB-FUZZY (Idobs designed
+on the nominal model, default alpha and gains) and with FUZZY. A run is
+unstable if it fails or if an output exceeds 1.0 (ten times the disturbance
+amplitude; stable runs stay below 0.2). A failing FMU or a dead worker is
+recorded against its sample with the reason; the other samples finish.
+
+Writes ``results/monte_carlo/``: ``samples.csv`` (one row per sample and
+scheme), ``metrics.json`` (fractions of stable runs, IAE distributions) and
+``monte_carlo_iae.png`` (histograms).
+
+    python -m scenarios.monte_carlo [--samples 16] [--spread 0.1] [--seed 1]
+                                    [--workers 2 | --scheduler tcp://host:8786]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from components import metrics
+from components.cosim.description import loop_system
+from components.cosim.master import simulate
+from components.plant import ELEMENTS, NOMINAL, ElementParameters
+from components.reference import SimulationError
+from components.system import loop_parameters
+
+from .api import DEFAULT_FMUS, DEFAULT_RESULTS, ensure_fmus
+from .parallel import run_tasks
+from .sinusoidal_input_disturbance import EXCITATION
+
+NAME = "monte_carlo"
+FIELDS = ("K", "zero", "T1", "T2", "delay")
+DIVERGED = 1.0
+SCHEMES = {"idob_fuzzy": True, "fuzzy": False}
+
+
+def draw_plant(seed: int, index: int, spread: float) -> dict[str, ElementParameters]:
+    """Sample ``index``: every nominal parameter times U[1 - spread, 1 + spread]."""
+    rng = np.random.default_rng([int(seed), int(index)])
+    factors = rng.uniform(1.0 - spread, 1.0 + spread, size=(len(ELEMENTS), len(FIELDS)))
+    return {name: ElementParameters(*(getattr(NOMINAL[name], f) * factors[e, k]
+                                      for k, f in enumerate(FIELDS)))
+            for e, name in enumerate(ELEMENTS)}
+
+
+def _sample(item: dict) -> dict:
+    """Both schemes on one drawn plant (runs on a Dask worker)."""
+    plant = draw_plant(item["seed"], item["index"], item["spread"])
+    out = {"index": item["index"], "error": None,
+           "plant": {n: [float(getattr(p, f)) for f in FIELDS] for n, p in plant.items()}}
+    for scheme, enabled in SCHEMES.items():
+        parameters = loop_parameters(idob_enabled=enabled, plant_elements=plant,
+                                     excitation=EXCITATION)
+        if item.get("invalid"):
+            parameters["idob1"]["alpha"] = -1.0   # an invalid design: the FMU refuses it
+        try:
+            data = simulate(loop_system(Path(item["fmus"]), parameters), 0.1, item["stop"])
+        except SimulationError as failure:
+            out[scheme] = {"stable": False, "error": " | ".join(str(failure).splitlines()[:4])}
+            out["error"] = out[scheme]["error"]
+            continue
+        t = data["time"]
+        peak = max(metrics.peak_deviation(data[f"plant.y{i}"]) for i in (1, 2))
+        out[scheme] = {"stable": bool(np.isfinite(peak) and peak < DIVERGED), "error": None,
+                       "peak": peak,
+                       **{f"IAE_y{i}": metrics.iae(t, data[f"plant.y{i}"]) for i in (1, 2)}}
+    return out
+
+
+def summarise(samples: list[dict]) -> dict:
+    """Fractions of stable runs and IAE distributions per scheme."""
+    summary = {}
+    for scheme in SCHEMES:
+        runs = [s.get(scheme) for s in samples]
+        ran = [r for r in runs if r is not None and r.get("error") is None]
+        stable = [r for r in ran if r["stable"]]
+        entry = {"samples": len(samples), "completed": len(ran), "stable": len(stable),
+                 "fraction_stable": len(stable) / len(samples) if samples else 0.0}
+        for output in ("IAE_y1", "IAE_y2"):
+            values = np.array([r[output] for r in stable])
+            entry[output] = ({"median": float(np.median(values)),
+                              "p10": float(np.percentile(values, 10)),
+                              "p90": float(np.percentile(values, 90)),
+                              "min": float(values.min()), "max": float(values.max())}
+                             if values.size else None)
+        summary[scheme] = entry
+    summary["failed_samples"] = {s["index"]: s["error"] for s in samples if s.get("error")}
+    return summary
+
+
+def _write_csv(path: Path, samples: list[dict]) -> None:
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["sample", "scheme", "stable", "IAE_y1", "IAE_y2", "peak", "error"])
+        for s in sorted(samples, key=lambda s: s["index"]):
+            for scheme in SCHEMES:
+                r = s.get(scheme) or {"stable": False, "error": s.get("error")}
+                writer.writerow([s["index"], scheme, r.get("stable"), r.get("IAE_y1"),
+                                 r.get("IAE_y2"), r.get("peak"), r.get("error") or ""])
+
+
+def plot(samples: list[dict], folder: Path) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    fig.suptitle(f"Monte Carlo, Fig. 6 case, {len(samples)} plants: IAE of the stable runs")
+    for ax, output in zip(axes, ("IAE_y1", "IAE_y2")):
+        for scheme, label in (("idob_fuzzy", "IDOB-FUZZY"), ("fuzzy", "FUZZY")):
+            values = [s[scheme][output] for s in samples
+                      if s.get(scheme) and s[scheme].get("stable")]
+            if values:
+                ax.hist(values, bins=12, alpha=0.6, label=f"{label} ({len(values)} stable)")
+        ax.set_xlabel(f"IAE of {output[-2:]}")
+        ax.set_ylabel("number of plants")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = folder / f"{NAME}_iae.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
+                    out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, workers: int = 2,
+                    scheduler: str | None = None, stop: float = 1500.0,
+                    invalid_samples=(), progress: bool | None = None) -> dict:
+    """Run the study and write ``results/monte_carlo/``; returns the summary."""
+    if not 0.0 <= spread < 1.0:
+        raise ValueError(f"spread must be in [0, 1), got {spread}")
+    ensure_fmus(fmus)
+    folder = Path(out) / NAME
+    folder.mkdir(parents=True, exist_ok=True)
+    items = [{"index": i, "seed": seed, "spread": spread, "stop": stop,
+              "fmus": str(Path(fmus).resolve()), "invalid": i in set(invalid_samples)}
+             for i in range(samples)]
+    results = run_tasks(_sample, items, workers, scheduler, progress, label="monte carlo")
+    for item, result in zip(items, results):   # a dead worker returns the item itself
+        result.setdefault("index", item["index"])
+    summary = {"samples": samples, "spread": spread, "seed": seed, "stop_time": stop,
+               **summarise(results)}
+    _write_csv(folder / "samples.csv", results)
+    summary["figure"] = plot(results, folder).name
+    (folder / "samples.json").write_text(json.dumps(results, indent=1, allow_nan=False))
+    (folder / "metrics.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
+    return summary
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description="Monte Carlo robustness study on Dask")
+    parser.add_argument("--samples", type=int, default=16)
+    parser.add_argument("--spread", type=float, default=0.1,
+                        help="p: factors uniform in [1 - p, 1 + p]")
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--out", type=Path, default=DEFAULT_RESULTS)
+    parser.add_argument("--fmus", type=Path, default=DEFAULT_FMUS)
+    parser.add_argument("--workers", type=int, default=2, help="local Dask worker processes")
+    parser.add_argument("--scheduler", default=None,
+                        help="address of a running Dask scheduler (tcp://host:8786)")
+    parser.add_argument("--stop-time", type=float, default=1500.0)
+    parser.add_argument("--invalid-sample", type=int, action="append", default=[],
+                        help="give this sample an invalid Idob design (tests the failure path)")
+    args = parser.parse_args(argv)
+    summary = run_monte_carlo(args.samples, args.spread, args.seed, args.out, args.fmus,
+                              args.workers, args.scheduler, args.stop_time, args.invalid_sample)
+    for scheme in SCHEMES:
+        s = summary[scheme]
+        print(f"{scheme}: {s['stable']}/{s['samples']} stable; median IAE "
+              f"{s['IAE_y1'] and round(s['IAE_y1']['median'], 3)} (y1), "
+              f"{s['IAE_y2'] and round(s['IAE_y2']['median'], 3)} (y2)")
+    for index, reason in summary["failed_samples"].items():
+        print(f"sample {index} failed: {reason}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,64 @@
+"""Run independent tasks on Dask: a local cluster by default, or any running scheduler.
+
+Every task returns a plain dict; a task that raises, or a worker that dies,
+is recorded against its item as ``{"error": ...}`` and the others go on.
+Results come back in the order of the items, whatever the number of
+workers.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Callable, Sequence
+
+__all__ = ["run_tasks"]
+
+
+def run_tasks(function: Callable[[dict], dict], items: Sequence[dict], workers: int = 2,
+              scheduler: str | None = None, progress: bool | None = None,
+              label: str = "tasks") -> list[dict]:
+    """``[function(item) for item in items]`` on Dask, failures recorded per item.
+
+    Parameters
+    ----------
+    function : callable
+        Importable (module-level) function of one dict.
+    items : sequence of dict
+    workers : int
+        Worker processes of the local cluster (one thread each); ignored
+        with ``scheduler``.
+    scheduler : str, optional
+        Address of a running Dask scheduler, e.g. ``tcp://10.0.0.5:8786``.
+    progress : bool, optional
+        Progress on stderr; by default only on a terminal.
+    """
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    show = sys.stderr.isatty() if progress is None else progress
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=max(1, int(workers)), threads_per_worker=1,
+                               processes=True, dashboard_address=None)
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    try:
+        futures = client.map(function, list(items), pure=False)
+        index = {future.key: k for k, future in enumerate(futures)}
+        results: list[dict | None] = [None] * len(futures)
+        for done, future in enumerate(as_completed(futures), start=1):
+            k = index[future.key]
+            try:
+                results[k] = future.result()
+            except Exception as error:  # noqa: BLE001 - a dead worker, recorded per item
+                results[k] = {**items[k], "error": f"{type(error).__name__}: {error}"}
+            if show:
+                sys.stderr.write(f"\r{label}: {done}/{len(futures)}")
+                sys.stderr.flush()
+        if show:
+            sys.stderr.write("\n")
+        return results
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

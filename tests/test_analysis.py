@@ -1,0 +1,149 @@
+"""Design analysis against frequency sweeps, simulation and co-simulation (issue: alpha bounds)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.signal
+
+from components.analysis.ise import predicted_ise
+from components.analysis.recommend import format_table, recommend_alpha
+from components.analysis.robustness import robust_alpha_min, robust_norm
+from components.analysis.sampled_loop import (LoopModel, fuzzy_gradient, predicted_alpha_min,
+                                              spectral_radius)
+from components.idob import Idob, design_idob
+from components.lti import DelayedLTI, realise, zoh_discretise
+from components.plant import NOMINAL, REAL, element_transfer_function
+from components.reference import simulate as reference
+
+
+def independent_norm(name, alpha, w):
+    """max |q Delta| with scipy's frequency responses (not the module's own)."""
+    g_n, g = NOMINAL[name], REAL[name]
+    d = design_idob(g_n.K, g_n.zero, g_n.T1, g_n.T2, g_n.delay, alpha)
+    _, q = scipy.signal.freqs(d.fu_num, d.fu_den, w)
+    responses = []
+    for p in (g_n, g):
+        num, den, delay = element_transfer_function(p)
+        responses.append(scipy.signal.freqs(num, den, w)[1] * np.exp(-1j * w * delay))
+    delta = responses[1] / responses[0] - 1.0
+    return float(np.max(np.abs(q * delta)))
+
+
+@pytest.mark.parametrize("name", ["g11", "g22"])
+def test_siso_bound_holds_in_an_independent_frequency_sweep(name):
+    bound = robust_alpha_min(NOMINAL[name], plants=[REAL[name]])
+    w = np.logspace(-5, 3, 400001)
+    assert independent_norm(name, bound * 1.002, w) < 1.0
+    assert independent_norm(name, bound * 0.95, w) > 1.0
+    assert robust_norm(NOMINAL[name], bound, plants=[REAL[name]]) == pytest.approx(1.0, abs=1e-4)
+
+
+def single_loop(name, alpha, H=0.05, T=600.0, plant=None):
+    """Real element with an Idob on the nominal one, u0 = 0, unit output step."""
+    g_n = NOMINAL[name]
+    p = plant or REAL[name]
+    process = DelayedLTI(*element_transfer_function(p)[:2], p.delay)
+    idob = Idob(design_idob(g_n.K, g_n.zero, g_n.T1, g_n.T2, g_n.delay, alpha))
+    ys = []
+    for k in range(int(round(T / H))):
+        t = k * H
+        y = process.output() + 1.0
+        u, _ = idob.evaluate([0.0, y])
+        idob.do_step(t, H, [0.0, y])
+        process.set_input(u, t)
+        process.advance(t, t + H)
+        ys.append(y)
+    return np.arange(len(ys)) * H, np.array(ys)
+
+
+@pytest.mark.parametrize("name", ["g11", "g22"])
+def test_siso_bound_is_stable_in_simulation_of_the_single_loop(name):
+    """The bound is continuous-time: simulate with H well below alpha (H = 0.01 s)."""
+    bound = robust_alpha_min(NOMINAL[name], plants=[REAL[name]])
+    t, y = single_loop(name, 1.05 * bound, H=0.01, T=1000.0)
+
+    def envelope(start):
+        return np.max(np.abs(y[(t >= start) & (t < start + 100.0)]))
+    assert envelope(900.0) < envelope(300.0) / 3 or envelope(900.0) < 1e-9  # it decays
+
+
+@pytest.mark.parametrize("name, alpha", [("g11", 2.0), ("g11", 20.0), ("g22", 5.0), ("g22", 40.0)])
+def test_predicted_ise_matches_the_simulated_nominal_loop(name, alpha):
+    g = NOMINAL[name]
+    predicted = predicted_ise(design_idob(g.K, g.zero, g.T1, g.T2, g.delay, alpha))
+    t, y = single_loop(name, alpha, H=0.05, T=800.0, plant=g)
+    simulated = float(np.trapezoid(y ** 2, t))
+    assert simulated == pytest.approx(predicted, rel=0.02)
+    # first order: theta + 2/z + alpha/2, each RHP zero costing 2/z
+    assert predicted == pytest.approx(g.delay + 2 * abs(g.zero) + alpha / 2, rel=1e-9)
+
+
+@pytest.mark.parametrize("delay, step", [(8.5, 0.1), (1.8, 0.37), (0.0, 0.3), (6.4, 1.3)])
+def test_zoh_discretisation_matches_the_exact_block(delay, step):
+    num, den, _ = element_transfer_function(REAL["g21"])
+    A, B, C, _ = realise(num, den)
+    phi, g_old, g_new, m = zoh_discretise(A, B, delay, step)
+    block = DelayedLTI(num, den, delay)
+    rng = np.random.default_rng(0)
+    u = rng.normal(size=80)
+    x = np.zeros(A.shape[0])
+    for k in range(80):
+        block.set_input(u[k], k * step)
+        block.advance(k * step, (k + 1) * step)
+        old = u[k - m - 1] if k - m - 1 >= 0 else 0.0
+        new = u[k - m] if k - m >= 0 else 0.0
+        x = phi @ x + g_old * old + g_new * new
+        assert C @ x == pytest.approx(block.output(), abs=1e-12)
+
+
+def test_fuzzy_pi_linearisation_is_zero_at_the_origin():
+    assert fuzzy_gradient() == (0.0, 0.0)
+    assert LoopModel((5.0, 5.0)).fuzzy is None
+
+
+def test_linear_loop_predicts_the_reference_simulator():
+    """Idobs only (the fuzzy's small-signal part): spectral radius vs simulated growth."""
+    predicted = predicted_alpha_min(0.1)
+    small = {"d_out1_step_amplitude": 1e-3, "d_out1_step_time": 50.0,
+             "d_out2_step_amplitude": 1e-3, "d_out2_step_time": 50.0}
+    from components.system import loop_parameters
+    for alpha, grows in ((predicted / 1.25, True), (predicted * 1.25, False)):
+        assert (spectral_radius((alpha, alpha)) > 1.0) == grows
+        run = reference(loop_parameters(alpha=(alpha, alpha), excitation=small,
+                                        gains={1: (1.0, 1.0, 0.0), 2: (1.0, 1.0, 0.0)}),
+                        0.1, 2000.0, record=["plant.y2"])
+        tail = np.max(np.abs(run["plant.y2"][-2000:]))
+        assert (tail > 1e-2) == grows, (alpha, tail)
+
+
+def test_predicted_bound_agrees_with_the_co_simulation_sweep(fmu_dir, tmp_path):
+    from scenarios import alpha_sweep
+    predicted = predicted_alpha_min(0.1)
+    centre = math.floor(math.log(predicted) / math.log(alpha_sweep.RATIO))
+    alphas = alpha_sweep.grid(range(centre - 1, centre + 3))
+    summary = alpha_sweep.run_sweep(tmp_path, fmu_dir, alphas, (alpha_sweep.SMALL,), workers=2,
+                                    progress=False)
+    assert summary["predicted_alpha_min"] == pytest.approx(predicted)
+    simulated = summary["simulated_alpha_min"]
+    assert simulated is not None
+    assert abs(math.log(simulated / predicted)) <= math.log(alpha_sweep.RATIO) + 1e-9
+    runs = {r["alpha"]: r for r in summary["runs"]}
+    assert not runs[alphas[0]]["stable"] and runs[alphas[-1]]["stable"]
+    folder = tmp_path / "alpha_sweep"
+    assert (folder / "alpha_sweep.png").is_file()
+    assert all((folder / f"{r['key']}.ssp").is_file() and (folder / f"{r['key']}.csv").is_file()
+               for r in summary["runs"])
+
+
+def test_recommendation_respects_every_bound():
+    table = recommend_alpha()
+    for r in table:
+        assert r.alpha >= r.robust_bound and r.alpha >= r.noise_bound
+        assert r.alpha >= 1.5 * r.coupled_bound - 1e-9
+        assert r.reason
+    assert spectral_radius((table[0].alpha, table[1].alpha)) < 1.0
+    text = format_table(table)
+    assert "robust" in text and "coupled" in text and "noise" in text

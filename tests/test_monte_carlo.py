@@ -1,0 +1,50 @@
+"""Monte Carlo on Dask: the same per-sample results for any number of workers; failures kept."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from scenarios import monte_carlo
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_plant_draws_are_seeded_per_sample():
+    a = monte_carlo.draw_plant(1, 5, 0.1)
+    assert a == monte_carlo.draw_plant(1, 5, 0.1)
+    assert a != monte_carlo.draw_plant(1, 6, 0.1)
+    for name, p in a.items():
+        nominal = monte_carlo.NOMINAL[name]
+        for field in monte_carlo.FIELDS:
+            base = getattr(nominal, field)
+            if base:
+                assert 0.9 <= getattr(p, field) / base <= 1.1
+
+
+def test_two_workers_give_the_per_sample_results_of_one_and_failures_are_kept(fmu_dir, tmp_path):
+    runs = {}
+    for workers in (2, 1):
+        out = tmp_path / f"w{workers}"
+        monte_carlo.main(["--samples", "8", "--workers", str(workers), "--stop-time", "300",
+                          "--invalid-sample", "3", "--out", str(out), "--fmus", str(fmu_dir)])
+        runs[workers] = json.loads((out / "monte_carlo" / "samples.json").read_text())
+        summary = json.loads((out / "monte_carlo" / "metrics.json").read_text())
+        assert (out / "monte_carlo" / "monte_carlo_iae.png").is_file()
+        assert (out / "monte_carlo" / "samples.csv").is_file()
+    assert runs[2] == runs[1]
+    failed = [s for s in runs[2] if s["error"]]
+    assert [s["index"] for s in failed] == [3]
+    assert "alpha must be > 0" in failed[0]["error"]
+    finished = [s for s in runs[2] if not s["error"]]
+    assert len(finished) == 7 and all(s["idob_fuzzy"]["IAE_y1"] > 0 for s in finished)
+    assert summary["idob_fuzzy"]["samples"] == 8 and summary["idob_fuzzy"]["completed"] == 7
+    assert summary["failed_samples"] == {"3": failed[0]["error"]}
+
+
+def test_readme_says_how_to_use_an_existing_dask_cluster():
+    readme = (ROOT / "README.md").read_text()
+    assert "--scheduler tcp://" in readme and "dask scheduler" in readme.lower()
