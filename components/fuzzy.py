@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
-from .interface import Interface, Parameter, Port, checked_limits
+from .interface import Block, Interface, Parameter, Port, checked_limits
 from .sampling import SampleClock
 
 __all__ = ["Triangle", "MamdaniSystem", "PI_TERMS", "PI_RULES", "PI_SYSTEM",
@@ -52,21 +52,6 @@ class Triangle:
         if x <= b:
             return 1.0 if b == a else (x - a) / (b - a)
         return 1.0 if c == b else (c - x) / (c - b)
-
-    def pieces(self, level: float):
-        """Linear pieces ``(x0, x1, slope, intercept)`` of ``min(level, self)``."""
-        a, b, c = self.a, self.b, self.c
-        left = a + level * (b - a)
-        right = c - level * (c - b)
-        out = []
-        if b > a:
-            slope = 1.0 / (b - a)
-            out.append((a, left, slope, -a * slope))
-        out.append((left, right, 0.0, level))
-        if c > b:
-            slope = -1.0 / (c - b)
-            out.append((right, c, slope, -c * slope))
-        return out
 
     @property
     def centroid(self) -> float:
@@ -100,6 +85,10 @@ class MamdaniSystem:
                              f"got {universe}")
         self._input_names = [list(terms) for terms in self.input_terms]
         self._input_tris = [list(terms.values()) for terms in self.input_terms]
+        # (a, b, c, 1/(b - a) or None, 1/(c - b) or None) per input term
+        self._input_shapes = [[(t.a, t.b, t.c, 1.0 / (t.b - t.a) if t.b > t.a else None,
+                                1.0 / (t.c - t.b) if t.c > t.b else None) for t in tris]
+                              for tris in self._input_tris]
         self._output_names = list(self.output_terms)
         self._output_tris = list(self.output_terms.values())
         self.rules = {}
@@ -126,9 +115,15 @@ class MamdaniSystem:
         """Clip level of each output term: max over its rules of min(memberships)."""
         if len(inputs) != len(self._input_tris):
             raise ValueError(f"need {len(self._input_tris)} inputs, got {len(inputs)}")
-        memberships = [[tri(x) for tri in tris]
-                       for x, tris in zip(inputs, self._input_tris)]
+        memberships = [_memberships(x, shapes) for x, shapes in zip(inputs, self._input_shapes)]
         levels = [0.0] * len(self._output_tris)
+        if len(memberships) == 2:                # the PI case: inline the min
+            first, second = memberships
+            for (i, j), out in self._compiled:
+                w = first[i] if first[i] < second[j] else second[j]
+                if w > levels[out]:
+                    levels[out] = w
+            return levels
         for indices, out in self._compiled:
             w = min(memberships[k][i] for k, i in enumerate(indices))
             if w > levels[out]:
@@ -149,9 +144,25 @@ class MamdaniSystem:
     __call__ = infer
 
 
+def _memberships(x: float, shapes) -> list[float]:
+    out = []
+    for a, b, c, rise, fall in shapes:
+        if x < a or x > c:
+            out.append(0.0)
+        elif x <= b:
+            out.append(1.0 if rise is None else (x - a) * rise)
+        else:
+            out.append(1.0 if fall is None else (c - x) * fall)
+    return out
+
+
 def clipped_centroid(terms: Sequence[Triangle], levels: Sequence[float],
                      universe: tuple[float, float]) -> float:
     """Exact centroid of ``max_k min(levels[k], terms[k](y))`` over ``universe``.
+
+    Each clipped triangle is a trapezoid; their maximum is linear between the
+    trapezoids' corners and the points where two of them cross, so it is
+    integrated exactly segment by segment.
 
     Parameters
     ----------
@@ -170,47 +181,67 @@ def clipped_centroid(terms: Sequence[Triangle], levels: Sequence[float],
         If the aggregate has zero area.
     """
     lo, hi = universe
-    pieces = []
-    for tri, level in zip(terms, levels):
-        if level > 0.0:
-            pieces.extend(tri.pieces(level))
-    if not pieces:
+    # trapezoids (a, left top, right top, c, level) of the terms that fire,
+    # and the lines y = s x + k through their rising edge, top, falling edge
+    shapes, edges = [], []
+    points = [lo, hi]
+    for tri, h in zip(terms, levels):
+        if h > 0.0:
+            a, b, c = tri.a, tri.b, tri.c
+            left, right = a + h * (b - a), c - h * (c - b)
+            shapes.append((a, left, right, c, h))
+            points += (a, left, right, c)
+            lines = [(left, right, 0.0, h)]
+            if left > a:
+                slope = h / (left - a)
+                lines.append((a, left, slope, -slope * a))
+            if c > right:
+                slope = -h / (c - right)
+                lines.append((right, c, slope, -slope * c))
+            edges.append(lines)
+    if not shapes:
         raise ValueError("no rule fires: the aggregated output set is empty")
-    points = {lo, hi}
-    for x0, x1, _, _ in pieces:
-        points.add(x0)
-        points.add(x1)
-    # crossings of any two pieces inside both of their spans
-    for i in range(len(pieces)):
-        x0, x1, s0, c0 = pieces[i]
-        for j in range(i + 1, len(pieces)):
-            y0, y1, s1, c1 = pieces[j]
-            if s0 != s1:
-                x = (c1 - c0) / (s0 - s1)
-                if max(x0, y0) < x < min(x1, y1):
-                    points.add(x)
-    grid = sorted(p for p in points if lo <= p <= hi)
-    active = [(tri, level) for tri, level in zip(terms, levels) if level > 0.0]
+    # where an edge or top of one trapezoid meets one of another
+    for i in range(len(shapes)):
+        a1, c1 = shapes[i][0], shapes[i][3]
+        for j in range(i + 1, len(shapes)):
+            if c1 <= shapes[j][0] or shapes[j][3] <= a1:
+                continue                          # disjoint supports
+            for x0, x1, s1, k1 in edges[i]:
+                for y0, y1, s2, k2 in edges[j]:
+                    if s1 != s2:
+                        x = (k2 - k1) / (s1 - s2)
+                        if x0 < x < x1 and y0 < x < y1:
+                            points.append(x)
+    grid = sorted(set(p for p in points if lo <= p <= hi))
     values = []
     for p in grid:
         best = 0.0
-        for tri, level in active:
-            m = tri(p)
-            if m > level:
-                m = level
+        for a, l, r, c, h in shapes:
+            if a < p < c:
+                if p < l:
+                    m = h * (p - a) / (l - a)
+                elif p > r:
+                    m = h * (c - p) / (c - r)
+                else:
+                    m = h
+            elif (p == a and l == a) or (p == c and r == c):
+                m = h                              # a shoulder at the end of the support
+            else:
+                continue
             if m > best:
                 best = m
         values.append(best)
     area = moment = 0.0
-    for k in range(len(grid) - 1):
-        p, q = grid[k], grid[k + 1]
-        fp, fq = values[k], values[k + 1]
+    p, fp = grid[0], values[0]
+    for q, fq in zip(grid[1:], values[1:]):
         width = q - p
-        area += width * (fp + fq) / 2.0
-        moment += width * (p * (2.0 * fp + fq) + q * (fp + 2.0 * fq)) / 6.0
+        area += width * (fp + fq)
+        moment += width * (p * (2.0 * fp + fq) + q * (fp + 2.0 * fq))
+        p, fp = q, fq
     if area <= 0.0:
         raise ValueError("no rule fires: the aggregated output set is empty")
-    return moment / area
+    return moment / (3.0 * area)
 
 
 # -- the paper's 3x3 PI rule base (DESIGN section 6) ---------------------------
@@ -296,7 +327,7 @@ INTERFACE = Interface(
 )
 
 
-class FuzzyPI:
+class FuzzyPI(Block):
     """Sampled incremental fuzzy PI: ``u0 += GU * f(clip(GE e), clip(GCE de))``.
 
     Parameters
@@ -343,20 +374,24 @@ class FuzzyPI:
         if unknown:
             raise ValueError(f"FuzzyPrefilter parameters {sorted(unknown)} are fixed "
                              f"after initialisation")
-        self.set_gains(values.get("GE", self.GE), values.get("GCE", self.GCE),
-                       values.get("GU", self.GU))
-        self.set_limits(values.get("u_min", self.u_min), values.get("u_max", self.u_max))
+        gains = [float(values.get(name, getattr(self, name))) for name in ("GE", "GCE", "GU")]
+        limits = checked_limits(values.get("u_min", self.u_min), values.get("u_max", self.u_max))
+        self.set_gains(*gains)          # checked before anything changes
+        self.u_min, self.u_max = limits
+        self._last = None
 
     def set_gains(self, GE: float, GCE: float, GU: float) -> None:
-        """Change the gains; ``ValueError`` names a non-finite one."""
+        """Change the gains; ``ValueError`` names a non-finite one (nothing changes then)."""
         for name, value in (("GE", GE), ("GCE", GCE), ("GU", GU)):
             if not math.isfinite(value):
                 raise ValueError(f"{name} must be finite, got {value}")
         self.GE, self.GCE, self.GU = float(GE), float(GCE), float(GU)
+        self._last = None
 
     def set_limits(self, u_min: float, u_max: float) -> None:
         """Change the saturation; ``ValueError`` if ``u_min > u_max``."""
         self.u_min, self.u_max = checked_limits(u_min, u_max)
+        self._last = None
 
     def reset(self) -> None:
         self.clock = SampleClock(self.clock.sample_time, self.t_start)
@@ -364,31 +399,39 @@ class FuzzyPI:
         self.u0 = min(max(self.u_start, self.u_min), self.u_max)
         self.e_prev = 0.0
         self.sampled = False
+        self._last = None
 
     def _compute(self, r: float, y: float) -> tuple[float, float]:
+        """``(u0, e)`` at a sample; kept so ``do_step`` reuses what ``evaluate`` computed."""
+        last = self._last
+        if last is not None and last[0] == self.time and last[1] == r and last[2] == y:
+            return last[3]
         e = r - y
         de = e - self.e_prev if self.sampled else 0.0
         E = min(max(self.GE * e, -1.0), 1.0)
         DE = min(max(self.GCE * de, -1.0), 1.0)
         du = self.system.infer(E, DE)
-        return min(max(self.u0 + self.GU * du, self.u_min), self.u_max), e
+        result = (min(max(self.u0 + self.GU * du, self.u_min), self.u_max), e)
+        self._last = (self.time, r, y, result)
+        return result
 
-    def evaluate(self, inputs) -> tuple[float]:
+    def evaluate_trusted(self, inputs) -> tuple[float]:
         """``(u0,)`` at the current communication point for ``(r, y)``."""
-        r, y = INTERFACE.check_inputs(inputs)
+        r, y = inputs
         if not self.clock.is_due(self.time):
             return (self.u0,)
         return (self._compute(r, y)[0],)
 
-    def do_step(self, t: float, h: float, inputs) -> None:
+    def do_step_trusted(self, t: float, h: float, inputs) -> None:
         """Commit the sample at ``t`` (if due) and hold ``u0`` to ``t + h``."""
-        r, y = INTERFACE.check_inputs(inputs)
+        r, y = inputs
         self.time = t
         if self.clock.is_due(t):
             self.u0, self.e_prev = self._compute(r, y)
             self.sampled = True
             self.clock.consume(t)
         self.time = t + h
+        self._last = None
 
     def to_state(self) -> dict:
         return {"u0": self.u0, "e_prev": self.e_prev, "sampled": self.sampled,
@@ -404,3 +447,4 @@ class FuzzyPI:
         self.clock.from_state(state["clock"])
         self.set_gains(*state["gains"])
         self.set_limits(*state["limits"])
+        self._last = None

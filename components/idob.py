@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .interface import Interface, Parameter, Port, checked_limits
+from .interface import Block, Interface, Parameter, Port, checked_limits
 from .lti import DelayedLTI, strip_leading_zeros
 from .plant import NOMINAL
 from .sampling import SampleClock
@@ -91,10 +91,6 @@ class IdobDesign:
         """Right-half-plane zeros ``z = -1/zero`` of the nominal model."""
         return (-1.0 / self.zero,) if self.zero < 0.0 else ()
 
-    def q_num_den(self):
-        """``(num, den, delay)`` of ``q``, which equals ``F_u``."""
-        return self.fu_num, self.fu_den, self.delay
-
     def nominal_num_den(self):
         """``(num, den)`` of the rational part of the nominal model ``g_n``."""
         return (strip_leading_zeros(self.K * np.array([self.zero, 1.0])),
@@ -146,6 +142,10 @@ def design_idob(K: float, zero: float, T1: float, T2: float, delay: float,
         raise ValueError(f"zero={zero} with T1 = T2 = 0 makes the nominal "
                          f"model improper")
     degree = relative_degree(K, zero, T1, T2)
+    if degree == 0 and delay == 0.0:
+        raise ValueError("a nominal model of relative degree 0 needs delay > 0: the "
+                         "observer compares y with the model's output before it "
+                         "sends u")
     if order is None:
         order = max(1, degree)
     if isinstance(order, bool) or not float(order).is_integer():
@@ -213,7 +213,7 @@ INTERFACE = Interface(
 )
 
 
-class Idob:
+class Idob(Block):
     """Sampled Idob runtime: exact nominal model and exact ``F_y``.
 
     Parameters
@@ -244,6 +244,7 @@ class Idob:
         self.t_start = float(t_start)
         self.time = self.t_start
         self.held = (0.0, 0.0)
+        self._last = None
 
     @classmethod
     def from_parameters(cls, values=None, t_start: float = 0.0) -> "Idob":
@@ -266,10 +267,12 @@ class Idob:
                              f"initialisation")
         self.set_limits(values.get("u_min", self.u_min), values.get("u_max", self.u_max))
         self.enabled = bool(values.get("enabled", self.enabled))
+        self._last = None
 
     def set_limits(self, u_min: float, u_max: float) -> None:
         """Change the saturation; ``ValueError`` if ``u_min > u_max``."""
         self.u_min, self.u_max = checked_limits(u_min, u_max)
+        self._last = None
 
     def reset(self) -> None:
         self.f_y.reset()
@@ -277,33 +280,42 @@ class Idob:
         self.clock = SampleClock(self.clock.sample_time, self.t_start)
         self.time = self.t_start
         self.held = (0.0, 0.0)
+        self._last = None
 
-    def evaluate(self, inputs) -> tuple[float, float]:
+    def evaluate_trusted(self, inputs) -> tuple[float, float]:
         """``(u, d_hat)`` at the current communication point.
 
         ``inputs`` are ``(u0, y)``. At a sample point the outputs reflect
         these inputs; between samples they are the held values.
         """
-        u0, y = INTERFACE.check_inputs(inputs)
+        u0, y = inputs
         if not self.clock.is_due(self.time):
             return self.held
-        return self._compute(u0, y)
+        return self._compute(u0, y)[:2]
 
-    def _compute(self, u0: float, y: float) -> tuple[float, float]:
-        d_hat = self.f_y.peek_output(y - self.model.output())
+    def _compute(self, u0: float, y: float) -> tuple[float, float, float]:
+        """``(u, d_hat, residual)`` at a sample; the last one is kept so that
+        ``do_step`` with the inputs ``evaluate`` saw does not compute it again."""
+        last = self._last
+        if last is not None and last[0] == self.time and last[1] == u0 and last[2] == y:
+            return last[3]
+        residual = y - self.model.output()
+        d_hat = self.f_y.peek_output(residual)
         if self.enabled:
             u = min(max(u0 - d_hat, self.u_min), self.u_max)
         else:
             u = u0
-        return u, d_hat
+        result = (u, d_hat, residual)
+        self._last = (self.time, u0, y, result)
+        return result
 
-    def do_step(self, t: float, h: float, inputs) -> None:
+    def do_step_trusted(self, t: float, h: float, inputs) -> None:
         """Commit the sample at ``t`` (if due) and advance both filters."""
-        u0, y = INTERFACE.check_inputs(inputs)
+        u0, y = inputs
         self.time = t
         if self.clock.is_due(t):
-            u, d_hat = self._compute(u0, y)
-            self.f_y.set_input(y - self.model.output(), t)
+            u, d_hat, residual = self._compute(u0, y)
+            self.f_y.set_input(residual, t)
             self.model.set_input(u, t)
             self.held = (u, d_hat)
             self.clock.consume(t)
@@ -311,6 +323,7 @@ class Idob:
         self.f_y.advance(t, t_next)
         self.model.advance(t, t_next)
         self.time = t_next
+        self._last = None
 
     def to_state(self) -> dict:
         return {"f_y": self.f_y.to_state(), "model": self.model.to_state(),
@@ -326,3 +339,4 @@ class Idob:
         self.time = float(state["time"])
         self.enabled = bool(state["enabled"])
         self.set_limits(state["u_min"], state["u_max"])
+        self._last = None

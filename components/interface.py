@@ -16,6 +16,9 @@ reference simulator rely on:
   committing anything, so it may be called any number of times;
 - ``do_step(t, h, inputs)`` commits the inputs held at ``t`` and advances
   the block to ``t + h``;
+- both check their inputs (:meth:`Interface.check_inputs`) and then call
+  ``evaluate_trusted`` / ``do_step_trusted``, which a caller that has
+  already checked them (the FMU adapter, at ``fmi2SetReal``) uses directly;
 - ``reset()``, ``to_state()`` (plain Python values, a deep copy) and
   ``from_state(state)``.
 """
@@ -26,7 +29,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Mapping
 
-__all__ = ["Port", "Parameter", "Interface", "require_finite", "checked_limits"]
+__all__ = ["Port", "Parameter", "Interface", "Block", "require_finite", "checked_limits"]
 
 
 @dataclass(frozen=True)
@@ -119,6 +122,9 @@ class Interface:
     outputs: tuple[Port, ...]
     parameters: tuple[Parameter, ...]
     _by_name: dict = field(init=False, repr=False, compare=False)
+    #: the input and output names, in table order
+    input_names: tuple = field(init=False, repr=False, compare=False)
+    output_names: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         names = [p.name for p in self.inputs + self.outputs + self.parameters]
@@ -137,14 +143,8 @@ class Interface:
                 raise ValueError(f"{self.name}.{port.name} depends initially on "
                                  f"unknown parameters {sorted(unknown)}")
         object.__setattr__(self, "_by_name", {p.name: p for p in self.parameters})
-
-    @property
-    def input_names(self) -> tuple[str, ...]:
-        return tuple(p.name for p in self.inputs)
-
-    @property
-    def output_names(self) -> tuple[str, ...]:
-        return tuple(p.name for p in self.outputs)
+        object.__setattr__(self, "input_names", tuple(p.name for p in self.inputs))
+        object.__setattr__(self, "output_names", tuple(p.name for p in self.outputs))
 
     def parameter(self, name: str) -> Parameter:
         """The parameter called ``name``; ``KeyError`` names the block."""
@@ -167,8 +167,11 @@ class Interface:
         if len(values) != len(names):
             raise ValueError(f"{self.name} needs {len(names)} inputs {names}, "
                              f"got {len(values)}")
-        return [require_finite(self.name, name, value)
-                for name, value in zip(names, values)]
+        numbers = [float(value) for value in values]
+        for name, number in zip(names, numbers):
+            if number - number != 0.0:          # NaN or infinite
+                require_finite(self.name, name, number)
+        return numbers
 
     def defaults(self) -> dict:
         """A fresh dict of every parameter's default value."""
@@ -209,3 +212,22 @@ def checked_limits(u_min, u_max) -> tuple[float, float]:
     if u_min > u_max:
         raise ValueError(f"u_min must be <= u_max, got u_min={u_min} > u_max={u_max}")
     return float(u_min), float(u_max)
+
+
+class Block:
+    """Base of the runtime blocks: checked ``evaluate``/``do_step`` over trusted ones.
+
+    Subclasses set ``interface`` and implement ``evaluate_trusted(inputs)``
+    and ``do_step_trusted(t, h, inputs)`` for a list of finite floats in
+    interface order.
+    """
+
+    interface: Interface
+
+    def evaluate(self, inputs=()) -> tuple:
+        """Outputs at the current communication point; inputs checked first."""
+        return self.evaluate_trusted(self.interface.check_inputs(inputs))
+
+    def do_step(self, t: float, h: float, inputs=()) -> None:
+        """Commit the inputs held at ``t`` and advance to ``t + h``; inputs checked first."""
+        self.do_step_trusted(t, h, self.interface.check_inputs(inputs))

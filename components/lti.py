@@ -230,7 +230,10 @@ class DelayedLTI:
         self._augmented = np.zeros((n + 1, n + 1))
         self._augmented[:n, :n] = self.A
         self._augmented[:n, n] = self.B
+        # interval length -> (Phi, Gamma); keyed by the rounded length, with
+        # the exact lengths seen so far as a shortcut to their entries
         self._cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        self._seen: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self.reset()
 
     # -- state -------------------------------------------------------------
@@ -309,15 +312,20 @@ class DelayedLTI:
     def _propagate(self, tau: float) -> None:
         if not self.n_states:
             return
-        key = _cache_key(tau)
-        entry = self._cache.get(key)
+        entry = self._seen.get(tau)
         if entry is None:
-            if len(self._cache) >= 256:
-                self._cache.clear()
-            exp = expm(self._augmented * key)
-            n = self.n_states
-            entry = (exp[:n, :n].copy(), exp[:n, n].copy())
-            self._cache[key] = entry
+            key = _cache_key(tau)
+            entry = self._cache.get(key)
+            if entry is None:
+                if len(self._cache) >= 256:
+                    self._cache.clear()
+                exp = expm(self._augmented * key)
+                n = self.n_states
+                entry = (exp[:n, :n].copy(), exp[:n, n].copy())
+                self._cache[key] = entry
+            if len(self._seen) >= 1024:
+                self._seen.clear()
+            self._seen[tau] = entry
         phi, gamma = entry
         self.x = phi @ self.x + gamma * self.v
 

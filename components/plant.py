@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .interface import Interface, Parameter, Port
+from .interface import Block, Interface, Parameter, Port
 from .lti import DelayedLTI
 
 __all__ = ["ElementParameters", "NOMINAL", "REAL", "ELEMENTS",
@@ -61,6 +61,12 @@ class ElementParameters:
             raise ValueError(
                 f"{name}: zero={self.zero} with T1 = T2 = 0 makes the element "
                 f"improper")
+        lags = int(self.T1 != 0.0) + int(self.T2 != 0.0)
+        if lags == int(self.zero != 0.0) and self.delay == 0.0:
+            raise ValueError(
+                f"{name}: without a delay an element of relative degree 0 passes u "
+                f"straight to y, but the plant's outputs declare no same-instant "
+                f"dependence on u; give {name}_delay > 0 or a lag")
 
 
 ELEMENTS = ("g11", "g12", "g21", "g22")
@@ -124,7 +130,7 @@ INTERFACE = Interface(
 )
 
 
-class GrindingCircuit:
+class GrindingCircuit(Block):
     """The plant as four exact delayed LTI elements.
 
     Parameters
@@ -168,21 +174,21 @@ class GrindingCircuit:
             for block in row:
                 block.reset()
 
-    def evaluate(self, inputs) -> tuple[float, float, float, float]:
+    def evaluate_trusted(self, inputs) -> tuple[float, float, float, float]:
         """``(y1, y2, y1_meas, y2_meas)`` at the current time.
 
         ``inputs`` are ``u1 u2 d_in1 d_in2 d_out1 d_out2 n1 n2`` in that
         order; only ``d_out`` and ``n`` act at the same instant.
         """
-        _, _, _, _, d_out1, d_out2, n1, n2 = INTERFACE.check_inputs(inputs)
+        _, _, _, _, d_out1, d_out2, n1, n2 = inputs
         (b11, b12), (b21, b22) = self._blocks
         y1 = b11.output() + b12.output() + d_out1
         y2 = b21.output() + b22.output() + d_out2
         return y1, y2, y1 + n1, y2 + n2
 
-    def do_step(self, t: float, h: float, inputs) -> None:
+    def do_step_trusted(self, t: float, h: float, inputs) -> None:
         """Hold ``u + d_in`` over ``[t, t + h]`` and propagate exactly."""
-        u1, u2, d_in1, d_in2 = INTERFACE.check_inputs(inputs)[:4]
+        u1, u2, d_in1, d_in2 = inputs[:4]
         w1, w2 = u1 + d_in1, u2 + d_in2
         t_next = t + h
         for row in self._blocks:

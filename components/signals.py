@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-from .interface import Interface, Parameter, Port
+from .interface import Block, Interface, Parameter, Port
 
 __all__ = ["CHANNELS", "NOISE_CHANNELS", "gaussian", "channel_value",
            "Excitation", "INTERFACE"]
@@ -94,24 +94,30 @@ def _reached(t: float, t_event: float) -> bool:
     return t >= t_event - 1e-9 * max(1.0, abs(t_event))
 
 
-def channel_value(p: dict, channel: str, t: float) -> float:
-    """Value of ``channel`` at time ``t`` for resolved parameters ``p``."""
-    value = 0.0
-    if _reached(t, p[f"{channel}_step_time"]):
-        value += p[f"{channel}_step_amplitude"]
-    t_sine = p[f"{channel}_sine_time"]
-    if _reached(t, t_sine):
-        value += p[f"{channel}_sine_amplitude"] * math.sin(
-            p[f"{channel}_sine_frequency"] * max(0.0, t - t_sine))
-    if channel in NOISE_CHANNELS:
-        std = p[f"{channel}_noise_std"]
-        if std != 0.0:
-            index = math.floor(t / p[f"{channel}_noise_period"] + 1e-9)
-            value += std * gaussian(p[f"{channel}_noise_seed"], index)
+def _channel_tuple(p: dict, channel: str) -> tuple:
+    noise = (p[f"{channel}_noise_std"], p[f"{channel}_noise_period"],
+             p[f"{channel}_noise_seed"]) if channel in NOISE_CHANNELS else (0.0, 1.0, 0)
+    return (p[f"{channel}_step_amplitude"], p[f"{channel}_step_time"],
+            p[f"{channel}_sine_amplitude"], p[f"{channel}_sine_frequency"],
+            p[f"{channel}_sine_time"]) + noise
+
+
+def _value(spec: tuple, t: float) -> float:
+    step, t_step, sine, frequency, t_sine, std, period, seed = spec
+    value = step if _reached(t, t_step) else 0.0
+    if sine != 0.0 and _reached(t, t_sine):
+        value += sine * math.sin(frequency * max(0.0, t - t_sine))
+    if std != 0.0:
+        value += std * gaussian(seed, math.floor(t / period + 1e-9))
     return value
 
 
-class Excitation:
+def channel_value(p: dict, channel: str, t: float) -> float:
+    """Value of ``channel`` at time ``t`` for resolved parameters ``p``."""
+    return _value(_channel_tuple(p, channel), t)
+
+
+class Excitation(Block):
     """Source block with the outputs :data:`CHANNELS` and no inputs.
 
     Parameters
@@ -135,7 +141,10 @@ class Excitation:
         return cls(values, t_start)
 
     def update(self, values: dict) -> None:
-        """Change parameters (checked); ``ValueError`` names a bad one."""
+        """Change parameters (checked); ``ValueError`` names a bad one.
+
+        The first call must give every parameter (``INTERFACE.resolve``).
+        """
         merged = dict(self.parameters, **values)
         for channel in NOISE_CHANNELS:
             period = merged.get(f"{channel}_noise_period", 1.0)
@@ -144,7 +153,8 @@ class Excitation:
             if merged.get(f"{channel}_noise_std", 0.0) < 0.0:
                 raise ValueError(f"{channel}_noise_std must be >= 0, got "
                                  f"{merged[f'{channel}_noise_std']}")
-        self.parameters = merged
+        specs = [_channel_tuple(merged, c) for c in CHANNELS]   # KeyError if incomplete
+        self.parameters, self._specs = merged, specs
 
     def tune(self, values: dict) -> None:
         """Change parameters between steps (all but the noise seed and period)."""
@@ -157,12 +167,12 @@ class Excitation:
     def reset(self) -> None:
         self.time = self.t_start
 
-    def evaluate(self, inputs=()) -> tuple[float, ...]:
+    def evaluate_trusted(self, inputs=()) -> tuple[float, ...]:
         """All channels at the current communication point."""
         t = self.time
-        return tuple(channel_value(self.parameters, c, t) for c in CHANNELS)
+        return tuple(_value(spec, t) for spec in self._specs)
 
-    def do_step(self, t: float, h: float, inputs=()) -> None:
+    def do_step_trusted(self, t: float, h: float, inputs=()) -> None:
         self.time = t + h
 
     def to_state(self) -> dict:
@@ -170,4 +180,5 @@ class Excitation:
 
     def from_state(self, state: dict) -> None:
         self.time = float(state["time"])
-        self.parameters = dict(state["parameters"])
+        self.parameters = {}
+        self.update(dict(state["parameters"]))

@@ -12,8 +12,7 @@ from typing import Mapping
 
 from . import fuzzy, idob, plant, signals
 
-__all__ = ["COMPONENTS", "INSTANCES", "CONNECTIONS", "loop_parameters",
-           "merge_parameters"]
+__all__ = ["COMPONENTS", "INSTANCES", "CONNECTIONS", "loop_parameters"]
 
 #: component type -> its interface (the FMU of the same name implements it)
 COMPONENTS = {
@@ -101,16 +100,3 @@ def loop_parameters(alpha=(idob.DEFAULT_ALPHA, idob.DEFAULT_ALPHA),
         params[f"fuzzy{i}"].update(fuzzy_extra or {})
     params["excitation"].update(excitation or {})
     return params
-
-
-def merge_parameters(base: Mapping[str, Mapping],
-                     changes: Mapping[str, Mapping]) -> dict[str, dict]:
-    """``base`` with ``changes`` applied per instance (neither is modified)."""
-    unknown = set(changes) - set(INSTANCES)
-    if unknown:
-        raise KeyError(f"unknown instances {sorted(unknown)}; the loop has "
-                       f"{list(INSTANCES)}")
-    merged = {name: dict(base.get(name, {})) for name in INSTANCES}
-    for name, values in changes.items():
-        merged[name].update(values)
-    return merged

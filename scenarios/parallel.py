@@ -16,7 +16,7 @@ __all__ = ["run_tasks"]
 
 def run_tasks(function: Callable[[dict], dict], items: Sequence[dict], workers: int = 2,
               scheduler: str | None = None, progress: bool | None = None,
-              label: str = "tasks") -> list[dict]:
+              label: str = "tasks", client=None) -> list[dict]:
     """``[function(item) for item in items]`` on Dask, failures recorded per item.
 
     Parameters
@@ -31,12 +31,17 @@ def run_tasks(function: Callable[[dict], dict], items: Sequence[dict], workers: 
         Address of a running Dask scheduler, e.g. ``tcp://10.0.0.5:8786``.
     progress : bool, optional
         Progress on stderr; by default only on a terminal.
+    client : distributed.Client, optional
+        An open client to use (and leave open), e.g. to time throughput
+        without the cluster's start-up.
     """
     from dask.distributed import Client, LocalCluster, as_completed
 
     show = sys.stderr.isatty() if progress is None else progress
-    cluster = None
-    if scheduler is None:
+    cluster, owned = None, client is None
+    if client is not None:
+        pass
+    elif scheduler is None:
         cluster = LocalCluster(n_workers=max(1, int(workers)), threads_per_worker=1,
                                processes=True, dashboard_address=None)
         client = Client(cluster)
@@ -59,6 +64,7 @@ def run_tasks(function: Callable[[dict], dict], items: Sequence[dict], workers: 
             sys.stderr.write("\n")
         return results
     finally:
-        client.close()
+        if owned:
+            client.close()
         if cluster is not None:
             cluster.close()

@@ -141,6 +141,8 @@ def random_inputs(name, seed, steps):
 
 CORE_CASES = [
     ("GrindingCircuit", 0.37, {}),
+    ("GrindingCircuit", 0.3, {"g11_delay": 0.9, "start": 5.0}),       # delay = 3 H, t0 = 5
+    ("Idob", 0.3, {"sample_time": 1.0, "start": 5.0}),                  # samples 5, 6.2, 7.1 ...
     ("Idob", 0.1, {}),
     ("Idob", 0.37, {"sample_time": 1.0, "alpha": 2.0, "order": 2}),
     ("Idob", 0.3, {"sample_time": 0.0, "u_min": -0.1, "u_max": 0.1, "K": 0.91,
@@ -157,9 +159,11 @@ CORE_CASES = [
 @pytest.mark.parametrize("name, H, parameters", CORE_CASES)
 def test_fmu_reproduces_its_core_block(open_fmu, name, H, parameters):
     steps = 300
+    parameters = dict(parameters)
+    start = parameters.pop("start", 0.0)
     inputs = random_inputs(name, 11, steps)
-    from_fmu = run_fmu(open_fmu(name), H, inputs, steps, parameters)
-    from_core = run_core(name, H, inputs, steps, parameters)
+    from_fmu = run_fmu(open_fmu(name), H, inputs, steps, parameters, start)
+    from_core = run_core(name, H, inputs, steps, parameters, start)
     assert np.max(np.abs(from_fmu - from_core)) <= 1e-12
     assert np.ptp(from_fmu) > 0.0  # something happened
 
@@ -392,3 +396,57 @@ def test_invalid_design_can_be_fixed_in_initialization_mode(open_fmu):
     o.set(alpha=4.0)
     o.fmu.exitInitializationMode()
     o.fmu.doStep(0.0, 0.1)
+
+
+def test_invalid_state_is_refused_and_changes_nothing(open_fmu):
+    o = open_fmu("FuzzyPrefilter")
+    o.start(0.0)
+    for k in range(20):
+        o.set(r=0.5, y=0.01 * k)
+        o.fmu.doStep(k * 0.1, 0.1)
+    good = o.fmu.getFMUstate()
+    before = o.get("u0")
+    import json
+    state = json.loads(o.fmu.serializeFMUstate(good).decode())
+    for broken, message in (({**state, "fmi_state": "bogus"}, "unknown FMI state 'bogus'"),
+                            ({k: v for k, v in state.items() if k != "inputs"},
+                             "it has no entry 'inputs'"),
+                            ({**state, "inputs": [0.0]}, "inputs must be 2 finite numbers"),
+                            ({**state, "parameters": {**state["parameters"], "GE": "x"}},
+                             "parameter GE is a Real")):
+        bad = o.fmu.deSerializeFMUstate(json.dumps(broken).encode())
+        assert status_of(o.fmu.setFMUstate, bad) == fmi2Error
+        assert any(message in text for text in o.texts()), (message, o.texts()[-1:])
+        assert o.get("u0") == before and o.get("GE") == [5.5]
+    o.set(r=0.5, y=0.2)
+    o.fmu.doStep(2.0, 0.1)     # still running
+
+
+def test_tunable_parameters_change_together_or_not_at_all(open_fmu):
+    o = open_fmu("Idob")
+    o.start(0.0, {"u_min": -1.0, "u_max": 1.0})
+    # each pair is valid only as a whole: written one by one, the first would fail
+    o.set_many = lambda **values: o.fmu.setReal([o.vr[n] for n in values], list(values.values()))
+    o.set_many(u_min=20.0, u_max=30.0)
+    assert o.get("u_min", "u_max") == [20.0, 30.0]
+    assert status_of(lambda: o.set_many(u_min=-2.0, u_max=-5.0)) == fmi2Error
+    assert o.get("u_min", "u_max") == [20.0, 30.0]
+    o.set(u0=0.0, y=0.0)
+    assert o.get("u") == [20.0]      # the block kept the valid limits too
+
+
+def test_last_successful_time_follows_a_restored_state(open_fmu):
+    import ctypes
+    o = open_fmu("Excitation")
+    o.start(0.0)
+    for k in range(21):
+        o.fmu.doStep(k * 0.1, 0.1)
+    state = o.fmu.getFMUstate()
+    for k in range(21, 31):
+        o.fmu.doStep(k * 0.1, 0.1)
+    value = ctypes.c_double()
+    o.fmu.fmi2GetRealStatus(o.fmu.component, 2, ctypes.byref(value))   # fmi2LastSuccessfulTime
+    assert value.value == pytest.approx(3.1)
+    o.fmu.setFMUstate(state)
+    o.fmu.fmi2GetRealStatus(o.fmu.component, 2, ctypes.byref(value))
+    assert value.value == pytest.approx(2.1)

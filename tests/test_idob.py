@@ -207,3 +207,58 @@ def test_state_round_trip():
 def test_interface_declares_feedthrough():
     deps = {p.name: set(p.depends_on) for p in INTERFACE.outputs}
     assert deps == {"u": {"u0", "y"}, "d_hat": {"u0", "y"}}
+
+
+def analytic_response(p, t_grid, u_of_step, H):
+    """Plant output by superposing analytic step responses (independent of DelayedLTI)."""
+    from conftest import sopdt_step
+    y = np.zeros(len(t_grid))
+    previous = 0.0
+    for k, u in enumerate(u_of_step):
+        if u != previous:
+            y += (u - previous) * sopdt_step(p, t_grid - k * H)
+            previous = u
+    return y
+
+
+@pytest.mark.parametrize("name, H", [("g11", 0.1), ("g22", 0.37)])
+def test_estimate_is_zero_on_an_independently_computed_nominal_plant(name, H):
+    """The plant here is an analytic superposition, not the observer's own model code."""
+    g = NOMINAL[name]
+    idob = Idob(design_idob(g.K, g.zero, g.T1, g.T2, g.delay, 5.0))
+    rng = np.random.default_rng(4)
+    steps = 400
+    levels = rng.uniform(-1, 1, size=steps)
+    u0 = np.where(np.arange(steps) % 5 < 2, levels, np.repeat(levels[::5], 5)[:steps])
+    t = np.arange(steps) * H
+    sent, d_hats = [], []
+    for k in range(steps):
+        # the plant output at t_k only needs the inputs sent before t_k
+        y_k = analytic_response(g, t[k:k + 1], sent, H)[0] if sent else 0.0
+        u, d_hat = idob.evaluate([u0[k], y_k])
+        idob.do_step(t[k], H, [u0[k], y_k])
+        sent.append(u)
+        d_hats.append(d_hat)
+    assert np.max(np.abs(d_hats)) < 1e-12
+    assert np.ptp(analytic_response(g, t, sent, H)) > 0.02   # the plant really moved
+
+
+def test_estimate_follows_q_during_the_transient():
+    """Input step d on the nominal plant: d_hat(t) = q_step(t) d up to O(H)."""
+    import scipy.signal
+    g = NOMINAL["g22"]
+    d, H, alpha = 0.2, 0.01, 3.0
+    design = design_idob(g.K, g.zero, g.T1, g.T2, g.delay, alpha)
+    trace = run_siso("g22", H, 3000, lambda k: 0.0, d_in=d, alpha=alpha)
+    t = trace[:, 0]
+    _, q_step = scipy.signal.step((design.fu_num, design.fu_den), T=t)
+    lag = int(round(g.delay / H))                     # the delay is 80 steps
+    expected = np.concatenate((np.zeros(lag), q_step[:len(t) - lag])) * d
+    assert np.max(np.abs(trace[:, 4] - expected)) < 0.02 * d
+    mid = (t > g.delay + 1.0) & (t < g.delay + 4.0)
+    assert np.min(np.abs(expected[mid])) > 0.05 * d   # really mid-transient
+
+
+def test_biproper_nominal_model_without_delay_is_refused():
+    with pytest.raises(ValueError, match="relative degree 0 needs delay > 0"):
+        design_idob(1.0, 2.0, 3.0, 0.0, 0.0, 1.0)

@@ -98,9 +98,26 @@ def test_results_round_trip_through_csv(tmp_path, fmu_dir):
     assert_same_signals(back, results, 0.0)
 
 
-def test_progress_bar_is_silent_off_a_terminal(capsys):
-    bar = _Progress(100, None)   # pytest's stderr is not a terminal
-    for k in range(0, 100, 64):
-        bar.update(k)
+@pytest.mark.parametrize("tty, enabled, shown", [(False, None, False), (True, None, True),
+                                                  (True, False, False), (False, True, True)])
+def test_progress_bar_only_on_a_terminal_after_two_seconds(monkeypatch, capsys, tty, enabled,
+                                                           shown):
+    import components.cosim.master as master_module
+    clock = iter([0.0, 1.0, 3.0, 3.5, 4.0])
+    monkeypatch.setattr(master_module.clock, "monotonic", lambda: next(clock))
+    monkeypatch.setattr(master_module.sys.stderr, "isatty", lambda: tty)
+    bar = _Progress(256, enabled)            # created at t = 0
+    bar.update(64)                           # t = 1: too early
+    bar.update(128)                          # t = 3: shown if enabled
     bar.close()
-    assert capsys.readouterr().err == ""
+    assert ("%" in capsys.readouterr().err) == shown
+
+
+def test_gauss_seidel_equals_the_reference_from_a_later_start(fmu_dir):
+    """t_start = 5 s, H = 0.3 s, sampled blocks whose sample times H does not divide."""
+    parameters = loop_parameters(excitation={**FIG4, "d_out1_step_time": 20.0,
+                                             "d_out2_step_time": 40.0},
+                                 idob_extra={"sample_time": 0.5}, fuzzy_extra={"sample_time": 1.0})
+    master = simulate(loop_system(fmu_dir, parameters), 0.3, 305.0, start_time=5.0)
+    assert master["time"][0] == 5.0 and len(master) == 1001
+    assert_same_signals(master, reference(parameters, 0.3, 305.0, start_time=5.0), 1e-9)

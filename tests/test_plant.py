@@ -85,3 +85,10 @@ def test_non_finite_plant_inputs_name_the_signal(k, name):
         plant.do_step(0.0, 0.1, inputs)
     with pytest.raises(ValueError, match=f"input {name} must be finite"):
         plant.evaluate(inputs)
+
+
+def test_feedthrough_element_without_delay_is_refused():
+    # T2 = 0 with a zero: relative degree 0; without a delay u would reach y at once
+    with pytest.raises(ValueError, match="g12: without a delay an element of relative degree 0"):
+        GrindingCircuit.from_parameters({"g12_T2": 0.0, "g12_delay": 0.0})
+    GrindingCircuit.from_parameters({"g12_T2": 0.0})   # with its delay it is fine

@@ -108,8 +108,9 @@ class LoopModel:
                 raise ValueError(f"fuzzy_sample_time {fuzzy_sample_time} must be a "
                                  f"multiple of the step {step}")
             self.fuzzy = (gains, gradient, int(round(ratio)))
-        self.history = {j: 1 + max([e.lag + 1 for e in self.elements.values() if e.channel == j]
-                                   + [self.models[j].lag + 1]) for j in (1, 2)}
+        # u_{k-1} ... u_{k-L} with L the longest lag + 1 that reads channel j
+        self.history = {j: max([e.lag + 1 for e in self.elements.values() if e.channel == j]
+                               + [self.models[j].lag + 1]) for j in (1, 2)}
         self._layout()
 
     def _layout(self):

@@ -47,13 +47,6 @@ class System:
                     raise ValueError(f"connection {source} -> {target}: {end!r} is not "
                                      f"'instance.variable' of a known instance")
 
-    def with_parameters(self, changes: Mapping[str, Mapping]) -> "System":
-        """A copy with ``changes`` merged into the parameters."""
-        parameters = {name: dict(values) for name, values in self.parameters.items()}
-        for name, values in changes.items():
-            parameters.setdefault(name, {}).update(values)
-        return System(dict(self.components), list(self.connections), parameters)
-
 
 def loop_system(fmu_dir: Path, parameters: Mapping[str, Mapping] | None = None) -> System:
     """The six-instance closed loop on the FMUs in ``fmu_dir``."""

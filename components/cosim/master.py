@@ -30,7 +30,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE,
                        fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
                        fmi2CallbackLoggerTYPE, fmi2Integer, fmi2Real, fmi2True,
-                       fmi2ValueReference)
+                       fmi2ValueReference, fmi2Warning)
 
 from ..reference import SimulationError, number_of_steps
 from ..results import structured
@@ -210,27 +210,25 @@ class Master:
         instances = {n: _Instance(n, self._unzipped[Path(p).resolve()][0],
                                   self._descriptions[n], self.logging_on)
                      for n, p in self.system.components.items()}
-        # value slots: every output of every instance, read into ctypes arrays
-        reads, slot = {}, {}
+        # every output of every instance is read into one ctypes array per
+        # instance; every set action has its own array; all built once
+        slot, reads, writes = {}, [], []
         for n in names:
             outs = list(self._outputs[n])
             vrs = (fmi2ValueReference * len(outs))(
                 *[instances[n].variables[o].valueReference for o in outs])
             values = (fmi2Real * len(outs))()
-            reads[n] = (vrs, values, len(outs))
-            for k, o in enumerate(outs):
-                slot[f"{n}.{o}"] = (values, k)
-        writes = {}
+            reads.append((n, vrs, values))
+            slot.update({f"{n}.{o}": (values, k) for k, o in enumerate(outs)})
         for action in self.schedule:
             if action.kind == "set":
                 n = action.instance
                 vrs = (fmi2ValueReference * len(action.variables))(
                     *[instances[n].variables[v].valueReference for v in action.variables])
                 values = (fmi2Real * len(action.variables))()
-                sources = [slot[s] for s in action.sources]
-                writes.setdefault(n, []).append((vrs, values, len(action.variables), sources))
-                for k, v in enumerate(action.variables):
-                    slot[f"{n}.{v}"] = (values, k)
+                writes.append((n, vrs, values, [(k, *slot[src]) for k, src
+                                                in enumerate(action.sources)]))
+                slot.update({f"{n}.{v}": (values, k) for k, v in enumerate(action.variables)})
         record = list(record) if record is not None else [
             f"{n}.{o}" for n in names for o in self._outputs[n]]
         missing = [r for r in record if r not in slot]
@@ -244,113 +242,116 @@ class Master:
             if not v or v.causality != "parameter":
                 raise ValueError(f"parameter change of unknown parameter {target!r}")
         data = np.zeros((steps + 1, len(record) + 1))
-        state = {"instance": names[0], "call": "fmi2Instantiate", "time": start_time, "rows": 0}
-
-        gets = [(instances[a.instance], reads[a.instance]) if a.kind == "get" else None
-                for a in self.schedule]
-        sets = []
-        counters = {}
-        for a in self.schedule:
-            if a.kind == "set":
-                k = counters.get(a.instance, 0)
-                counters[a.instance] = k + 1
-                sets.append((instances[a.instance], writes[a.instance][k]))
-            else:
-                sets.append(None)
-        plan = [(g, s) for g, s in zip(gets, sets)]
-        stepping = [instances[n] for n in names]
-
-        def propagate():
-            for get, put in plan:
-                if get is not None:
-                    inst, (vrs, values, count) = get
-                    state["instance"], state["call"] = inst.name, "fmi2GetReal"
-                    inst.fmu.fmi2GetReal(inst.component, vrs, count, values)
-                else:
-                    inst, (vrs, values, count, sources) = put
-                    for k, (array, index) in enumerate(sources):
-                        values[k] = array[index]
-                    state["instance"], state["call"] = inst.name, "fmi2SetReal"
-                    inst.fmu.fmi2SetReal(inst.component, vrs, count, values)
-
-        def read_all():
-            for inst in stepping:
-                vrs, values, count = reads[inst.name]
-                state["instance"], state["call"] = inst.name, "fmi2GetReal"
-                inst.fmu.fmi2GetReal(inst.component, vrs, count, values)
-
-        def write_all():
-            for get, put in plan:
-                if put is not None:
-                    inst, (vrs, values, count, sources) = put
-                    for k, (array, index) in enumerate(sources):
-                        values[k] = array[index]
-                    state["instance"], state["call"] = inst.name, "fmi2SetReal"
-                    inst.fmu.fmi2SetReal(inst.component, vrs, count, values)
-
+        where = {"instance": names[0], "call": "fmi2Instantiate", "time": start_time}
+        rows = 0
         bar = _Progress(steps, progress)
         try:
-            for inst in stepping:
-                state["instance"], state["call"] = inst.name, "fmi2Instantiate"
-                try:
-                    inst.instantiate()
-                except Exception as error:  # FMPy raises a bare Exception here
-                    raise FMICallException("fmi2Instantiate", None) from error
-                state["call"] = "fmi2SetupExperiment"
-                inst.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
-                for parameter, value in self.system.parameters.get(inst.name, {}).items():
-                    state["call"] = f"set parameter {parameter}"
-                    _set_typed(inst, parameter, value)
-                state["call"] = "fmi2EnterInitializationMode"
-                inst.fmu.enterInitializationMode()
-            propagate()
-            for inst in stepping:
-                state["instance"], state["call"] = inst.name, "fmi2ExitInitializationMode"
-                inst.fmu.exitInitializationMode()
+            for n in names:
+                where["instance"] = n
+                _initialise(instances[n], where, start_time, stop_time,
+                            self.system.parameters.get(n, {}))
+            # the FMI calls of one communication point, as flat tuples of
+            # FMPy's raw ctypes functions (FMPy's Python wrappers cost ~2 us a call)
+            get_plan = [(instances[n].fmu.dll.fmi2GetReal, instances[n].component, vrs,
+                         len(values), values, (), n, "fmi2GetReal") for n, vrs, values in reads]
+            set_plan = [(instances[n].fmu.dll.fmi2SetReal, instances[n].component, vrs,
+                         len(values), values, sources, n, "fmi2SetReal")
+                        for n, vrs, values, sources in writes]
+            by_instance = {entry[6]: entry for entry in get_plan}
+            sets = iter(set_plan)
+            propagation = [by_instance[a.instance] if a.kind == "get" else next(sets)
+                           for a in self.schedule]
+            jacobi = get_plan + set_plan
+            stepping = [(instances[n].fmu.dll.fmi2DoStep, instances[n].component, n)
+                        for n in names]
+            _run_calls(propagation)
+            for n in names:
+                where["instance"], where["call"] = n, "fmi2ExitInitializationMode"
+                instances[n].fmu.exitInitializationMode()
             next_change = 0
             gauss_seidel = self.mode == "gauss-seidel"
             for k in range(steps + 1):
                 t = start_time + k * step_size
-                state["time"] = t
+                where["time"] = t
                 while next_change < len(changes) and \
                         changes[next_change][0] <= t + 1e-9 * step_size:
                     _, target, value = changes[next_change]
-                    inst_name, _, parameter = target.partition(".")
-                    state["instance"], state["call"] = inst_name, f"set parameter {parameter}"
-                    _set_typed(instances[inst_name], parameter, value)
+                    where["instance"], _, parameter = target.partition(".")
+                    where["call"] = f"set parameter {parameter}"
+                    _set_typed(instances[where["instance"]], parameter, value)
                     next_change += 1
-                if gauss_seidel or k == 0:
-                    propagate()
-                else:
-                    read_all()
-                    write_all()
+                _run_calls(propagation if gauss_seidel or k == 0 else jacobi)
                 row = data[k]
                 row[0] = t
-                for j, (array, index) in enumerate(record_slots, start=1):
-                    row[j] = array[index]
-                state["rows"] = k + 1
+                row[1:] = [array[index] for array, index in record_slots]
+                rows = k + 1
                 if k == steps:
                     break
-                for inst in stepping:
-                    state["instance"], state["call"] = inst.name, "fmi2DoStep"
-                    inst.fmu.fmi2DoStep(inst.component, t, step_size, fmi2True)
+                for do_step, component, n in stepping:
+                    if do_step(component, t, step_size, fmi2True) > fmi2Warning:
+                        raise _CallFailed(n, "fmi2DoStep")
                 bar.update(k + 1)
-            for inst in stepping:
-                state["instance"], state["call"] = inst.name, "fmi2Terminate"
-                inst.fmu.terminate()
-        except FMICallException as error:
-            inst = instances[state["instance"]]
-            raise MasterError(inst.name, state["call"], state["time"], error.status,
-                              inst.log, structured(data[:state["rows"]], record)) from None
+            for n in names:
+                where["instance"], where["call"] = n, "fmi2Terminate"
+                instances[n].fmu.terminate()
+        except (FMICallException, _CallFailed) as error:
+            if isinstance(error, _CallFailed):
+                where["instance"], where["call"] = error.instance, error.call
+            inst = instances[where["instance"]]
+            raise MasterError(inst.name, where["call"], where["time"],
+                              getattr(error, "status", None), inst.log,
+                              structured(data[:rows], record)) from None
+        except Exception as error:  # anything else still keeps the rows so far
+            raise SimulationError(f"run failed at t = {where['time']} in "
+                                  f"{where['instance']} ({where['call']}): "
+                                  f"{type(error).__name__}: {error}",
+                                  structured(data[:rows], record)) from error
         finally:
             bar.close()
-            for inst in stepping:
+            for inst in instances.values():
                 if inst.component is not None:
                     try:
                         inst.fmu.freeInstance()
                     except Exception:  # noqa: BLE001 - freeing must not hide the error
                         pass
         return structured(data, record)
+
+
+class _CallFailed(Exception):
+    """A raw FMI call of the inner loop returned a status above fmi2Warning."""
+
+    def __init__(self, instance: str, call: str, status: int | None = None):
+        super().__init__(f"{instance}: {call}")
+        self.instance, self.call, self.status = instance, call, status
+
+
+def _run_calls(plan) -> None:
+    """One pass of FMI calls: fill each set array from its sources, then call."""
+    for call, component, vrs, count, values, sources, instance, name in plan:
+        for k, array, index in sources:
+            values[k] = array[index]
+        status = call(component, vrs, count, values)
+        if status > fmi2Warning:
+            raise _CallFailed(instance, name, status)
+
+
+def _initialise(inst: _Instance, where: dict, start_time: float, stop_time: float,
+                parameters: dict) -> None:
+    """Instantiate, set up, apply parameters, enter initialization mode."""
+    where["call"] = "fmi2Instantiate"
+    try:
+        inst.instantiate()
+    except FMICallException:
+        raise
+    except Exception as error:  # FMPy raises a bare Exception when instantiation fails
+        raise FMICallException("fmi2Instantiate", None) from error
+    where["call"] = "fmi2SetupExperiment"
+    inst.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
+    for parameter, value in parameters.items():
+        where["call"] = f"set parameter {parameter}"
+        _set_typed(inst, parameter, value)
+    where["call"] = "fmi2EnterInitializationMode"
+    inst.fmu.enterInitializationMode()
 
 
 def _set_typed(inst: _Instance, name: str, value) -> None:

@@ -77,6 +77,11 @@ class ComponentSlave(Fmi2Slave):
         self._time = 0.0
         # value reference -> ("input" | "output" | "parameter", index or name)
         self._slots: list[tuple[str, Any]] = []
+        self._kinds: list[type] = []   # value reference -> float, int or bool
+        # tuple of value references -> indices, for reads of outputs only and
+        # writes of inputs only (checked once, then reused every step)
+        self._output_plans: dict[tuple, tuple] = {}
+        self._input_plans: dict[tuple, tuple] = {}
         for k, port in enumerate(itf.inputs):
             self._register(Real(port.name, causality=Fmi2Causality.input,
                                 variability=Fmi2Variability.continuous,
@@ -93,14 +98,16 @@ class ComponentSlave(Fmi2Slave):
             self._register(kind(p.name, causality=Fmi2Causality.parameter,
                                 variability=variability, initial=Fmi2Initial.exact,
                                 description=p.description, start=p.default),
-                           ("parameter", p.name))
+                           ("parameter", p.name), p.kind)
 
-    def _register(self, variable, slot) -> None:
-        name = variable.name
-        variable.getter = lambda: self._read(slot)
-        variable.setter = lambda value: self._write(slot, name, value)
+    def _register(self, variable, slot, kind: type = float) -> None:
+        vr = len(self._slots)
+        # pythonfmu's own accessors (used for start values) take our paths too
+        variable.getter = lambda: self._get([vr], kind)[0]
+        variable.setter = lambda value: self._set([vr], [value], kind)
         self.register_variable(variable)
         self._slots.append(slot)
+        self._kinds.append(kind)
 
     # -- modelDescription -------------------------------------------------
     def to_xml(self, model_options=dict()) -> Element:
@@ -121,47 +128,80 @@ class ComponentSlave(Fmi2Slave):
         return root
 
     # -- values -----------------------------------------------------------
-    def _read(self, slot):
-        kind, key = slot
-        if kind == "input":
-            return self._inputs[key]
-        if kind == "parameter":
-            return self._parameters[key]
-        if self._fmi_state == INSTANTIATED:
-            raise FmiError("outputs can be read from initialization mode on "
-                           "(call fmi2EnterInitializationMode first)")
-        return self._current_outputs()[key]
-
-    def _write(self, slot, name: str, value) -> None:
-        kind, key = slot
-        if self._fmi_state == TERMINATED:
-            raise FmiError(f"cannot set {name}: the FMU is terminated")
-        if kind == "output":
-            raise FmiError(f"{name} is an output and cannot be set")
-        if kind == "input":
-            number = float(value)
-            if not math.isfinite(number):
-                raise FmiError(f"input {name} must be finite, got {number}")
-            if number != self._inputs[key]:
-                self._inputs[key] = number
-                self._outputs = None
-            return
-        parameter = self.interface.parameter(key)
-        if self._fmi_state == STEP_COMPLETE and not parameter.tunable:
-            raise FmiError(f"parameter {name} is fixed and cannot change after "
-                           f"fmi2ExitInitializationMode")
+    # get_real/set_real run several times per communication step: they
+    # check the value references once per call and touch nothing else
+    def _checked_slots(self, vrs, kind: type) -> list:
+        slots, kinds = self._slots, self._kinds
         try:
-            coerced = parameter.coerce(value)
-        except (TypeError, ValueError) as error:
-            raise FmiError(str(error)) from None
+            found = [slots[vr] for vr in vrs]
+        except (IndexError, TypeError):
+            bad = [vr for vr in vrs if not (isinstance(vr, int) and 0 <= vr < len(slots))]
+            raise FmiError(f"unknown value reference {bad[0] if bad else vrs}") from None
+        for vr in vrs:
+            if kinds[vr] is not kind:
+                raise FmiError(f"value reference {vr} ({self.vars[vr].name}) is a "
+                               f"{kinds[vr].__name__}, not a {kind.__name__}")
+        return found
+
+    def _get(self, vrs, kind: type) -> list:
+        outputs = None
+        values = []
+        for role, key in self._checked_slots(vrs, kind):
+            if role == "output":
+                if outputs is None:
+                    outputs = self._current_outputs()
+                values.append(outputs[key])
+            elif role == "input":
+                values.append(self._inputs[key])
+            else:
+                values.append(self._parameters[key])
+        return values
+
+    def _set(self, vrs, values, kind: type) -> None:
+        # check every value first, then apply: a refused call changes nothing
+        if len(vrs) != len(values):
+            raise FmiError(f"{len(vrs)} value references but {len(values)} values")
+        slots = self._checked_slots(vrs, kind)
+        if self._fmi_state == TERMINATED:
+            raise FmiError("cannot set values: the FMU is terminated")
+        checked = []
+        for vr, (role, key), value in zip(vrs, slots, values):
+            if role == "input":
+                number = float(value)
+                if number - number != 0.0:   # NaN or infinite
+                    raise FmiError(f"input {self.vars[vr].name} must be finite, got {number}")
+                checked.append((role, key, number))
+            elif role == "output":
+                raise FmiError(f"{self.vars[vr].name} is an output and cannot be set")
+            else:
+                parameter = self.interface.parameter(key)
+                if self._fmi_state == STEP_COMPLETE and not parameter.tunable:
+                    raise FmiError(f"parameter {key} is fixed and cannot change after "
+                                   f"fmi2ExitInitializationMode")
+                try:
+                    checked.append((role, key, parameter.coerce(value)))
+                except (TypeError, ValueError) as error:
+                    raise FmiError(str(error)) from None
+        changes = {key: value for role, key, value in checked if role == "parameter"}
+        if changes:
+            self._set_parameters(changes)
+        inputs = self._inputs
+        for role, key, value in checked:
+            if role == "input" and value != inputs[key]:
+                inputs[key] = value
+                self._outputs = None
+
+    def _set_parameters(self, changes: dict) -> None:
+        # after initialisation the block takes all tunable changes of one
+        # call at once (it refuses them together), before they are recorded
         if self._fmi_state == STEP_COMPLETE:
             try:
-                self._block.tune({key: coerced})
+                self._block.tune(changes)
             except ValueError as error:
-                raise FmiError(f"parameter {name}: {error}") from None
+                raise FmiError(f"parameters {sorted(changes)}: {error}") from None
         else:
             self._block = None  # rebuilt from the new values when needed
-        self._parameters[key] = coerced
+        self._parameters.update(changes)
         self._outputs = None
 
     def _checked_block(self):
@@ -175,48 +215,65 @@ class ComponentSlave(Fmi2Slave):
 
     def _current_outputs(self) -> tuple:
         if self._outputs is None:
+            if self._fmi_state == INSTANTIATED:
+                raise FmiError("outputs can be read from initialization mode on "
+                               "(call fmi2EnterInitializationMode first)")
             try:
-                self._outputs = tuple(self._checked_block().evaluate(self._inputs))
+                # inputs were checked finite when they were set
+                self._outputs = self._checked_block().evaluate_trusted(self._inputs)
             except ValueError as error:
                 raise FmiError(str(error)) from None
         return self._outputs
 
     def get_real(self, vrs):
-        return [float(self._read(self._slot_of(vr, float))) for vr in vrs]
+        # hot path: a repeated read of outputs only (the master's every step);
+        # the bridge passes a tuple, pythonfmu's own binary a list
+        try:
+            plan = self._output_plans.get(vrs)
+        except TypeError:
+            plan = self._output_plans.get(tuple(vrs))
+        if plan is not None:
+            outputs = self._outputs if self._outputs is not None else self._current_outputs()
+            return [outputs[k] for k in plan]
+        values = self._get(vrs, float)
+        slots = [self._slots[vr] for vr in vrs]
+        if all(role == "output" for role, _ in slots):
+            self._output_plans[tuple(vrs)] = tuple(key for _, key in slots)
+        return values
 
     def get_integer(self, vrs):
-        return [int(self._read(self._slot_of(vr, int))) for vr in vrs]
+        return self._get(vrs, int)
 
     def get_boolean(self, vrs):
-        return [bool(self._read(self._slot_of(vr, bool))) for vr in vrs]
+        return self._get(vrs, bool)
 
     def set_real(self, vrs, values):
-        self._set(vrs, values, float)
+        # hot path: a repeated write of finite values to inputs only
+        try:
+            plan = self._input_plans.get(vrs)
+        except TypeError:
+            plan = self._input_plans.get(tuple(vrs))
+        if plan is None or self._fmi_state == TERMINATED or len(values) != len(plan):
+            self._set(vrs, values, float)
+            slots = [self._slots[vr] for vr in vrs]
+            if all(role == "input" for role, _ in slots):
+                self._input_plans[tuple(vrs)] = tuple(key for _, key in slots)
+            return
+        for value in values:
+            if value - value != 0.0:   # NaN or infinite: the full path refuses it by name
+                self._set(vrs, values, float)
+                return
+        inputs = self._inputs
+        for k, value in zip(plan, values):
+            if inputs[k] != value:
+                inputs[k] = value
+                self._outputs = None
 
     def set_integer(self, vrs, values):
         self._set(vrs, values, int)
 
     def set_boolean(self, vrs, values):
         self._set(vrs, values, bool)
-
-    def _slot_of(self, vr: int, kind: type):
-        if not 0 <= vr < len(self._slots):
-            raise FmiError(f"unknown value reference {vr}")
-        slot = self._slots[vr]
-        actual = float if slot[0] != "parameter" else \
-            self.interface.parameter(slot[1]).kind
-        if actual is not kind:
-            raise FmiError(f"value reference {vr} ({self.vars[vr].name}) is a "
-                           f"{actual.__name__}, not a {kind.__name__}")
-        return slot
-
-    def _set(self, vrs, values, kind: type) -> None:
-        # validate all first, then apply: a refused call changes nothing
-        if len(vrs) != len(values):
-            raise FmiError(f"{len(vrs)} value references but {len(values)} values")
-        slots = [self._slot_of(vr, kind) for vr in vrs]
-        for vr, slot, value in zip(vrs, slots, values):
-            self._write(slot, self.vars[vr].name, value)
 
     # -- FMI state machine ------------------------------------------------
     def _require(self, call: str, *states: str) -> None:
@@ -244,7 +301,8 @@ class ComponentSlave(Fmi2Slave):
         self._fmi_state = STEP_COMPLETE
 
     def do_step(self, current_time, step_size):
-        self._require("fmi2DoStep", STEP_COMPLETE)
+        if self._fmi_state != STEP_COMPLETE:
+            self._require("fmi2DoStep", STEP_COMPLETE)
         t, h = float(current_time), float(step_size)
         if not (math.isfinite(h) and h > 0.0):
             raise FmiError(f"communication step size must be finite and > 0, got {h}")
@@ -252,7 +310,7 @@ class ComponentSlave(Fmi2Slave):
             raise FmiError(f"currentCommunicationPoint {t!r} is not the FMU's "
                            f"current time {self._time!r}")
         try:
-            self._block.do_step(t, h, self._inputs)
+            self._block.do_step_trusted(t, h, self._inputs)
         except ValueError as error:
             raise FmiError(str(error)) from None
         self._time = t + h
@@ -271,22 +329,40 @@ class ComponentSlave(Fmi2Slave):
                 "parameters": dict(self._parameters), "block": block}
 
     def _set_fmu_state(self, state: dict) -> None:
+        # everything is parsed and checked into locals first: a refused state
+        # leaves the instance exactly as it was
         try:
-            parameters = {name: self.interface.parameter(name).coerce(value)
-                          for name, value in state["parameters"].items()}
-            self._start_time = float(state["start_time"])
+            state = {key: state[key] for key in ("fmi_state", "parameters", "start_time",
+                                                 "time", "inputs", "block")}
+        except KeyError as missing:
+            raise FmiError(f"invalid FMU state: it has no entry {missing}") from None
+        except TypeError:
+            raise FmiError(f"invalid FMU state: a dict is needed, got "
+                           f"{type(state).__name__}") from None
+        try:
+            fmi_state = state["fmi_state"]
+            if fmi_state not in (INSTANTIATED, INITIALIZATION, STEP_COMPLETE, TERMINATED):
+                raise ValueError(f"unknown FMI state {fmi_state!r}")
+            parameters = self.interface.resolve(state["parameters"])
+            start_time, now = float(state["start_time"]), float(state["time"])
+            inputs = [float(v) for v in state["inputs"]]
+            if len(inputs) != len(self._inputs) or any(v - v != 0.0 for v in inputs):
+                raise ValueError(f"inputs must be {len(self._inputs)} finite numbers")
             block = None
             if state["block"] is not None:
-                block = self.block_type.from_parameters(parameters, self._start_time)
+                block = self.block_type.from_parameters(parameters, start_time)
                 block.from_state(copy.deepcopy(state["block"]))
         except (KeyError, TypeError, ValueError) as error:
             raise FmiError(f"invalid FMU state: {error}") from None
-        self._parameters = parameters
-        self._block = block
-        self._fmi_state = state["fmi_state"]
-        self._time = float(state["time"])
-        self._inputs = [float(v) for v in state["inputs"]]
+        self._fmi_state, self._parameters, self._block = fmi_state, parameters, block
+        self._start_time, self._time, self._inputs = start_time, now, inputs
         self._outputs = None
+
+    @property
+    def current_time(self) -> float:
+        """The FMU's time: the end of its last step (the bridge reports it as
+        fmi2LastSuccessfulTime, also after fmi2SetFMUstate)."""
+        return self._time
 
     @staticmethod
     def _fmu_state_to_bytes(state: dict) -> bytes:

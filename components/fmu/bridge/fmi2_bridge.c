@@ -67,7 +67,7 @@ static struct {
         *set_boolean, *set_string, *get_fmu_state, *set_fmu_state,
         *fmu_state_to_bytes, *fmu_state_from_bytes, *log_queue, *status,
         *category, *msg, *fmi2_status, *instance_name, *resources, *visible,
-        *logging_on, *empty_tuple;
+        *logging_on, *current_time, *empty_tuple;
 } S;
 
 typedef struct Bridge Bridge;
@@ -220,6 +220,7 @@ static int intern_names(void)
     I(resources, "resources")
     I(visible, "visible")
     I(logging_on, "logging_on")
+    I(current_time, "current_time")
 #undef I
     if (!(S.empty_tuple = PyTuple_New(0))) return -1;
     return 0;
@@ -557,9 +558,11 @@ static fmi2Status simple_call(Bridge *b, PyObject *name, const char *where)
     return fmi2OK;
 }
 
+/* The value references as a tuple: a sequence like pythonfmu's list, and
+ * hashable, so a slave can key per-call plans on it without copying. */
 static PyObject *vr_list(const fmi2ValueReference vr[], size_t n)
 {
-    PyObject *l = PyList_New((Py_ssize_t)n);
+    PyObject *l = PyTuple_New((Py_ssize_t)n);
     if (!l) return NULL;
     for (size_t i = 0; i < n; i++) {
         PyObject *v = PyLong_FromUnsignedLong(vr[i]);
@@ -567,7 +570,7 @@ static PyObject *vr_list(const fmi2ValueReference vr[], size_t n)
             Py_DECREF(l);
             return NULL;
         }
-        PyList_SET_ITEM(l, (Py_ssize_t)i, v);
+        PyTuple_SET_ITEM(l, (Py_ssize_t)i, v);
     }
     return l;
 }
@@ -1080,6 +1083,24 @@ FMI2_Export fmi2Status fmi2Terminate(fmi2Component c)
     RETURN(simple_call(b, S.terminate, "terminate"));
 }
 
+/* After a restored state or a reset the slave's own clock, if it exposes
+ * one as `current_time`, is what fmi2LastSuccessfulTime reports. */
+static void sync_time(Bridge *b)
+{
+    PyObject *t = PyObject_GetAttr(b->inst, S.current_time);
+    if (!t) {
+        PyErr_Clear();
+        return;
+    }
+    double value = PyFloat_AsDouble(t);
+    Py_DECREF(t);
+    if (value == -1.0 && PyErr_Occurred()) {
+        PyErr_Clear();
+        return;
+    }
+    b->last_time = value;
+}
+
 FMI2_Export fmi2Status fmi2Reset(fmi2Component c)
 {
     ENTER(c);
@@ -1092,6 +1113,7 @@ FMI2_Export fmi2Status fmi2Reset(fmi2Component c)
     Py_CLEAR(b->strings);
     b->last_time = 0.0;
     b->last_step_discarded = 0;
+    sync_time(b);
     RETURN(fmi2OK);
 }
 
@@ -1311,6 +1333,7 @@ FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
     PyObject *r = call1(b, S.set_fmu_state, s->obj);
     if (!r) FAIL("_set_fmu_state");
     Py_DECREF(r);
+    sync_time(b);
     RETURN(fmi2OK);
 }
 
