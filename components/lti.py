@@ -264,8 +264,16 @@ class DelayedLTI:
 
     # -- signals -----------------------------------------------------------
     def set_input(self, u: float, t: float) -> None:
-        """The undelayed input takes the value ``u`` from time ``t`` on."""
+        """The undelayed input takes the value ``u`` from time ``t`` on.
+
+        Raises
+        ------
+        ValueError
+            If ``u`` is NaN or infinite (it would poison the state for good).
+        """
         u = float(u)
+        if u - u != 0.0:
+            raise ValueError(f"DelayedLTI: input must be finite, got {u}")
         if u == self.last_input:
             return
         self.last_input = u

@@ -1,5 +1,8 @@
 """Reference simulator: the closed loop in plain Python, no FMI.
 
+``python -m components.reference`` runs the paper's Fig. 6 case with the
+default alpha and fuzzy gains and prints the IAE of IDOB-FUZZY and FUZZY.
+
 It runs the core blocks of the loop (:mod:`components.system`) with the
 Gauss-Seidel semantics of DESIGN section 8: at every communication point
 ``t_k = t_start + k*H`` outputs are read and inputs set in the topological
@@ -159,3 +162,31 @@ def simulate(parameters: Mapping[str, Mapping] | None = None,
                               f"{start_time + k * step_size}: {error}",
                               structured(data[:rows], record)) from error
     return structured(data, record)
+
+
+def fig6_iae(step_size: float = 0.1, stop_time: float = 1500.0) -> dict:
+    """IAE of y1 and y2 for IDOB-FUZZY and FUZZY in the Fig. 6 case (defaults)."""
+    from .metrics import iae, peak_deviation
+    from .system import FIG6_EXCITATION, loop_parameters
+    out = {}
+    for scheme, enabled in (("IDOB-FUZZY", True), ("FUZZY", False)):
+        run = simulate(loop_parameters(idob_enabled=enabled, excitation=FIG6_EXCITATION),
+                       step_size, stop_time, record=["plant.y1", "plant.y2"])
+        out[scheme] = {f"y{i}": {"IAE": iae(run["time"], run[f"plant.y{i}"]),
+                                 "peak": peak_deviation(run[f"plant.y{i}"])} for i in (1, 2)}
+    return out
+
+
+def main() -> int:
+    from .fuzzy import DEFAULT_GAINS
+    from .idob import DEFAULT_ALPHA
+    print(f"Fig. 6 case, reference simulator, H = 0.1 s, 1500 s, alpha = {DEFAULT_ALPHA:g} s, "
+          f"fuzzy gains (GE, GCE, GU) {DEFAULT_GAINS[1]} / {DEFAULT_GAINS[2]}")
+    for scheme, values in fig6_iae().items():
+        print(f"{scheme:>10}: IAE y1 = {values['y1']['IAE']:.4g}, IAE y2 = "
+              f"{values['y2']['IAE']:.4g}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -12,7 +12,7 @@ from typing import Mapping
 
 from . import fuzzy, idob, plant, signals
 
-__all__ = ["COMPONENTS", "INSTANCES", "CONNECTIONS", "loop_parameters"]
+__all__ = ["COMPONENTS", "INSTANCES", "CONNECTIONS", "FIG6_EXCITATION", "loop_parameters"]
 
 #: component type -> its interface (the FMU of the same name implements it)
 COMPONENTS = {
@@ -48,6 +48,10 @@ def _loop_connections(i: int):
 
 #: (source "instance.output", target "instance.input")
 CONNECTIONS = _loop_connections(1) + _loop_connections(2)
+
+#: the paper's Fig. 6 case: d_in1 = d_in2 = 0.1 sin(0.01 t) from t = 0
+FIG6_EXCITATION = {"d_in1_sine_amplitude": 0.1, "d_in1_sine_frequency": 0.01,
+                   "d_in2_sine_amplitude": 0.1, "d_in2_sine_frequency": 0.01}
 
 
 def loop_parameters(alpha=(idob.DEFAULT_ALPHA, idob.DEFAULT_ALPHA),

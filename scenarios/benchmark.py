@@ -1,8 +1,9 @@
 """Benchmarks: the co-simulation's cost against what a user would use instead, side by side.
 
-Every case runs several times in this one process (one warm-up run first,
-not counted) and reports the median; the ratios compare runs made minutes
-apart on the same machine, never timings from another run.
+Every case runs several times in this one process (one warm-up round
+first, not counted) and reports the median; the runs that a ratio compares
+take turns, so the ratio compares runs made seconds apart on the same
+machine, never timings from another run.
 
 1. Fig. 6 (six instances, H = 0.1 s, 1500 s): this master in Gauss-Seidel
    and Jacobi mode, libcosim on the same ``.ssp``, the reference simulator
@@ -56,6 +57,22 @@ TARGETS = {"master_vs_libcosim": ("<=", 0.3), "master_vs_reference": ("<=", 1.5)
            "dask_2_vs_1_workers": (">=", 1.7)}
 
 
+def interleaved(runs: dict, repeat: int) -> dict:
+    """Median wall time of each ``runs[label]()``, the runs taking turns.
+
+    One warm-up round first; then ``repeat`` rounds in which every run goes
+    once, so that a slow spell of the machine hits all of them alike.
+    """
+    times = {label: [] for label in runs}
+    for round_ in range(repeat + 1):
+        for label, run in runs.items():
+            start = time.perf_counter()
+            run()
+            if round_:
+                times[label].append(time.perf_counter() - start)
+    return {label: (statistics.median(t), t) for label, t in times.items()}
+
+
 def median_time(run, repeat: int, warmup: int = 1) -> tuple[float, list[float]]:
     """Median wall time of ``run()`` over ``repeat`` runs after ``warmup`` runs."""
     for _ in range(warmup):
@@ -81,17 +98,15 @@ def fig6_case(fmus: Path, stop: float, repeat: int, work: Path) -> dict:
     parameters = loop_parameters(excitation=FIG6)
     system = loop_system(fmus, parameters)
     ssp = write_ssp(work / "fig6.ssp", system, Experiment(0.0, stop, 0.1))
-    out = {}
-    with Master(system) as gauss_seidel, Master(system, "jacobi") as jacobi:
-        out["master_gauss_seidel"] = median_time(
-            lambda: gauss_seidel.simulate(0.1, stop, progress=False), repeat)
-        out["master_jacobi"] = median_time(lambda: jacobi.simulate(0.1, stop, progress=False),
-                                           repeat)
-    out["reference"] = median_time(lambda: reference_simulate(parameters, 0.1, stop), repeat)
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     log_output_level(CosimLogLevel.ERROR)
-    out["libcosim"] = median_time(lambda: libcosim_run(ssp, stop), repeat)
-    return out
+    with Master(system) as gauss_seidel, Master(system, "jacobi") as jacobi:
+        return interleaved({
+            "master_gauss_seidel": lambda: gauss_seidel.simulate(0.1, stop, progress=False),
+            "reference": lambda: reference_simulate(parameters, 0.1, stop),
+            "master_jacobi": lambda: jacobi.simulate(0.1, stop, progress=False),
+            "libcosim": lambda: libcosim_run(ssp, stop),
+        }, repeat)
 
 
 # -- case 2 ----------------------------------------------------------------------------
@@ -244,14 +259,12 @@ def floor_case(stop: float, repeat: int, work: Path) -> dict:
     steps = int(round(stop / 0.1))
     unzipped = {n: extract(str(p), unzipdir=str(work / "trivial_unzipped" / n))
                 for n, p in system.components.items()}
-    out = {}
-    with Master(system) as master:
-        out["master_trivial"] = median_time(lambda: master.simulate(0.1, stop, progress=False),
-                                            repeat)
     descriptions = describe(system)
-    out["bare_loop"] = median_time(lambda: bare_loop(system, unzipped, steps, 0.1, descriptions),
-                                   repeat)
-    return out
+    with Master(system) as master:
+        return interleaved({
+            "master_trivial": lambda: master.simulate(0.1, stop, progress=False),
+            "bare_loop": lambda: bare_loop(system, unzipped, steps, 0.1, descriptions),
+        }, repeat)
 
 
 # -- case 3 ----------------------------------------------------------------------------

@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from components.system import FIG6_EXCITATION
+
 from . import plots
 from .api import Case, Scenario, loop_parameters, scenario_main
 
-EXCITATION = {"d_in1_sine_amplitude": 0.1, "d_in1_sine_frequency": 0.01,
-              "d_in2_sine_amplitude": 0.1, "d_in2_sine_frequency": 0.01}
+EXCITATION = FIG6_EXCITATION
 ALPHAS = (15.0, 40.0)
 
 

@@ -159,3 +159,10 @@ def test_state_round_trip_continues_identically():
 def test_invalid_delay_is_refused(delay):
     with pytest.raises(ValueError, match="delay"):
         DelayedLTI([1.0], [1.0, 1.0], delay)
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
+def test_non_finite_input_is_refused(value):
+    block = DelayedLTI([1.0], [1.0, 1.0], 0.5)
+    with pytest.raises(ValueError, match="input must be finite"):
+        block.set_input(value, 0.0)

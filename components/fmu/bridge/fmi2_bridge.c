@@ -83,11 +83,23 @@ typedef struct State {
     PyObject *ser; /* bytes or NULL */
 } State;
 
+/* The value-reference tuples of the last calls: a master asks for the same
+ * references every step, so their tuple is built once and reused. */
+#define VR_CACHE 8
+typedef struct {
+    size_t n;
+    fmi2ValueReference *vr; /* copy of the array, NULL if the slot is free */
+    PyObject *tuple;
+} VrEntry;
+
 struct Bridge {
     Bridge *next;         /* registry of live instances */
     PyObject *cls;        /* slave class */
     PyObject *kwargs;     /* constructor kwargs (reused by fmi2Reset) */
     PyObject *inst;       /* slave instance */
+    PyObject *queue;      /* the instance's log_queue list (or NULL) */
+    VrEntry vrs[VR_CACHE];
+    int vr_next;          /* slot replaced next */
     PyObject *strings;    /* tuple keeping fmi2GetString results alive */
     PyObject *categories; /* set of enabled categories, NULL = all */
     fmi2CallbackLogger logger;
@@ -361,14 +373,21 @@ static void forward_log_msg(Bridge *b, PyObject *item)
     Py_XDECREF(cat);
 }
 
+/* (Re)read the instance's log_queue; pythonfmu's Fmi2Slave creates it once
+ * in its constructor and appends to it, so it is fetched per instance. */
+static void bind_queue(Bridge *b)
+{
+    Py_CLEAR(b->queue);
+    if (!b->inst) return;
+    b->queue = PyObject_GetAttr(b->inst, S.log_queue);
+    if (!b->queue) PyErr_Clear();
+}
+
 static void drain_log(Bridge *b)
 {
-    if (!b->inst) return;
-    PyObject *q = PyObject_GetAttr(b->inst, S.log_queue);
-    if (!q) {
-        PyErr_Clear();
-        return;
-    }
+    PyObject *q = b->queue;
+    if (!q) return;
+    Py_INCREF(q);
     if (PyList_Check(q)) {
         Py_ssize_t n = PyList_GET_SIZE(q);
         if (n > 0) { /* fast path: empty queue does nothing */
@@ -560,7 +579,7 @@ static fmi2Status simple_call(Bridge *b, PyObject *name, const char *where)
 
 /* The value references as a tuple: a sequence like pythonfmu's list, and
  * hashable, so a slave can key per-call plans on it without copying. */
-static PyObject *vr_list(const fmi2ValueReference vr[], size_t n)
+static PyObject *vr_tuple(const fmi2ValueReference vr[], size_t n)
 {
     PyObject *l = PyTuple_New((Py_ssize_t)n);
     if (!l) return NULL;
@@ -575,11 +594,48 @@ static PyObject *vr_list(const fmi2ValueReference vr[], size_t n)
     return l;
 }
 
+/* A new reference to the tuple of these value references (cached). */
+static PyObject *vr_list(Bridge *b, const fmi2ValueReference vr[], size_t n)
+{
+    for (int k = 0; k < VR_CACHE; k++) {
+        VrEntry *e = &b->vrs[k];
+        if (e->vr && e->n == n && memcmp(e->vr, vr, n * sizeof(*vr)) == 0) {
+            Py_INCREF(e->tuple);
+            return e->tuple;
+        }
+    }
+    PyObject *t = vr_tuple(vr, n);
+    if (!t) return NULL;
+    fmi2ValueReference *copy = (fmi2ValueReference *)malloc(n * sizeof(*vr) + 1);
+    if (copy) {                       /* no memory: just do not cache */
+        VrEntry *e = &b->vrs[b->vr_next];
+        b->vr_next = (b->vr_next + 1) % VR_CACHE;
+        free(e->vr);
+        Py_XDECREF(e->tuple);
+        memcpy(copy, vr, n * sizeof(*vr));
+        e->vr = copy;
+        e->n = n;
+        Py_INCREF(t);
+        e->tuple = t;
+    }
+    return t;
+}
+
+static void clear_vr_cache(Bridge *b)
+{
+    for (int k = 0; k < VR_CACHE; k++) {
+        free(b->vrs[k].vr);
+        b->vrs[k].vr = NULL;
+        b->vrs[k].n = 0;
+        Py_CLEAR(b->vrs[k].tuple);
+    }
+}
+
 /* Call get_xxx(vrs) and return a "fast sequence" of exactly n items. */
 static PyObject *get_values(Bridge *b, PyObject *method, const char *pyname,
                             const fmi2ValueReference vr[], size_t n)
 {
-    PyObject *vrs = vr_list(vr, n);
+    PyObject *vrs = vr_list(b, vr, n);
     if (!vrs) return NULL;
     PyObject *r = call1(b, method, vrs);
     Py_DECREF(vrs);
@@ -953,6 +1009,7 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     b->logging_on = loggingOn ? 1 : 0;
     b->next = g_instances;
     g_instances = b;
+    bind_queue(b);
     drain_log(b);
     if (PyErr_Occurred()) PyErr_Clear();
     Py_XDECREF(pydir);
@@ -999,6 +1056,8 @@ FMI2_Export void fmi2FreeInstance(fmi2Component c)
             s = nx;
         }
         Py_CLEAR(b->inst);
+        Py_CLEAR(b->queue);
+        clear_vr_cache(b);
         Py_CLEAR(b->cls);
         Py_CLEAR(b->kwargs);
         Py_CLEAR(b->strings);
@@ -1110,6 +1169,7 @@ FMI2_Export fmi2Status fmi2Reset(fmi2Component c)
     PyObject *old = b->inst;
     b->inst = fresh;
     Py_DECREF(old);
+    bind_queue(b);
     Py_CLEAR(b->strings);
     b->last_time = 0.0;
     b->last_step_discarded = 0;
@@ -1241,7 +1301,7 @@ static fmi2Status set_values(Bridge *b, PyObject *method, const char *pyname,
                              const fmi2ValueReference vr[], size_t n, const void *arr,
                              conv_fn conv)
 {
-    PyObject *vrs = vr_list(vr, n);
+    PyObject *vrs = vr_list(b, vr, n);
     if (!vrs) return fail(b, pyname);
     PyObject *vals = PyList_New((Py_ssize_t)n);
     if (!vals) {
