@@ -28,6 +28,7 @@ prints a table. ``--smoke`` runs everything once, briefly (for CI).
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import platform
@@ -61,11 +62,15 @@ def interleaved(runs: dict, repeat: int) -> dict:
     """Median wall time of each ``runs[label]()``, the runs taking turns.
 
     One warm-up round first; then ``repeat`` rounds in which every run goes
-    once, so that a slow spell of the machine hits all of them alike.
+    once, so that a slow spell of the machine hits all of them alike. Before
+    each run the garbage of the previous one is collected and its threads
+    (libcosim's pool) get a moment to finish.
     """
     times = {label: [] for label in runs}
     for round_ in range(repeat + 1):
         for label, run in runs.items():
+            gc.collect()        # the previous run's garbage and threads settle first
+            time.sleep(0.2)
             start = time.perf_counter()
             run()
             if round_:
