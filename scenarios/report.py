@@ -328,7 +328,8 @@ def write_report(results: Path, scenarios: list[str]) -> Path:
             measured, holds = f"not measured ({type(missing).__name__}: {missing})", None
         verdict = "holds" if holds else ("not measured" if holds is None
                                          else f"does not hold, because {claim.reason}")
-        lines.append(f"| {claim.source} | {claim.text} | {measured} | {verdict} |")
+        cells = [claim.source, claim.text, measured, verdict]
+        lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
     lines.append("")
     lines += _analysis_section(all_metrics)
     for name, scenario in all_metrics.items():
