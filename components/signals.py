@@ -18,7 +18,7 @@ import math
 
 from .interface import Block, Interface, Parameter, Port
 
-__all__ = ["CHANNELS", "NOISE_CHANNELS", "gaussian", "channel_value",
+__all__ = ["CHANNELS", "NOISE_CHANNELS", "gaussian",
            "Excitation", "INTERFACE"]
 
 CHANNELS = ("r1", "r2", "d_in1", "d_in2", "d_out1", "d_out2", "n1", "n2")
@@ -110,11 +110,6 @@ def _value(spec: tuple, t: float) -> float:
     if std != 0.0:
         value += std * gaussian(seed, math.floor(t / period + 1e-9))
     return value
-
-
-def channel_value(p: dict, channel: str, t: float) -> float:
-    """Value of ``channel`` at time ``t`` for resolved parameters ``p``."""
-    return _value(_channel_tuple(p, channel), t)
 
 
 class Excitation(Block):

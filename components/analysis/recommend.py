@@ -16,13 +16,13 @@ rule base: large signals (steps of 0.1) need more, see the alpha sweep.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..idob import design_idob
 from ..plant import NOMINAL, REAL
+from .bisection import boundary
 from .robustness import FREQUENCIES, robust_alpha_min
 from .sampled_loop import spectral_radius
 
@@ -47,13 +47,6 @@ def noise_gain(nominal, alpha: float, order=None) -> float:
     return float(np.max(np.abs(np.polyval(d.fy_num, s) / np.polyval(d.fy_den, s))))
 
 
-def _bisect(unsafe, lo: float, hi: float, rel: float = 1e-3) -> float:
-    while hi / lo > 1.0 + rel:
-        mid = math.sqrt(lo * hi)
-        lo, hi = (mid, hi) if unsafe(mid) else (lo, mid)
-    return hi
-
-
 def recommend_alpha(step: float = 0.1, plant=REAL, nominal=NOMINAL, margin: float = 0.5,
                     safety: float = 1.5, noise_gain_limit: float = 5.0) -> list[Recommendation]:
     """One :class:`Recommendation` per loop.
@@ -63,22 +56,19 @@ def recommend_alpha(step: float = 0.1, plant=REAL, nominal=NOMINAL, margin: floa
     that pair: its stability boundary on the ray, times ``safety``, is the
     coupled bound. The recommendation is the largest bound of each loop.
     """
-    from .robustness import robust_norm
-
     own, robust, noise = {}, {}, {}
     for i in (1, 2):
         g_n, g = nominal[f"g{i}{i}"], plant[f"g{i}{i}"]
-        unsafe = (lambda a, g_n=g_n, g=g: robust_norm(g_n, a, plants=[g]) > 1.0 - margin)
-        robust[i] = _bisect(unsafe, 1e-3, 1e4) if unsafe(1e-3) else 0.0
+        robust[i] = robust_alpha_min(g_n, plants=[g], bound=1.0 - margin)
         noisy = (lambda a, g_n=g_n: noise_gain(g_n, a) > noise_gain_limit)
-        noise[i] = _bisect(noisy, 1e-3, 1e4) if noisy(1e-3) else 0.0
+        noise[i] = boundary(noisy, 1e-3, 1e4) if noisy(1e-3) else 0.0
         own[i] = max(robust[i], noise[i], 1e-3)
 
     def coupled_unsafe(c):
         return spectral_radius((c * own[1], c * own[2]), step, plant=plant,
                                nominal=nominal) >= 1.0
 
-    scale = _bisect(coupled_unsafe, 1e-3, 1e4) if coupled_unsafe(1e-3) else 0.0
+    scale = boundary(coupled_unsafe, 1e-3, 1e4) if coupled_unsafe(1e-3) else 0.0
     out = []
     for i in (1, 2):
         coupled = scale * own[i]

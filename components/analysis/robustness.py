@@ -18,6 +18,7 @@ import numpy as np
 
 from ..idob import design_idob
 from ..plant import ElementParameters, element_transfer_function
+from .bisection import boundary
 
 __all__ = ["FREQUENCIES", "uncertainty_magnitude", "q_magnitude", "robust_norm",
            "robust_margin", "robust_alpha_min"]
@@ -76,10 +77,11 @@ def robust_margin(nominal: ElementParameters, alpha: float, order: int | None = 
 
 def robust_alpha_min(nominal: ElementParameters, order: int | None = None, plants=None,
                      weight=None, w: np.ndarray = FREQUENCIES,
-                     bracket=(1e-3, 1e4)) -> float:
-    """Smallest alpha with ``||q Delta||_inf < 1`` (to a relative 1e-6).
+                     bracket=(1e-3, 1e4), bound: float = 1.0) -> float:
+    """Smallest alpha with ``||q Delta||_inf < bound`` (to a relative 1e-6).
 
-    Returns 0.0 if even the smallest alpha of ``bracket`` satisfies it.
+    ``bound = 1`` is robust stability; ``bound = 1 - margin`` asks for a
+    margin. Returns 0.0 if even the smallest alpha of ``bracket`` satisfies it.
 
     Raises
     ------
@@ -89,19 +91,16 @@ def robust_alpha_min(nominal: ElementParameters, order: int | None = None, plant
     """
     n = _order(nominal, order)
     delta = uncertainty_magnitude(nominal, plants, weight, w)
-    if delta[0] >= 1.0:
-        raise ValueError(f"|Delta| = {delta[0]:.3g} >= 1 at low frequency: no filter "
-                         f"q with q(0) = 1 can be robustly stable")
+    if delta[0] >= bound:
+        raise ValueError(f"|Delta| = {delta[0]:.3g} >= {bound:g} at low frequency: no "
+                         f"filter q with q(0) = 1 brings ||q Delta|| below {bound:g}")
 
     def norm(alpha):
         return float(np.max(q_magnitude(alpha, n, w) * delta))
 
     lo, hi = bracket
-    if norm(lo) < 1.0:
+    if norm(lo) < bound:
         return 0.0
-    if norm(hi) >= 1.0:
-        raise ValueError(f"no alpha up to {hi} makes ||q Delta||_inf < 1")
-    while hi / lo > 1.0 + 1e-6:
-        mid = np.sqrt(lo * hi)
-        lo, hi = (mid, hi) if norm(mid) >= 1.0 else (lo, mid)
-    return float(hi)
+    if norm(hi) >= bound:
+        raise ValueError(f"no alpha up to {hi} makes ||q Delta||_inf < {bound:g}")
+    return boundary(lambda alpha: norm(alpha) >= bound, lo, hi, 1e-6)

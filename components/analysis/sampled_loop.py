@@ -18,7 +18,6 @@ small-signal loop, which leaves the two coupled Idob loops.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,6 +26,7 @@ from ..fuzzy import DEFAULT_GAINS, PI_SYSTEM, MamdaniSystem
 from ..idob import design_idob
 from ..lti import realise, zoh_discretise
 from ..plant import NOMINAL, REAL, element_transfer_function
+from .bisection import boundary
 
 __all__ = ["fuzzy_gradient", "LoopModel", "spectral_radius", "predicted_alpha_min"]
 
@@ -205,7 +205,4 @@ def predicted_alpha_min(step: float = 0.1, bracket=(0.5, 100.0), tolerance: floa
         raise ValueError(f"the loop is already stable at alpha = {lo}")
     if spectral_radius((hi, hi), step, **kwargs) >= 1.0:
         raise ValueError(f"the loop is unstable even at alpha = {hi}")
-    while hi / lo > 1.0 + tolerance:
-        mid = math.sqrt(lo * hi)
-        lo, hi = (mid, hi) if spectral_radius((mid, mid), step, **kwargs) >= 1.0 else (lo, mid)
-    return float(hi)
+    return boundary(lambda a: spectral_radius((a, a), step, **kwargs) >= 1.0, lo, hi, tolerance)

@@ -6,11 +6,3 @@ registration; each FMU module only names its interface table and block.
 binary, :mod:`components.fmu.documentation` writes each FMU's
 ``documentation/index.html``; neither is bundled into the FMUs.
 """
-
-#: FMU model name -> its adapter module in this package
-FMU_MODULES = {
-    "GrindingCircuit": "grinding_circuit",
-    "Idob": "idob",
-    "FuzzyPrefilter": "fuzzy_prefilter",
-    "Excitation": "excitation",
-}
