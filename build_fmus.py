@@ -8,10 +8,12 @@ model: pythonfmu runs every FMU in the host's one interpreter, so module
 names must differ between FMUs (a shared package would keep the search path
 of whichever FMU imported it first, which a host may already have deleted),
 and an FMU never picks up the host's own ``components``. pythonfmu's Linux
-binary is then replaced by the project's C bridge (fmi2Error instead of
-fmi2Fatal, see :mod:`components.fmu.native`), each FMU gets its
-``documentation/index.html``, and ``fmpy.validation.validate_fmu`` must
-report no problem.
+binary is then replaced by the project's loader and C bridge (fmi2Error
+instead of fmi2Fatal, reload-safe, loads the Python it was built with, see
+:mod:`components.fmu.native`), this Python is recorded in
+``resources/python.cfg`` (:mod:`components.fmu.python_runtime`), each FMU
+gets its ``documentation/index.html``, and ``fmpy.validation.validate_fmu``
+must report no problem.
 
 Usage::
 
@@ -33,11 +35,11 @@ ROOT = Path(__file__).resolve().parent
 COMPONENTS = ROOT / "components"
 
 #: core modules the FMUs run (standard library and numpy only)
-RUNTIME_MODULES = ("__init__", "interface", "sampling", "lti", "plant", "idob",
-                   "fuzzy", "signals")
+RUNTIME_MODULES = ("__init__", "errors", "interface", "state", "timing", "sampling", "lti",
+                   "plant", "idob", "fuzzy", "signals")
 #: adapter modules inside components/fmu that the FMUs run
-ADAPTER_MODULES = ("__init__", "base", "grinding_circuit", "idob",
-                   "fuzzy_prefilter", "excitation")
+ADAPTER_MODULES = ("__init__", "base", "model_structure", "saved_state", "grinding_circuit",
+                   "idob", "fuzzy_prefilter", "excitation")
 #: model name -> (adapter module, class name, core module documented)
 MODELS = {
     "GrindingCircuit": ("grinding_circuit", "GrindingCircuit", "plant"),

@@ -9,6 +9,9 @@ Modules (one subject each):
 - :mod:`components.signals` -- excitation signals
 - :mod:`components.sampling` -- the sample clock of the discrete blocks
 - :mod:`components.interface` -- the one table of each block's variables
+- :mod:`components.state` -- checks of restored block states
+- :mod:`components.timing` -- the one time tolerance
+- :mod:`components.errors` -- the project's exceptions
 - :mod:`components.reference` -- the closed loop without FMI (oracle)
 
 Everything an FMU runs imports only the standard library and numpy.

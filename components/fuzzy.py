@@ -23,6 +23,7 @@ from typing import Mapping, Sequence
 
 from .interface import Block, Interface, Parameter, Port, checked_limits
 from .sampling import SampleClock
+from .state import boolean, entries, finite, finite_list
 
 __all__ = ["Triangle", "MamdaniSystem", "PI_TERMS", "PI_RULES", "PI_SYSTEM",
            "FIG5_TERMS", "TABLE_II", "table_ii_system", "FuzzyPI", "INTERFACE",
@@ -407,6 +408,8 @@ class FuzzyPI(Block):
         if last is not None and last[0] == self.time and last[1] == r and last[2] == y:
             return last[3]
         e = r - y
+        if e - e != 0.0:
+            raise ValueError(f"FuzzyPrefilter: the error r - y overflows (r = {r}, y = {y})")
         de = e - self.e_prev if self.sampled else 0.0
         E = min(max(self.GE * e, -1.0), 1.0)
         DE = min(max(self.GCE * de, -1.0), 1.0)
@@ -425,11 +428,11 @@ class FuzzyPI(Block):
     def do_step_trusted(self, t: float, h: float, inputs) -> None:
         """Commit the sample at ``t`` (if due) and hold ``u0`` to ``t + h``."""
         r, y = inputs
-        self.time = t
         if self.clock.is_due(t):
-            self.u0, self.e_prev = self._compute(r, y)
-            self.sampled = True
-            self.clock.consume(t)
+            u0, e = self._compute(r, y)              # may refuse: nothing changed yet
+            next_index = self.clock.index_after(t)
+            self.u0, self.e_prev, self.sampled = u0, e, True
+            self.clock.next_index = next_index
         self.time = t + h
         self._last = None
 
@@ -440,11 +443,18 @@ class FuzzyPI(Block):
                 "limits": [self.u_min, self.u_max]}
 
     def from_state(self, state: dict) -> None:
-        self.u0 = float(state["u0"])
-        self.e_prev = float(state["e_prev"])
-        self.sampled = bool(state["sampled"])
-        self.time = float(state["time"])
-        self.clock.from_state(state["clock"])
-        self.set_gains(*state["gains"])
-        self.set_limits(*state["limits"])
+        """Restore :meth:`to_state`; ``ValueError`` names a bad entry (nothing changes)."""
+        state = entries(state, ("u0", "e_prev", "sampled", "time", "clock", "gains",
+                                "limits"), "fuzzy")
+        u0 = finite(state["u0"], "fuzzy.u0")
+        e_prev = finite(state["e_prev"], "fuzzy.e_prev")
+        sampled = boolean(state["sampled"], "fuzzy.sampled")
+        now = finite(state["time"], "fuzzy.time")
+        clock = SampleClock(self.clock.sample_time, self.t_start)
+        clock.from_state(state["clock"], "fuzzy.clock")
+        gains = finite_list(state["gains"], "fuzzy.gains", 3)
+        u_min, u_max = checked_limits(*finite_list(state["limits"], "fuzzy.limits", 2))
+        self.set_gains(*gains)
+        self.u0, self.e_prev, self.sampled, self.time = u0, e_prev, sampled, now
+        self.clock, self.u_min, self.u_max = clock, u_min, u_max
         self._last = None

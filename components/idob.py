@@ -42,12 +42,15 @@ from .interface import Block, Interface, Parameter, Port, checked_limits
 from .lti import DelayedLTI, strip_leading_zeros
 from .plant import NOMINAL
 from .sampling import SampleClock
+from .state import boolean, entries, finite, finite_list
 
 __all__ = ["IdobDesign", "design_idob", "relative_degree", "Idob",
-           "INTERFACE", "DEFAULT_ALPHA"]
+           "INTERFACE", "DEFAULT_ALPHA", "MAX_ORDER"]
 
 #: Default filter time constant alpha in s; how it was chosen is in the README.
 DEFAULT_ALPHA = 20.0
+#: Highest low-pass order (a bound, so that no order can make a design run for ever)
+MAX_ORDER = 8
 
 
 def relative_degree(K: float, zero: float, T1: float, T2: float) -> int:
@@ -151,6 +154,8 @@ def design_idob(K: float, zero: float, T1: float, T2: float, delay: float,
     if isinstance(order, bool) or not float(order).is_integer():
         raise ValueError(f"order must be an integer, got {order!r}")
     order = int(order)
+    if order > MAX_ORDER:
+        raise ValueError(f"order must be <= {MAX_ORDER}, got {order}")
     if order < max(1, degree):
         raise ValueError(
             f"order must be >= max(1, relative degree {degree}) of the "
@@ -201,7 +206,8 @@ INTERFACE = Interface(
         Parameter("delay", _G11.delay, "nominal dead time in s"),
         Parameter("alpha", DEFAULT_ALPHA, "time constant of q's low-pass in s"),
         Parameter("order", 0,
-                  "order of q's low-pass; 0 selects the relative degree"),
+                  "order of q's low-pass; 0 selects the relative degree",
+                  minimum=0, maximum=MAX_ORDER),
         Parameter("sample_time", 0.0,
                   "sample time in s; 0 samples at every communication point"),
         Parameter("enabled", True,
@@ -239,8 +245,10 @@ class Idob(Block):
         self.clock = SampleClock(sample_time, t_start)
         self.set_limits(u_min, u_max)
         self.enabled = bool(enabled)
-        self.f_y = DelayedLTI(design.fy_num, design.fy_den, 0.0)
-        self.model = DelayedLTI(*design.nominal_num_den(), design.delay)
+        self.f_y = _filter(design, "F_y = q/g_n", ("alpha", "K", "zero", "T1", "T2"),
+                           design.fy_num, design.fy_den, 0.0)
+        self.model = _filter(design, "the nominal model g_n", ("K", "zero", "T1", "T2", "delay"),
+                             *design.nominal_num_den(), design.delay)
         self.t_start = float(t_start)
         self.time = self.t_start
         self.held = (0.0, 0.0)
@@ -305,23 +313,42 @@ class Idob(Block):
             u = min(max(u0 - d_hat, self.u_min), self.u_max)
         else:
             u = u0
+        if u - u != 0.0 or d_hat - d_hat != 0.0:
+            raise ValueError(f"Idob: the inputs u0 = {u0}, y = {y} make an output non-finite "
+                             f"(d_hat = {d_hat}, u = {u})")
         result = (u, d_hat, residual)
         self._last = (self.time, u0, y, result)
         return result
 
     def do_step_trusted(self, t: float, h: float, inputs) -> None:
-        """Commit the sample at ``t`` (if due) and advance both filters."""
+        """Commit the sample at ``t`` (if due) and advance both filters.
+
+        Both filters are stepped into temporaries and committed together,
+        so nothing changes if the step fails.
+
+        Raises
+        ------
+        ValueError
+            Naming the inputs if a filter state at ``t + h`` is not finite.
+        """
         u0, y = inputs
-        self.time = t
-        if self.clock.is_due(t):
-            u, d_hat, residual = self._compute(u0, y)
-            self.f_y.set_input(residual, t)
-            self.model.set_input(u, t)
-            self.held = (u, d_hat)
-            self.clock.consume(t)
         t_next = t + h
-        self.f_y.advance(t, t_next)
-        self.model.advance(t, t_next)
+        held, next_index = self.held, self.clock.next_index
+        try:
+            if self.clock.is_due(t):
+                u, d_hat, residual = self._compute(u0, y)
+                held, next_index = (u, d_hat), self.clock.index_after(t)
+                stepped_f = self.f_y.stepped(residual, t, t_next)
+                stepped_m = self.model.stepped(u, t, t_next)
+            else:
+                stepped_f = self.f_y.stepped(self.f_y.last_input, t, t_next)
+                stepped_m = self.model.stepped(self.model.last_input, t, t_next)
+        except ValueError as error:
+            raise ValueError(f"Idob: the step to t = {t_next} with u0 = {u0}, y = {y} is "
+                             f"refused: {error}") from None
+        self.f_y.commit(stepped_f)
+        self.model.commit(stepped_m)
+        self.held, self.clock.next_index = held, next_index
         self.time = t_next
         self._last = None
 
@@ -332,11 +359,29 @@ class Idob(Block):
                 "u_min": self.u_min, "u_max": self.u_max}
 
     def from_state(self, state: dict) -> None:
-        self.f_y.from_state(state["f_y"])
-        self.model.from_state(state["model"])
-        self.clock.from_state(state["clock"])
-        self.held = tuple(float(v) for v in state["held"])
-        self.time = float(state["time"])
-        self.enabled = bool(state["enabled"])
-        self.set_limits(state["u_min"], state["u_max"])
+        """Restore :meth:`to_state`; ``ValueError`` names a bad entry (nothing changes)."""
+        state = entries(state, ("f_y", "model", "clock", "held", "time", "enabled",
+                                "u_min", "u_max"), "idob")
+        fresh = Idob(self.design, self.clock.sample_time, self.enabled, self.u_min,
+                     self.u_max, self.t_start)
+        fresh.f_y.from_state(state["f_y"], "idob.f_y")
+        fresh.model.from_state(state["model"], "idob.model")
+        fresh.clock.from_state(state["clock"], "idob.clock")
+        held = tuple(finite_list(state["held"], "idob.held", 2))
+        now = finite(state["time"], "idob.time")
+        enabled = boolean(state["enabled"], "idob.enabled")
+        fresh.set_limits(finite(state["u_min"], "idob.u_min"),
+                         finite(state["u_max"], "idob.u_max"))
+        self.f_y, self.model, self.clock = fresh.f_y, fresh.model, fresh.clock
+        self.held, self.time, self.enabled = held, now, enabled
+        self.u_min, self.u_max = fresh.u_min, fresh.u_max
         self._last = None
+
+
+def _filter(design: IdobDesign, what: str, parameters, num, den, delay) -> DelayedLTI:
+    """An exact filter of the design; ``ValueError`` names the parameters it comes from."""
+    try:
+        return DelayedLTI(num, den, delay)
+    except ValueError as error:
+        values = ", ".join(f"{name} = {getattr(design, name)}" for name in parameters)
+        raise ValueError(f"{what} from {values}: {error}") from None

@@ -70,12 +70,23 @@ class Parameter:
         What the parameter means, with its unit.
     tunable : bool
         True if it may change between communication steps.
+    minimum, maximum : int, optional
+        Bounds of an Integer parameter (inclusive); every Integer has them,
+        so that no value can make a call run for ever (DESIGN 11).
     """
 
     name: str
     default: float | int | bool
     description: str
     tunable: bool = False
+    minimum: int | None = None
+    maximum: int | None = None
+
+    def __post_init__(self):
+        if self.kind is int and (self.minimum is None or self.maximum is None):
+            raise ValueError(f"Integer parameter {self.name} needs minimum and maximum")
+        if self.kind is not int and (self.minimum is not None or self.maximum is not None):
+            raise ValueError(f"only Integer parameters have bounds ({self.name})")
 
     @property
     def kind(self) -> type:
@@ -98,10 +109,18 @@ class Parameter:
                 return bool(value)
             raise TypeError(f"parameter {self.name} is a Boolean, got {value!r}")
         if kind is int:
-            if isinstance(value, bool) or not float(value).is_integer():
+            try:
+                whole = not isinstance(value, bool) and float(value).is_integer()
+            except (TypeError, ValueError, OverflowError):
+                whole = False
+            if not whole:
                 raise TypeError(
                     f"parameter {self.name} is an Integer, got {value!r}")
-            return int(value)
+            number = int(value)
+            if not self.minimum <= number <= self.maximum:
+                raise ValueError(f"parameter {self.name} must be in [{self.minimum}, "
+                                 f"{self.maximum}], got {number}")
+            return number
         try:
             number = float(value)
         except (TypeError, ValueError):
@@ -172,6 +191,40 @@ class Interface:
             if number - number != 0.0:          # NaN or infinite
                 require_finite(self.name, name, number)
         return numbers
+
+    def restore(self, values) -> dict:
+        """Parameter values of a restored state: every name, each of exactly its type.
+
+        Unlike :meth:`resolve`, nothing falls back to a default and an
+        Integer given as ``2.0`` or a Boolean given as ``1`` is refused.
+
+        Raises
+        ------
+        ValueError
+            Naming the missing, unknown or mistyped parameter.
+        """
+        if not isinstance(values, dict):
+            raise ValueError(f"{self.name}: parameters must be a mapping, got "
+                             f"{type(values).__name__}")
+        names = [p.name for p in self.parameters]
+        missing = [n for n in names if n not in values]
+        unknown = sorted(set(values) - set(names))
+        if missing or unknown:
+            raise ValueError(f"{self.name}: parameters missing {missing}, unknown {unknown}")
+        out = {}
+        for p in self.parameters:
+            value = values[p.name]
+            exact = isinstance(value, bool) if p.kind is bool else \
+                (isinstance(value, int) and not isinstance(value, bool)) if p.kind is int else \
+                (isinstance(value, (int, float)) and not isinstance(value, bool))
+            if not exact:
+                raise ValueError(f"{self.name}: parameter {p.name} is a "
+                                 f"{p.kind.__name__}, got {value!r}")
+            try:
+                out[p.name] = p.coerce(value)
+            except TypeError as error:
+                raise ValueError(str(error)) from None
+        return out
 
     def defaults(self) -> dict:
         """A fresh dict of every parameter's default value."""

@@ -25,6 +25,8 @@ from collections import deque
 
 import numpy as np
 
+from .state import entries, finite, finite_list
+
 __all__ = [
     "expm",
     "strip_leading_zeros",
@@ -82,7 +84,10 @@ def expm(matrix: np.ndarray) -> np.ndarray:
         return np.zeros((0, 0))
     if not np.all(np.isfinite(a)):
         raise ValueError("expm needs a finite matrix")
-    norm = float(np.max(np.sum(np.abs(a), axis=0)))
+    with np.errstate(over="ignore"):
+        norm = float(np.max(np.sum(np.abs(a), axis=0)))
+    if not math.isfinite(norm):
+        raise ValueError("expm: the matrix norm overflows")
     identity = np.eye(n)
     for degree in (3, 5, 7, 9):
         if norm <= _PADE_THETA[degree]:
@@ -211,19 +216,34 @@ class DelayedLTI:
     delay : float, optional
         Input delay in seconds (>= 0).
 
+    Raises
+    ------
+    ValueError
+        If the delay is negative or not finite, or the function realises
+        into non-finite coefficients or a non-finite matrix exponential
+        (e.g. a time constant so small that its reciprocal overflows).
+
     Notes
     -----
     Usage per communication step ``[t, t + h]``: ``set_input(u, t)`` when
     the input takes a new value at ``t``, read ``output()`` (or
     ``peek_output(u)`` before committing ``u``), then ``advance(t, t + h)``.
-    The block starts relaxed: zero state and zero (delayed) input.
+    A caller that must be able to refuse a step uses ``stepped(u, t, t + h)``,
+    which computes the state at ``t + h`` without changing anything, and
+    ``commit`` of its result. The block starts relaxed: zero state and zero
+    (delayed) input.
     """
 
     def __init__(self, num, den, delay: float = 0.0):
         delay = float(delay)
         if not math.isfinite(delay) or delay < 0.0:
             raise ValueError(f"delay must be finite and >= 0, got {delay}")
-        self.A, self.B, self.C, self.D = realise(num, den)
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            self.A, self.B, self.C, self.D = realise(num, den)   # checked just below
+        if not (np.all(np.isfinite(self.A)) and np.all(np.isfinite(self.B))
+                and np.all(np.isfinite(self.C)) and math.isfinite(self.D)):
+            raise ValueError("the transfer function realises into non-finite state-space "
+                             "coefficients (a coefficient ratio overflows)")
         self.delay = delay
         self.n_states = self.A.shape[0]
         n = self.n_states
@@ -234,6 +254,8 @@ class DelayedLTI:
         # the exact lengths seen so far as a shortcut to their entries
         self._cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self._seen: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        if n:
+            self._transition(1.0)       # refuses a non-finite exponential now
         self.reset()
 
     # -- state -------------------------------------------------------------
@@ -250,17 +272,27 @@ class DelayedLTI:
                 "last_input": self.last_input,
                 "pending": [[s, u] for s, u in self.pending]}
 
-    def from_state(self, state: dict) -> None:
-        """Restore a state produced by :meth:`to_state` (copied, not shared)."""
-        x = np.array(state["x"], dtype=float)
-        if x.shape != (self.n_states,):
-            raise ValueError(
-                f"state vector has shape {x.shape}, block needs "
-                f"({self.n_states},)")
-        self.x = x
-        self.v = float(state["v"])
-        self.last_input = float(state["last_input"])
-        self.pending = deque((float(s), float(u)) for s, u in state["pending"])
+    def from_state(self, state: dict, where: str = "block") -> None:
+        """Restore a state produced by :meth:`to_state` (copied, not shared).
+
+        Raises
+        ------
+        ValueError
+            Naming the entry (``where.x[1]``) that is missing, of a wrong type
+            or shape, or not finite; nothing changes then.
+        """
+        state = entries(state, ("x", "v", "last_input", "pending"), where)
+        x = np.array(finite_list(state["x"], f"{where}.x", self.n_states))
+        v = finite(state["v"], f"{where}.v")
+        last_input = finite(state["last_input"], f"{where}.last_input")
+        if not isinstance(state["pending"], list):
+            raise ValueError(f"state {where}.pending must be a list")
+        pending = deque(tuple(finite_list(entry, f"{where}.pending[{k}]", 2))
+                        for k, entry in enumerate(state["pending"]))
+        times = [s for s, _ in pending]
+        if times != sorted(times):
+            raise ValueError(f"state {where}.pending: switch times must not decrease")
+        self.x, self.v, self.last_input, self.pending = x, v, last_input, pending
 
     # -- signals -----------------------------------------------------------
     def set_input(self, u: float, t: float) -> None:
@@ -271,9 +303,7 @@ class DelayedLTI:
         ValueError
             If ``u`` is NaN or infinite (it would poison the state for good).
         """
-        u = float(u)
-        if u - u != 0.0:
-            raise ValueError(f"DelayedLTI: input must be finite, got {u}")
+        u = _finite_input(u)
         if u == self.last_input:
             return
         self.last_input = u
@@ -302,40 +332,113 @@ class DelayedLTI:
         Delayed switches inside the interval are crossed; a switch within
         :func:`switch_tolerance` of ``t_to`` is applied at ``t_to`` so that
         ``output()`` at ``t_to`` already sees it.
-        """
-        tol = switch_tolerance(t_to)
-        t = t_from
-        pending = self.pending
-        while pending and pending[0][0] < t_to - tol:
-            switch_time, value = pending.popleft()
-            if switch_time > t + tol:
-                self._propagate(switch_time - t)
-                t = switch_time
-            self.v = value
-        if t_to - t > tol:
-            self._propagate(t_to - t)
-        while pending and pending[0][0] <= t_to + tol:
-            self.v = pending.popleft()[1]
 
-    def _propagate(self, tau: float) -> None:
+        Raises
+        ------
+        ValueError
+            If the state would become non-finite; nothing changes then.
+        """
+        self.commit(self._advanced(self.v, None, self.last_input, t_from, t_to))
+
+    def stepped(self, u: float, t_from: float, t_to: float) -> tuple:
+        """The block at ``t_to`` if its input takes the value ``u`` at ``t_from``.
+
+        Nothing changes: :meth:`commit` applies the result, so a caller
+        stepping several blocks can refuse the whole step.
+
+        Returns
+        -------
+        tuple
+            For :meth:`commit`; its last item is the output at ``t_to``.
+
+        Raises
+        ------
+        ValueError
+            If ``u`` or the state at ``t_to`` is not finite.
+        """
+        u = _finite_input(u)
+        v, appended = self.v, None
+        if u != self.last_input:
+            if self.delay == 0.0:
+                v = u
+            else:
+                appended = (t_from + self.delay, u)
+        return self._advanced(v, appended, u, t_from, t_to)
+
+    def commit(self, stepped: tuple) -> None:
+        """Apply a result of :meth:`stepped`."""
+        x, v, last_input, used, appended, _ = stepped
+        pending = self.pending
+        if appended is not None:
+            pending.append(appended)
+        for _ in range(used):
+            pending.popleft()
+        self.x, self.v, self.last_input = x, v, last_input
+
+    def _advanced(self, v: float, appended, last_input: float, t_from: float,
+                  t_to: float) -> tuple:
+        tol = switch_tolerance(t_to)
+        t, x = t_from, self.x
+        pending = self.pending
+        queued = len(pending)
+        total = queued + (appended is not None)
+        used = 0
+        while used < total:
+            switch_time, value = pending[used] if used < queued else appended
+            if switch_time >= t_to - tol:
+                break
+            if switch_time > t + tol:
+                x = self._propagated(x, v, switch_time - t)
+                t = switch_time
+            v = value
+            used += 1
+        if t_to - t > tol:
+            x = self._propagated(x, v, t_to - t)
+        while used < total:
+            switch_time, value = pending[used] if used < queued else appended
+            if switch_time > t_to + tol:
+                break
+            v = value
+            used += 1
+        y = (float(self.C @ x) if self.n_states else 0.0) + self.D * v
+        if y - y != 0.0:
+            raise ValueError(f"the state at t = {t_to} is not finite (the input "
+                             f"{last_input} overflows it)")
+        return x, v, last_input, used, appended, y
+
+    def _propagated(self, x: np.ndarray, v: float, tau: float) -> np.ndarray:
         if not self.n_states:
-            return
+            return x
+        phi, gamma = self._transition(tau)
+        return phi @ x + gamma * v      # an overflow here is refused by _advanced
+
+    def _transition(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
         entry = self._seen.get(tau)
         if entry is None:
             key = _cache_key(tau)
             entry = self._cache.get(key)
             if entry is None:
+                with np.errstate(over="ignore", invalid="ignore"):
+                    scaled = self._augmented * key
+                    exp = expm(scaled) if np.all(np.isfinite(scaled)) else scaled
+                if not np.all(np.isfinite(exp)):
+                    raise ValueError(f"the matrix exponential over {tau} s is not finite")
                 if len(self._cache) >= 256:
                     self._cache.clear()
-                exp = expm(self._augmented * key)
                 n = self.n_states
                 entry = (exp[:n, :n].copy(), exp[:n, n].copy())
                 self._cache[key] = entry
             if len(self._seen) >= 1024:
                 self._seen.clear()
             self._seen[tau] = entry
-        phi, gamma = entry
-        self.x = phi @ self.x + gamma * self.v
+        return entry
+
+
+def _finite_input(u) -> float:
+    u = float(u)
+    if u - u != 0.0:
+        raise ValueError(f"DelayedLTI: input must be finite, got {u}")
+    return u
 
 
 def zoh_discretise(A, B, delay: float, step: float):

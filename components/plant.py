@@ -17,6 +17,7 @@ import numpy as np
 
 from .interface import Block, Interface, Parameter, Port
 from .lti import DelayedLTI
+from .state import entries
 
 __all__ = ["ElementParameters", "NOMINAL", "REAL", "ELEMENTS",
            "element_transfer_function", "GrindingCircuit", "INTERFACE"]
@@ -151,8 +152,7 @@ class GrindingCircuit(Block):
             p = elements[name]
             p.validate(name)
             self.elements[name] = p
-        self._blocks = [[DelayedLTI(*_num_den(elements[f"g{i}{j}"]),
-                                    elements[f"g{i}{j}"].delay)
+        self._blocks = [[_element_block(f"g{i}{j}", elements[f"g{i}{j}"])
                          for j in (1, 2)] for i in (1, 2)]
 
     @classmethod
@@ -179,32 +179,72 @@ class GrindingCircuit(Block):
 
         ``inputs`` are ``u1 u2 d_in1 d_in2 d_out1 d_out2 n1 n2`` in that
         order; only ``d_out`` and ``n`` act at the same instant.
+
+        Raises
+        ------
+        ValueError
+            If ``d_out`` or ``n`` drive an output to a non-finite value.
         """
         _, _, _, _, d_out1, d_out2, n1, n2 = inputs
         (b11, b12), (b21, b22) = self._blocks
         y1 = b11.output() + b12.output() + d_out1
         y2 = b21.output() + b22.output() + d_out2
-        return y1, y2, y1 + n1, y2 + n2
+        outputs = y1, y2, y1 + n1, y2 + n2
+        if any(v - v != 0.0 for v in outputs):
+            raise ValueError(f"GrindingCircuit: the inputs d_out1 = {d_out1}, d_out2 = "
+                             f"{d_out2}, n1 = {n1}, n2 = {n2} make an output non-finite")
+        return outputs
 
     def do_step_trusted(self, t: float, h: float, inputs) -> None:
-        """Hold ``u + d_in`` over ``[t, t + h]`` and propagate exactly."""
+        """Hold ``u + d_in`` over ``[t, t + h]`` and propagate exactly.
+
+        Nothing changes if the step fails (the four elements are stepped
+        into temporaries and committed together).
+
+        Raises
+        ------
+        ValueError
+            Naming the inputs if an output at ``t + h`` would not be finite.
+        """
         u1, u2, d_in1, d_in2 = inputs[:4]
         w1, w2 = u1 + d_in1, u2 + d_in2
         t_next = t + h
-        for row in self._blocks:
-            row[0].set_input(w1, t)
-            row[1].set_input(w2, t)
-            row[0].advance(t, t_next)
-            row[1].advance(t, t_next)
+        try:
+            stepped = [(row[0].stepped(w1, t, t_next), row[1].stepped(w2, t, t_next))
+                       for row in self._blocks]
+            if any((a[-1] + b[-1]) - (a[-1] + b[-1]) != 0.0 for a, b in stepped):
+                raise ValueError("an output is not finite")
+        except ValueError as error:
+            raise ValueError(f"GrindingCircuit: the step to t = {t_next} with u1 = {u1}, "
+                             f"u2 = {u2}, d_in1 = {d_in1}, d_in2 = {d_in2} is refused: "
+                             f"{error}") from None
+        for row, pair in zip(self._blocks, stepped):
+            row[0].commit(pair[0])
+            row[1].commit(pair[1])
 
     def to_state(self) -> dict:
         return {f"g{i + 1}{j + 1}": self._blocks[i][j].to_state()
                 for i in range(2) for j in range(2)}
 
     def from_state(self, state: dict) -> None:
+        """Restore :meth:`to_state`; ``ValueError`` names a bad entry (nothing changes)."""
+        state = entries(state, ELEMENTS, "plant")
+        fresh = [[_element_block(f"g{i}{j}", self.elements[f"g{i}{j}"]) for j in (1, 2)]
+                 for i in (1, 2)]
         for i in range(2):
             for j in range(2):
-                self._blocks[i][j].from_state(state[f"g{i + 1}{j + 1}"])
+                name = f"g{i + 1}{j + 1}"
+                fresh[i][j].from_state(state[name], name)
+        self._blocks = fresh
+
+
+def _element_block(name: str, p: ElementParameters) -> DelayedLTI:
+    """The exact block of one element; ``ValueError`` names its parameters."""
+    try:
+        return DelayedLTI(*_num_den(p), p.delay)
+    except ValueError as error:
+        raise ValueError(f"{name}_K = {p.K}, {name}_zero = {p.zero}, {name}_T1 = {p.T1}, "
+                         f"{name}_T2 = {p.T2}, {name}_delay = {p.delay}: {error}") from None
 
 
 def _num_den(p: ElementParameters):

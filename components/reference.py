@@ -17,6 +17,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from .errors import SimulationError, SimulationInterrupted
 from .fuzzy import FuzzyPI
 from .idob import Idob
 from .plant import GrindingCircuit
@@ -25,19 +26,11 @@ from .schedule import gauss_seidel_schedule
 from .signals import Excitation
 from .system import COMPONENTS, CONNECTIONS, INSTANCES
 
-__all__ = ["BLOCKS", "SimulationError", "number_of_steps", "simulate"]
+__all__ = ["BLOCKS", "SimulationError", "SimulationInterrupted", "number_of_steps", "simulate"]
 
 #: component type -> core block class
 BLOCKS = {"Excitation": Excitation, "GrindingCircuit": GrindingCircuit,
           "FuzzyPrefilter": FuzzyPI, "Idob": Idob}
-
-
-class SimulationError(RuntimeError):
-    """A run failed; ``results`` holds every communication point before the failure."""
-
-    def __init__(self, message: str, results: np.ndarray):
-        super().__init__(message)
-        self.results = results
 
 
 def number_of_steps(start_time: float, stop_time: float, step_size: float) -> int:
@@ -161,6 +154,9 @@ def simulate(parameters: Mapping[str, Mapping] | None = None,
         raise SimulationError(f"reference simulation failed at t = "
                               f"{start_time + k * step_size}: {error}",
                               structured(data[:rows], record)) from error
+    except KeyboardInterrupt as stop:
+        raise SimulationInterrupted(f"interrupted at t = {start_time + k * step_size}",
+                                    structured(data[:rows], record)) from stop
     return structured(data, record)
 
 

@@ -1,13 +1,20 @@
 """Results of a run: a numpy structured array, ``time`` first, written as CSV.
 
-Shared by the reference simulator and the FMPy master. numpy only.
+Shared by the reference simulator and the FMPy master. A CSV is written
+atomically (:mod:`components.atomic`) and read back strictly: a header of
+field names, then rows of exactly as many numbers; a file with no rows
+(a run that failed at once) reads as an empty array, and a malformed line is
+refused with its line number. numpy only.
 """
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
+
+from .atomic import write_text
 
 __all__ = ["structured", "write_csv", "read_csv"]
 
@@ -23,21 +30,43 @@ def structured(data: np.ndarray, record) -> np.ndarray:
 
 def write_csv(path: Path, results: np.ndarray) -> Path:
     """Write ``results`` with a header line of its field names; floats at full precision."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     names = results.dtype.names
     table = np.column_stack([results[n] for n in names]) if len(results) else \
         np.zeros((0, len(names)))
-    np.savetxt(path, table, delimiter=",", header=",".join(names), comments="", fmt="%.17g")
-    return path
+    buffer = io.StringIO()
+    np.savetxt(buffer, table, delimiter=",", header=",".join(names), comments="", fmt="%.17g")
+    return write_text(path, buffer.getvalue())
 
 
 def read_csv(path: Path) -> np.ndarray:
-    """Read a file written by :func:`write_csv` back into a structured array."""
+    """Read a file written by :func:`write_csv` back into a structured array.
+
+    Raises
+    ------
+    ValueError
+        Naming the file and the line if the header is missing or repeats a
+        name, or a row has another number of fields or a non-number.
+    """
+    path = Path(path)
     with open(path, encoding="utf-8") as handle:
-        names = handle.readline().strip().split(",")
-    table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    out = np.zeros(table.shape[0], dtype=[(n, float) for n in names])
+        lines = handle.read().splitlines()
+    if not lines or not lines[0].strip():
+        raise ValueError(f"{path}: no header line")
+    names = lines[0].strip().split(",")
+    if len(set(names)) != len(names) or "" in names:
+        raise ValueError(f"{path}, line 1: empty or repeated column names in {names}")
+    rows = []
+    for number, line in enumerate(lines[1:], start=2):
+        fields = line.split(",")
+        if len(fields) != len(names):
+            raise ValueError(f"{path}, line {number}: {len(fields)} fields, the header "
+                             f"has {len(names)}")
+        try:
+            rows.append([float(field) for field in fields])
+        except ValueError:
+            raise ValueError(f"{path}, line {number}: not a number in {line[:80]!r}") from None
+    table = np.array(rows, dtype=float).reshape(len(rows), len(names))
+    out = np.zeros(len(rows), dtype=[(n, float) for n in names])
     for j, name in enumerate(names):
         out[name] = table[:, j]
     return out

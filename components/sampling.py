@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import math
 
+from .state import entries, integer
+
 __all__ = ["SampleClock"]
 
 SAMPLE_TOLERANCE = 1e-9
@@ -46,13 +48,28 @@ class SampleClock:
 
     def consume(self, t: float) -> None:
         """Mark the sample taken at ``t``: skip every instant up to ``t``."""
+        self.next_index = self.index_after(t)
+
+    def index_after(self, t: float) -> int:
+        """The next sample index once the sample at ``t`` is taken (nothing changes).
+
+        Raises
+        ------
+        ValueError
+            If ``t`` is so many sample times away that the index overflows.
+        """
         if self.sample_time == 0.0:
-            return
+            return self.next_index
         ratio = (t - self.t_start) / self.sample_time + SAMPLE_TOLERANCE
-        self.next_index = max(self.next_index + 1, math.floor(ratio) + 1)
+        if not math.isfinite(ratio) or abs(ratio) > 2.0**62:
+            raise ValueError(f"t = {t} is too many sample times "
+                             f"(sample_time = {self.sample_time}) from the start")
+        return max(self.next_index + 1, math.floor(ratio) + 1)
 
     def to_state(self) -> dict:
         return {"next_index": self.next_index}
 
-    def from_state(self, state: dict) -> None:
-        self.next_index = int(state["next_index"])
+    def from_state(self, state: dict, where: str = "clock") -> None:
+        """Restore :meth:`to_state`; ``ValueError`` names a bad entry."""
+        state = entries(state, ("next_index",), where)
+        self.next_index = integer(state["next_index"], f"{where}.next_index", 0, 2**62)

@@ -17,6 +17,8 @@ from __future__ import annotations
 import math
 
 from .interface import Block, Interface, Parameter, Port
+from .state import entries, finite
+from .timing import reached
 
 __all__ = ["CHANNELS", "NOISE_CHANNELS", "gaussian",
            "Excitation", "INTERFACE"]
@@ -71,7 +73,7 @@ def _parameters():
                             f"{what}: Gaussian noise standard deviation",
                             tunable=True)
             yield Parameter(f"{channel}_noise_seed", 1 + CHANNELS.index(channel),
-                            f"{what}: noise seed")
+                            f"{what}: noise seed", minimum=-2**31, maximum=2**31 - 1)
             yield Parameter(f"{channel}_noise_period", 0.1,
                             f"{what}: noise hold period in s (> 0)")
 
@@ -88,12 +90,6 @@ INTERFACE = Interface(
 )
 
 
-def _reached(t: float, t_event: float) -> bool:
-    # communication points carry round-off: an event at t_event fires at the
-    # first point at or after it, like a sample instant (DESIGN section 2)
-    return t >= t_event - 1e-9 * max(1.0, abs(t_event))
-
-
 def _channel_tuple(p: dict, channel: str) -> tuple:
     noise = (p[f"{channel}_noise_std"], p[f"{channel}_noise_period"],
              p[f"{channel}_noise_seed"]) if channel in NOISE_CHANNELS else (0.0, 1.0, 0)
@@ -103,12 +99,25 @@ def _channel_tuple(p: dict, channel: str) -> tuple:
 
 
 def _value(spec: tuple, t: float) -> float:
+    # events fire at the first communication point at or after their time,
+    # like a sample instant (DESIGN section 2)
     step, t_step, sine, frequency, t_sine, std, period, seed = spec
-    value = step if _reached(t, t_step) else 0.0
-    if sine != 0.0 and _reached(t, t_sine):
+    value = step if reached(t, t_step) else 0.0
+    if sine != 0.0 and reached(t, t_sine):
         value += sine * math.sin(frequency * max(0.0, t - t_sine))
     if std != 0.0:
         value += std * gaussian(seed, math.floor(t / period + 1e-9))
+    return value
+
+
+def _checked_value(channel: str, spec: tuple, t: float) -> float:
+    try:
+        value = _value(spec, t)
+    except (ValueError, OverflowError):
+        value = math.nan
+    if value - value != 0.0:
+        raise ValueError(f"Excitation: {channel} is not finite at t = {t} (its step, sine "
+                         f"or noise parameters overflow)")
     return value
 
 
@@ -149,6 +158,12 @@ class Excitation(Block):
                 raise ValueError(f"{channel}_noise_std must be >= 0, got "
                                  f"{merged[f'{channel}_noise_std']}")
         specs = [_channel_tuple(merged, c) for c in CHANNELS]   # KeyError if incomplete
+        for channel, spec in zip(CHANNELS, specs):
+            # |step| + |sine| + 9 std bounds the value (|N(0,1)| <= 8.6 here)
+            bound = abs(spec[0]) + abs(spec[2]) + 9.0 * spec[5]
+            if bound - bound != 0.0:
+                raise ValueError(f"{channel}: step amplitude {spec[0]}, sine amplitude "
+                                 f"{spec[2]} and noise std {spec[5]} overflow the signal")
         self.parameters, self._specs = merged, specs
 
     def tune(self, values: dict) -> None:
@@ -165,7 +180,8 @@ class Excitation(Block):
     def evaluate_trusted(self, inputs=()) -> tuple[float, ...]:
         """All channels at the current communication point."""
         t = self.time
-        return tuple(_value(spec, t) for spec in self._specs)
+        return tuple(_checked_value(channel, spec, t)
+                     for channel, spec in zip(CHANNELS, self._specs))
 
     def do_step_trusted(self, t: float, h: float, inputs=()) -> None:
         self.time = t + h
@@ -174,6 +190,9 @@ class Excitation(Block):
         return {"time": self.time, "parameters": dict(self.parameters)}
 
     def from_state(self, state: dict) -> None:
-        self.time = float(state["time"])
-        self.parameters = {}
-        self.update(dict(state["parameters"]))
+        """Restore :meth:`to_state`; ``ValueError`` names a bad entry (nothing changes)."""
+        state = entries(state, ("time", "parameters"), "excitation")
+        now = finite(state["time"], "excitation.time")
+        parameters = INTERFACE.restore(state["parameters"])
+        fresh = Excitation(parameters, self.t_start)
+        self.parameters, self._specs, self.time = fresh.parameters, fresh._specs, now

@@ -61,6 +61,11 @@ def relative_error(a, b) -> float:
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def pytest_addoption(parser):
+    parser.addoption("--fuzz-sequences", type=int, default=500,
+                     help="random FMI call sequences per FMU in tests/test_fuzz.py (default 500)")
+
+
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory) -> Path:
     """The four FMUs, built once per session by build_fmus.py in a fresh interpreter."""
@@ -80,3 +85,20 @@ def extracted(fmu_dir, tmp_path_factory):
         out[fmu.stem] = (fmu, Path(extract(str(fmu), unzipdir=str(
             tmp_path_factory.mktemp(fmu.stem)))))
     return out
+
+
+@pytest.fixture
+def open_fmu(extracted):
+    """``open_fmu(model, instance)``: an instantiated FMU (tests/fmi_helpers.Opened), freed after."""
+    from fmi_helpers import Opened
+    opened = []
+
+    def make(name, instance="instance", logging_on=False):
+        fmu, unzipdir = extracted[name]
+        o = Opened(fmu, unzipdir, instance, logging_on)
+        opened.append(o)
+        return o
+
+    yield make
+    for o in opened:
+        o.close()

@@ -1,7 +1,8 @@
-"""Tests of the native FMI 2.0 bridge (components/fmu/bridge/fmi2_bridge.c).
+"""Tests of the native FMI 2.0 binaries (components/fmu/bridge/: loader and bridge).
 
 Every test builds a toy FMU with pythonfmu, replaces pythonfmu's binary by the
-bridge (``components.fmu.native.install_bridge``) and drives it with FMPy.
+loader and the bridge (``components.fmu.native.install_bridge``) and drives it
+with FMPy (a Python host; tests/test_c_host.py drives the real FMUs from C).
 pythonfmu runs every slave in the one interpreter, so each test uses its own
 slave module name (two FMUs whose modules share a name would collide in
 ``sys.modules``).
@@ -46,7 +47,8 @@ from fmpy.fmi2 import (  # noqa: E402
 )
 from pythonfmu import FmuBuilder  # noqa: E402
 
-from components.fmu.native import compile_bridge, install_bridge  # noqa: E402
+from components.fmu import python_runtime  # noqa: E402
+from components.fmu.native import bridge_file_name, compile_bridge, install_bridge  # noqa: E402
 from fmi_helpers import Opened, make_callbacks, status_of  # noqa: E402,F401
 
 # value references of the toy (registration order)
@@ -173,20 +175,40 @@ def opened(toy):
 # --------------------------------------------------------------------------
 
 
-def test_install_bridge_rewrites_only_the_linux_binary(tmp_path, bridge_library):
+def _symbols(library: Path, which: str) -> set[str]:
+    nm = subprocess.run(["nm", "-D", which, str(library)], capture_output=True, text=True,
+                        check=True).stdout
+    return {line.split()[-1].split("@")[0] for line in nm.splitlines() if line.strip()}
+
+
+def test_install_bridge_ships_loader_bridge_and_runtime(tmp_path, bridge_library):
     fmu = build_toy(tmp_path, bridge_library)
+    install_bridge(fmu, bridge_library=bridge_library)  # a second install replaces, not adds
+    md = read_model_description(str(fmu))
     with zipfile.ZipFile(fmu) as z:
         names = z.namelist()
-        assert z.read("binaries/linux64/Toy.so") == bridge_library.read_bytes()
+        assert len(names) == len(set(names))
+        assert [n for n in names if n.startswith("binaries/linux64/")] == [
+            "binaries/linux64/Toy.so", f"binaries/linux64/{bridge_file_name()}"]
+        assert z.read(f"binaries/linux64/{bridge_file_name()}") == bridge_library.read_bytes()
         assert z.read("resources/slaveclass.txt") == b"Toy"
         assert z.read("resources/slavemodule.txt").decode().startswith("toy_slave_")
+        assert z.read("resources/guid.txt").decode() == md.guid
+        recorded = python_runtime.parse_config(z.read("resources/python.cfg").decode())
+        assert recorded == python_runtime.runtime_config()
+        assert z.read("resources/write_python_cfg.py") == Path(python_runtime.__file__).read_bytes()
         assert "binaries/win64/Toy.dll" in names
         assert "resources/gain.txt" in names
-    # the bridge exports the FMI functions and nothing else
-    nm = subprocess.run(["nm", "-D", "--defined-only", str(bridge_library)],
-                        capture_output=True, text=True, check=True).stdout
-    exported = {line.split()[-1] for line in nm.splitlines() if line.strip()}
-    assert exported and all(name.startswith("fmi2") for name in exported)
+        loader = tmp_path / "Toy.so"
+        loader.write_bytes(z.read("binaries/linux64/Toy.so"))
+    assert Path(recorded["libpython"]).is_file()
+    assert recorded["version"] == f"{sys.version_info.major}.{sys.version_info.minor}"
+    # the loader has no Python symbol at all and exports the FMI functions only
+    undefined = _symbols(loader, "--undefined-only")
+    assert undefined and not [s for s in undefined if s.startswith(("Py", "_Py"))]
+    exported = _symbols(loader, "--defined-only")
+    assert exported == _symbols(bridge_library, "--defined-only")
+    assert all(name.startswith("fmi2") for name in exported)
     assert {"fmi2Instantiate", "fmi2DoStep", "fmi2GetStringStatus"} <= exported
 
 
@@ -462,6 +484,8 @@ def test_free_after_error_does_not_crash(toy, tmp_path):
     assert [int(v) for v in match.group(1).split(",")] == [
         fmi2Error, fmi2Discard, fmi2Error, fmi2Error, fmi2Error]
     assert "x must be non-negative" in proc.stdout  # FMPy's default logger printed it
+    # the calls with the freed handle were logged through its logger, NULL too
+    assert proc.stdout.count("was already freed by fmi2FreeInstance") == 2, proc.stdout
 
 
 def test_compile_bridge_reports_compiler_errors(tmp_path, monkeypatch):
@@ -473,3 +497,128 @@ def test_compile_bridge_reports_compiler_errors(tmp_path, monkeypatch):
     with pytest.raises(RuntimeError, match="error"):
         compile_bridge(tmp_path / "out.so")
     assert not (tmp_path / "out.so").exists()
+
+
+def test_wrong_guid_is_refused(toy):
+    fmu_path, unzipdir = toy
+    md = read_model_description(str(fmu_path))
+    messages = []
+    callbacks = make_callbacks(lambda e, n, s, c, m: messages.append((s, m.decode())))
+    slave = FMU2Slave(guid="{not-the-guid}", unzipDirectory=str(unzipdir),
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="g")
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        slave.instantiate(callbacks=callbacks)
+    assert any(s == fmi2Error and "{not-the-guid}" in m and md.guid in m for s, m in messages)
+    slave.freeLibrary()
+
+
+def test_instances_survive_reloading_the_binary(toy):
+    """Like ecos: instance A lives on while the library is closed and opened again."""
+    fmu_path, unzipdir = toy
+    a = Opened(fmu_path, unzipdir, name="a")
+    a.start()
+    a.fmu.setReal([VR_X], [1.0])
+    a.fmu.doStep(0.0, 1.0)
+    component = a.fmu.component
+    a.fmu.freeLibrary()                  # dlclose while instance a lives
+    b = Opened(fmu_path, unzipdir, name="b")  # dlopen again
+    try:
+        fmu = b.fmu
+        assert status_of(fmu.fmi2DoStep, component, 1.0, 1.0, fmi2True) == fmi2OK
+        values = (fmi2Real * 2)()
+        assert status_of(fmu.fmi2GetReal, component, (fmi2ValueReference * 2)(VR_X, VR_Y), 2,
+                         values) == fmi2OK
+        assert list(values) == [1.0, 2.0 + 2]  # a's counter went on: 2 steps
+        b.start()
+        fmu.doStep(0.0, 1.0)
+        assert fmu.getReal([VR_Y]) == [0.0 + 1]
+        fmu.fmi2FreeInstance(component)
+        assert status_of(fmu.fmi2DoStep, component, 2.0, 1.0, fmi2True) == fmi2Error
+        assert any("instance 'a'" in m and "already freed" in m for m in a.texts(fmi2Error))
+    finally:
+        b.close()
+
+
+INTERRUPT_SOURCE = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+
+class Stopper(Fmi2Slave):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.x = 0.0
+        self.register_variable(Real("x", causality=Fmi2Causality.output))
+
+    def do_step(self, current_time, step_size):
+        if current_time >= 2.0:
+            raise SystemExit(7)
+        if current_time >= 1.0:
+            raise KeyboardInterrupt("stop requested in do_step")
+        self.x += 1.0
+        return True
+'''
+
+INTERRUPT_SCRIPT = textwrap.dedent('''
+    import sys, threading, traceback
+    sys.path.insert(0, sys.argv[4])
+    from fmi_helpers import make_callbacks, status_of
+    from fmpy.fmi2 import FMU2Slave, fmi2True
+
+    unzipdir, guid, identifier = sys.argv[1:4]
+    log = []
+    callbacks = make_callbacks(lambda e, n, s, c, m: log.append((s, m.decode())))
+    fmu = FMU2Slave(guid=guid, unzipDirectory=unzipdir, modelIdentifier=identifier)
+    fmu.instantiate(callbacks=callbacks)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    fmu.doStep(0.0, 1.0)
+    try:
+        fmu.doStep(1.0, 1.0)
+        print("NOT RAISED")
+    except KeyboardInterrupt as exc:
+        frames = [f.name for f in traceback.extract_tb(exc.__traceback__)]
+        print("CAUGHT KeyboardInterrupt:", exc, "| slave frame:", "do_step" in frames)
+    print("LOG", log[-1][0], log[-1][1])
+    # from a worker thread the status comes back, the exception appears in the main thread
+    result = []
+    raw_do_step = fmu.dll.fmi2DoStep     # the ctypes function: returns the status
+    worker = threading.Thread(
+        target=lambda: result.append(raw_do_step(fmu.component, 1.0, 1.0, fmi2True)))
+    try:
+        worker.start()
+        worker.join()
+        sum(range(1000))
+        print("NOT RAISED IN MAIN THREAD")
+    except KeyboardInterrupt:
+        print("CAUGHT in the main thread")
+    worker.join()
+    print("WORKER STATUS", result)
+    try:
+        fmu.doStep(2.0, 1.0)
+    except SystemExit as exc:
+        print("CAUGHT SystemExit", exc.code)
+    print("X", fmu.getReal([0]), status_of(fmu.doStep, 0.5, 0.5))
+    fmu.terminate()
+    fmu.freeInstance()
+    print("END")
+''')
+
+
+def test_keyboard_interrupt_in_the_slave_is_raised_again_in_the_host(tmp_path, bridge_library):
+    fmu_path = build_toy(tmp_path, bridge_library, INTERRUPT_SOURCE)
+    unzipdir = extract(str(fmu_path), unzipdir=str(tmp_path / "u"))
+    md = read_model_description(str(fmu_path))
+    script = tmp_path / "interrupt_host.py"
+    script.write_text(INTERRUPT_SCRIPT)
+    proc = subprocess.run(
+        [sys.executable, str(script), unzipdir, md.guid, md.coSimulation.modelIdentifier,
+         str(Path(__file__).parent)], capture_output=True, text=True, timeout=60)
+    out = proc.stdout
+    assert proc.returncode == 0, out + proc.stderr
+    assert "CAUGHT KeyboardInterrupt: stop requested in do_step | slave frame: True" in out, out
+    assert (f"LOG {fmi2Error} do_step was interrupted (KeyboardInterrupt: stop requested in "
+            "do_step); the call is refused and the exception is raised again") in out, out
+    assert "CAUGHT in the main thread" in out and f"WORKER STATUS [{fmi2Error}]" in out, out
+    assert "CAUGHT SystemExit 7" in out, out
+    assert f"X [1.0] {fmi2OK}" in out and out.rstrip().endswith("END"), out

@@ -42,21 +42,6 @@ DESIGN_PARAMETERS = {
 }
 
 
-@pytest.fixture
-def open_fmu(extracted):
-    opened = []
-
-    def make(name, instance="instance", logging_on=False):
-        fmu, unzipdir = extracted[name]
-        o = Opened(fmu, unzipdir, instance, logging_on)
-        opened.append(o)
-        return o
-
-    yield make
-    for o in opened:
-        o.close()
-
-
 @pytest.mark.parametrize("name", MODELS)
 def test_built_and_valid(fmu_dir, name):
     fmu = fmu_dir / f"{name}.fmu"
@@ -410,10 +395,10 @@ def test_invalid_state_is_refused_and_changes_nothing(open_fmu):
     state = json.loads(o.fmu.serializeFMUstate(good).decode())
     for broken, message in (({**state, "fmi_state": "bogus"}, "unknown FMI state 'bogus'"),
                             ({k: v for k, v in state.items() if k != "inputs"},
-                             "it has no entry 'inputs'"),
-                            ({**state, "inputs": [0.0]}, "inputs must be 2 finite numbers"),
+                             "has no entry 'inputs'"),
+                            ({**state, "inputs": [0.0]}, "inputs must have 2 entries"),
                             ({**state, "parameters": {**state["parameters"], "GE": "x"}},
-                             "parameter GE is a Real")):
+                             "parameter GE is a float")):
         bad = o.fmu.deSerializeFMUstate(json.dumps(broken).encode())
         assert status_of(o.fmu.setFMUstate, bad) == fmi2Error
         assert any(message in text for text in o.texts()), (message, o.texts()[-1:])

@@ -73,16 +73,16 @@ def test_nan_parameter_mid_run_stops_with_the_culprit_and_keeps_results(fmu_dir,
 
 
 def test_failing_fmu_call_names_instance_time_and_call(fmu_dir):
-    # an overflowing disturbance reaches the plant as +inf at t = 20 s
+    # a disturbance that overflows the plant's output from t = 20 s
     huge = {"d_out1_step_amplitude": 1e308, "d_out1_step_time": 20.0,
-            "d_out1_sine_amplitude": 1e308, "d_out1_sine_frequency": 1.0,
-            "d_out1_sine_time": 18.5}
+            "n1_step_amplitude": 1e308, "n1_step_time": 20.0}
     system = loop_system(fmu_dir, loop_parameters(excitation=huge))
     with pytest.raises(MasterError) as info:
         simulate(system, 0.1, 60.0)
     error = info.value
     assert error.instance == "plant" and error.call == "fmi2SetReal"
-    assert any("input d_out1 must be finite" in line for line in error.log)
+    assert any("d_out1 = 1e+308" in line and "n1 = 1e+308" in line and "non-finite" in line
+               for line in error.log)
     assert len(error.results) == round(error.time / 0.1)
 
 

@@ -28,10 +28,10 @@ def test_fig6_defaults_keep_both_schemes_stable_and_print_iae():
 
 
 def test_failure_keeps_the_results_so_far():
+    # a disturbance whose sum with the noise overflows the plant's output from t = 20 s
     huge = {"d_out1_step_amplitude": 1e308, "d_out1_step_time": 20.0,
-            "d_out1_sine_amplitude": 1e308, "d_out1_sine_frequency": 1.0,
-            "d_out1_sine_time": 18.5}
-    with pytest.raises(SimulationError, match="must be finite") as info:
+            "n1_step_amplitude": 1e308, "n1_step_time": 20.0}
+    with pytest.raises(SimulationError, match="make an output non-finite") as info:
         simulate(loop_parameters(excitation=huge), 0.1, 60.0)
     rows = info.value.results
     assert len(rows) == 200 and rows["time"][-1] == pytest.approx(19.9)

@@ -12,7 +12,8 @@ import pytest
 
 from components.cosim.description import loop_system
 from components.cosim.master import simulate
-from components.cosim.ssp import Experiment, fmpy_parameter_set, read_ssp, write_ssp
+from components.cosim.ssp import Experiment, fmpy_parameter_set, write_ssp
+from components.cosim.ssp_read import read_ssp
 from components.system import loop_parameters
 
 SIGNALS = ("plant.y1", "plant.y2", "idob1.u", "idob2.u")
@@ -94,3 +95,87 @@ def test_fmpy_simulate_ssp_lags_the_labels_by_one_step(fig6_archive):
     rows = len(jacobi) - 1
     for name in SIGNALS:
         assert np.max(np.abs(fmpy_run[name][:rows] - jacobi[name][1:])) <= 1e-9, name
+
+
+# -- read_ssp as a safe reader ------------------------------------------------------
+def _rewritten(source, target, ssd_edit=None, extra=()):
+    """A copy of archive ``source`` with its SSD text edited and extra members added."""
+    import zipfile
+    with zipfile.ZipFile(source) as old, zipfile.ZipFile(target, "w") as new:
+        for info in old.infolist():
+            data = old.read(info)
+            if info.filename == "SystemStructure.ssd" and ssd_edit:
+                data = ssd_edit(data.decode()).encode()
+            new.writestr(info, data)
+        for name, data in extra:
+            new.writestr(name, data)
+    return target
+
+
+def _first_alpha(text: str, replacement: str) -> str:
+    start = text.index('<ssv:Parameter name="alpha">')
+    end = text.index("</ssv:Parameter>", start)
+    return text[:start] + f'<ssv:Parameter name="alpha">{replacement}' + text[end:]
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda t: t.replace('source="resources/Idob.fmu"', 'source="/abs/Idob.fmu"', 1),
+     "component idob1: source '/abs/Idob.fmu' points outside the archive"),
+    (lambda t: t.replace('source="resources/Idob.fmu"', 'source="../Idob.fmu"', 1),
+     "component idob1: source '../Idob.fmu' points outside the archive"),
+    (lambda t: t.replace('source="resources/Idob.fmu"', 'source="resources/None.fmu"', 1),
+     "source 'resources/None.fmu' is not in the archive"),
+    (lambda t: _first_alpha(t, '<ssv:Boolean value="true" />'),
+     "component idob1: parameter 'alpha' is a Real, but the binding is ssv:Boolean = 'true'"),
+    (lambda t: _first_alpha(t, '<ssv:Real value="fifteen" />'),
+     "component idob1: parameter 'alpha': 'fifteen' is not an ssv:Real literal"),
+    (lambda t: _first_alpha(t, "<ssv:Real />"),
+     "parameter 'alpha': the ssv:Real element has no value attribute"),
+    (lambda t: t.replace('name="alpha"', 'name="beta"', 1),
+     "component idob1: parameter 'beta' is not a parameter of resources/Idob.fmu"),
+    (lambda t: t.replace('<ssd:Connector name="u0"', '<ssd:Connector name="u9"', 1),
+     "connector 'u9' is not a variable"),
+    (lambda t: t.replace('startTime="0.0"', 'startTime="soon"'),
+     "DefaultExperiment startTime = 'soon' is not a number"),
+])
+def test_read_ssp_refuses_a_bad_archive_naming_the_element(fig6_archive, tmp_path, edit,
+                                                           message):
+    bad = _rewritten(fig6_archive[1], tmp_path / "bad.ssp", edit)
+    with pytest.raises(ValueError) as info:
+        read_ssp(bad, tmp_path / "out")
+    assert message in str(info.value)
+
+
+@pytest.mark.parametrize("member", ["/etc/evil.txt", "../evil.txt", "resources/../../evil.txt"])
+def test_read_ssp_never_writes_outside_its_folder(fig6_archive, tmp_path, member):
+    bad = _rewritten(fig6_archive[1], tmp_path / "bad.ssp", extra=[(member, b"x")])
+    with pytest.raises(ValueError, match="points outside the archive"):
+        read_ssp(bad, tmp_path / "a" / "out")
+    assert not (tmp_path / "evil.txt").exists() and not (tmp_path / "a" / "evil.txt").exists()
+
+
+def test_read_ssp_caps_the_extracted_size(fig6_archive, tmp_path):
+    from components.cosim.ssp_read import MAX_TOTAL_BYTES
+    assert MAX_TOTAL_BYTES == 200 * 1024 * 1024
+    with pytest.raises(ValueError, match="more than the cap of 100000"):
+        read_ssp(fig6_archive[1], tmp_path / "out", max_bytes=100_000)
+    assert not (tmp_path / "out" / "resources").exists()
+
+
+def test_read_ssp_does_not_follow_symlinks(fig6_archive, tmp_path):
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    target = tmp_path / "out"
+    target.mkdir()
+    (target / "resources").symlink_to(outside, target_is_directory=True)
+    with pytest.raises(ValueError, match="is a symlink"):
+        read_ssp(fig6_archive[1], target)
+    assert list(outside.iterdir()) == []
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep")
+    second = tmp_path / "out2"
+    second.mkdir()
+    (second / "SystemStructure.ssd").symlink_to(victim)
+    with pytest.raises(ValueError, match="a symlink there is not followed"):
+        read_ssp(fig6_archive[1], second)
+    assert victim.read_text() == "keep"

@@ -32,9 +32,11 @@ from fmpy.fmi2 import (FMU2Slave, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE,
                        fmi2CallbackLoggerTYPE, fmi2Integer, fmi2Real, fmi2True,
                        fmi2ValueReference, fmi2Warning)
 
-from ..reference import SimulationError, number_of_steps
+from ..errors import SimulationError, SimulationInterrupted
+from ..reference import number_of_steps
 from ..results import structured
 from ..schedule import gauss_seidel_schedule
+from ..timing import reached
 from .description import System
 
 __all__ = ["MasterError", "Master", "simulate"]
@@ -246,66 +248,72 @@ class Master:
         rows = 0
         bar = _Progress(steps, progress)
         try:
-            for n in names:
-                where["instance"] = n
-                _initialise(instances[n], where, start_time, stop_time,
-                            self.system.parameters.get(n, {}))
-            # the FMI calls of one communication point, as flat tuples of
-            # FMPy's raw ctypes functions (FMPy's Python wrappers cost ~2 us a call)
-            get_plan = [(instances[n].fmu.dll.fmi2GetReal, instances[n].component, vrs,
-                         len(values), values, (), n, "fmi2GetReal") for n, vrs, values in reads]
-            set_plan = [(instances[n].fmu.dll.fmi2SetReal, instances[n].component, vrs,
-                         len(values), values, sources, n, "fmi2SetReal")
-                        for n, vrs, values, sources in writes]
-            by_instance = {entry[6]: entry for entry in get_plan}
-            sets = iter(set_plan)
-            propagation = [by_instance[a.instance] if a.kind == "get" else next(sets)
-                           for a in self.schedule]
-            jacobi = get_plan + set_plan
-            stepping = [(instances[n].fmu.dll.fmi2DoStep, instances[n].component, n)
-                        for n in names]
-            _run_calls(propagation)
-            for n in names:
-                where["instance"], where["call"] = n, "fmi2ExitInitializationMode"
-                instances[n].fmu.exitInitializationMode()
-            next_change = 0
-            gauss_seidel = self.mode == "gauss-seidel"
-            for k in range(steps + 1):
-                t = start_time + k * step_size
-                where["time"] = t
-                while next_change < len(changes) and \
-                        changes[next_change][0] <= t + 1e-9 * step_size:
-                    _, target, value = changes[next_change]
-                    where["instance"], _, parameter = target.partition(".")
-                    where["call"] = f"set parameter {parameter}"
-                    _set_typed(instances[where["instance"]], parameter, value)
-                    next_change += 1
-                _run_calls(propagation if gauss_seidel or k == 0 else jacobi)
-                row = data[k]
-                row[0] = t
-                row[1:] = [array[index] for array, index in record_slots]
-                rows = k + 1
-                if k == steps:
-                    break
-                for do_step, component, n in stepping:
-                    if do_step(component, t, step_size, fmi2True) > fmi2Warning:
-                        raise _CallFailed(n, "fmi2DoStep")
-                bar.update(k + 1)
-            for n in names:
-                where["instance"], where["call"] = n, "fmi2Terminate"
-                instances[n].fmu.terminate()
-        except (FMICallException, _CallFailed) as error:
-            if isinstance(error, _CallFailed):
-                where["instance"], where["call"] = error.instance, error.call
-            inst = instances[where["instance"]]
-            raise MasterError(inst.name, where["call"], where["time"],
-                              getattr(error, "status", None), inst.log,
-                              structured(data[:rows], record)) from None
-        except Exception as error:  # anything else still keeps the rows so far
-            raise SimulationError(f"run failed at t = {where['time']} in "
-                                  f"{where['instance']} ({where['call']}): "
-                                  f"{type(error).__name__}: {error}",
-                                  structured(data[:rows], record)) from error
+            try:
+                for n in names:
+                    where["instance"] = n
+                    _initialise(instances[n], where, start_time, stop_time,
+                                self.system.parameters.get(n, {}))
+                # the FMI calls of one communication point, as flat tuples of
+                # FMPy's raw ctypes functions (FMPy's Python wrappers cost ~2 us a call)
+                get_plan = [(instances[n].fmu.dll.fmi2GetReal, instances[n].component, vrs,
+                             len(values), values, (), n, "fmi2GetReal") for n, vrs, values in reads]
+                set_plan = [(instances[n].fmu.dll.fmi2SetReal, instances[n].component, vrs,
+                             len(values), values, sources, n, "fmi2SetReal")
+                            for n, vrs, values, sources in writes]
+                by_instance = {entry[6]: entry for entry in get_plan}
+                sets = iter(set_plan)
+                propagation = [by_instance[a.instance] if a.kind == "get" else next(sets)
+                               for a in self.schedule]
+                jacobi = get_plan + set_plan
+                stepping = [(instances[n].fmu.dll.fmi2DoStep, instances[n].component, n)
+                            for n in names]
+                _run_calls(propagation)
+                for n in names:
+                    where["instance"], where["call"] = n, "fmi2ExitInitializationMode"
+                    instances[n].fmu.exitInitializationMode()
+                next_change = 0
+                gauss_seidel = self.mode == "gauss-seidel"
+                for k in range(steps + 1):
+                    t = start_time + k * step_size
+                    where["time"] = t
+                    while next_change < len(changes) and reached(t, changes[next_change][0]):
+                        _, target, value = changes[next_change]
+                        where["instance"], _, parameter = target.partition(".")
+                        where["call"] = f"set parameter {parameter}"
+                        _set_typed(instances[where["instance"]], parameter, value)
+                        next_change += 1
+                    _run_calls(propagation if gauss_seidel or k == 0 else jacobi)
+                    row = data[k]
+                    row[0] = t
+                    row[1:] = [array[index] for array, index in record_slots]
+                    rows = k + 1
+                    if k == steps:
+                        break
+                    for do_step, component, n in stepping:
+                        if do_step(component, t, step_size, fmi2True) > fmi2Warning:
+                            raise _CallFailed(n, "fmi2DoStep")
+                    bar.update(k + 1)
+                for n in names:
+                    where["instance"], where["call"] = n, "fmi2Terminate"
+                    instances[n].fmu.terminate()
+            except (FMICallException, _CallFailed) as error:
+                if isinstance(error, _CallFailed):
+                    where["instance"], where["call"] = error.instance, error.call
+                inst = instances[where["instance"]]
+                raise MasterError(inst.name, where["call"], where["time"],
+                                  getattr(error, "status", None), inst.log,
+                                  structured(data[:rows], record)) from None
+            except Exception as error:  # anything else still keeps the rows so far
+                raise SimulationError(f"run failed at t = {where['time']} in "
+                                      f"{where['instance']} ({where['call']}): "
+                                      f"{type(error).__name__}: {error}",
+                                      structured(data[:rows], record)) from error
+        except (KeyboardInterrupt, SystemExit) as stop:
+            # Ctrl-C, also when raised inside an FMU call (the bridge re-raises it
+            # here): the run stops, it is not an FMU failure
+            raise SimulationInterrupted(
+                f"interrupted at t = {where['time']} ({where['instance']}, {where['call']})",
+                structured(data[:rows], record)) from stop
         finally:
             bar.close()
             for inst in instances.values():

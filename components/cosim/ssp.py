@@ -1,9 +1,14 @@
 """SSP 1.0 archives of a :class:`System`: write once, run in any engine.
 
+:mod:`.ssp_read` reads them back, safely.
+
 The archive holds ``SystemStructure.ssd`` and the FMUs under ``resources/``.
 Each instance is an ``ssd:Component`` with its inputs and outputs as
 connectors and its parameter values bound inline (``ssd:ParameterBindings``
-with an ``ssv:ParameterSet``, plain variable names); the connections are
+with an ``ssv:ParameterSet``, plain variable names). Every binding carries
+the one set name :data:`PARAMETER_SET` (DESIGN 8): engines such as ecos
+treat each name as a set to select, so per-instance names would bind only
+one instance. The reader accepts any name. The connections are
 ``ssd:Connection`` elements. ``ssd:DefaultExperiment`` carries the start
 and stop time and, as the OSP annotation libcosim reads, the fixed step
 (``osp:FixedStepAlgorithm baseStepSize``). The prefixes ``ssd ssc ssv osp``
@@ -21,7 +26,7 @@ from fmpy import read_model_description
 
 from .description import System
 
-__all__ = ["Experiment", "write_ssp", "read_ssp", "fmpy_parameter_set"]
+__all__ = ["Experiment", "PARAMETER_SET", "write_ssp", "fmpy_parameter_set"]
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -33,6 +38,8 @@ for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)
 
 SSD_NAME = "SystemStructure.ssd"
+#: the one ParameterSet name of every component's binding (DESIGN 8)
+PARAMETER_SET = "parameters"
 
 
 @dataclass(frozen=True)
@@ -95,7 +102,7 @@ def write_ssp(path: Path, system: System, experiment: Experiment = Experiment(),
             binding = ET.SubElement(bindings, _q("ssd", "ParameterBinding"))
             holder = ET.SubElement(binding, _q("ssd", "ParameterValues"))
             parameter_set = ET.SubElement(holder, _q("ssv", "ParameterSet"),
-                                          {"version": "1.0", "name": instance})
+                                          {"version": "1.0", "name": PARAMETER_SET})
             parameters = ET.SubElement(parameter_set, _q("ssv", "Parameters"))
             for parameter, value in values.items():
                 v = variables.get(parameter)
@@ -130,61 +137,6 @@ def write_ssp(path: Path, system: System, experiment: Experiment = Experiment(),
     return path
 
 
-def _value(kind: str, text: str):
-    if kind == "Boolean":
-        if text not in ("true", "false", "1", "0"):
-            raise ValueError(f"not a Boolean literal: {text!r}")
-        return text in ("true", "1")
-    if kind == "Integer":
-        return int(text)
-    return float(text)
-
-
-def read_ssp(path: Path, directory: Path) -> tuple[System, Experiment]:
-    """Read an archive written by :func:`write_ssp`; its FMUs go to ``directory``.
-
-    Raises
-    ------
-    ValueError
-        If the archive has no ``SystemStructure.ssd`` or it is malformed.
-    """
-    directory = Path(directory)
-    with zipfile.ZipFile(path) as archive:
-        if SSD_NAME not in archive.namelist():
-            raise ValueError(f"{path} has no {SSD_NAME}")
-        archive.extractall(directory)
-    root = ET.parse(directory / SSD_NAME).getroot()
-    system_element = root.find("ssd:System", NS)
-    if system_element is None:
-        raise ValueError(f"{path}: no ssd:System")
-    components, parameters = {}, {}
-    for component in system_element.findall("ssd:Elements/ssd:Component", NS):
-        instance = component.get("name")
-        components[instance] = directory / component.get("source")
-        values = {}
-        for parameter in component.findall(
-                "ssd:ParameterBindings/ssd:ParameterBinding/ssd:ParameterValues/"
-                "ssv:ParameterSet/ssv:Parameters/ssv:Parameter", NS):
-            typed = list(parameter)[0]
-            kind = typed.tag.split("}", 1)[1]
-            values[parameter.get("name")] = _value(kind, typed.get("value"))
-        if values:
-            parameters[instance] = values
-    connections = [(f"{c.get('startElement')}.{c.get('startConnector')}",
-                    f"{c.get('endElement')}.{c.get('endConnector')}")
-                   for c in system_element.findall("ssd:Connections/ssd:Connection", NS)]
-    default = root.find("ssd:DefaultExperiment", NS)
-    experiment = Experiment()
-    if default is not None:
-        step = default.find("ssd:Annotations/ssc:Annotation/osp:Algorithm/"
-                            "osp:FixedStepAlgorithm", NS)
-        stop = default.get("stopTime")
-        experiment = Experiment(float(default.get("startTime", 0.0)),
-                                float(stop) if stop is not None else None,
-                                float(step.get("baseStepSize")) if step is not None else None)
-    return System(components, connections, parameters), experiment
-
-
 def fmpy_parameter_set(system: System):
     """The parameters as the ``parameter_set`` that ``fmpy.ssp.simulate_ssp`` applies.
 
@@ -192,7 +144,7 @@ def fmpy_parameter_set(system: System):
     one set with names ``instance.parameter`` instead.
     """
     from fmpy.ssp.ssd import Parameter, ParameterSet
-    parameter_set = ParameterSet(name="parameters")
+    parameter_set = ParameterSet(name=PARAMETER_SET)
     for instance, values in system.parameters.items():
         for name, value in values.items():
             kind = "Boolean" if isinstance(value, bool) else \

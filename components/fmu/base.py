@@ -8,45 +8,39 @@ A concrete FMU is a thin adapter: it names a core block class and its
   ``dependencies`` and the ``InitialUnknowns`` into the modelDescription;
 - keeps the FMI state machine (instantiated, initialization mode, step
   complete, terminated) and refuses calls out of order;
-- checks every value it is given (non-finite inputs, bad parameters,
-  non-positive steps, a communication point other than the current time)
-  and refuses it with :class:`FmiError`, which the project's FMI bridge
-  returns as ``fmi2Error`` with the message logged; the refused value is
-  not applied, so nothing is lost;
+- checks every value it is given (non-finite inputs, inputs that would make
+  an output non-finite, bad parameters, non-positive or non-finite steps, a
+  communication point other than the current time, a step past the stop
+  time) and refuses it with :class:`FmiError`, which the project's FMI
+  bridge returns as ``fmi2Error`` with the message logged; a refused call
+  changes nothing (the blocks step into temporaries), so nothing is lost
+  (DESIGN section 11);
 - saves and restores the complete state (block state, inputs, parameters,
-  time, FMI state) as plain JSON-compatible data.
+  time, stop time, FMI state) as plain JSON-compatible data, and refuses a
+  restored state with a missing, unknown, mistyped or non-finite entry.
 
 Runs inside the FMU: standard library, numpy and pythonfmu only.
 """
 
 from __future__ import annotations
 
-import copy
-import json
 import math
 from typing import Any
-from xml.etree.ElementTree import Element, SubElement
+from xml.etree.ElementTree import Element
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Integer, Real
 from pythonfmu.enums import Fmi2Initial, Fmi2Variability
 
+from ..errors import FmiError
 from ..interface import Interface
+from ..timing import is_close, time_tolerance
+from .model_structure import add_model_structure
+from .saved_state import (INITIALIZATION, INSTANTIATED, STEP_COMPLETE, TERMINATED,
+                          SavedState)
 
 __all__ = ["FmiError", "ComponentSlave"]
 
-INSTANTIATED = "instantiated"
-INITIALIZATION = "initializationMode"
-STEP_COMPLETE = "stepComplete"
-TERMINATED = "terminated"
-
-
-class FmiError(Exception):
-    """Refuse an FMI call: the bridge returns ``fmi2_status`` and logs the message."""
-
-    fmi2_status = 3  # fmi2Error
-
-
-class ComponentSlave(Fmi2Slave):
+class ComponentSlave(SavedState, Fmi2Slave):
     """Shared FMI base: subclasses set ``interface`` and ``block_type``.
 
     Attributes
@@ -74,7 +68,13 @@ class ComponentSlave(Fmi2Slave):
         self._block = None
         self._fmi_state = INSTANTIATED
         self._start_time = 0.0
+        self._stop_time: float | None = None
         self._time = 0.0
+        # inputs some output depends on at the same instant: setting one
+        # re-evaluates (and checks) the outputs at once
+        self._feedthrough = frozenset(
+            k for k, port in enumerate(itf.inputs)
+            if any(port.name in out.depends_on for out in itf.outputs))
         # value reference -> ("input" | "output" | "parameter", index or name)
         self._slots: list[tuple[str, Any]] = []
         self._kinds: list[type] = []   # value reference -> float, int or bool
@@ -111,20 +111,9 @@ class ComponentSlave(Fmi2Slave):
 
     # -- modelDescription -------------------------------------------------
     def to_xml(self, model_options=dict()) -> Element:
-        """pythonfmu's modelDescription plus output dependencies and InitialUnknowns."""
+        """pythonfmu's modelDescription plus dependencies, bounds and InitialUnknowns."""
         root = super().to_xml(model_options)
-        index = {v.name: vr + 1 for vr, v in self.vars.items()}
-        structure = root.find("ModelStructure")
-        outputs = structure.find("Outputs")
-        for unknown, port in zip(outputs.findall("Unknown"), self.interface.outputs):
-            deps = [index[name] for name in port.depends_on]
-            unknown.set("dependencies", " ".join(map(str, deps)))
-            unknown.set("dependenciesKind", " ".join(["dependent"] * len(deps)))
-        initial = SubElement(structure, "InitialUnknowns")
-        for port in self.interface.outputs:
-            deps = sorted(index[name] for name in port.depends_on + port.initial_parameters)
-            SubElement(initial, "Unknown", index=str(index[port.name]),
-                       dependencies=" ".join(map(str, deps)))
+        add_model_structure(root, self.interface)
         return root
 
     # -- values -----------------------------------------------------------
@@ -185,11 +174,50 @@ class ComponentSlave(Fmi2Slave):
         changes = {key: value for role, key, value in checked if role == "parameter"}
         if changes:
             self._set_parameters(changes)
+        self._apply_inputs([(key, value) for role, key, value in checked if role == "input"])
+
+    def _apply_inputs(self, pairs) -> None:
+        # new inputs; a feedthrough input changes the outputs now, so they are
+        # evaluated and checked before anything is applied
         inputs = self._inputs
-        for role, key, value in checked:
-            if role == "input" and value != inputs[key]:
-                inputs[key] = value
-                self._outputs = None
+        changed = [(k, v) for k, v in pairs if v != inputs[k]]
+        if not changed:
+            return
+        block = self._block if self._block is not None else self._buildable_block()
+        if block is not None and not self._feedthrough.isdisjoint(k for k, _ in changed):
+            trial = list(inputs)
+            for k, v in changed:
+                trial[k] = v
+            self._outputs = self._evaluate(block, trial)
+            self._inputs = trial
+            return
+        for k, v in changed:
+            inputs[k] = v
+        if block is None or not self._feedthrough.isdisjoint(k for k, _ in changed):
+            self._outputs = None
+
+    def _buildable_block(self):
+        # the block once outputs may be read, or None (invalid parameters are
+        # reported by the call that needs the block, not by an input write)
+        if self._fmi_state not in (INITIALIZATION, STEP_COMPLETE):
+            return None
+        try:
+            return self._checked_block()
+        except FmiError:
+            return None
+
+    def _evaluate(self, block, inputs) -> tuple:
+        """The outputs for ``inputs``, all finite, or ``FmiError`` naming the inputs."""
+        try:
+            outputs = block.evaluate_trusted(inputs)
+        except (ValueError, ArithmeticError) as error:
+            raise FmiError(str(error)) from None
+        total = sum(outputs)
+        if total - total != 0.0 and any(v - v != 0.0 for v in outputs):
+            values = ", ".join(f"{p.name} = {v}" for p, v in zip(self.interface.inputs, inputs))
+            raise FmiError(f"the inputs {values or '(none)'} make an output non-finite: "
+                           f"{dict(zip(self.interface.output_names, outputs))}")
+        return outputs
 
     def _set_parameters(self, changes: dict) -> None:
         # after initialisation the block takes all tunable changes of one
@@ -218,11 +246,8 @@ class ComponentSlave(Fmi2Slave):
             if self._fmi_state == INSTANTIATED:
                 raise FmiError("outputs can be read from initialization mode on "
                                "(call fmi2EnterInitializationMode first)")
-            try:
-                # inputs were checked finite when they were set
-                self._outputs = self._checked_block().evaluate_trusted(self._inputs)
-            except ValueError as error:
-                raise FmiError(str(error)) from None
+            # inputs were checked finite when they were set
+            self._outputs = self._evaluate(self._checked_block(), self._inputs)
         return self._outputs
 
     def get_real(self, vrs):
@@ -259,15 +284,11 @@ class ComponentSlave(Fmi2Slave):
             if all(role == "input" for role, _ in slots):
                 self._input_plans[tuple(vrs)] = tuple(key for _, key in slots)
             return
-        for value in values:
-            if value - value != 0.0:   # NaN or infinite: the full path refuses it by name
-                self._set(vrs, values, float)
-                return
-        inputs = self._inputs
-        for k, value in zip(plan, values):
-            if inputs[k] != value:
-                inputs[k] = value
-                self._outputs = None
+        total = sum(values)
+        if total - total != 0.0:   # NaN or infinite (or an overflowing sum): the full path
+            self._set(vrs, values, float)
+            return
+        self._apply_inputs(zip(plan, values))
 
     def set_integer(self, vrs, values):
         self._set(vrs, values, int)
@@ -286,10 +307,15 @@ class ComponentSlave(Fmi2Slave):
         start_time = float(start_time)
         if not math.isfinite(start_time):
             raise FmiError(f"start time must be finite, got {start_time}")
-        if stop_time is not None and not stop_time >= start_time:
-            raise FmiError(f"stop time {stop_time} is before the start time {start_time}")
+        if stop_time is not None:
+            stop_time = float(stop_time)
+            if not (math.isfinite(stop_time) and stop_time >= start_time):
+                raise FmiError(f"stop time {stop_time} must be finite and not before the "
+                               f"start time {start_time}")
         self._start_time = self._time = start_time
+        self._stop_time = stop_time
         self._block = None
+        self._outputs = None
 
     def enter_initialization_mode(self):
         self._require("fmi2EnterInitializationMode", INSTANTIATED)
@@ -297,7 +323,7 @@ class ComponentSlave(Fmi2Slave):
 
     def exit_initialization_mode(self):
         self._require("fmi2ExitInitializationMode", INITIALIZATION)
-        self._checked_block()
+        self._current_outputs()       # a valid block whose outputs are finite
         self._fmi_state = STEP_COMPLETE
 
     def do_step(self, current_time, step_size):
@@ -306,14 +332,21 @@ class ComponentSlave(Fmi2Slave):
         t, h = float(current_time), float(step_size)
         if not (math.isfinite(h) and h > 0.0):
             raise FmiError(f"communication step size must be finite and > 0, got {h}")
-        if not math.isfinite(t) or abs(t - self._time) > 1e-9 * max(1.0, abs(t), h):
+        if not is_close(t, self._time):
             raise FmiError(f"currentCommunicationPoint {t!r} is not the FMU's "
                            f"current time {self._time!r}")
+        t_next = t + h
+        stop = self._stop_time
+        if stop is not None and t_next > stop + time_tolerance(stop):
+            raise FmiError(f"the step from {t!r} by {h!r} ends at {t_next!r}, after the stop "
+                           f"time {stop!r} given to fmi2SetupExperiment")
+        if not math.isfinite(t_next):
+            raise FmiError(f"the step from {t!r} by {h!r} ends at a non-finite time")
         try:
             self._block.do_step_trusted(t, h, self._inputs)
-        except ValueError as error:
+        except (ValueError, ArithmeticError) as error:
             raise FmiError(str(error)) from None
-        self._time = t + h
+        self._time = t_next
         self._outputs = None
         return True
 
@@ -321,56 +354,8 @@ class ComponentSlave(Fmi2Slave):
         self._require("fmi2Terminate", STEP_COMPLETE, INITIALIZATION)
         self._fmi_state = TERMINATED
 
-    # -- FMU state: everything, deep-copied --------------------------------
-    def _get_fmu_state(self) -> dict:
-        block = self._block.to_state() if self._block is not None else None
-        return {"fmi_state": self._fmi_state, "start_time": self._start_time,
-                "time": self._time, "inputs": list(self._inputs),
-                "parameters": dict(self._parameters), "block": block}
-
-    def _set_fmu_state(self, state: dict) -> None:
-        # everything is parsed and checked into locals first: a refused state
-        # leaves the instance exactly as it was
-        try:
-            state = {key: state[key] for key in ("fmi_state", "parameters", "start_time",
-                                                 "time", "inputs", "block")}
-        except KeyError as missing:
-            raise FmiError(f"invalid FMU state: it has no entry {missing}") from None
-        except TypeError:
-            raise FmiError(f"invalid FMU state: a dict is needed, got "
-                           f"{type(state).__name__}") from None
-        try:
-            fmi_state = state["fmi_state"]
-            if fmi_state not in (INSTANTIATED, INITIALIZATION, STEP_COMPLETE, TERMINATED):
-                raise ValueError(f"unknown FMI state {fmi_state!r}")
-            parameters = self.interface.resolve(state["parameters"])
-            start_time, now = float(state["start_time"]), float(state["time"])
-            inputs = [float(v) for v in state["inputs"]]
-            if len(inputs) != len(self._inputs) or any(v - v != 0.0 for v in inputs):
-                raise ValueError(f"inputs must be {len(self._inputs)} finite numbers")
-            block = None
-            if state["block"] is not None:
-                block = self.block_type.from_parameters(parameters, start_time)
-                block.from_state(copy.deepcopy(state["block"]))
-        except (KeyError, TypeError, ValueError) as error:
-            raise FmiError(f"invalid FMU state: {error}") from None
-        self._fmi_state, self._parameters, self._block = fmi_state, parameters, block
-        self._start_time, self._time, self._inputs = start_time, now, inputs
-        self._outputs = None
-
     @property
     def current_time(self) -> float:
         """The FMU's time: the end of its last step (the bridge reports it as
         fmi2LastSuccessfulTime, also after fmi2SetFMUstate)."""
         return self._time
-
-    @staticmethod
-    def _fmu_state_to_bytes(state: dict) -> bytes:
-        return json.dumps(state, allow_nan=False).encode("utf-8")
-
-    @staticmethod
-    def _fmu_state_from_bytes(data: bytes) -> dict:
-        try:
-            return json.loads(bytes(data).decode("utf-8"))
-        except ValueError as error:
-            raise FmiError(f"cannot deserialise the FMU state: {error}") from None

@@ -18,12 +18,20 @@ __all__ = ["write_documentation"]
 
 _HOST_NOTE = """
 <h2>Running this FMU</h2>
-<p>The FMU runs Python code: the host needs CPython {python} with numpy, and
-on Linux the FMU's binary resolves the Python C API from the host process.
-Python-based hosts (FMPy, libcosimpy) provide it; a host that is not a Python
-program must preload the shared libpython, e.g.
-<code>LD_PRELOAD=/path/to/libpython{python}.so</code>.
-<code>needsExecutionTool</code> is true for that reason.
+<p>The FMU runs Python code: it needs CPython {python} with numpy and
+pythonfmu (<code>needsExecutionTool</code> is true for that reason). On Linux
+the FMU's binary is a small loader without Python symbols. In a Python host
+(FMPy, libcosimpy, ecospy) the host's own Python runs the FMU; it must be
+{python}. In any other host the loader loads the Python recorded at build
+time in <code>resources/python.cfg</code> (its libpython, home and module
+search path) by itself: no <code>LD_PRELOAD</code>, no
+<code>PYTHONHOME</code>/<code>PYTHONPATH</code>. To use another Python,
+write its config with
+<code>python{python} resources/write_python_cfg.py &gt; python.cfg</code>
+and set <code>IDOBFUZZY_PYTHON=/path/to/python.cfg</code>. If that Python is
+missing or lacks numpy, <code>fmi2Instantiate</code> returns NULL with a log
+message saying what is missing. The host may unload and reload the binary
+between instances and run several instances of one file at once.
 Errors (non-finite inputs, invalid parameters, calls out of order, a
 communication point other than the FMU's time) return <code>fmi2Error</code>
 with a log message naming the culprit; the FMU stays usable.</p>

@@ -1,40 +1,58 @@
 /*
  * fmi2_bridge.c -- FMI 2.0 co-simulation bridge to pythonfmu slaves.
  *
- * Drop-in replacement for pythonfmu's libpythonfmu-export.so.  The FMU's
- * binary (binaries/linux64/<modelIdentifier>.so) is this library; it imports
+ * Drop-in replacement for pythonfmu's libpythonfmu-export.so.  It imports
  * the module named in resources/slavemodule.txt, instantiates the class named
  * in resources/slaveclass.txt (a pythonfmu.Fmi2Slave subclass) and forwards
- * every FMI call to the corresponding Python method.
+ * every FMI call to the corresponding Python method.  The FMU's binary
+ * (binaries/linux64/<modelIdentifier>.so) is the loader (fmi2_loader.c),
+ * which dlopens this library with RTLD_NODELETE and forwards to it; this
+ * library also works on its own as an FMU binary in a Python host.
  *
  * Differences from pythonfmu's own binary:
  *   - a Python exception never becomes fmi2Fatal and never destroys the
  *     instance: the call returns the exception's integer attribute
  *     `fmi2_status` if it has one (2 = fmi2Discard, 3 = fmi2Error, ...),
  *     otherwise fmi2Error, and str(exception) is sent to the FMI logger;
+ *   - a KeyboardInterrupt / SystemExit (a BaseException that is not an
+ *     Exception) raised by the slave makes the call return fmi2Error with a
+ *     log line saying it was interrupted, and in a Python host the same
+ *     exception is raised again in the host's main thread
+ *     (Py_AddPendingCall), right after the FMI call returns;
  *   - the instance stays usable after an error, fmi2FreeInstance is always
- *     safe, calls with a NULL / unknown component return fmi2Error.
+ *     safe; a NULL, unknown or freed component gets fmi2Error and a log
+ *     message: a freed one through the logger it was created with (a
+ *     bounded record of the last FREED_RECORDS freed handles, copies only,
+ *     no freed memory is read), an unknown one through the logger of the
+ *     latest live instance;
+ *   - fmi2Instantiate refuses a GUID other than resources/guid.txt (written
+ *     by components/fmu/native.py from modelDescription.xml).
+ *
+ * The instance registry is in this library's static memory; the loader
+ * keeps the library mapped (RTLD_NODELETE) so instances survive a
+ * dlclose/dlopen of the FMU binary between them (ecos does that).
  *
  * Python runtime
  * --------------
- * The library is deliberately NOT linked against libpython: the Python C-API
- * symbols are resolved from the host process.  A Python host (FMPy, or any
- * program embedding Python) therefore works as is.  A host that is not a
- * Python process (e.g. libcosim, OMSimulator, a C++ master) must make
- * libpython available globally before loading the FMU, e.g.
- *
- *     LD_PRELOAD=/path/to/libpython3.11.so.1.0 cosim run ...
- *
- * (the libpython must be the one whose headers the bridge was compiled
- * with).  If Python is not yet initialised, fmi2Instantiate initialises it
- * with Py_InitializeEx(0) and releases the GIL; Python is never finalised.
+ * The library is NOT linked against libpython: the Python C-API symbols are
+ * resolved from the process, where a Python host has them or the loader has
+ * put the recorded libpython (RTLD_GLOBAL).  If Python already runs, its
+ * Py_GetVersion() must be the version this file was compiled for.  If it
+ * does not run yet, fmi2Instantiate starts it with Py_InitializeFromConfig
+ * from the runtime config (the file named by $IDOBFUZZY_PYTHON, else
+ * resources/python.cfg): an isolated config (no PYTHON* variables, no
+ * signal handlers, no site), the recorded home and module search path.
+ * Then it releases the GIL; Python is never finalised.  numpy and
+ * pythonfmu must import, else fmi2Instantiate returns NULL with a log
+ * message saying what is missing and how to set $IDOBFUZZY_PYTHON.
  * Every entry point takes the GIL with PyGILState_Ensure/Release, so the
  * FMU may be called from any thread (one thread per instance at a time, as
  * FMI requires).
  *
  * Build (see components/fmu/native.py):
- *     cc -shared -fPIC -O2 -fvisibility=hidden -I<python include>
- *        -I<fmpy>/c-code fmi2_bridge.c -o <modelIdentifier>.so
+ *     cc -shared -fPIC -O2 -fvisibility=hidden -pthread -I<python include>
+ *        -I<fmpy>/c-code -Wl,-soname,idobfuzzy_bridge_<hash>.so fmi2_bridge.c
+ *        -o idobfuzzy_bridge_<hash>.so
  * Only the fmi2* functions are exported (FMI2_Export = default visibility,
  * everything else is static / hidden).
  */
@@ -44,11 +62,19 @@
 
 #include <limits.h>
 #include <pthread.h>
+#include <signal.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+/* the Python this file is compiled for, "major.minor" */
+#undef IDOBFUZZY_PY_VERSION
+#define IDOBFUZZY_STR2(x) #x
+#define IDOBFUZZY_STR(x) IDOBFUZZY_STR2(x)
+#define IDOBFUZZY_PY_VERSION IDOBFUZZY_STR(PY_MAJOR_VERSION) "." IDOBFUZZY_STR(PY_MINOR_VERSION)
+
+#include "fmi2_common.h"
 #include "fmi2Functions.h"
 
 /* ------------------------------------------------------------------------ */
@@ -58,6 +84,8 @@
 static pthread_mutex_t g_init_lock = PTHREAD_MUTEX_INITIALIZER;
 static int g_py_initialized = 0; /* Python is initialised */
 static int g_py_ready = 0;       /* ... and the names below are interned */
+static int g_embedded = 0;       /* ... by a bridge: the host is not Python */
+static char *g_init_error = NULL; /* why starting Python failed (final) */
 
 /* Interned names (created once, under the GIL, never released). */
 static struct {
@@ -98,6 +126,7 @@ struct Bridge {
     PyObject *kwargs;     /* constructor kwargs (reused by fmi2Reset) */
     PyObject *inst;       /* slave instance */
     PyObject *queue;      /* the instance's log_queue list (or NULL) */
+    PyObject *interrupt;  /* KeyboardInterrupt/SystemExit to raise again */
     VrEntry vrs[VR_CACHE];
     int vr_next;          /* slot replaced next */
     PyObject *strings;    /* tuple keeping fmi2GetString results alive */
@@ -110,84 +139,38 @@ struct Bridge {
     double last_time;
 };
 
-/* Both registries are protected by the GIL. */
+/* A freed handle, remembered (by value) to log calls that still use it. */
+#define FREED_RECORDS 64
+typedef struct {
+    void *handle;
+    fmi2CallbackLogger logger;
+    fmi2ComponentEnvironment env;
+    char name[64];
+} Freed;
+
+/* All registries are protected by the GIL. */
 static Bridge *g_instances = NULL;
 static State *g_states = NULL;
+static Freed g_freed[FREED_RECORDS];
+static int g_freed_next = 0;
+static PyObject *g_pending_interrupt = NULL; /* scheduled with Py_AddPendingCall */
 
 /* ------------------------------------------------------------------------ */
 /* Small helpers                                                            */
 /* ------------------------------------------------------------------------ */
 
-static char *str_dup(const char *s)
-{
-    size_t n = strlen(s ? s : "");
-    char *r = (char *)malloc(n + 1);
-    if (r) memcpy(r, s ? s : "", n + 1);
-    return r;
-}
-
-static char *fmt_alloc(const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    int n = vsnprintf(NULL, 0, fmt, ap);
-    va_end(ap);
-    if (n < 0) return NULL;
-    char *buf = (char *)malloc((size_t)n + 1);
-    if (!buf) return NULL;
-    va_start(ap, fmt);
-    vsnprintf(buf, (size_t)n + 1, fmt, ap);
-    va_end(ap);
-    return buf;
-}
-
-static const char *category_for(int status)
-{
-    switch (status) {
-    case fmi2Warning: return "logStatusWarning";
-    case fmi2Discard: return "logStatusDiscard";
-    case fmi2Error: return "logStatusError";
-    case fmi2Fatal: return "logStatusFatal";
-    default: return "logAll";
-    }
-}
-
-/* Send one message to the FMI logger.  The logger's message is a printf
- * format string, so '%' is escaped. */
-static void emit_raw(fmi2CallbackLogger logger, fmi2ComponentEnvironment env,
-                     const char *name, fmi2Status status, const char *category,
-                     const char *msg)
-{
-    if (!logger) return;
-    if (!msg) msg = "";
-    if (!category) category = category_for(status);
-    if (!name) name = "";
-    if (!strchr(msg, '%')) {
-        logger(env, name, status, category, msg);
-        return;
-    }
-    size_t n = strlen(msg), extra = 0;
-    for (size_t i = 0; i < n; i++) extra += (msg[i] == '%');
-    char *esc = (char *)malloc(n + extra + 1);
-    if (!esc) {
-        logger(env, name, status, category, "(out of memory formatting message)");
-        return;
-    }
-    char *o = esc;
-    for (size_t i = 0; i < n; i++) {
-        *o++ = msg[i];
-        if (msg[i] == '%') *o++ = '%';
-    }
-    *o = '\0';
-    logger(env, name, status, category, esc);
-    free(esc);
-}
+#define str_dup cm_strdup
+#define fmt_alloc cm_fmt
+#define category_for cm_category
+#define emit_raw cm_log
 
 static void emit(Bridge *b, fmi2Status status, const char *category, const char *msg)
 {
     emit_raw(b->logger, b->env, b->name, status, category, msg);
 }
 
+static void emitf(Bridge *b, fmi2Status status, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
 static void emitf(Bridge *b, fmi2Status status, const char *fmt, ...)
 {
     va_list ap;
@@ -238,26 +221,134 @@ static int intern_names(void)
     return 0;
 }
 
-/* Initialise Python if needed (never finalised).  Returns 0 on success.
- * Does not take the GIL, so it cannot deadlock with a thread holding it. */
-static int ensure_python(void)
+/* Does <dir>/<rel> exist? */
+static int exists_in(const char *dir, const char *rel)
+{
+    struct stat st;
+    char *p = cm_fmt("%s/%s", dir, rel);
+    int r = p && stat(p, &st) == 0;
+    free(p);
+    return r;
+}
+
+/* Start Python from the runtime config (Python is not running yet; init
+ * lock held).  Returns NULL on success, else a malloc'ed message.  A failure
+ * of Py_InitializeFromConfig itself is final (g_init_error): a half-started
+ * interpreter cannot be started again. */
+static char *start_python(const char *resdir)
+{
+    char why[1024];
+    CmRuntime cfg;
+    if (cm_runtime_load(resdir, &cfg, why, sizeof why) != 0)
+        return cm_fmt("%s. " CM_HINT, why);
+    struct stat st;
+    if (stat(cfg.home, &st) != 0 || !S_ISDIR(st.st_mode)) {
+        char *m = cm_fmt("the Python home %s (recorded in %s) is missing. " CM_HINT, cfg.home,
+                         cfg.source);
+        cm_runtime_free(&cfg);
+        return m;
+    }
+    int stdlib = 0; /* without the standard library the start fails half-way */
+    for (int i = 0; i < cfg.npaths && !stdlib; i++) {
+        size_t n = strlen(cfg.paths[i]);
+        stdlib = exists_in(cfg.paths[i], "encodings/__init__.py") ||
+                 exists_in(cfg.paths[i], "encodings/__init__.pyc") ||
+                 (n > 4 && strcmp(cfg.paths[i] + n - 4, ".zip") == 0 &&
+                  stat(cfg.paths[i], &st) == 0);
+    }
+    if (!stdlib) {
+        char *m = cm_fmt("no 'path=' entry of %s holds the Python standard library "
+                         "(encodings/__init__.py). " CM_HINT, cfg.source);
+        cm_runtime_free(&cfg);
+        return m;
+    }
+
+    PyConfig config;
+    PyConfig_InitIsolatedConfig(&config); /* ignores PYTHON* variables, no user site */
+    config.install_signal_handlers = 0;   /* the host owns SIGINT & co. */
+    config.site_import = 0;               /* the recorded path is the whole path */
+    config.parse_argv = 0;
+    PyStatus status = PyConfig_SetBytesString(&config, &config.home, cfg.home);
+    if (!PyStatus_Exception(status) && cfg.executable && *cfg.executable)
+        status = PyConfig_SetBytesString(&config, &config.executable, cfg.executable);
+    config.module_search_paths_set = 1;
+    for (int i = 0; i < cfg.npaths && !PyStatus_Exception(status); i++) {
+        wchar_t *w = Py_DecodeLocale(cfg.paths[i], NULL); /* preinitialised by SetBytesString */
+        if (!w) {
+            status = PyStatus_NoMemory();
+            break;
+        }
+        status = PyWideStringList_Append(&config.module_search_paths, w);
+        PyMem_RawFree(w);
+    }
+    int attempted = !PyStatus_Exception(status);
+    if (attempted) status = Py_InitializeFromConfig(&config);
+    PyConfig_Clear(&config);
+    if (PyStatus_Exception(status) || !Py_IsInitialized()) {
+        char *m;
+        if (PyStatus_IsExit(status))
+            m = cm_fmt("starting Python from %s exited with code %d. " CM_HINT, cfg.source,
+                       status.exitcode);
+        else
+            m = cm_fmt("starting Python from %s failed: %s%s%s. " CM_HINT, cfg.source,
+                       status.func ? status.func : "", status.func ? ": " : "",
+                       status.err_msg ? status.err_msg : "unknown error");
+        if (attempted) g_init_error = cm_strdup(m);
+        cm_runtime_free(&cfg);
+        return m;
+    }
+    /* Importing the signal module installs Python's SIGINT handler even with
+     * install_signal_handlers = 0: import it now and give the host its
+     * handlers back, so Ctrl-C stays the host's. */
+    static const int host_signals[] = {SIGINT, SIGPIPE, SIGXFSZ};
+    struct sigaction saved[sizeof host_signals / sizeof host_signals[0]];
+    for (size_t i = 0; i < sizeof host_signals / sizeof host_signals[0]; i++)
+        sigaction(host_signals[i], NULL, &saved[i]);
+    PyObject *signal_module = PyImport_ImportModule("_signal");
+    if (!signal_module) PyErr_Clear();
+    Py_XDECREF(signal_module);
+    for (size_t i = 0; i < sizeof host_signals / sizeof host_signals[0]; i++)
+        sigaction(host_signals[i], &saved[i], NULL);
+    /* Mark the process for bridges of other builds: its host is not Python. */
+    PyObject *source = PyUnicode_DecodeFSDefault(cfg.source);
+    if (!source || PySys_SetObject("_idobfuzzy_runtime", source) < 0) PyErr_Clear();
+    Py_XDECREF(source);
+    g_embedded = 1;
+    cm_runtime_free(&cfg);
+    /* Release the GIL held by this thread; every entry point takes it with
+     * PyGILState_Ensure. */
+    (void)PyEval_SaveThread();
+    return NULL;
+}
+
+/* Make sure Python runs (never finalised).  Returns 0, or -1 with a
+ * malloc'ed message in *msg.  Does not hold the GIL on entry. */
+static int ensure_python(const char *resdir, char **msg)
 {
     if (__atomic_load_n(&g_py_initialized, __ATOMIC_ACQUIRE)) return 0;
-    int rc = 0;
     pthread_mutex_lock(&g_init_lock);
     if (!g_py_initialized) {
-        if (!Py_IsInitialized()) {
-            Py_InitializeEx(0);
-            if (Py_IsInitialized())
-                /* Release the GIL held by this thread; every entry point takes
-                 * it with PyGILState_Ensure. */
-                (void)PyEval_SaveThread();
+        if (g_init_error) {
+            *msg = cm_strdup(g_init_error);
+        } else if (Py_IsInitialized()) {
+            const char *v = Py_GetVersion(); /* safe without the GIL */
+            if (!cm_version_matches(v, IDOBFUZZY_PY_VERSION)) {
+                g_init_error = cm_fmt("this process runs Python %.*s, but this FMU's bridge "
+                                      "is compiled for Python " IDOBFUZZY_PY_VERSION,
+                                      cm_version_len(v), v ? v : "");
+                *msg = cm_strdup(g_init_error);
+            } else {
+                PyGILState_STATE gil = PyGILState_Ensure();
+                g_embedded = PySys_GetObject("_idobfuzzy_runtime") != NULL;
+                PyGILState_Release(gil);
+            }
+        } else {
+            *msg = start_python(resdir);
         }
-        if (Py_IsInitialized()) __atomic_store_n(&g_py_initialized, 1, __ATOMIC_RELEASE);
-        else rc = -1;
+        if (!*msg) __atomic_store_n(&g_py_initialized, 1, __ATOMIC_RELEASE);
     }
     pthread_mutex_unlock(&g_init_lock);
-    return rc;
+    return *msg ? -1 : 0;
 }
 
 /* Intern the method names once; GIL held (the GIL serialises this). */
@@ -278,6 +369,54 @@ static Bridge *lookup_instance(void *c)
     for (Bridge *b = g_instances; b; b = b->next)
         if ((void *)b == c) return b;
     return NULL;
+}
+
+/* Remember a handle being freed (copies only). */
+static void remember_freed(Bridge *b)
+{
+    Freed *f = &g_freed[g_freed_next];
+    g_freed_next = (g_freed_next + 1) % FREED_RECORDS;
+    f->handle = (void *)b;
+    f->logger = b->logger;
+    f->env = b->env;
+    snprintf(f->name, sizeof f->name, "%s", b->name ? b->name : "");
+}
+
+static const Freed *lookup_freed(void *c)
+{
+    for (int i = 0; i < FREED_RECORDS; i++)
+        if (c && g_freed[i].handle == c) return &g_freed[i];
+    return NULL;
+}
+
+/* A new instance may get the address of a freed one. */
+static void forget_freed(void *c)
+{
+    for (int i = 0; i < FREED_RECORDS; i++)
+        if (g_freed[i].handle == c) memset(&g_freed[i], 0, sizeof g_freed[i]);
+}
+
+/* Log a call with a NULL, freed or unknown component: through the logger
+ * the freed instance had, else through the latest live instance's logger
+ * (no logger is known if there is none). */
+static void refuse_handle(void *c, const char *func)
+{
+    const Freed *f = lookup_freed(c);
+    if (f) {
+        cm_logf(f->logger, f->env, f->name, fmi2Error,
+                "%s: instance '%s' (%p) was already freed by fmi2FreeInstance; the call is refused",
+                func, f->name, c);
+        return;
+    }
+    Bridge *latest = g_instances;
+    if (!latest) return;
+    if (!c)
+        cm_logf(latest->logger, latest->env, latest->name, fmi2Error,
+                "%s: NULL component; the call is refused", func);
+    else
+        cm_logf(latest->logger, latest->env, latest->name, fmi2Error,
+                "%s: unknown component %p (not an instance of this FMU, or freed long ago); "
+                "the call is refused", func, c);
 }
 
 static State *lookup_state(void *p)
@@ -474,6 +613,65 @@ done:
     PyErr_Clear();
 }
 
+/* A KeyboardInterrupt / SystemExit / GeneratorExit: not an Exception. */
+static int is_interrupt(PyObject *exc)
+{
+    return !PyErr_GivenExceptionMatches(exc, PyExc_Exception);
+}
+
+/* Log that `where` was interrupted by `exc`. */
+static void log_interrupt(fmi2CallbackLogger logger, fmi2ComponentEnvironment env,
+                          const char *name, const char *where, PyObject *exc)
+{
+    PyObject *text = exception_text(exc, 1);
+    const char *s = text ? PyUnicode_AsUTF8(text) : NULL;
+    if (!s) {
+        PyErr_Clear();
+        s = Py_TYPE(exc)->tp_name;
+    }
+    cm_logf(logger, env, name, fmi2Error, "%s was interrupted (%s); %s", where, s,
+            g_embedded ? "the call is refused"
+                       : "the call is refused and the exception is raised again in the "
+                         "host's main thread");
+    Py_XDECREF(text);
+}
+
+/* Pending call, run by the interpreter in the main thread: raise the
+ * interrupt there.  Returning -1 with the exception set makes it appear in
+ * the host's Python code. */
+static int raise_pending_interrupt(void *unused)
+{
+    (void)unused;
+    PyObject *exc = g_pending_interrupt;
+    g_pending_interrupt = NULL;
+    if (!exc) return 0;
+#if PY_VERSION_HEX >= 0x030C0000
+    PyErr_SetRaisedException(exc);
+#else
+    PyObject *tb = PyException_GetTraceback(exc);
+    PyErr_Restore(Py_NewRef((PyObject *)Py_TYPE(exc)), exc, tb);
+#endif
+    return -1;
+}
+
+/* Schedule the interrupt in *slot (stolen, slot cleared) to be raised in the
+ * host's main thread.  Called last, right before the GIL is released, so no
+ * Python code of this call (e.g. a logger callback) can catch it.  Not in an
+ * embedded Python: its main thread is the host's engine, where the
+ * exception would only hit the next FMI call.  One at a time. GIL held. */
+static void raise_later(PyObject **slot)
+{
+    PyObject *exc = *slot;
+    *slot = NULL;
+    if (!exc) return;
+    if (g_embedded || g_pending_interrupt) {
+        Py_DECREF(exc);
+        return;
+    }
+    g_pending_interrupt = exc;
+    if (Py_AddPendingCall(raise_pending_interrupt, NULL) != 0) Py_CLEAR(g_pending_interrupt);
+}
+
 /* Handle the pending Python exception raised while serving `where`:
  * returns the FMI status to report, logs the message, keeps the instance. */
 static fmi2Status fail(Bridge *b, const char *where)
@@ -483,6 +681,13 @@ static fmi2Status fail(Bridge *b, const char *where)
     drain_log(b);
     if (!exc) {
         emitf(b, fmi2Error, "%s failed (unknown error)", where);
+        return fmi2Error;
+    }
+    if (is_interrupt(exc)) {
+        log_interrupt(b->logger, b->env, b->name, where, exc);
+        if (b->logging_on) log_traceback(b->logger, b->env, b->name, exc);
+        Py_XSETREF(b->interrupt, exc); /* raised again by RETURN */
+        PyErr_Clear();
         return fmi2Error;
     }
     fmi2Status status = fmi2Error;
@@ -546,22 +751,32 @@ static fmi2Status finish(Bridge *b, fmi2Status status)
     return status;
 }
 
-/* Entry/exit of every component function.  A NULL or unknown component
- * returns fmi2Error without touching it. */
+/* The instance behind component `c`, with the GIL taken, or NULL (GIL not
+ * held) after logging why `func` refuses it.  Before the first successful
+ * fmi2Instantiate no logger is known and nothing is logged. */
+static Bridge *enter(void *c, const char *func, PyGILState_STATE *gil)
+{
+    if (!__atomic_load_n(&g_py_ready, __ATOMIC_ACQUIRE)) return NULL;
+    *gil = PyGILState_Ensure();
+    Bridge *b = c ? lookup_instance(c) : NULL;
+    if (b) return b;
+    refuse_handle(c, func);
+    PyGILState_Release(*gil);
+    return NULL;
+}
+
+/* Entry/exit of every component function.  A NULL, freed or unknown
+ * component returns fmi2Error without touching it. */
 #define ENTER(c)                                                                \
-    if (!(c) || !__atomic_load_n(&g_py_ready, __ATOMIC_ACQUIRE))                \
-        return fmi2Error;                                                       \
-    PyGILState_STATE gil_ = PyGILState_Ensure();                                \
-    Bridge *b = lookup_instance(c);                                             \
-    if (!b) {                                                                   \
-        PyGILState_Release(gil_);                                               \
-        return fmi2Error;                                                       \
-    }                                                                           \
+    PyGILState_STATE gil_;                                                      \
+    Bridge *b = enter((c), __func__, &gil_);                                    \
+    if (!b) return fmi2Error;                                                   \
     fmi2Status st_ = fmi2OK
 
 #define RETURN(status)                                                          \
     do {                                                                        \
         st_ = finish(b, (status));                                              \
+        raise_later(&b->interrupt);                                             \
         PyGILState_Release(gil_);                                               \
         return st_;                                                             \
     } while (0)
@@ -668,74 +883,6 @@ static PyObject *get_values(Bridge *b, PyObject *method, const char *pyname,
 /* Instantiation                                                            */
 /* ------------------------------------------------------------------------ */
 
-static int hexval(char ch)
-{
-    if (ch >= '0' && ch <= '9') return ch - '0';
-    if (ch >= 'a' && ch <= 'f') return ch - 'a' + 10;
-    if (ch >= 'A' && ch <= 'F') return ch - 'A' + 10;
-    return -1;
-}
-
-/* file:///a/b%20c/ -> /a/b c   (also file:/a, file://localhost/a, plain paths) */
-static char *uri_to_path(const char *uri)
-{
-    const char *p = uri;
-    const char *prefix_host = NULL;
-    if (strncmp(p, "file:", 5) == 0) {
-        p += 5;
-        if (strncmp(p, "//", 2) == 0) {
-            p += 2;
-            if (strncmp(p, "localhost/", 10) == 0) p += 9;
-            else if (*p != '/') prefix_host = "//"; /* file://host/share */
-        }
-    }
-    size_t n = strlen(p);
-    char *out = (char *)malloc(n + 3);
-    if (!out) return NULL;
-    char *o = out;
-    if (prefix_host) {
-        *o++ = '/';
-        *o++ = '/';
-    }
-    for (size_t i = 0; i < n; i++) {
-        int h1, h2;
-        if (p[i] == '%' && i + 2 < n && (h1 = hexval(p[i + 1])) >= 0 &&
-            (h2 = hexval(p[i + 2])) >= 0) {
-            *o++ = (char)(h1 * 16 + h2);
-            i += 2;
-        } else {
-            *o++ = p[i];
-        }
-    }
-    *o = '\0';
-    /* strip trailing slashes (keep "/") */
-    size_t len = strlen(out);
-    while (len > 1 && out[len - 1] == '/') out[--len] = '\0';
-    return out;
-}
-
-/* Read a small text file dir/name, strip surrounding whitespace. */
-static char *read_stripped(const char *dir, const char *name)
-{
-    char *path = fmt_alloc("%s/%s", dir, name);
-    if (!path) return NULL;
-    FILE *f = fopen(path, "rb");
-    free(path);
-    if (!f) return NULL;
-    char buf[1024];
-    size_t n = fread(buf, 1, sizeof buf - 1, f);
-    fclose(f);
-    buf[n] = '\0';
-    char *s = buf;
-    while (*s == ' ' || *s == '\t' || *s == '\r' || *s == '\n') s++;
-    size_t len = strlen(s);
-    while (len > 0 && (s[len - 1] == ' ' || s[len - 1] == '\t' || s[len - 1] == '\r' ||
-                       s[len - 1] == '\n'))
-        s[--len] = '\0';
-    if (len == 0) return NULL;
-    return str_dup(s);
-}
-
 /* Does cls(...) accept **kwargs?  (inspect.signature; 0 on any doubt) */
 static int accepts_var_kwargs(PyObject *cls)
 {
@@ -839,24 +986,66 @@ fail:
     return NULL;
 }
 
-/* Log the pending Python exception as an instantiation failure. */
-static void instantiate_error(fmi2CallbackLogger logger, fmi2ComponentEnvironment env,
-                              const char *name, int logging_on, const char *what)
+/* Log the pending Python exception as an instantiation failure; `hint` (may
+ * be NULL) is appended.  An interrupt is logged as such and returned (new
+ * reference, to be raised again), else NULL. */
+static PyObject *instantiate_error(fmi2CallbackLogger logger, fmi2ComponentEnvironment env,
+                                   const char *name, int logging_on, const char *what,
+                                   const char *hint)
 {
     PyObject *exc = fetch_exception();
+    if (exc && is_interrupt(exc)) {
+        char *where = cm_fmt("fmi2Instantiate: %s", what);
+        log_interrupt(logger, env, name, where ? where : "fmi2Instantiate", exc);
+        free(where);
+        if (logging_on) log_traceback(logger, env, name, exc);
+        PyErr_Clear();
+        return exc;
+    }
     PyObject *text = exc ? exception_text(exc, 1) : NULL;
     const char *s = text ? PyUnicode_AsUTF8(text) : NULL;
     if (!s) {
         PyErr_Clear();
         s = "unknown error";
     }
-    char *m = fmt_alloc("fmi2Instantiate: %s: %s", what, s);
+    char *m = fmt_alloc("fmi2Instantiate: %s: %s%s%s", what, s, hint ? ". " : "",
+                        hint ? hint : "");
     emit_raw(logger, env, name, fmi2Error, "logStatusError", m ? m : s);
     free(m);
     Py_XDECREF(text);
     if (exc && logging_on) log_traceback(logger, env, name, exc);
     Py_XDECREF(exc);
     PyErr_Clear();
+    return NULL;
+}
+
+/* numpy and pythonfmu must import; NULL if they do, else the name of the
+ * first one that does not (its ImportError pending).  GIL held. */
+static const char *missing_package(void)
+{
+    static const char *const names[] = {"numpy", "pythonfmu"};
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
+        PyObject *m = PyImport_ImportModule(names[i]);
+        if (!m) return names[i];
+        Py_DECREF(m);
+    }
+    return NULL;
+}
+
+/* The GUID recorded in resources/guid.txt must be the host's.  0 if it is
+ * (or none is recorded), else -1 after logging both. */
+static int check_guid(const char *resdir, const char *guid, fmi2CallbackLogger logger,
+                      fmi2ComponentEnvironment env, const char *name)
+{
+    char *own = cm_read_stripped(resdir, "guid.txt");
+    int ok = !own || (guid && strcmp(own, guid) == 0);
+    if (!ok)
+        cm_logf(logger, env, name, fmi2Error,
+                "fmi2Instantiate: wrong GUID: the host passed %s%s%s, but this FMU's "
+                "modelDescription.xml has guid \"%s\" (resources/guid.txt)",
+                guid ? "\"" : "", guid ? guid : "NULL", guid ? "\"" : "", own);
+    free(own);
+    return ok ? 0 : -1;
 }
 
 FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
@@ -864,7 +1053,6 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
                                           const fmi2CallbackFunctions *functions,
                                           fmi2Boolean visible, fmi2Boolean loggingOn)
 {
-    (void)fmuGUID;
     fmi2CallbackLogger logger = functions ? functions->logger : NULL;
     fmi2ComponentEnvironment env = functions ? functions->componentEnvironment : NULL;
     const char *name = instanceName ? instanceName : "";
@@ -879,22 +1067,26 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
                  "fmi2Instantiate: no resource location given");
         return NULL;
     }
-    char *resdir = uri_to_path(fmuResourceLocation);
+    char *resdir = cm_uri_to_path(fmuResourceLocation);
     if (!resdir) return NULL;
-
-    char *modname = read_stripped(resdir, "slavemodule.txt");
-    if (!modname) {
-        char *m = fmt_alloc("fmi2Instantiate: cannot read %s/slavemodule.txt", resdir);
-        emit_raw(logger, env, name, fmi2Error, "logStatusError", m ? m : "slavemodule.txt");
-        free(m);
+    if (check_guid(resdir, fmuGUID, logger, env, name) != 0) {
         free(resdir);
         return NULL;
     }
-    char *clsname = read_stripped(resdir, "slaveclass.txt"); /* optional */
 
-    if (ensure_python() != 0) {
-        emit_raw(logger, env, name, fmi2Error, "logStatusError",
-                 "fmi2Instantiate: could not initialise Python");
+    char *modname = cm_read_stripped(resdir, "slavemodule.txt");
+    if (!modname) {
+        cm_logf(logger, env, name, fmi2Error, "fmi2Instantiate: cannot read %s/slavemodule.txt",
+                resdir);
+        free(resdir);
+        return NULL;
+    }
+    char *clsname = cm_read_stripped(resdir, "slaveclass.txt"); /* optional */
+
+    char *why = NULL;
+    if (ensure_python(resdir, &why) != 0) {
+        cm_logf(logger, env, name, fmi2Error, "fmi2Instantiate: %s", why ? why : "no Python");
+        free(why);
         free(resdir);
         free(modname);
         free(clsname);
@@ -904,14 +1096,13 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     PyGILState_STATE gil = PyGILState_Ensure();
     Bridge *b = NULL;
     PyObject *pydir = NULL, *pymod = NULL, *module = NULL, *cls = NULL, *kwargs = NULL,
-             *inst = NULL;
-    char *what = NULL;
+             *inst = NULL, *interrupt = NULL;
+    char *what = NULL, *hint = NULL;
 
     if (ensure_names() != 0) {
         what = str_dup("cannot create the Python method names");
         goto py_fail;
     }
-
     /* sys.path[0] = resources dir (once per directory) */
     pydir = PyUnicode_DecodeFSDefault(resdir);
     if (!pydir) {
@@ -930,6 +1121,25 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
         }
     }
 
+    /* after sys.path[0]: pythonfmu's builder ships a copy in resources/ */
+    const char *missing = missing_package();
+    if (missing) {
+        PyObject *pending_t, *pending_v, *pending_tb; /* the ImportError, kept for the log */
+        PyErr_Fetch(&pending_t, &pending_v, &pending_tb);
+        PyObject *sys_path = PySys_GetObject("path"); /* borrowed */
+        PyObject *repr = sys_path ? PyObject_Repr(sys_path) : NULL;
+        const char *path_s = repr ? PyUnicode_AsUTF8(repr) : NULL;
+        what = fmt_alloc("%s is not importable in %s (sys.path = %s)", missing,
+                         g_embedded ? "the Python this FMU started" : "the host's Python",
+                         path_s ? path_s : "?");
+        Py_XDECREF(repr);
+        hint = str_dup(g_embedded ? CM_HINT
+                                  : "Install numpy and pythonfmu into the host's Python");
+        PyErr_Clear();
+        PyErr_Restore(pending_t, pending_v, pending_tb);
+        goto py_fail;
+    }
+
     module = PyImport_ImportModule(modname);
     if (!module) {
         what = fmt_alloc("cannot import module '%s' (resources '%s')", modname, resdir);
@@ -946,11 +1156,9 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
                 what = fmt_alloc("class '%s' not found in module '%s'", clsname, modname);
                 goto py_fail;
             }
-            char *m = fmt_alloc("fmi2Instantiate: class '%s' (slaveclass.txt) not found in "
-                                "module '%s'; using its only Fmi2Slave subclass",
-                                clsname, modname);
-            emit_raw(logger, env, name, fmi2Warning, "logStatusWarning", m ? m : clsname);
-            free(m);
+            cm_logf(logger, env, name, fmi2Warning,
+                    "fmi2Instantiate: class '%s' (slaveclass.txt) not found in module '%s'; "
+                    "using its only Fmi2Slave subclass", clsname, modname);
         }
     } else {
         cls = find_slave_class(module, pymod);
@@ -1009,12 +1217,14 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     b->logging_on = loggingOn ? 1 : 0;
     b->next = g_instances;
     g_instances = b;
+    forget_freed(b);
     bind_queue(b);
     drain_log(b);
     if (PyErr_Occurred()) PyErr_Clear();
     Py_XDECREF(pydir);
     Py_XDECREF(pymod);
     Py_XDECREF(module);
+    raise_later(&b->interrupt);
     PyGILState_Release(gil);
     free(resdir);
     free(modname);
@@ -1022,14 +1232,17 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     return (fmi2Component)b;
 
 py_fail:
-    instantiate_error(logger, env, name, loggingOn, what ? what : "Python error");
+    interrupt = instantiate_error(logger, env, name, loggingOn, what ? what : "Python error",
+                                  hint);
     free(what);
+    free(hint);
     Py_XDECREF(pydir);
     Py_XDECREF(pymod);
     Py_XDECREF(module);
     Py_XDECREF(cls);
     Py_XDECREF(kwargs);
     Py_XDECREF(inst);
+    raise_later(&interrupt);
     PyGILState_Release(gil);
     free(resdir);
     free(modname);
@@ -1042,30 +1255,35 @@ FMI2_Export void fmi2FreeInstance(fmi2Component c)
     if (!c || !__atomic_load_n(&g_py_ready, __ATOMIC_ACQUIRE)) return;
     PyGILState_STATE gil = PyGILState_Ensure();
     Bridge *b = lookup_instance(c);
-    if (b) {
-        drain_log(b);
-        /* unregister */
-        Bridge **pp = &g_instances;
-        while (*pp && *pp != b) pp = &(*pp)->next;
-        if (*pp) *pp = b->next;
-        /* free the states this instance created and the host forgot */
-        State *s = g_states;
-        while (s) {
-            State *nx = s->next;
-            if (s->owner == b) delete_state(s);
-            s = nx;
-        }
-        Py_CLEAR(b->inst);
-        Py_CLEAR(b->queue);
-        clear_vr_cache(b);
-        Py_CLEAR(b->cls);
-        Py_CLEAR(b->kwargs);
-        Py_CLEAR(b->strings);
-        Py_CLEAR(b->categories);
-        if (PyErr_Occurred()) PyErr_Clear();
-        free(b->name);
-        free(b);
+    if (!b) {
+        refuse_handle(c, "fmi2FreeInstance");
+        PyGILState_Release(gil);
+        return;
     }
+    drain_log(b);
+    /* unregister */
+    Bridge **pp = &g_instances;
+    while (*pp && *pp != b) pp = &(*pp)->next;
+    if (*pp) *pp = b->next;
+    remember_freed(b);
+    /* free the states this instance created and the host forgot */
+    State *s = g_states;
+    while (s) {
+        State *nx = s->next;
+        if (s->owner == b) delete_state(s);
+        s = nx;
+    }
+    Py_CLEAR(b->inst);
+    Py_CLEAR(b->queue);
+    Py_CLEAR(b->interrupt);
+    clear_vr_cache(b);
+    Py_CLEAR(b->cls);
+    Py_CLEAR(b->kwargs);
+    Py_CLEAR(b->strings);
+    Py_CLEAR(b->categories);
+    if (PyErr_Occurred()) PyErr_Clear();
+    free(b->name);
+    free(b);
     PyGILState_Release(gil);
 }
 

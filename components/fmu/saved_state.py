@@ -1,0 +1,80 @@
+"""FMU state of the shared slave base: saved whole, restored only when valid.
+
+An FMU state (``fmi2GetFMUstate``, ``fmi2SerializeFMUstate``) is plain JSON
+data: the FMI state, start, stop and current time, inputs, parameters and
+the block's own state. A restored or deserialized state is checked entry
+by entry (exact keys, finite numbers, exact parameter types, shapes), and
+NaN or Infinity literals are refused when bytes are parsed; a refused state
+leaves the instance exactly as it was (DESIGN 11). Standard library only.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+
+from ..errors import FmiError
+from ..state import entries, finite, finite_list
+
+__all__ = ["INSTANTIATED", "INITIALIZATION", "STEP_COMPLETE", "TERMINATED", "SavedState"]
+
+INSTANTIATED = "instantiated"
+INITIALIZATION = "initializationMode"
+STEP_COMPLETE = "stepComplete"
+TERMINATED = "terminated"
+
+_STATE_KEYS = ("fmi_state", "start_time", "stop_time", "time", "inputs", "parameters",
+               "block")
+
+
+class SavedState:
+    """Mixin of :class:`~components.fmu.base.ComponentSlave`: pythonfmu's state hooks."""
+
+    def _get_fmu_state(self) -> dict:
+        block = self._block.to_state() if self._block is not None else None
+        return {"fmi_state": self._fmi_state, "start_time": self._start_time,
+                "stop_time": self._stop_time, "time": self._time,
+                "inputs": list(self._inputs), "parameters": dict(self._parameters),
+                "block": block}
+
+    def _set_fmu_state(self, state: dict) -> None:
+        # everything is parsed and checked into locals first: a refused state
+        # leaves the instance exactly as it was
+        try:
+            state = entries(state, _STATE_KEYS, "of the FMU")
+            fmi_state = state["fmi_state"]
+            if fmi_state not in (INSTANTIATED, INITIALIZATION, STEP_COMPLETE, TERMINATED):
+                raise ValueError(f"unknown FMI state {fmi_state!r}")
+            parameters = self.interface.restore(state["parameters"])
+            start_time = finite(state["start_time"], "start_time")
+            now = finite(state["time"], "time")
+            stop_time = None if state["stop_time"] is None else \
+                finite(state["stop_time"], "stop_time")
+            inputs = finite_list(state["inputs"], "inputs", len(self._inputs))
+            block = None
+            if state["block"] is not None:
+                block = self.block_type.from_parameters(parameters, start_time)
+                block.from_state(copy.deepcopy(state["block"]))
+            elif fmi_state in (STEP_COMPLETE, TERMINATED):
+                raise ValueError(f"a state in {fmi_state} needs the block's state")
+            outputs = None if block is None else self._evaluate(block, inputs)
+        except (ValueError, TypeError, FmiError) as error:
+            raise FmiError(f"invalid FMU state: {error}") from None
+        self._fmi_state, self._parameters, self._block = fmi_state, parameters, block
+        self._start_time, self._stop_time, self._time = start_time, stop_time, now
+        self._inputs, self._outputs = inputs, outputs
+
+    @staticmethod
+    def _fmu_state_to_bytes(state: dict) -> bytes:
+        return json.dumps(state, allow_nan=False).encode("utf-8")
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes) -> dict:
+        try:
+            return json.loads(bytes(data).decode("utf-8"), parse_constant=_no_constant)
+        except (ValueError, RecursionError) as error:
+            raise FmiError(f"cannot deserialise the FMU state: {error}") from None
+
+
+def _no_constant(name: str):
+    raise ValueError(f"a serialized FMU state holds only finite numbers, not {name}")

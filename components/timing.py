@@ -1,0 +1,30 @@
+"""The one time tolerance of the project (DESIGN section 2).
+
+Communication points are ``t_start + k*H`` and carry round-off of a few ulps
+of ``t``; two times closer than :data:`TIME_TOLERANCE` relative to their
+magnitude (absolute below 1 s) are the same instant. The tolerance never
+scales with a step size, so a huge step cannot widen it. Standard library
+only: FMUs run this module.
+"""
+
+from __future__ import annotations
+
+__all__ = ["TIME_TOLERANCE", "time_tolerance", "is_close", "reached"]
+
+#: relative tolerance of every time comparison
+TIME_TOLERANCE = 1e-9
+
+
+def time_tolerance(t: float) -> float:
+    """Distance below which two times near ``t`` are the same instant."""
+    return TIME_TOLERANCE * max(1.0, abs(t))
+
+
+def is_close(t: float, s: float) -> bool:
+    """True if ``t`` and ``s`` are the same instant (False if either is NaN)."""
+    return abs(t - s) <= TIME_TOLERANCE * max(1.0, abs(t), abs(s))
+
+
+def reached(t: float, t_event: float) -> bool:
+    """True at the first communication point at or after ``t_event``."""
+    return t >= t_event - time_tolerance(t_event)
