@@ -1,8 +1,9 @@
 """Build the project's four FMI 2.0 co-simulation FMUs into ``fmus/``.
 
 Each FMU is built with pythonfmu from a one-line script that imports its
-adapter class. The runtime part of ``components`` (the core blocks and the
-FMU adapters, nothing FMPy-side) is bundled into every FMU as a package
+adapter class. The package ``components/runtime`` (the core blocks and the
+FMU adapters, nothing FMPy-side), every ``.py`` file in it, is bundled into
+every FMU as a package
 named ``idobfuzzy_<hash>_<model>`` after the hash of its sources and the
 model: pythonfmu runs every FMU in the host's one interpreter, so module
 names must differ between FMUs (a shared package would keep the search path
@@ -32,19 +33,13 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
-COMPONENTS = ROOT / "components"
+RUNTIME = ROOT / "components" / "runtime"
 
-#: core modules the FMUs run (standard library and numpy only)
-RUNTIME_MODULES = ("__init__", "errors", "interface", "state", "timing", "sampling", "lti",
-                   "plant", "idob", "fuzzy", "signals")
-#: adapter modules inside components/fmu that the FMUs run
-ADAPTER_MODULES = ("__init__", "base", "model_structure", "saved_state", "grinding_circuit",
-                   "idob", "fuzzy_prefilter", "excitation")
-#: model name -> (adapter module, class name, core module documented)
+#: model name -> (adapter module in components/runtime/slaves, class name, core module documented)
 MODELS = {
     "GrindingCircuit": ("grinding_circuit", "GrindingCircuit", "plant"),
     "Idob": ("idob", "Idob", "idob"),
-    "FuzzyPrefilter": ("fuzzy_prefilter", "FuzzyPrefilter", "fuzzy"),
+    "FuzzyPrefilter": ("fuzzy_prefilter", "FuzzyPrefilter", "fuzzy_pi"),
     "Excitation": ("excitation", "Excitation", "signals"),
 }
 OPTIONS = {
@@ -65,8 +60,8 @@ def bundle_sources() -> tuple[list[tuple[str, Path]], str]:
     digest : str
         First 10 hex digits of the SHA-256 of the files' names and bytes.
     """
-    files = [(f"{m}.py", COMPONENTS / f"{m}.py") for m in RUNTIME_MODULES]
-    files += [(f"fmu/{m}.py", COMPONENTS / "fmu" / f"{m}.py") for m in ADAPTER_MODULES]
+    files = sorted((path.relative_to(RUNTIME).as_posix(), path)
+                   for path in RUNTIME.rglob("*.py") if "__pycache__" not in path.parts)
     sha = hashlib.sha256()
     for relative, path in files:
         sha.update(relative.encode())
@@ -110,10 +105,10 @@ def build(dest: Path, only=None, validate: bool = True, verbose: bool = True) ->
                 script = work / f"{adapter}_fmu_{digest}.py"
                 script.write_text(
                     f'"""pythonfmu entry point of the {name} FMU."""\n'
-                    f"from {package}.fmu.{adapter} import {class_name}  # noqa: F401\n")
+                    f"from {package}.slaves.{adapter} import {class_name}  # noqa: F401\n")
                 docs = work / f"doc_{name}"
                 write_documentation(docs, name, _interface(name),
-                                    importlib.import_module(f"components.{core}"), python)
+                                    importlib.import_module(f"components.runtime.{core}"), python)
                 out = Path(FmuBuilder.build_FMU(script, dest=work / "out",
                                                 project_files=[work / package],
                                                 documentation_folder=docs, **OPTIONS))
@@ -128,8 +123,9 @@ def build(dest: Path, only=None, validate: bool = True, verbose: bool = True) ->
                     _validate(final)
                 built.append(final)
                 if verbose:
-                    print(f"built {final.relative_to(Path.cwd()) if final.is_relative_to(Path.cwd()) else final}"
-                          f" (package {package}, validate_fmu: no problem)")
+                    shown = final.relative_to(Path.cwd()) if final.is_relative_to(Path.cwd()) \
+                        else final
+                    print(f"built {shown} (package {package}, validate_fmu: no problem)")
         finally:
             sys.path.remove(str(work))
     return built

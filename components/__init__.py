@@ -1,18 +1,16 @@
-"""IDOB-FUZZY co-simulation components: the FMU-independent core.
+"""IDOB-FUZZY co-simulation components.
 
-Modules (one subject each):
+The package boundary is the folder layout:
 
-- :mod:`components.lti` -- delayed LTI blocks, exact for piecewise-constant input
-- :mod:`components.plant` -- the 2x2 grinding circuit
-- :mod:`components.idob` -- improved disturbance observer design and runtime
-- :mod:`components.fuzzy` -- Mamdani engine and the sampled fuzzy PI
-- :mod:`components.signals` -- excitation signals
-- :mod:`components.sampling` -- the sample clock of the discrete blocks
-- :mod:`components.interface` -- the one table of each block's variables
-- :mod:`components.state` -- checks of restored block states
-- :mod:`components.timing` -- the one time tolerance
-- :mod:`components.errors` -- the project's exceptions
-- :mod:`components.reference` -- the closed loop without FMI (oracle)
-
-Everything an FMU runs imports only the standard library and numpy.
+- :mod:`components.runtime` -- what every FMU bundles and runs (standard
+  library, numpy, pythonfmu): the core blocks, their interface tables and
+  the thin FMU adapters (:mod:`components.runtime.slaves`);
+- :mod:`components.fmu` -- build time: the loader and C bridge, the recorded
+  Python, the FMU documentation;
+- :mod:`components.cosim` -- the FMPy side: FMU session, master, SSP, ecos;
+- :mod:`components.analysis` -- design analysis (scipy allowed);
+- beside them, shared by the simulators and scenarios: :mod:`.system` (the
+  loop as data), :mod:`.schedule` (Gauss-Seidel order), :mod:`.plan` (the
+  one plan executor), :mod:`.reference` (the loop without FMI),
+  :mod:`.metrics`, :mod:`.results` and :mod:`.atomic` (files written whole).
 """

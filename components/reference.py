@@ -17,13 +17,13 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from .errors import SimulationError, SimulationInterrupted
-from .fuzzy import FuzzyPI
-from .idob import Idob
-from .plant import GrindingCircuit
+from .runtime.errors import SimulationError, SimulationInterrupted
+from .runtime.fuzzy_pi import FuzzyPI
+from .runtime.idob import Idob
+from .runtime.plant import GrindingCircuit
 from .results import structured
 from .schedule import gauss_seidel_schedule
-from .signals import Excitation
+from .runtime.signals import Excitation
 from .system import COMPONENTS, CONNECTIONS, INSTANCES
 
 __all__ = ["BLOCKS", "SimulationError", "SimulationInterrupted", "number_of_steps", "simulate"]
@@ -174,8 +174,8 @@ def fig6_iae(step_size: float = 0.1, stop_time: float = 1500.0) -> dict:
 
 
 def main() -> int:
-    from .fuzzy import DEFAULT_GAINS
-    from .idob import DEFAULT_ALPHA
+    from .runtime.fuzzy_pi import DEFAULT_GAINS
+    from .runtime.idob import DEFAULT_ALPHA
     print(f"Fig. 6 case, reference simulator, H = 0.1 s, 1500 s, alpha = {DEFAULT_ALPHA:g} s, "
           f"fuzzy gains (GE, GCE, GU) {DEFAULT_GAINS[1]} / {DEFAULT_GAINS[2]}")
     for scheme, values in fig6_iae().items():

@@ -15,15 +15,9 @@ import heapq
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
+from .runtime.errors import AlgebraicLoopError
+
 __all__ = ["AlgebraicLoopError", "Action", "gauss_seidel_schedule"]
-
-
-class AlgebraicLoopError(ValueError):
-    """The feedthrough graph has a cycle; ``loop`` lists its variables."""
-
-    def __init__(self, loop: Sequence[str]):
-        self.loop = list(loop)
-        super().__init__("algebraic loop: " + " -> ".join(self.loop))
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Mapping
 
-from . import fuzzy, idob, plant, signals
+from .runtime import fuzzy_pi, idob, plant, signals
 
 __all__ = ["COMPONENTS", "INSTANCES", "CONNECTIONS", "FIG6_EXCITATION", "loop_parameters"]
 
@@ -18,7 +18,7 @@ __all__ = ["COMPONENTS", "INSTANCES", "CONNECTIONS", "FIG6_EXCITATION", "loop_pa
 COMPONENTS = {
     "Excitation": signals.INTERFACE,
     "GrindingCircuit": plant.INTERFACE,
-    "FuzzyPrefilter": fuzzy.INTERFACE,
+    "FuzzyPrefilter": fuzzy_pi.INTERFACE,
     "Idob": idob.INTERFACE,
 }
 
@@ -73,7 +73,7 @@ def loop_parameters(alpha=(idob.DEFAULT_ALPHA, idob.DEFAULT_ALPHA),
     plant_elements : mapping, optional
         Plant elements; the plant's defaults (the real plant) if omitted.
     gains : mapping int -> (GE, GCE, GU), optional
-        Fuzzy gains per loop; :data:`components.fuzzy.DEFAULT_GAINS` by default.
+        Fuzzy gains per loop; :data:`components.runtime.fuzzy_pi.DEFAULT_GAINS` by default.
     excitation : mapping, optional
         Excitation parameters (``d_in1_sine_amplitude`` ...).
     idob_extra, fuzzy_extra : mapping, optional
@@ -87,7 +87,7 @@ def loop_parameters(alpha=(idob.DEFAULT_ALPHA, idob.DEFAULT_ALPHA),
         need to appear, but every value given is applied.
     """
     nominal = plant.NOMINAL if nominal is None else nominal
-    gains = fuzzy.DEFAULT_GAINS if gains is None else gains
+    gains = fuzzy_pi.DEFAULT_GAINS if gains is None else gains
     params: dict[str, dict] = {name: {} for name in INSTANCES}
     if plant_elements is not None:
         for element, p in plant_elements.items():

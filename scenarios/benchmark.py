@@ -35,7 +35,6 @@ import platform
 import statistics
 import sys
 import tempfile
-import textwrap
 import time
 from pathlib import Path
 
@@ -44,7 +43,7 @@ import numpy as np
 from components.cosim.description import System, loop_system
 from components.cosim.master import Master
 from components.cosim.ssp import Experiment, write_ssp
-from components.fuzzy import PI_RULES, PI_SYSTEM, PI_TERMS
+from components.runtime.fuzzy_rules import PI_RULES, PI_SYSTEM, PI_TERMS
 from components.reference import BLOCKS
 from components.reference import simulate as reference_simulate
 from components.schedule import gauss_seidel_schedule

@@ -30,7 +30,7 @@ import numpy as np
 from components import metrics
 from components.cosim.description import loop_system
 from components.cosim.master import simulate
-from components.plant import ELEMENTS, NOMINAL, ElementParameters
+from components.runtime.plant import ELEMENTS, NOMINAL, ElementParameters
 from components.reference import SimulationError
 from components.system import loop_parameters
 

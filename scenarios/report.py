@@ -266,8 +266,8 @@ def _analysis_section(all_metrics: dict) -> list[str]:
     from components.analysis.ise import predicted_ise
     from components.analysis.recommend import format_table, recommend_alpha
     from components.analysis.robustness import robust_alpha_min
-    from components.idob import DEFAULT_ALPHA, design_idob
-    from components.plant import NOMINAL, REAL
+    from components.runtime.idob import DEFAULT_ALPHA, design_idob
+    from components.runtime.plant import NOMINAL, REAL
     lines = ["## Design analysis (components/analysis)", ""]
     bounds = [robust_alpha_min(NOMINAL[f"g{i}{i}"], plants=[REAL[f"g{i}{i}"]]) for i in (1, 2)]
     lines.append(f"SISO robust stability against the real element (||q Delta|| < 1): alpha > "

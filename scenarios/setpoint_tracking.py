@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from components.plant import NOMINAL
+from components.runtime.plant import NOMINAL
 
 from . import plots
 from .api import Case, Scenario, loop_parameters, scenario_main

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from components.plant import REAL
+from components.runtime.plant import REAL
 
 from . import plots
 from .api import Case, Scenario, loop_parameters, scenario_main

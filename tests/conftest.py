@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from components.plant import NOMINAL, REAL, ElementParameters
+from components.runtime.plant import NOMINAL, REAL, ElementParameters
 
 
 def sopdt_step(p: ElementParameters, t) -> np.ndarray:

@@ -13,9 +13,10 @@ from components.analysis.recommend import format_table, recommend_alpha
 from components.analysis.robustness import robust_alpha_min, robust_norm
 from components.analysis.sampled_loop import (LoopModel, fuzzy_gradient, predicted_alpha_min,
                                               spectral_radius)
-from components.idob import Idob, design_idob
-from components.lti import DelayedLTI, realise, zoh_discretise
-from components.plant import NOMINAL, REAL, element_transfer_function
+from components.runtime.idob import Idob, design_idob
+from components.analysis.discretise import zoh_discretise
+from components.runtime.lti import DelayedLTI, realise
+from components.runtime.plant import NOMINAL, REAL, element_transfer_function
 from components.reference import simulate as reference
 
 

@@ -13,15 +13,15 @@ import pytest
 from fmpy.fmi2 import fmi2Error
 from fmpy.validation import validate_fmu
 
-from components import fuzzy, idob, plant, signals
-from components.plant import REAL
+from components.runtime import fuzzy_pi, idob, plant, signals
+from components.runtime.plant import REAL
 from components.system import COMPONENTS
 from conftest import sopdt_step
 from fmi_helpers import Opened, status_of
 
 MODELS = ["GrindingCircuit", "Idob", "FuzzyPrefilter", "Excitation"]
 CORE = {"GrindingCircuit": plant.GrindingCircuit, "Idob": idob.Idob,
-        "FuzzyPrefilter": fuzzy.FuzzyPI, "Excitation": signals.Excitation}
+        "FuzzyPrefilter": fuzzy_pi.FuzzyPI, "Excitation": signals.Excitation}
 
 # DESIGN sections 4-7: inputs, outputs -> same-instant dependencies
 DESIGN_PORTS = {
@@ -276,7 +276,7 @@ def test_bundle_runs_without_the_repository(fmu_dir, tmp_path):
             unzipdir = Path(fmpy.extract(sys.argv[1] + "/" + name + ".fmu", unzipdir=name)).resolve()
             result = fmpy.simulate_fmu(str(unzipdir), stop_time=5.0, output_interval=0.5)
             modules = [m for n, m in sys.modules.items() if n.startswith("idobfuzzy_")
-                       and n.endswith("fmu." + {"GrindingCircuit": "grinding_circuit",
+                       and n.endswith("slaves." + {"GrindingCircuit": "grinding_circuit",
                                                 "Idob": "idob",
                                                 "FuzzyPrefilter": "fuzzy_prefilter",
                                                 "Excitation": "excitation"}[name])]

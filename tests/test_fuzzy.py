@@ -7,8 +7,10 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from components.fuzzy import (FIG5_TERMS, PI_RULES, PI_SYSTEM, PI_TERMS, TABLE_II, FuzzyPI,
-                              MamdaniSystem, Triangle, clipped_centroid, table_ii_system)
+from components.runtime.fuzzy_engine import MamdaniSystem, Triangle, clipped_centroid
+from components.runtime.fuzzy_rules import (FIG5_TERMS, PI_RULES, PI_SYSTEM, PI_TERMS, TABLE_II,
+                                           table_ii_system)
+from components.runtime.fuzzy_pi import FuzzyPI
 
 # (E, DE) -> dU worked out by hand: the aggregate is piecewise linear
 HAND_CENTROIDS = [

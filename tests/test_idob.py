@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from components.idob import INTERFACE, Idob, design_idob, relative_degree
-from components.lti import DelayedLTI
-from components.plant import NOMINAL, element_transfer_function
+from components.runtime.idob import INTERFACE, Idob, design_idob, relative_degree
+from components.runtime.lti import DelayedLTI
+from components.runtime.plant import NOMINAL, element_transfer_function
 
 
 def normalised(num, den):
@@ -67,7 +67,8 @@ def test_q_is_eq1_and_fy_times_gn_is_q(name, order):
         eq1 = np.exp(-g.delay * s) * allpass / (alpha * s + 1.0) ** order
         q = freq(d.fu_num, d.fu_den, w, d.delay)
         assert q == pytest.approx(eq1, rel=1e-12, abs=1e-15)
-        assert freq(d.fy_num, d.fy_den, w) * freq(num, den, w, delay) == pytest.approx(q, rel=1e-12, abs=1e-15)
+        assert freq(d.fy_num, d.fy_den, w) * freq(num, den, w, delay) == \
+            pytest.approx(q, rel=1e-12, abs=1e-15)
 
 
 def test_eq1_order_deg_plus_one_is_selectable():

@@ -8,8 +8,8 @@ import scipy.linalg
 import scipy.signal
 from hypothesis import given, settings, strategies as st
 
-from components.lti import DelayedLTI, expm, realise
-from components.plant import NOMINAL, REAL, ElementParameters, element_transfer_function
+from components.runtime.lti import DelayedLTI, expm, realise
+from components.runtime.plant import NOMINAL, REAL, ElementParameters, element_transfer_function
 from conftest import sopdt_step
 
 

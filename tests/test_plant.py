@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from components.plant import INTERFACE, NOMINAL, REAL, ElementParameters, GrindingCircuit
+from components.runtime.plant import INTERFACE, NOMINAL, REAL, ElementParameters, GrindingCircuit
 from conftest import sopdt_step
 
 # the paper's two matrices, Section IV: K, zero, T1, T2, delay

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from components.signals import CHANNELS, Excitation, gaussian
+from components.runtime.signals import CHANNELS, Excitation, gaussian
 
 
 @pytest.mark.parametrize("t, expected", [

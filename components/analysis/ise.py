@@ -17,8 +17,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from ..idob import IdobDesign
-from ..lti import realise, strip_leading_zeros
+from ..runtime.idob import IdobDesign
+from ..runtime.lti import realise, strip_leading_zeros
 
 __all__ = ["h2_norm_squared", "predicted_ise"]
 

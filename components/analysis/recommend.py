@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..idob import design_idob
-from ..plant import NOMINAL, REAL
+from ..runtime.idob import design_idob
+from ..runtime.plant import NOMINAL, REAL
 from .bisection import boundary
 from .robustness import FREQUENCIES, robust_alpha_min
 from .sampled_loop import spectral_radius
@@ -60,7 +60,8 @@ def recommend_alpha(step: float = 0.1, plant=REAL, nominal=NOMINAL, margin: floa
     for i in (1, 2):
         g_n, g = nominal[f"g{i}{i}"], plant[f"g{i}{i}"]
         robust[i] = robust_alpha_min(g_n, plants=[g], bound=1.0 - margin)
-        noisy = (lambda a, g_n=g_n: noise_gain(g_n, a) > noise_gain_limit)
+        def noisy(a, g_n=g_n):
+            return noise_gain(g_n, a) > noise_gain_limit
         noise[i] = boundary(noisy, 1e-3, 1e4) if noisy(1e-3) else 0.0
         own[i] = max(robust[i], noise[i], 1e-3)
 

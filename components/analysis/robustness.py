@@ -16,8 +16,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ..idob import design_idob
-from ..plant import ElementParameters, element_transfer_function
+from ..runtime.idob import design_idob
+from ..runtime.plant import ElementParameters, element_transfer_function
 from .bisection import boundary
 
 __all__ = ["FREQUENCIES", "uncertainty_magnitude", "q_magnitude", "robust_norm",

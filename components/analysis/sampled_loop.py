@@ -4,7 +4,7 @@ The loop of DESIGN section 1 with everything held over ``[t_k, t_k+1)`` is
 a linear discrete-time system once the fuzzy PIs are linearised about the
 origin and the saturations are left out: the four plant elements and both
 Idobs' nominal models are discretised exactly with their delays
-(:func:`components.lti.zoh_discretise`: a delay ``m H + tau`` splits each
+(:func:`components.runtime.lti.zoh_discretise`: a delay ``m H + tau`` splits each
 step at ``tau``), the inputs' histories form delay lines, and each Idob's
 ``F_y`` is driven by the held residual ``y - g_n[u]`` exactly as the
 runtime does. One communication step is a matrix ``M``; the loop is stable
@@ -22,10 +22,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..fuzzy import DEFAULT_GAINS, PI_SYSTEM, MamdaniSystem
-from ..idob import design_idob
-from ..lti import realise, zoh_discretise
-from ..plant import NOMINAL, REAL, element_transfer_function
+from ..runtime.fuzzy_engine import MamdaniSystem
+from ..runtime.fuzzy_rules import PI_SYSTEM
+from ..runtime.fuzzy_pi import DEFAULT_GAINS
+from ..runtime.idob import design_idob
+from ..runtime.lti import realise
+from .discretise import zoh_discretise
+from ..runtime.plant import NOMINAL, REAL, element_transfer_function
 from .bisection import boundary
 
 __all__ = ["fuzzy_gradient", "LoopModel", "spectral_radius", "predicted_alpha_min"]

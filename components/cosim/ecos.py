@@ -38,13 +38,10 @@ import numpy as np
 
 from ..reference import number_of_steps
 from ..results import structured
+from ..runtime.errors import EcosError
 from .ssp import PARAMETER_SET
 
 __all__ = ["EcosError", "run_ssp"]
-
-
-class EcosError(RuntimeError):
-    """ecos refused the archive, failed a call, or its process died."""
 
 
 def _import_ecospy():

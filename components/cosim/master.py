@@ -32,39 +32,16 @@ from fmpy.fmi2 import (FMU2Slave, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE,
                        fmi2CallbackLoggerTYPE, fmi2Integer, fmi2Real, fmi2True,
                        fmi2ValueReference, fmi2Warning)
 
-from ..errors import SimulationError, SimulationInterrupted
+from ..runtime.errors import MasterError, SimulationError, SimulationInterrupted
 from ..reference import number_of_steps
 from ..results import structured
 from ..schedule import gauss_seidel_schedule
-from ..timing import reached
+from ..runtime.timing import reached
 from .description import System
 
 __all__ = ["MasterError", "Master", "simulate"]
 
 MODES = ("gauss-seidel", "jacobi")
-
-
-class MasterError(SimulationError):
-    """An FMU call failed during a run.
-
-    Attributes
-    ----------
-    instance, call : str
-        Where it failed (``"plant"``, ``"fmi2DoStep"``).
-    time : float
-        The communication point.
-    log : list of str
-        The instance's log lines.
-    results : ndarray
-        Every communication point recorded before the failure.
-    """
-
-    def __init__(self, instance: str, call: str, time: float, status, log: list[str],
-                 results: np.ndarray):
-        self.instance, self.call, self.time, self.log = instance, call, time, list(log)
-        lines = "\n".join(f"  {line}" for line in log[-20:]) or "  (no log lines)"
-        super().__init__(f"{instance}: {call} failed at t = {time} (status {status})\n"
-                         f"FMU log of {instance}:\n{lines}", results)
 
 
 def _inputs_of(md) -> list[str]:

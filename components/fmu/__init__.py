@@ -1,6 +1,6 @@
 """Thin FMI adapters over the core blocks: one shared base, one module per FMU.
 
-:mod:`components.fmu.base` holds the FMI state machine and the variable
+:mod:`components.runtime.slaves.base` holds the FMI state machine and the variable
 registration (with :mod:`.saved_state` for FMU states and
 :mod:`.model_structure` for the modelDescription parts pythonfmu does not
 write); each FMU module only names its interface table and block.

@@ -12,7 +12,7 @@ import html
 import inspect
 from pathlib import Path
 
-from ..interface import Interface
+from ..runtime.interface import Interface
 
 __all__ = ["write_documentation"]
 

@@ -1,6 +1,6 @@
 """The parts of each FMU's modelDescription that pythonfmu does not write.
 
-From the block's :class:`~components.interface.Interface`: the output
+From the block's :class:`~components.runtime.interface.Interface`: the output
 ``dependencies`` (direct feedthrough at the same instant), the
 ``InitialUnknowns`` with the parameters each output's start value depends
 on, and the ``min``/``max`` bounds of every Integer parameter (DESIGN 11).

@@ -1,7 +1,7 @@
 """The one FMI 2.0 co-simulation slave base that every FMU of the project shares.
 
 A concrete FMU is a thin adapter: it names a core block class and its
-:class:`~components.interface.Interface` table, and this base does the rest:
+:class:`~components.runtime.interface.Interface` table, and this base does the rest:
 
 - registers one FMI variable per table row (inputs, outputs, parameters,
   in that order; value references follow it) and writes the output
@@ -49,7 +49,7 @@ class ComponentSlave(SavedState, Fmi2Slave):
         The variable table of the component.
     block_type : type
         Core block with ``from_parameters(values, t_start)`` and the block
-        protocol of :mod:`components.interface`.
+        protocol of :mod:`components.runtime.interface`.
     """
 
     interface: Interface

@@ -28,7 +28,7 @@ _STATE_KEYS = ("fmi_state", "start_time", "stop_time", "time", "inputs", "parame
 
 
 class SavedState:
-    """Mixin of :class:`~components.fmu.base.ComponentSlave`: pythonfmu's state hooks."""
+    """Mixin of :class:`~components.runtime.slaves.base.ComponentSlave`: pythonfmu's state hooks."""
 
     def _get_fmu_state(self) -> dict:
         block = self._block.to_state() if self._block is not None else None

@@ -33,7 +33,6 @@ __all__ = [
     "realise",
     "DelayedLTI",
     "switch_tolerance",
-    "zoh_discretise",
 ]
 
 # Pade coefficients of degree 13 and the 1-norm bounds for degrees 3..13
@@ -439,42 +438,3 @@ def _finite_input(u) -> float:
     if u - u != 0.0:
         raise ValueError(f"DelayedLTI: input must be finite, got {u}")
     return u
-
-
-def zoh_discretise(A, B, delay: float, step: float):
-    """Exact discretisation of ``x' = A x + B u(t - delay)`` for ``u`` held over steps.
-
-    With ``delay = m*step + tau`` (``0 <= tau < step``), the delayed input is
-    ``u_{k-m-1}`` on ``[k h, k h + tau)`` and ``u_{k-m}`` after, so
-
-        x_{k+1} = Phi x_k + Gamma_old u_{k-m-1} + Gamma_new u_{k-m}.
-
-    Parameters
-    ----------
-    A : ndarray, shape (n, n)
-    B : ndarray, shape (n,)
-    delay, step : float
-
-    Returns
-    -------
-    Phi : ndarray, shape (n, n)
-    Gamma_old, Gamma_new : ndarray, shape (n,)
-    m : int
-    """
-    A, B = np.asarray(A, float), np.asarray(B, float)
-    n = A.shape[0]
-    m = int(math.floor(delay / step + 1e-9))
-    tau = delay - m * step
-    if tau < switch_tolerance(delay) or tau < 0.0:
-        tau = 0.0
-
-    def exact(length):
-        aug = np.zeros((n + 1, n + 1))
-        aug[:n, :n], aug[:n, n] = A, B
-        e = expm(aug * length)
-        return e[:n, :n], e[:n, n]
-
-    phi, _ = exact(step)
-    phi_rest, gamma_new = exact(step - tau)
-    _, gamma_tau = exact(tau)
-    return phi, phi_rest @ gamma_tau, gamma_new, m

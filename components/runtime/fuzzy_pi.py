@@ -1,0 +1,184 @@
+"""The sampled incremental fuzzy PI, one per loop (DESIGN section 6).
+
+At sample j ``e = r - y``, ``de = e - e_prev`` (0 at the first sample),
+``E = clip(GE e)``, ``DE = clip(GCE de)``, ``dU = f(E, DE)`` from the 3x3
+rule base :data:`~components.runtime.fuzzy_rules.PI_RULES`, and
+``u0 = clip(u0_prev + GU dU, u_min, u_max)`` held between samples.
+Standard library only.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .fuzzy_engine import MamdaniSystem
+from .fuzzy_rules import PI_SYSTEM
+from .interface import Block, Interface, Parameter, Port, checked_limits
+from .sampling import SampleClock
+from .state import boolean, entries, finite, finite_list
+
+__all__ = ["FuzzyPI", "INTERFACE", "DEFAULT_GAINS"]
+
+
+# -- sampled incremental fuzzy PI -----------------------------------------------
+#: Default gains per loop (GE, GCE, GU); how they were chosen is in the README.
+DEFAULT_GAINS = {1: (5.5, 10.0, -0.028), 2: (8.1, 16.0, 0.009)}
+
+INTERFACE = Interface(
+    name="FuzzyPrefilter",
+    description="sampled incremental Mamdani fuzzy PI (outer loop)",
+    inputs=(
+        Port("r", "set point of the loop"),
+        Port("y", "measured output of the loop"),
+    ),
+    outputs=(
+        Port("u0", "control action before the Idob", ("r", "y"),
+             ("GE", "GU", "u_min", "u_max", "u_start")),
+    ),
+    parameters=(
+        Parameter("GE", DEFAULT_GAINS[1][0], "error gain: E = clip(GE e)",
+                  tunable=True),
+        Parameter("GCE", DEFAULT_GAINS[1][1],
+                  "error-change gain: DE = clip(GCE de)", tunable=True),
+        Parameter("GU", DEFAULT_GAINS[1][2],
+                  "output gain: u0 += GU dU; its sign is the loop direction",
+                  tunable=True),
+        Parameter("sample_time", 1.0,
+                  "sample time in s; 0 samples at every communication point"),
+        Parameter("u_min", -1e10, "lower limit of u0", tunable=True),
+        Parameter("u_max", 1e10, "upper limit of u0", tunable=True),
+        Parameter("u_start", 0.0, "u0 before the first sample"),
+    ),
+)
+
+
+class FuzzyPI(Block):
+    """Sampled incremental fuzzy PI: ``u0 += GU * f(clip(GE e), clip(GCE de))``.
+
+    Parameters
+    ----------
+    GE, GCE, GU : float
+        Error, error-change and output gains.
+    sample_time : float
+        Sample time in s; 0 samples at every communication point.
+    u_min, u_max : float
+        Saturation of ``u0``.
+    u_start : float
+        ``u0`` before the first sample.
+    t_start : float
+        Time of the first sample instant.
+    system : MamdaniSystem, optional
+        The inference ``f``; :data:`PI_SYSTEM` by default.
+    """
+
+    interface = INTERFACE
+
+    def __init__(self, GE: float, GCE: float, GU: float, sample_time: float = 1.0,
+                 u_min: float = -1e10, u_max: float = 1e10, u_start: float = 0.0,
+                 t_start: float = 0.0, system: MamdaniSystem = PI_SYSTEM):
+        self.set_gains(GE, GCE, GU)
+        self.set_limits(u_min, u_max)
+        if not math.isfinite(u_start):
+            raise ValueError(f"u_start must be finite, got {u_start}")
+        self.u_start = float(u_start)
+        self.system = system
+        self.t_start = float(t_start)
+        self.clock = SampleClock(sample_time, t_start)
+        self.reset()
+
+    @classmethod
+    def from_parameters(cls, values=None, t_start: float = 0.0) -> "FuzzyPI":
+        """Build from the parameters of :data:`INTERFACE`."""
+        p = INTERFACE.resolve(values)
+        return cls(p["GE"], p["GCE"], p["GU"], p["sample_time"], p["u_min"],
+                   p["u_max"], p["u_start"], t_start)
+
+    def tune(self, values: dict) -> None:
+        """Change tunable parameters (gains and limits) between steps."""
+        unknown = set(values) - {"GE", "GCE", "GU", "u_min", "u_max"}
+        if unknown:
+            raise ValueError(f"FuzzyPrefilter parameters {sorted(unknown)} are fixed "
+                             f"after initialisation")
+        gains = [float(values.get(name, getattr(self, name))) for name in ("GE", "GCE", "GU")]
+        limits = checked_limits(values.get("u_min", self.u_min), values.get("u_max", self.u_max))
+        self.set_gains(*gains)          # checked before anything changes
+        self.u_min, self.u_max = limits
+        self._last = None
+
+    def set_gains(self, GE: float, GCE: float, GU: float) -> None:
+        """Change the gains; ``ValueError`` names a non-finite one (nothing changes then)."""
+        for name, value in (("GE", GE), ("GCE", GCE), ("GU", GU)):
+            if not math.isfinite(value):
+                raise ValueError(f"{name} must be finite, got {value}")
+        self.GE, self.GCE, self.GU = float(GE), float(GCE), float(GU)
+        self._last = None
+
+    def set_limits(self, u_min: float, u_max: float) -> None:
+        """Change the saturation; ``ValueError`` if ``u_min > u_max``."""
+        self.u_min, self.u_max = checked_limits(u_min, u_max)
+        self._last = None
+
+    def reset(self) -> None:
+        self.clock = SampleClock(self.clock.sample_time, self.t_start)
+        self.time = self.t_start
+        self.u0 = min(max(self.u_start, self.u_min), self.u_max)
+        self.e_prev = 0.0
+        self.sampled = False
+        self._last = None
+
+    def _compute(self, r: float, y: float) -> tuple[float, float]:
+        """``(u0, e)`` at a sample; kept so ``do_step`` reuses what ``evaluate`` computed."""
+        last = self._last
+        if last is not None and last[0] == self.time and last[1] == r and last[2] == y:
+            return last[3]
+        e = r - y
+        if e - e != 0.0:
+            raise ValueError(f"FuzzyPrefilter: the error r - y overflows (r = {r}, y = {y})")
+        de = e - self.e_prev if self.sampled else 0.0
+        E = min(max(self.GE * e, -1.0), 1.0)
+        DE = min(max(self.GCE * de, -1.0), 1.0)
+        du = self.system.infer(E, DE)
+        result = (min(max(self.u0 + self.GU * du, self.u_min), self.u_max), e)
+        self._last = (self.time, r, y, result)
+        return result
+
+    def evaluate_trusted(self, inputs) -> tuple[float]:
+        """``(u0,)`` at the current communication point for ``(r, y)``."""
+        r, y = inputs
+        if not self.clock.is_due(self.time):
+            return (self.u0,)
+        return (self._compute(r, y)[0],)
+
+    def do_step_trusted(self, t: float, h: float, inputs) -> None:
+        """Commit the sample at ``t`` (if due) and hold ``u0`` to ``t + h``."""
+        r, y = inputs
+        if self.clock.is_due(t):
+            u0, e = self._compute(r, y)              # may refuse: nothing changed yet
+            next_index = self.clock.index_after(t)
+            self.u0, self.e_prev, self.sampled = u0, e, True
+            self.clock.next_index = next_index
+        self.time = t + h
+        self._last = None
+
+    def to_state(self) -> dict:
+        return {"u0": self.u0, "e_prev": self.e_prev, "sampled": self.sampled,
+                "time": self.time, "clock": self.clock.to_state(),
+                "gains": [self.GE, self.GCE, self.GU],
+                "limits": [self.u_min, self.u_max]}
+
+    def from_state(self, state: dict) -> None:
+        """Restore :meth:`to_state`; ``ValueError`` names a bad entry (nothing changes)."""
+        state = entries(state, ("u0", "e_prev", "sampled", "time", "clock", "gains",
+                                "limits"), "fuzzy")
+        u0 = finite(state["u0"], "fuzzy.u0")
+        e_prev = finite(state["e_prev"], "fuzzy.e_prev")
+        sampled = boolean(state["sampled"], "fuzzy.sampled")
+        now = finite(state["time"], "fuzzy.time")
+        clock = SampleClock(self.clock.sample_time, self.t_start)
+        clock.from_state(state["clock"], "fuzzy.clock")
+        gains = finite_list(state["gains"], "fuzzy.gains", 3)
+        u_min, u_max = checked_limits(*finite_list(state["limits"], "fuzzy.limits", 2))
+        self.set_gains(*gains)
+        self.u0, self.e_prev, self.sampled, self.time = u0, e_prev, sampled, now
+        self.clock, self.u_min, self.u_max = clock, u_min, u_max
+        self._last = None
