@@ -41,6 +41,7 @@ MODELS = {
     "Idob": ("idob", "Idob", "idob"),
     "FuzzyPrefilter": ("fuzzy_prefilter", "FuzzyPrefilter", "fuzzy_pi"),
     "Excitation": ("excitation", "Excitation", "signals"),
+    "MpcPrefilter": ("mpc_prefilter", "MpcPrefilter", "mpc"),
 }
 OPTIONS = {
     "needsExecutionTool": True,     # a Python runtime with numpy must be present
@@ -128,7 +129,8 @@ def build(dest: Path, only=None, validate: bool = True, verbose: bool = True) ->
                     print(f"built {shown} (package {package}, validate_fmu: no problem)")
         finally:
             sys.path.remove(str(work))
-    return built
+    from components.native.build import build_native  # the C FMUs beside these (DESIGN 12)
+    return built + build_native(dest / "native", names, validate, verbose)
 
 
 def _interface(name: str):

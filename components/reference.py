@@ -12,54 +12,23 @@ The co-simulation master is checked against it, and it is the speed floor.
 
 from __future__ import annotations
 
-import math
 from typing import Mapping, Sequence
 
 import numpy as np
 
-from .runtime.errors import SimulationError, SimulationInterrupted
-from .runtime.fuzzy_pi import FuzzyPI
-from .runtime.idob import Idob
-from .runtime.plant import GrindingCircuit
-from .results import structured
+from .runtime.errors import SimulationError
+from .plan import execute
+from .runtime.timing import number_of_steps
 from .schedule import gauss_seidel_schedule
-from .runtime.signals import Excitation
-from .system import COMPONENTS, CONNECTIONS, INSTANCES
+from .system import BLOCK_TYPES as BLOCKS
+from .system import COMPONENTS, FUZZY_LOOP, Topology
 
-__all__ = ["BLOCKS", "SimulationError", "SimulationInterrupted", "number_of_steps", "simulate"]
-
-#: component type -> core block class
-BLOCKS = {"Excitation": Excitation, "GrindingCircuit": GrindingCircuit,
-          "FuzzyPrefilter": FuzzyPI, "Idob": Idob}
-
-
-def number_of_steps(start_time: float, stop_time: float, step_size: float) -> int:
-    """Communication steps from ``start_time`` to ``stop_time``.
-
-    Raises
-    ------
-    ValueError
-        If the step is not positive or the interval not a whole number of
-        steps (within 1e-9 of a step).
-    """
-    if not (math.isfinite(step_size) and step_size > 0.0):
-        raise ValueError(f"step_size must be finite and > 0, got {step_size}")
-    if not (math.isfinite(start_time) and math.isfinite(stop_time)) \
-            or stop_time < start_time:
-        raise ValueError(f"need finite start_time <= stop_time, got "
-                         f"{start_time}, {stop_time}")
-    ratio = (stop_time - start_time) / step_size
-    steps = round(ratio)
-    if abs(ratio - steps) > 1e-9 * max(1.0, ratio):
-        raise ValueError(f"stop_time - start_time = {stop_time - start_time} is "
-                         f"not a whole number of steps of {step_size}")
-    return int(steps)
-
+__all__ = ["BLOCKS", "simulate", "fig6_iae"]
 
 def simulate(parameters: Mapping[str, Mapping] | None = None,
              step_size: float = 0.1, stop_time: float = 1500.0,
-             start_time: float = 0.0,
-             record: Sequence[str] | None = None) -> np.ndarray:
+             start_time: float = 0.0, record: Sequence[str] | None = None,
+             topology: Topology = FUZZY_LOOP) -> np.ndarray:
     """Run the closed loop and record it at every communication point.
 
     Parameters
@@ -74,6 +43,8 @@ def simulate(parameters: Mapping[str, Mapping] | None = None,
     record : sequence of str, optional
         ``"instance.variable"`` names (outputs or inputs); every output of
         every instance by default.
+    topology : Topology
+        The loop (:data:`components.system.FUZZY_LOOP` by default).
 
     Returns
     -------
@@ -85,23 +56,25 @@ def simulate(parameters: Mapping[str, Mapping] | None = None,
     ------
     SimulationError
         If a block fails; its ``results`` hold the rows before the failure.
+    SimulationInterrupted
+        On Ctrl-C; its ``results`` hold the rows so far.
     ValueError
         For an invalid parameter, step or variable name (before running).
     """
     parameters = parameters or {}
-    unknown = set(parameters) - set(INSTANCES)
+    unknown = set(parameters) - set(topology.instances)
     if unknown:
         raise ValueError(f"unknown instances {sorted(unknown)}")
     steps = number_of_steps(start_time, stop_time, step_size)
-    names = list(INSTANCES)
-    blocks = [BLOCKS[INSTANCES[n]].from_parameters(parameters.get(n), start_time)
+    names = list(topology.instances)
+    blocks = [BLOCKS[topology.instances[n]].from_parameters(parameters.get(n), start_time)
               for n in names]
-    interfaces = [COMPONENTS[INSTANCES[n]] for n in names]
+    interfaces = [COMPONENTS[topology.instances[n]] for n in names]
     schedule = gauss_seidel_schedule(
         names,
         {n: {p.name: p.depends_on for p in itf.outputs} for n, itf in zip(names, interfaces)},
         {n: itf.input_names for n, itf in zip(names, interfaces)},
-        CONNECTIONS)
+        topology.connections)
 
     # one flat value table: every output and input of every instance
     slot = {}
@@ -129,35 +102,33 @@ def simulate(parameters: Mapping[str, Mapping] | None = None,
     if missing:
         raise ValueError(f"cannot record unknown variables {missing}")
     record_slots = [slot[r] for r in record]
-    data = np.zeros((steps + 1, len(record) + 1))
+    evaluated = [None] * len(blocks)
 
-    k = rows = 0
-    try:
-        for k in range(steps + 1):
-            t = start_time + k * step_size
-            for is_get, i, pairs in plan:
-                if is_get:
-                    outputs = blocks[i].evaluate([values[s] for s in input_slots[i]])
-                    for out_index, target in pairs:
-                        values[target] = outputs[out_index]
-                else:
-                    for source, target in pairs:
-                        values[target] = values[source]
-            data[k, 0] = t
-            data[k, 1:] = [values[s] for s in record_slots]
-            rows = k + 1
-            if k == steps:
-                break
-            for i, block in enumerate(blocks):
-                block.do_step(t, step_size, [values[s] for s in input_slots[i]])
-    except (ValueError, ArithmeticError) as error:
-        raise SimulationError(f"reference simulation failed at t = "
-                              f"{start_time + k * step_size}: {error}",
-                              structured(data[:rows], record)) from error
-    except KeyboardInterrupt as stop:
-        raise SimulationInterrupted(f"interrupted at t = {start_time + k * step_size}",
-                                    structured(data[:rows], record)) from stop
-    return structured(data, record)
+    def propagate(k, t):
+        for is_get, i, pairs in plan:
+            if is_get:
+                outputs = evaluated[i] = blocks[i].evaluate([values[s] for s in input_slots[i]])
+                for out_index, target in pairs:
+                    values[target] = outputs[out_index]
+            else:
+                for source, target in pairs:
+                    values[target] = values[source]
+
+    def read(row):
+        row[1:] = [values[s] for s in record_slots]
+
+    def advance(t, h):
+        for i, block in enumerate(blocks):
+            # the outputs just evaluated are those of these inputs: the block reuses them
+            block.do_step(t, h, [values[s] for s in input_slots[i]], evaluated[i])
+
+    def failure(error, t, partial):
+        if not isinstance(error, (ValueError, ArithmeticError)):
+            return error
+        return SimulationError(f"reference simulation failed at t = {t}: {error}", partial)
+
+    return execute(steps, start_time, step_size, record, propagate, read, advance,
+                   failure=failure)
 
 
 def fig6_iae(step_size: float = 0.1, stop_time: float = 1500.0) -> dict:

@@ -8,19 +8,44 @@ the loop from here, so it is written once.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Mapping
 
-from .runtime import fuzzy_pi, idob, plant, signals
+from .runtime import fuzzy_pi, idob, mpc, plant, signals
 
-__all__ = ["COMPONENTS", "INSTANCES", "CONNECTIONS", "FIG6_EXCITATION", "loop_parameters"]
+__all__ = ["BLOCK_TYPES", "COMPONENTS", "Topology", "INSTANCES", "CONNECTIONS", "FUZZY_LOOP",
+           "MPC_LOOP", "FIG6_EXCITATION", "loop_parameters"]
 
-#: component type -> its interface (the FMU of the same name implements it)
-COMPONENTS = {
-    "Excitation": signals.INTERFACE,
-    "GrindingCircuit": plant.INTERFACE,
-    "FuzzyPrefilter": fuzzy_pi.INTERFACE,
-    "Idob": idob.INTERFACE,
+#: component type -> its core block class (the FMU of the same name runs it)
+BLOCK_TYPES = {
+    "Excitation": signals.Excitation,
+    "GrindingCircuit": plant.GrindingCircuit,
+    "FuzzyPrefilter": fuzzy_pi.FuzzyPI,
+    "Idob": idob.Idob,
+    "MpcPrefilter": mpc.Mpc,
 }
+
+#: component type -> its interface table
+COMPONENTS = {kind: block.interface for kind, block in BLOCK_TYPES.items()}
+
+
+@dataclass(frozen=True)
+class Topology:
+    """A closed loop as data: instance name -> component type, and the connections.
+
+    The reference simulator, the FMPy master (:func:`components.cosim.description.loop_system`),
+    the SSP writer and the runner all take one, so every topology goes through them alike.
+    """
+
+    name: str
+    instances: Mapping[str, str]
+    connections: tuple[tuple[str, str], ...]
+
+    def __post_init__(self):
+        unknown = sorted(set(self.instances.values()) - set(COMPONENTS))
+        if unknown:
+            raise ValueError(f"topology {self.name}: unknown component types {unknown}")
+
 
 #: instance name -> component type, in a valid Gauss-Seidel order
 INSTANCES = {
@@ -49,6 +74,24 @@ def _loop_connections(i: int):
 #: (source "instance.output", target "instance.input")
 CONNECTIONS = _loop_connections(1) + _loop_connections(2)
 
+#: the IDOB-FUZZY loop of DESIGN section 1 (FUZZY alone: both Idobs disabled)
+FUZZY_LOOP = Topology("fuzzy", INSTANCES, CONNECTIONS)
+
+def _inner_connections(i: int):
+    return ((f"plant.y{i}_meas", f"idob{i}.y"), (f"idob{i}.u", f"plant.u{i}"),
+            (f"excitation.d_in{i}", f"plant.d_in{i}"),
+            (f"excitation.d_out{i}", f"plant.d_out{i}"), (f"excitation.n{i}", f"plant.n{i}"))
+
+
+#: the IDOB-MPC loop of DESIGN section 1: one 2x2 MpcPrefilter as the outer loop
+#: (MPC alone: both Idobs disabled)
+MPC_LOOP = Topology(
+    "mpc", {"excitation": "Excitation", "plant": "GrindingCircuit", "mpc": "MpcPrefilter",
+            "idob1": "Idob", "idob2": "Idob"},
+    tuple(c for i in (1, 2) for c in (
+        (f"excitation.r{i}", f"mpc.r{i}"), (f"plant.y{i}_meas", f"mpc.y{i}"),
+        (f"mpc.u0{i}", f"idob{i}.u0"))) + _inner_connections(1) + _inner_connections(2))
+
 #: the paper's Fig. 6 case: d_in1 = d_in2 = 0.1 sin(0.01 t) from t = 0
 FIG6_EXCITATION = {"d_in1_sine_amplitude": 0.1, "d_in1_sine_frequency": 0.01,
                    "d_in2_sine_amplitude": 0.1, "d_in2_sine_frequency": 0.01}
@@ -58,7 +101,9 @@ def loop_parameters(alpha=(idob.DEFAULT_ALPHA, idob.DEFAULT_ALPHA),
                     idob_enabled: bool = True, nominal=None, plant_elements=None,
                     gains=None, excitation: Mapping | None = None,
                     idob_extra: Mapping | None = None,
-                    fuzzy_extra: Mapping | None = None) -> dict[str, dict]:
+                    fuzzy_extra: Mapping | None = None,
+                    topology: Topology = FUZZY_LOOP,
+                    mpc_extra: Mapping | None = None) -> dict[str, dict]:
     """Parameter values of every instance for one run of the loop.
 
     Parameters
@@ -79,6 +124,9 @@ def loop_parameters(alpha=(idob.DEFAULT_ALPHA, idob.DEFAULT_ALPHA),
     idob_extra, fuzzy_extra : mapping, optional
         Further parameters applied to both Idobs or both fuzzy blocks
         (``order``, ``sample_time``, ``u_min`` ...).
+    topology : Topology
+        :data:`FUZZY_LOOP` (default) or :data:`MPC_LOOP` (then ``gains`` and
+        ``fuzzy_extra`` do not apply and ``mpc_extra`` goes to the MPC).
 
     Returns
     -------
@@ -88,7 +136,7 @@ def loop_parameters(alpha=(idob.DEFAULT_ALPHA, idob.DEFAULT_ALPHA),
     """
     nominal = plant.NOMINAL if nominal is None else nominal
     gains = fuzzy_pi.DEFAULT_GAINS if gains is None else gains
-    params: dict[str, dict] = {name: {} for name in INSTANCES}
+    params: dict[str, dict] = {name: {} for name in topology.instances}
     if plant_elements is not None:
         for element, p in plant_elements.items():
             for field in ("K", "zero", "T1", "T2", "delay"):
@@ -99,8 +147,11 @@ def loop_parameters(alpha=(idob.DEFAULT_ALPHA, idob.DEFAULT_ALPHA),
                                   delay=g.delay, alpha=float(alpha[i - 1]),
                                   enabled=bool(idob_enabled))
         params[f"idob{i}"].update(idob_extra or {})
-        GE, GCE, GU = gains[i]
-        params[f"fuzzy{i}"].update(GE=GE, GCE=GCE, GU=GU)
-        params[f"fuzzy{i}"].update(fuzzy_extra or {})
+        if f"fuzzy{i}" in params:
+            GE, GCE, GU = gains[i]
+            params[f"fuzzy{i}"].update(GE=GE, GCE=GCE, GU=GU)
+            params[f"fuzzy{i}"].update(fuzzy_extra or {})
+    if "mpc" in params:
+        params["mpc"].update(mpc_extra or {})
     params["excitation"].update(excitation or {})
     return params

@@ -20,24 +20,23 @@ bound. Every run leaves its CSV and ``.ssp``. The runs go to Dask
 
 from __future__ import annotations
 
+if __name__ == "__main__" and not __package__:
+    raise SystemExit("run it as a module from the project folder:\n"
+                     "    python -m scenarios.alpha_sweep")
+
 import argparse
 import json
 import math
+import shutil
 from pathlib import Path
 
-import numpy as np
-
-from components import metrics
 from components.analysis.sampled_loop import predicted_alpha_min
-from components.cosim.description import loop_system
-from components.cosim.master import simulate
-from components.cosim.ssp import Experiment, write_ssp
-from components.reference import SimulationError
-from components.results import write_csv
+from components.atomic import atomic_path, write_text
 from components.system import loop_parameters
 
-from .api import DEFAULT_FMUS, DEFAULT_RESULTS, ensure_fmus
-from .parallel import run_tasks
+from .api import DEFAULT_FMUS, DEFAULT_RESULTS, ensure_fmus, fresh_folder, publish
+from .parallel import run_case_task, run_tasks
+from .runner import Case, Experiment
 
 NAME = "alpha_sweep"
 RATIO = 1.25
@@ -50,32 +49,35 @@ def grid(exponents=GRID_EXPONENTS) -> list[float]:
     return [RATIO ** k for k in exponents]
 
 
-def _run(item: dict) -> dict:
-    """One co-simulation of the sweep (runs on a Dask worker)."""
-    alpha, amplitude = item["alpha"], item["amplitude"]
-    folder = Path(item["out"])
-    key = f"alpha_{alpha:.4g}_amplitude_{amplitude:g}"
+def case(alpha: float, amplitude: float) -> Case:
+    """The sweep point: IDOB-FUZZY at ``alpha`` (both loops), steps of ``amplitude`` at EVENT."""
     excitation = {"d_out1_step_amplitude": amplitude, "d_out1_step_time": EVENT,
                   "d_out2_step_amplitude": amplitude, "d_out2_step_time": EVENT}
-    system = loop_system(Path(item["fmus"]), loop_parameters(alpha=(alpha, alpha),
-                                                             excitation=excitation))
-    write_ssp(folder / f"{key}.ssp", system, Experiment(0.0, item["stop"], STEP))
-    out = {"alpha": alpha, "amplitude": amplitude, "key": key, "error": None}
-    try:
-        data = simulate(system, STEP, item["stop"])
-    except SimulationError as failure:
-        write_csv(folder / f"{key}.csv", failure.results)
-        return {**out, "stable": False, "error": str(failure).splitlines()[0]}
-    write_csv(folder / f"{key}.csv", data)
-    t = data["time"]
-    settle = [metrics.settling_time(t, data[f"plant.y{i}"], EVENT) for i in (1, 2)]
-    finite = bool(np.all(np.isfinite([data[f"plant.y{i}"] for i in (1, 2)])))
-    return {**out, "stable": finite and all(s is not None for s in settle),
-            "IAE": sum(metrics.iae(t, data[f"plant.y{i}"]) for i in (1, 2)),
-            "settling_time": None if None in settle else max(settle),
-            "total_variation_u": sum(metrics.total_variation(data[f"idob{i}.u"])
-                                     for i in (1, 2)),
-            "peak": max(metrics.peak_deviation(data[f"plant.y{i}"]) for i in (1, 2))}
+    return Case(f"alpha_{alpha:.4g}_amplitude_{amplitude:g}",
+                f"IDOB-FUZZY, alpha = {alpha:.4g} s, steps of {amplitude:g}",
+                loop_parameters(alpha=(alpha, alpha), excitation=excitation))
+
+
+def experiment(stop: float = STOP) -> Experiment:
+    """Every sweep point: H = STEP, events at EVENT, stable = bounded and settled."""
+    return Experiment(stop, STEP, events={1: EVENT, 2: EVENT})
+
+
+def summarise_point(alpha: float, amplitude: float, record: dict) -> dict:
+    """The sweep's view of one run record (sums over both loops)."""
+    out = {"alpha": alpha, "amplitude": amplitude, "key": record.get("key"),
+           "error": record.get("error"), "stable": bool(record.get("stable")),
+           "stability": record.get("stability")}
+    m = record.get("metrics")
+    if m:
+        settle = [m[y]["settling_time"] for y in ("y1", "y2")]
+        parts = {"IAE": [m[y]["IAE"] for y in ("y1", "y2")],
+                 "total_variation_u": [m[y]["total_variation_u"] for y in ("y1", "y2")]}
+        out.update({k: None if None in v else sum(v) for k, v in parts.items()})
+        out["settling_time"] = None if None in settle else max(settle)
+        peaks = [m[y]["peak_deviation"] for y in ("y1", "y2")]
+        out["peak"] = None if None in peaks else max(peaks)
+    return out
 
 
 def boundary(runs: list[dict]) -> float | None:
@@ -122,7 +124,8 @@ def plot(runs: list[dict], predicted: float, folder: Path) -> Path:
     axes[-1].set_xlabel("alpha, both loops (s)")
     fig.tight_layout()
     path = folder / f"{NAME}.png"
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
     return path
 
@@ -130,27 +133,33 @@ def plot(runs: list[dict], predicted: float, folder: Path) -> Path:
 def run_sweep(out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, alphas=None,
               amplitudes=(SMALL, LARGE), workers: int = 2, scheduler: str | None = None,
               stop: float = STOP, progress: bool | None = None) -> dict:
-    """Run the sweep and write ``results/alpha_sweep/``; returns the metrics dict."""
+    """Run the sweep and write ``results/alpha_sweep/``; returns the metrics dict.
+
+    The runs go to a fresh folder that replaces the old one when complete.
+    """
     ensure_fmus(fmus)
-    folder = Path(out) / NAME
-    folder.mkdir(parents=True, exist_ok=True)
-    alphas = grid() if alphas is None else list(alphas)
-    items = [{"alpha": a, "amplitude": amp, "out": str(folder), "fmus": str(Path(fmus).resolve()),
-              "stop": stop} for amp in amplitudes for a in alphas]
-    runs = run_tasks(_run, items, workers, scheduler, progress, label="alpha sweep")
-    for run in runs:
-        run.setdefault("stable", False)
-    predicted = predicted_alpha_min(STEP)
-    small = [r for r in runs if r["amplitude"] == SMALL]
-    large = [r for r in runs if r["amplitude"] == LARGE]
-    summary = {"predicted_alpha_min": predicted,
-               "simulated_alpha_min": boundary(small) if small else None,
-               "simulated_alpha_min_large_signal": boundary(large) if large else None,
-               "grid_ratio": RATIO, "step_size": STEP, "stop_time": stop,
-               "small_amplitude": SMALL, "large_amplitude": LARGE,
-               "runs": [{k: v for k, v in r.items() if k not in ("out", "fmus")} for r in runs]}
-    summary["figure"] = plot(runs, predicted, folder).name
-    (folder / "metrics.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
+    folder = fresh_folder(out, NAME)
+    try:
+        alphas = grid() if alphas is None else list(alphas)
+        points = [(a, amp) for amp in amplitudes for a in alphas]
+        items = [{"case": case(a, amp), "experiment": experiment(stop), "folder": str(folder),
+                  "fmus": str(Path(fmus).resolve())} for a, amp in points]
+        records = run_tasks(run_case_task, items, workers, scheduler, progress,
+                            label="alpha sweep")
+        runs = [summarise_point(a, amp, r) for (a, amp), r in zip(points, records)]
+        predicted = predicted_alpha_min(STEP)
+        small = [r for r in runs if r["amplitude"] == SMALL]
+        large = [r for r in runs if r["amplitude"] == LARGE]
+        summary = {"predicted_alpha_min": predicted,
+                   "simulated_alpha_min": boundary(small) if small else None,
+                   "simulated_alpha_min_large_signal": boundary(large) if large else None,
+                   "grid_ratio": RATIO, "step_size": STEP, "stop_time": stop,
+                   "small_amplitude": SMALL, "large_amplitude": LARGE, "runs": runs}
+        summary["figure"] = plot(runs, predicted, folder).name
+        write_text(folder / "metrics.json", json.dumps(summary, indent=2, allow_nan=False))
+        publish(folder, out, NAME)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)   # only if it was not published
     return summary
 
 

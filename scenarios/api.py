@@ -1,26 +1,29 @@
-"""The shared scenario API: cases of the closed loop, run, saved, measured.
+"""The shared scenario API: a paper experiment as cases of the loop, run and measured.
 
-A :class:`Scenario` is a list of :class:`Case` (a labelled set of loop
-parameters) plus the run length and what to measure. :func:`run_scenario`
-runs every case with the FMPy master (Gauss-Seidel) on the FMUs, or with
-the reference simulator, and writes ``results/<scenario>/``:
+A :class:`Scenario` is a list of :class:`~scenarios.runner.Case` plus the
+run length and what to measure. :func:`run_scenario` runs every case with
+the one runner (:func:`scenarios.runner.run_case`) and writes
+``results/<scenario>/``:
 
-- ``<case>.csv``: every recorded signal at every communication point;
-- ``<case>.ssp``: the same run as an SSP archive with its parameters
-  bound, for any other engine;
-- ``metrics.json``: per case and output IAE, ISE, peak deviation,
-  settling time, total variation of u and, for input disturbances, the
-  RMS of ``d_hat - d_in`` after the transient;
+- ``<case>.csv`` and ``<case>.ssp`` (the run with its parameters bound);
+- ``metrics.json``: a :class:`~scenarios.records.RunRecord` per case, the
+  scenario's own metrics and any error, with ``null`` and a reason for a
+  metric that is not finite;
 - the scenario's PNG figures (:mod:`scenarios.plots`).
 
-A failing case is recorded with its error and partial results; the others
-still run.
+Every file is written atomically into a fresh folder that replaces the old
+one only when the run is complete (or was interrupted, then marked so), so
+a killed run leaves the previous results whole and never a folder that
+mixes two runs. A failing case is recorded with its error and partial rows;
+the other cases still run.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import shutil
+import signal
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,43 +31,18 @@ from typing import Callable
 
 import numpy as np
 
-from components import metrics
-from components.cosim.description import loop_system
-from components.cosim.master import simulate as master_simulate
-from components.results import write_csv
-from components.cosim.ssp import Experiment, write_ssp
-from components.reference import SimulationError
-from components.reference import simulate as reference_simulate
+from components.atomic import write_text
 from components.system import loop_parameters
+from components.tempdirs import make_temp
+
+from .runner import Case, Experiment, run_case
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_FMUS = ROOT / "fmus"
 DEFAULT_RESULTS = ROOT / "results"
 
 __all__ = ["Case", "Scenario", "CaseResult", "run_scenario", "scenario_main",
-           "loop_parameters", "ensure_fmus"]
-
-
-@dataclass(frozen=True)
-class Case:
-    """One run of the loop.
-
-    Attributes
-    ----------
-    key : str
-        File stem of its CSV and SSP (``idob_fuzzy_alpha15``).
-    label : str
-        Legend text (``IDOB-FUZZY, alpha = 15``).
-    parameters : dict
-        instance -> parameter values (see :func:`loop_parameters`).
-    idob : bool
-        Whether the Idobs are enabled (estimation panels show only these).
-    """
-
-    key: str
-    label: str
-    parameters: dict
-    idob: bool = True
+           "loop_parameters", "ensure_fmus", "fresh_folder", "publish"]
 
 
 @dataclass
@@ -73,22 +51,21 @@ class Scenario:
 
     Attributes
     ----------
-    name : str
-        Folder name under ``results/``.
-    title : str
-        What it reproduces (``Fig. 4: step output disturbances``).
+    name, title : str
+        Folder name under ``results/``, and what it reproduces.
     cases : list of Case
     stop_time, step_size : float
     events : dict
-        output index (1, 2) -> time its disturbance or set point acts
-        (settling time is measured from there).
+        output index (1, 2) -> time its disturbance or set point acts.
     input_disturbance : bool
         Measure ``RMS(d_hat - d_in)`` after ``transient`` seconds.
     transient : float
+    persistent : bool
+        The excitation goes on to the end (stability = bounded).
     plot : callable
         ``plot(scenario, results, out_dir) -> list of Path``.
     extra_metrics : callable, optional
-        ``extra(scenario, results) -> dict`` stored under ``"scenario"``.
+        ``extra(scenario, results) -> dict`` stored under ``"scenario_metrics"``.
     """
 
     name: str
@@ -99,102 +76,122 @@ class Scenario:
     events: dict = field(default_factory=lambda: {1: 0.0, 2: 0.0})
     input_disturbance: bool = False
     transient: float = 300.0
+    persistent: bool = False
     plot: Callable | None = None
     extra_metrics: Callable | None = None
+
+    def experiment(self, stop_time: float | None = None, engine: str = "master") -> Experiment:
+        """The :class:`Experiment` of every case (``stop_time`` shortens it)."""
+        return Experiment(self.stop_time if stop_time is None else float(stop_time),
+                          self.step_size, 0.0, dict(self.events), self.input_disturbance,
+                          self.transient, self.persistent, None, engine)
 
 
 @dataclass
 class CaseResult:
+    """A case with its rows, for the figures and the scenario's own metrics."""
+
     case: Case
     data: np.ndarray
     error: str | None = None
 
 
 def ensure_fmus(fmu_dir: Path = DEFAULT_FMUS) -> Path:
-    """Build the FMUs with ``build_fmus.py`` unless all four are there."""
-    names = ("GrindingCircuit", "Idob", "FuzzyPrefilter", "Excitation")
-    if all((fmu_dir / f"{n}.fmu").is_file() for n in names):
-        return fmu_dir
+    """Build the FMUs with ``build_fmus.py`` unless every model of it is there."""
     sys.path.insert(0, str(ROOT))
     try:
         import build_fmus
     finally:
         sys.path.remove(str(ROOT))
-    build_fmus.build(fmu_dir)
+    if all((Path(fmu_dir) / f"{n}.fmu").is_file() for n in build_fmus.MODELS):
+        return fmu_dir
+    build_fmus.build(Path(fmu_dir))
     return fmu_dir
 
 
-def case_metrics(scenario: Scenario, data: np.ndarray) -> dict:
-    """The metrics of one run, per output."""
-    t = data["time"]
-    out = {}
-    for i in (1, 2):
-        e = data[f"excitation.r{i}"] - data[f"plant.y{i}"]
-        event = scenario.events[i]
-        acted = event < t[-1]   # a shortened run may end before the event
-        entry = {
-            "IAE": metrics.iae(t, e),
-            "ISE": metrics.ise(t, e),
-            "peak_deviation": metrics.peak_deviation(e[t >= event]) if acted else None,
-            "settling_time": metrics.settling_time(t, e, event) if acted else None,
-            "total_variation_u": metrics.total_variation(data[f"idob{i}.u"]),
-        }
-        if scenario.input_disturbance:
-            entry["rms_d_hat_minus_d_in"] = metrics.rms_after(
-                t, data[f"idob{i}.d_hat"] - data[f"excitation.d_in{i}"], scenario.transient)
-        out[f"y{i}"] = entry
-    return out
+def fresh_folder(out_dir: Path, name: str) -> Path:
+    """A new, empty folder beside ``out_dir/name`` (stale ones of killed runs removed)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return make_temp(f".{name}.run-", out_dir)
+
+
+def publish(folder: Path, out_dir: Path, name: str) -> Path:
+    """Replace ``out_dir/name`` by the complete run in ``folder``."""
+    target = Path(out_dir) / name
+    old = None
+    if target.exists():
+        old = make_temp(f".{name}.old-", Path(out_dir))
+        target.rename(old / name)
+    folder.rename(target)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    return target
+
+
+def _guarded(errors: dict, what: str, function, *args):
+    try:
+        return function(*args)
+    except Exception as error:  # noqa: BLE001 - recorded; the results so far are kept
+        errors[what] = f"{type(error).__name__}: {error}"
+        return None
 
 
 def run_scenario(scenario: Scenario, out_dir: Path = DEFAULT_RESULTS,
                  fmu_dir: Path = DEFAULT_FMUS, engine: str = "master",
                  stop_time: float | None = None, verbose: bool = True) -> list[CaseResult]:
-    """Run every case, write CSV, SSP, metrics.json and figures.
+    """Run every case, write CSV, SSP, metrics.json and figures into ``out_dir/<name>``.
 
-    Parameters
-    ----------
-    engine : {"master", "reference"}
-        The FMPy master on the FMUs, or the reference simulator (no FMI).
-    stop_time : float, optional
-        Shorter runs (quick checks); the scenario's own by default.
+    Raises
+    ------
+    KeyboardInterrupt
+        On Ctrl-C (or SIGTERM under :func:`scenario_main`), as
+        :class:`~components.runtime.errors.SimulationInterrupted` when it
+        came during a run: the completed cases are published first, with
+        ``"interrupted"`` saying where it stopped.
     """
-    if engine not in ("master", "reference"):
-        raise ValueError(f"engine must be 'master' or 'reference', got {engine!r}")
-    stop = scenario.stop_time if stop_time is None else float(stop_time)
-    folder = Path(out_dir) / scenario.name
-    folder.mkdir(parents=True, exist_ok=True)
+    experiment = scenario.experiment(stop_time, engine)
     if engine == "master":
         ensure_fmus(fmu_dir)
-    results, summary = [], {"scenario": scenario.name, "title": scenario.title,
-                            "engine": engine, "step_size": scenario.step_size,
-                            "stop_time": stop, "cases": {}}
-    for case in scenario.cases:
-        error = None
+    folder = fresh_folder(out_dir, scenario.name)
+    summary = {"scenario": scenario.name, "title": scenario.title, "engine": engine,
+               "step_size": scenario.step_size, "stop_time": experiment.stop_time,
+               "interrupted": False, "cases": {}, "errors": {}}
+    results = []
+    try:
         try:
-            if engine == "master":
-                system = loop_system(fmu_dir, case.parameters)
-                write_ssp(folder / f"{case.key}.ssp", system,
-                          Experiment(0.0, stop, scenario.step_size))
-                data = master_simulate(system, scenario.step_size, stop)
-            else:
-                data = reference_simulate(case.parameters, scenario.step_size, stop)
-        except SimulationError as failure:
-            data, error = failure.results, str(failure)
-        write_csv(folder / f"{case.key}.csv", data)
-        entry = {"label": case.label, "idob": case.idob, "error": error}
-        if error is None:
-            entry["metrics"] = case_metrics(scenario, data)
-        summary["cases"][case.key] = entry
-        results.append(CaseResult(case, data, error))
-        if verbose:
-            status = "failed: " + error.splitlines()[0] if error else "ok"
-            print(f"  {scenario.name}/{case.key}: {status}")
-    if scenario.extra_metrics is not None:
-        summary["scenario_metrics"] = scenario.extra_metrics(scenario, results)
-    if scenario.plot is not None:
-        summary["figures"] = [p.name for p in scenario.plot(scenario, results, folder)]
-    (folder / "metrics.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
+            for case in scenario.cases:
+                record, data = run_case(case, experiment, folder, fmu_dir)
+                summary["cases"][case.key] = record.to_json()
+                results.append(CaseResult(case, data, record.error))
+                if verbose:
+                    status = "failed: " + record.error.splitlines()[0] if record.error else "ok"
+                    print(f"  {scenario.name}/{case.key}: {status}")
+        except KeyboardInterrupt as stop:       # SimulationInterrupted included
+            summary["interrupted"] = str(stop) or "interrupted"
+            raise
+        finally:
+            if scenario.extra_metrics is not None:
+                summary["scenario_metrics"] = _guarded(
+                    summary["errors"], "scenario_metrics", scenario.extra_metrics, scenario,
+                    results) or {}
+            if scenario.plot is not None and not summary["interrupted"]:
+                figures = _guarded(summary["errors"], "figures", scenario.plot, scenario,
+                                   results, folder) or []
+                summary["figures"] = [Path(p).name for p in figures]
+            write_text(folder / "metrics.json", json.dumps(summary, indent=2, allow_nan=False))
+            publish(folder, out_dir, scenario.name)
+    except BaseException:
+        shutil.rmtree(folder, ignore_errors=True)    # only if it was not published
+        raise
     return results
+
+
+def stop_on_sigterm() -> None:
+    """Make SIGTERM stop a run like Ctrl-C (temporary folders cleaned, results kept)."""
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+    signal.signal(signal.SIGTERM, interrupt)
 
 
 def scenario_main(build: Callable[[], Scenario], argv=None) -> int:
@@ -207,6 +204,13 @@ def scenario_main(build: Callable[[], Scenario], argv=None) -> int:
     parser.add_argument("--stop-time", type=float, default=None,
                         help=f"shorter run (default {scenario.stop_time} s)")
     args = parser.parse_args(argv)
+    stop_on_sigterm()
     print(f"{scenario.name}: {scenario.title}")
-    results = run_scenario(scenario, args.out, args.fmus, args.engine, args.stop_time)
+    try:
+        results = run_scenario(scenario, args.out, args.fmus, args.engine, args.stop_time)
+    except KeyboardInterrupt as stop:
+        print(f"{scenario.name}: {str(stop) or 'interrupted'}; the completed cases are in "
+              f"{Path(args.out) / scenario.name}", file=sys.stderr)
+        return 130
     return 1 if any(r.error for r in results) else 0
+

@@ -9,6 +9,10 @@ loop diverge (the ``alpha = 4`` case, measured, not plotted).
 
 from __future__ import annotations
 
+if __name__ == "__main__" and not __package__:
+    raise SystemExit("run it as a module from the project folder:\n"
+                     "    python -m scenarios.measurement_noise")
+
 import numpy as np
 
 from . import plots
@@ -64,7 +68,8 @@ def plot(scenario, results, folder):
 
 def build() -> Scenario:
     return Scenario("measurement_noise", "Remark 4: measurement noise and the alpha trade-off",
-                    cases(), events={1: 600.0, 2: 1100.0}, plot=plot, extra_metrics=extra)
+                    cases(), events={1: 600.0, 2: 1100.0}, persistent=True, plot=plot,
+                    extra_metrics=extra)
 
 
 if __name__ == "__main__":

@@ -20,27 +20,29 @@ scheme), ``metrics.json`` (fractions of stable runs, IAE distributions) and
 
 from __future__ import annotations
 
+if __name__ == "__main__" and not __package__:
+    raise SystemExit("run it as a module from the project folder:\n"
+                     "    python -m scenarios.monte_carlo")
+
 import argparse
 import csv
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
 
-from components import metrics
-from components.cosim.description import loop_system
-from components.cosim.master import simulate
+from components.atomic import atomic_path, write_text
 from components.runtime.plant import ELEMENTS, NOMINAL, ElementParameters
-from components.reference import SimulationError
 from components.system import loop_parameters
 
-from .api import DEFAULT_FMUS, DEFAULT_RESULTS, ensure_fmus
-from .parallel import run_tasks
+from .api import DEFAULT_FMUS, DEFAULT_RESULTS, ensure_fmus, fresh_folder, publish
+from .parallel import run_case_task, run_tasks
+from .runner import Case, Experiment
 from .sinusoidal_input_disturbance import EXCITATION
 
 NAME = "monte_carlo"
 FIELDS = ("K", "zero", "T1", "T2", "delay")
-DIVERGED = 1.0
 SCHEMES = {"idob_fuzzy": True, "fuzzy": False}
 
 
@@ -53,27 +55,28 @@ def draw_plant(seed: int, index: int, spread: float) -> dict[str, ElementParamet
             for e, name in enumerate(ELEMENTS)}
 
 
-def _sample(item: dict) -> dict:
-    """Both schemes on one drawn plant (runs on a Dask worker)."""
-    plant = draw_plant(item["seed"], item["index"], item["spread"])
-    out = {"index": item["index"], "error": None,
-           "plant": {n: [float(getattr(p, f)) for f in FIELDS] for n, p in plant.items()}}
-    for scheme, enabled in SCHEMES.items():
-        parameters = loop_parameters(idob_enabled=enabled, plant_elements=plant,
-                                     excitation=EXCITATION)
-        if item.get("invalid"):
-            parameters["idob1"]["alpha"] = -1.0   # an invalid design: the FMU refuses it
-        try:
-            data = simulate(loop_system(Path(item["fmus"]), parameters), 0.1, item["stop"])
-        except SimulationError as failure:
-            out[scheme] = {"stable": False, "error": " | ".join(str(failure).splitlines()[:4])}
-            out["error"] = out[scheme]["error"]
-            continue
-        t = data["time"]
-        peak = max(metrics.peak_deviation(data[f"plant.y{i}"]) for i in (1, 2))
-        out[scheme] = {"stable": bool(np.isfinite(peak) and peak < DIVERGED), "error": None,
-                       "peak": peak,
-                       **{f"IAE_y{i}": metrics.iae(t, data[f"plant.y{i}"]) for i in (1, 2)}}
+def case(index: int, plant: dict, scheme: str, invalid: bool = False) -> Case:
+    """Scheme ``scheme`` on the drawn ``plant`` in the Fig. 6 case."""
+    parameters = loop_parameters(idob_enabled=SCHEMES[scheme], plant_elements=plant,
+                                 excitation=EXCITATION)
+    if invalid:
+        parameters["idob1"]["alpha"] = -1.0   # an invalid design: the FMU refuses it
+    return Case(f"sample_{index}_{scheme}", f"{scheme}, sample {index}", parameters,
+                idob=SCHEMES[scheme])
+
+
+def experiment(stop: float = 1500.0) -> Experiment:
+    """Fig. 6 (persistent sines): stable means bounded (|y| <= 10 x the amplitude)."""
+    return Experiment(stop, 0.1, events={1: 0.0, 2: 0.0}, persistent=True)
+
+
+def _scheme_result(record: dict) -> dict:
+    m = record.get("metrics")
+    out = {"stable": bool(record.get("stable")), "stability": record.get("stability"),
+           "error": record.get("error")}
+    if m:
+        out.update({"peak": max(m[y]["peak_deviation"] for y in ("y1", "y2")),
+                    "IAE_y1": m["y1"]["IAE"], "IAE_y2": m["y2"]["IAE"]})
     return out
 
 
@@ -99,7 +102,7 @@ def summarise(samples: list[dict]) -> dict:
 
 
 def _write_csv(path: Path, samples: list[dict]) -> None:
-    with open(path, "w", newline="") as handle:
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(["sample", "scheme", "stable", "IAE_y1", "IAE_y2", "peak", "error"])
         for s in sorted(samples, key=lambda s: s["index"]):
@@ -126,7 +129,8 @@ def plot(samples: list[dict], folder: Path) -> Path:
         ax.legend(fontsize=8)
     fig.tight_layout()
     path = folder / f"{NAME}_iae.png"
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
     return path
 
@@ -135,24 +139,39 @@ def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
                     out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, workers: int = 2,
                     scheduler: str | None = None, stop: float = 1500.0,
                     invalid_samples=(), progress: bool | None = None) -> dict:
-    """Run the study and write ``results/monte_carlo/``; returns the summary."""
+    """Run the study and write ``results/monte_carlo/``; returns the summary.
+
+    Every (sample, scheme) is one :func:`scenarios.runner.run_case` on Dask;
+    the runs go to a fresh folder that replaces the old one when complete.
+    """
     if not 0.0 <= spread < 1.0:
         raise ValueError(f"spread must be in [0, 1), got {spread}")
     ensure_fmus(fmus)
-    folder = Path(out) / NAME
-    folder.mkdir(parents=True, exist_ok=True)
-    items = [{"index": i, "seed": seed, "spread": spread, "stop": stop,
-              "fmus": str(Path(fmus).resolve()), "invalid": i in set(invalid_samples)}
-             for i in range(samples)]
-    results = run_tasks(_sample, items, workers, scheduler, progress, label="monte carlo")
-    for item, result in zip(items, results):   # a dead worker returns the item itself
-        result.setdefault("index", item["index"])
-    summary = {"samples": samples, "spread": spread, "seed": seed, "stop_time": stop,
-               **summarise(results)}
-    _write_csv(folder / "samples.csv", results)
-    summary["figure"] = plot(results, folder).name
-    (folder / "samples.json").write_text(json.dumps(results, indent=1, allow_nan=False))
-    (folder / "metrics.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
+    folder = fresh_folder(out, NAME)
+    try:
+        plants = [draw_plant(seed, i, spread) for i in range(samples)]
+        jobs = [(i, scheme) for i in range(samples) for scheme in SCHEMES]
+        items = [{"case": case(i, plants[i], scheme, i in set(invalid_samples)),
+                  "experiment": experiment(stop), "folder": str(folder / "runs"),
+                  "fmus": str(Path(fmus).resolve())} for i, scheme in jobs]
+        records = run_tasks(run_case_task, items, workers, scheduler, progress,
+                            label="monte carlo")
+        results = [{"index": i, "error": None,
+                    "plant": {n: [float(getattr(p, f)) for f in FIELDS]
+                              for n, p in plants[i].items()}} for i in range(samples)]
+        for (i, scheme), record in zip(jobs, records):
+            results[i][scheme] = _scheme_result(record)
+            if record.get("error"):
+                results[i]["error"] = " | ".join(str(record["error"]).splitlines()[:4])
+        summary = {"samples": samples, "spread": spread, "seed": seed, "stop_time": stop,
+                   **summarise(results)}
+        _write_csv(folder / "samples.csv", results)
+        summary["figure"] = plot(results, folder).name
+        write_text(folder / "samples.json", json.dumps(results, indent=1, allow_nan=False))
+        write_text(folder / "metrics.json", json.dumps(summary, indent=2, allow_nan=False))
+        publish(folder, out, NAME)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)   # only if it was not published
     return summary
 
 

@@ -9,9 +9,21 @@ workers.
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 from typing import Callable, Sequence
 
-__all__ = ["run_tasks"]
+__all__ = ["run_tasks", "run_case_task"]
+
+
+def run_case_task(item: dict) -> dict:
+    """One :func:`scenarios.runner.run_case` on a worker: the record as JSON data.
+
+    ``item`` holds ``case``, ``experiment``, ``folder`` and ``fmus``.
+    """
+    from .runner import run_case
+    record, _ = run_case(item["case"], item["experiment"], Path(item["folder"]),
+                         Path(item["fmus"]))
+    return record.to_json()
 
 
 def run_tasks(function: Callable[[dict], dict], items: Sequence[dict], workers: int = 2,

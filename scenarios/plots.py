@@ -16,6 +16,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from components.atomic import atomic_path  # noqa: E402
+
 __all__ = ["SIGNAL_LABELS", "disturbance_figures", "tracking_figures", "save"]
 
 SIGNAL_LABELS = {
@@ -113,8 +115,11 @@ def save(figures: dict, folder: Path) -> list[Path]:
     paths = []
     for name, fig in figures.items():
         path = Path(folder) / name
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        try:
+            with atomic_path(path) as tmp:
+                fig.savefig(tmp, dpi=110, format="png")
+        finally:
+            plt.close(fig)
         paths.append(path)
     return paths
 

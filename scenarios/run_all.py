@@ -10,6 +10,10 @@ study run on Dask (a local cluster, or the scheduler given).
 
 from __future__ import annotations
 
+if __name__ == "__main__" and not __package__:
+    raise SystemExit("run it as a module from the project folder:\n"
+                     "    python -m scenarios.run_all")
+
 import argparse
 import importlib
 import sys
@@ -17,8 +21,9 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from . import alpha_sweep, monte_carlo
-from .api import DEFAULT_FMUS, DEFAULT_RESULTS, ensure_fmus, run_scenario
-from .report import fig6_iae_statement, write_report
+from .api import DEFAULT_FMUS, DEFAULT_RESULTS, ensure_fmus, run_scenario, stop_on_sigterm
+from .claims import verdicts
+from .report import fig6_iae_statement, load_all, write_report
 
 SCENARIOS = ("step_output_disturbance", "sinusoidal_input_disturbance", "setpoint_tracking",
              "measurement_noise")
@@ -45,6 +50,16 @@ def main(argv=None) -> int:
     parser.add_argument("--no-sweeps", action="store_true",
                         help="skip the alpha sweep and the Monte Carlo study")
     args = parser.parse_args(argv)
+    stop_on_sigterm()
+    try:
+        return _main(args)
+    except KeyboardInterrupt as stop:
+        print(f"run_all: {str(stop) or 'interrupted'}; completed results are kept in {args.out}",
+              file=sys.stderr)
+        return 130
+
+
+def _main(args) -> int:
     ensure_fmus(args.fmus)
     failed = False
     with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
@@ -68,11 +83,13 @@ def main(argv=None) -> int:
                   f"stable")
     report = write_report(args.out, list(args.only))
     print(f"wrote {report}")
-    from .report import _load
-    metrics = {n: m for n in args.only if (m := _load(args.out, n))}
+    metrics = load_all(args.out, list(args.only))
     if "sinusoidal_input_disturbance" in metrics:
         print(fig6_iae_statement(metrics))
-    return 1 if failed else 0
+    errors = [(c.text, m) for c, m, holds in verdicts(metrics) if m.startswith("error:")]
+    for text, measured in errors:
+        print(f"claim {text!r}: {measured}", file=sys.stderr)
+    return 1 if failed or errors else 0
 
 
 if __name__ == "__main__":

@@ -9,6 +9,10 @@ also cancel, the nominal plant with the Idobs.
 
 from __future__ import annotations
 
+if __name__ == "__main__" and not __package__:
+    raise SystemExit("run it as a module from the project folder:\n"
+                     "    python -m scenarios.setpoint_tracking")
+
 import numpy as np
 
 from components.runtime.plant import NOMINAL

@@ -8,6 +8,10 @@ error, which is what it is for.
 
 from __future__ import annotations
 
+if __name__ == "__main__" and not __package__:
+    raise SystemExit("run it as a module from the project folder:\n"
+                     "    python -m scenarios.sinusoidal_input_disturbance")
+
 import numpy as np
 
 from components.system import FIG6_EXCITATION
@@ -29,6 +33,8 @@ def cases() -> list[Case]:
 
 def dominant_frequency(t, y) -> float:
     """Angular frequency (rad/s) of the largest spectral peak of ``y`` (mean removed)."""
+    if len(y) < 16:
+        raise ValueError(f"the dominant frequency needs at least 16 samples, got {len(y)}")
     y = np.asarray(y) - np.mean(y)
     spectrum = np.abs(np.fft.rfft(y * np.hanning(len(y))))
     frequencies = np.fft.rfftfreq(len(y), d=t[1] - t[0]) * 2 * np.pi
@@ -57,7 +63,7 @@ def plot(scenario, results, folder):
 
 def build() -> Scenario:
     return Scenario("sinusoidal_input_disturbance", "Fig. 6: sinusoidal input disturbances",
-                    cases(), input_disturbance=True, transient=300.0, plot=plot,
+                    cases(), input_disturbance=True, transient=300.0, persistent=True, plot=plot,
                     extra_metrics=extra)
 
 

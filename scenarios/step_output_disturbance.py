@@ -8,6 +8,10 @@ compares each Idob's estimate with the steady-state input equivalent
 
 from __future__ import annotations
 
+if __name__ == "__main__" and not __package__:
+    raise SystemExit("run it as a module from the project folder:\n"
+                     "    python -m scenarios.step_output_disturbance")
+
 import numpy as np
 
 from components.runtime.plant import REAL

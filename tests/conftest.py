@@ -102,3 +102,38 @@ def open_fmu(extracted):
     yield make
     for o in opened:
         o.close()
+
+
+# -- the native FMUs (tests/test_native*.py) -------------------------------------------
+@pytest.fixture(scope="session")
+def native_dir(fmu_dir) -> Path:
+    """The native FMUs, built by ``build_fmus.py`` beside the Python ones."""
+    folder = fmu_dir / "native"
+    from native_helpers import NATIVE
+    assert sorted(p.stem for p in folder.glob("*.fmu")) == sorted(NATIVE)
+    return folder
+
+
+@pytest.fixture(scope="session")
+def native(native_dir, tmp_path_factory):
+    """model name -> (native fmu path, extracted directory)."""
+    from fmpy import extract
+    return {name: (native_dir / f"{name}.fmu", Path(extract(
+        str(native_dir / f"{name}.fmu"), unzipdir=str(tmp_path_factory.mktemp(f"n_{name}")))))
+        for name in sorted(p.stem for p in native_dir.glob("*.fmu"))}
+
+
+@pytest.fixture
+def open_native(native):
+    """``open_native(model, instance)``: an instantiated native FMU, freed after."""
+    from fmi_helpers import Opened
+    opened = []
+
+    def make(name, instance="instance", logging_on=False):
+        o = Opened(*native[name], instance, logging_on)
+        opened.append(o)
+        return o
+
+    yield make
+    for o in opened:
+        o.close()

@@ -1,4 +1,4 @@
-"""Drive an FMU through FMPy's FMU2Slave and capture its log messages (tests only)."""
+"""Drive an FMU in the tests: the project's one FMU session, opened from an FMU file."""
 
 from __future__ import annotations
 
@@ -7,8 +7,10 @@ from pathlib import Path
 import fmpy
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2OK)
+
+from components.cosim.session import FmuSession
 
 
 def status_of(call, *args):
@@ -29,50 +31,12 @@ def make_callbacks(logger) -> fmi2CallbackFunctions:
     return callbacks
 
 
-class Opened:
-    """An instantiated FMU2Slave plus the log messages it produced."""
+class Opened(FmuSession):
+    """An instantiated FMU (:class:`~components.cosim.session.FmuSession`) from its file."""
 
     def __init__(self, fmu_path: Path, unzipdir: Path, name: str = "toy", logging_on=False):
-        md = read_model_description(str(fmu_path))
-        self.model_description = md
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.types = {v.name: v.type for v in md.modelVariables}
-        self.messages: list[tuple[int, str, str]] = []
-
-        def logger(env, instance_name, status, category, message):
-            self.messages.append((status, category.decode(), message.decode()))
-
-        self.callbacks = make_callbacks(logger)
-        self.fmu = FMU2Slave(
-            guid=md.guid,
-            unzipDirectory=str(unzipdir),
-            modelIdentifier=md.coSimulation.modelIdentifier,
-            instanceName=name,
-        )
-        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=logging_on)
-
-    def texts(self, status=None):
-        return [m for s, _, m in self.messages if status is None or s == status]
+        super().__init__(unzipdir, read_model_description(str(fmu_path)), name, logging_on)
 
     def start(self, start_time: float = 0.0, parameters=None):
-        """setupExperiment, apply ``parameters`` in initialization mode, exit it."""
-        self.fmu.setupExperiment(startTime=start_time)
-        self.fmu.enterInitializationMode()
-        self.set(**(parameters or {}))
-        self.fmu.exitInitializationMode()
-
-    def set(self, **values) -> None:
-        """Set variables by name, each with the FMI type of its variable."""
-        for name, value in values.items():
-            kind = self.types[name]
-            setter = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger,
-                      "Boolean": self.fmu.setBoolean}[kind]
-            setter([self.vr[name]], [value])
-
-    def get(self, *names) -> list[float]:
-        return self.fmu.getReal([self.vr[n] for n in names])
-
-    def close(self):
-        self.fmu.freeInstance()
-
-
+        """The session's start: set up, parameters, initialise."""
+        super().start(start_time, None, parameters)

@@ -105,6 +105,7 @@ def test_fuzzy_pi_linearisation_is_zero_at_the_origin():
     assert LoopModel((5.0, 5.0)).fuzzy is None
 
 
+@pytest.mark.slow
 def test_linear_loop_predicts_the_reference_simulator():
     """Idobs only (the fuzzy's small-signal part): spectral radius vs simulated growth."""
     predicted = predicted_alpha_min(0.1)
@@ -120,6 +121,7 @@ def test_linear_loop_predicts_the_reference_simulator():
         assert (tail > 1e-2) == grows, (alpha, tail)
 
 
+@pytest.mark.slow
 def test_predicted_bound_agrees_with_the_co_simulation_sweep(fmu_dir, tmp_path):
     from scenarios import alpha_sweep
     predicted = predicted_alpha_min(0.1)
@@ -148,3 +150,44 @@ def test_recommendation_respects_every_bound():
     assert spectral_radius((table[0].alpha, table[1].alpha)) < 1.0
     text = format_table(table)
     assert "robust" in text and "coupled" in text and "noise" in text
+
+
+# (output_span, inference) -> slopes of the fuzzy surface along its axes at the origin
+FUZZY_SLOPES = [((1, 0), 0.0), ((1, 1), 1.0 / 3.0), ((2, 0), 1.5), ((2, 1), 1.0)]
+
+
+@pytest.mark.parametrize("mode, slope", FUZZY_SLOPES, ids=[f"span{m[0]}-inference{m[1]}"
+                                                           for m, _ in FUZZY_SLOPES])
+def test_fuzzy_gradient_is_the_slope_of_each_mode(mode, slope):
+    from components.runtime.fuzzy_rules import pi_system
+    assert fuzzy_gradient(pi_system(*mode)) == pytest.approx((slope, slope), abs=1e-8)
+    model = LoopModel((5.0, 5.0), output_span=mode[0], inference=mode[1])
+    if slope == 0.0:
+        assert model.fuzzy is None
+    else:
+        assert model.fuzzy[1] == pytest.approx((slope, slope), abs=1e-8)
+
+
+def test_span_2_product_sum_loop_is_the_linear_incremental_pi():
+    """The loop model's fuzzy part is u0 += GU (GE e + GCE (e - e_prev)), e = -y."""
+    gains = {1: (5.5, 10.0, -0.028), 2: (8.1, 16.0, 0.009)}
+    model = LoopModel((5.0, 5.0), gains=gains, output_span=2, inference=1)
+    assert model.fuzzy[1] == (1.0, 1.0)
+    sample, held = model.step_matrix(True), model.step_matrix(False)
+    s = model.slices
+    for i in (1, 2):
+        GE, GCE, GU = gains[i]
+        minus_y = np.zeros(model.size)                     # e_i = -y_i as a row of the state
+        for j in (1, 2):
+            minus_y[s["x", (i, j)]] = -model.elements[(i, j)].c
+        u0, e_prev = np.zeros(model.size), np.zeros(model.size)
+        u0[s["u0", i]], e_prev[s["e", i]] = 1.0, 1.0
+        pi = u0 + GU * (GE * minus_y + GCE * (minus_y - e_prev))
+        assert sample[s["u0", i]][0] == pytest.approx(pi, abs=1e-15)
+        assert sample[s["e", i]][0] == pytest.approx(minus_y, abs=1e-15)
+        assert held[s["u0", i]][0] == pytest.approx(u0, abs=0.0)    # held between samples
+        assert held[s["e", i]][0] == pytest.approx(e_prev, abs=0.0)
+    hand = LoopModel((5.0, 5.0), gains=gains, gradient=(1.0, 1.0))
+    assert np.array_equal(model.monodromy(), hand.monodromy())
+    assert spectral_radius((5.0, 5.0), gains=gains, output_span=2, inference=1) == \
+        spectral_radius((5.0, 5.0), gains=gains, gradient=(1.0, 1.0))

@@ -5,12 +5,15 @@ Timings are not asserted: benchmarks measure ratios side by side, tests do not t
 
 from __future__ import annotations
 
+import pytest
+
 import json
 import math
 
-from scenarios import benchmark
+from scenarios import benchmark, benchmark_floor
 
 
+@pytest.mark.slow
 def test_benchmark_smoke_writes_every_ratio(fmu_dir, tmp_path):
     result = benchmark.run(tmp_path, fmu_dir, smoke=True)
     saved = json.loads((tmp_path / "benchmark.json").read_text())
@@ -31,12 +34,12 @@ def test_trivial_floor_loop_makes_the_masters_calls(tmp_path):
     from components.cosim.description import System
     from components.cosim.master import simulate
     from components.system import CONNECTIONS, INSTANCES
-    trivial = benchmark.build_trivial_fmus(tmp_path / "trivial")
+    trivial = benchmark_floor.build_trivial_fmus(tmp_path / "trivial")
     system = System({n: trivial / f"{kind}.fmu" for n, kind in INSTANCES.items()},
                     list(CONNECTIONS))
     unzipped = {n: extract(str(p), unzipdir=str(tmp_path / "u" / n))
                 for n, p in system.components.items()}
-    bare = benchmark.bare_loop(system, unzipped, 50, 0.1)
+    bare = benchmark_floor.bare_loop(system, unzipped, 50, 0.1)
     master = simulate(system, 0.1, 5.0)
     names = [n for n in master.dtype.names]
     assert bare.shape == (51, len(names))

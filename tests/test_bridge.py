@@ -26,8 +26,8 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from fmpy import extract, read_model_description  # noqa: E402
+from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmpy.fmi2 import (  # noqa: E402
-    FMU2Slave,
     fmi2Discard,
     fmi2Error,
     fmi2FMUstate,
@@ -42,6 +42,7 @@ from fmpy.fmi2 import (  # noqa: E402
 from pythonfmu import FmuBuilder  # noqa: E402
 
 from components.fmu import python_runtime  # noqa: E402
+from components.cosim.session import FmuSession  # noqa: E402
 from components.fmu.native import bridge_file_name, compile_bridge, install_bridge  # noqa: E402
 from fmi_helpers import Opened, make_callbacks, status_of  # noqa: E402,F401
 
@@ -384,16 +385,12 @@ def test_unsupported_calls_and_status_inquiries(toy):
 def test_instantiate_failure_is_logged(tmp_path, bridge_library):
     fmu = build_toy(tmp_path, bridge_library)
     unzipdir = Path(extract(str(fmu), unzipdir=str(tmp_path / "x")))
-    md = read_model_description(str(fmu))
-    messages = []
-    callbacks = make_callbacks(lambda e, n, s, c, m: messages.append((s, m.decode())))
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipdir),
-                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="boom")
-    with pytest.raises(Exception, match="Failed to instantiate"):
-        slave.instantiate(callbacks=callbacks)
+    session = FmuSession(unzipdir, name="boom", instantiate=False)
+    with pytest.raises(FMICallException):
+        session.instantiate()
     assert any(s == fmi2Error and "constructor refuses instance name boom" in m
-               for s, m in messages)
-    slave.freeLibrary()
+               for s, _, m in session.messages)
+    session.fmu.freeLibrary()
 
 
 STRICT_SOURCE = '''
@@ -435,11 +432,12 @@ FREE_AFTER_ERROR_SCRIPT = textwrap.dedent('''
     import sys
     from fmpy import read_model_description
     from fmpy.fmi1 import FMICallException
-    from fmpy.fmi2 import FMU2Slave, fmi2True
+    from fmpy.fmi2 import fmi2True
+    from components.cosim.session import FmuSession
 
     unzipdir, guid, identifier = sys.argv[1:4]
-    fmu = FMU2Slave(guid=guid, unzipDirectory=unzipdir, modelIdentifier=identifier)
-    fmu.instantiate()
+    session = FmuSession(unzipdir, guid=guid)
+    fmu = session.fmu
 
     def status(call, *args):
         try:
@@ -460,6 +458,7 @@ FREE_AFTER_ERROR_SCRIPT = textwrap.dedent('''
     fmu.fmi2FreeInstance(None)
     fmu.freeLibrary()
     print("ERRORS", errors, flush=True)
+    print(chr(10).join(m for _, _, m in session.messages))
 ''')
 
 
@@ -477,7 +476,7 @@ def test_free_after_error_does_not_crash(toy, tmp_path):
     assert match, proc.stdout + proc.stderr
     assert [int(v) for v in match.group(1).split(",")] == [
         fmi2Error, fmi2Discard, fmi2Error, fmi2Error, fmi2Error]
-    assert "x must be non-negative" in proc.stdout  # FMPy's default logger printed it
+    assert "x must be non-negative" in proc.stdout  # the session's log, printed
     # the calls with the freed handle were logged through its logger, NULL too
     assert proc.stdout.count("was already freed by fmi2FreeInstance") == 2, proc.stdout
 
@@ -496,14 +495,12 @@ def test_compile_bridge_reports_compiler_errors(tmp_path, monkeypatch):
 def test_wrong_guid_is_refused(toy):
     fmu_path, unzipdir = toy
     md = read_model_description(str(fmu_path))
-    messages = []
-    callbacks = make_callbacks(lambda e, n, s, c, m: messages.append((s, m.decode())))
-    slave = FMU2Slave(guid="{not-the-guid}", unzipDirectory=str(unzipdir),
-                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="g")
-    with pytest.raises(Exception, match="Failed to instantiate"):
-        slave.instantiate(callbacks=callbacks)
-    assert any(s == fmi2Error and "{not-the-guid}" in m and md.guid in m for s, m in messages)
-    slave.freeLibrary()
+    session = FmuSession(unzipdir, md, "g", guid="{not-the-guid}", instantiate=False)
+    with pytest.raises(FMICallException):
+        session.instantiate()
+    assert any(s == fmi2Error and "{not-the-guid}" in m and md.guid in m
+               for s, _, m in session.messages)
+    session.fmu.freeLibrary()
 
 
 def test_instances_survive_reloading_the_binary(toy):
@@ -555,14 +552,13 @@ class Stopper(Fmi2Slave):
 INTERRUPT_SCRIPT = textwrap.dedent('''
     import sys, threading, traceback
     sys.path.insert(0, sys.argv[4])
-    from fmi_helpers import make_callbacks, status_of
-    from fmpy.fmi2 import FMU2Slave, fmi2True
+    from fmi_helpers import status_of
+    from fmpy.fmi2 import fmi2True
+    from components.cosim.session import FmuSession
 
     unzipdir, guid, identifier = sys.argv[1:4]
-    log = []
-    callbacks = make_callbacks(lambda e, n, s, c, m: log.append((s, m.decode())))
-    fmu = FMU2Slave(guid=guid, unzipDirectory=unzipdir, modelIdentifier=identifier)
-    fmu.instantiate(callbacks=callbacks)
+    session = FmuSession(unzipdir, guid=guid)
+    fmu = session.fmu
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
     fmu.exitInitializationMode()
@@ -573,7 +569,7 @@ INTERRUPT_SCRIPT = textwrap.dedent('''
     except KeyboardInterrupt as exc:
         frames = [f.name for f in traceback.extract_tb(exc.__traceback__)]
         print("CAUGHT KeyboardInterrupt:", exc, "| slave frame:", "do_step" in frames)
-    print("LOG", log[-1][0], log[-1][1])
+    print("LOG", session.messages[-1][0], session.messages[-1][2])
     # from a worker thread the status comes back, the exception appears in the main thread
     result = []
     raw_do_step = fmu.dll.fmi2DoStep     # the ctypes function: returns the status

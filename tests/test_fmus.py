@@ -38,7 +38,8 @@ DESIGN_PARAMETERS = {
                         for f in ("K", "zero", "T1", "T2", "delay")},
     "Idob": {"K", "zero", "T1", "T2", "delay", "alpha", "order", "sample_time", "enabled",
              "u_min", "u_max"},
-    "FuzzyPrefilter": {"GE", "GCE", "GU", "sample_time", "u_min", "u_max", "u_start"},
+    "FuzzyPrefilter": {"GE", "GCE", "GU", "sample_time", "u_min", "u_max", "u_start",
+                       "output_span", "inference"},
 }
 
 
@@ -78,6 +79,10 @@ def test_model_description_is_the_design(extracted, name):
     if name == "Idob":
         assert variables["order"].type == "Integer"
         assert variables["enabled"].type == "Boolean"
+    if name == "FuzzyPrefilter":
+        for p, bounds in (("output_span", ("1", "2")), ("inference", ("0", "1"))):
+            assert variables[p].type == "Integer" and variables[p].variability == "fixed"
+            assert (str(variables[p].min), str(variables[p].max)) == bounds, p
 
 
 def run_fmu(o: Opened, H, inputs_of_k, steps, parameters=None, start_time=0.0):
@@ -135,6 +140,10 @@ CORE_CASES = [
     ("FuzzyPrefilter", 0.1, {}),
     ("FuzzyPrefilter", 0.7, {"sample_time": 2.0, "GE": 3.0, "GCE": 5.0, "GU": 0.2,
                              "u_start": 0.1}),
+    ("FuzzyPrefilter", 0.7, {"sample_time": 2.0, "GE": 3.0, "GCE": 5.0, "GU": 0.2,
+                             "output_span": 2, "inference": 1}),
+    ("FuzzyPrefilter", 0.3, {"GE": 3.0, "GCE": 5.0, "output_span": 2}),
+    ("FuzzyPrefilter", 0.3, {"GE": 3.0, "GCE": 5.0, "inference": 1}),
     ("Excitation", 0.37, {"r1_step_amplitude": 0.5, "r1_step_time": 3.0,
                           "d_in2_sine_amplitude": 0.1, "d_in2_sine_frequency": 0.3,
                           "n1_noise_std": 0.01, "n2_noise_std": 0.02, "n2_noise_period": 0.5}),
@@ -343,6 +352,8 @@ ERROR_CASES = [
      "fmi2SetupExperiment is not allowed in state stepComplete"),
     ("Idob", started, lambda o: o.set(alpha=3.0), "parameter alpha is fixed"),
     ("FuzzyPrefilter", started, lambda o: o.set(GU=math.nan), "GU must be finite"),
+    ("FuzzyPrefilter", in_init, lambda o: o.set(output_span=3), "output_span must be in [1, 2]"),
+    ("FuzzyPrefilter", started, lambda o: o.set(inference=1), "parameter inference is fixed"),
     ("Idob", lambda o: None, lambda o: o.get("u"), "outputs can be read from initialization mode"),
     ("Idob", started, lambda o: o.fmu.setReal([o.vr["u"]], [1.0]), "u is an output"),
     ("Idob", started, lambda o: o.fmu.setInteger([o.vr["alpha"]], [1]),

@@ -17,7 +17,7 @@ from fmpy.fmi2 import fmi2Error, fmi2OK
 
 from components.cosim.description import loop_system
 from components.cosim.master import Master, MasterError
-from components.reference import SimulationInterrupted
+from components.runtime.errors import SimulationInterrupted
 from components.system import FIG6_EXCITATION, loop_parameters
 from fmi_helpers import status_of
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 import json
 from pathlib import Path
 
@@ -23,6 +25,7 @@ def test_plant_draws_are_seeded_per_sample():
                 assert 0.9 <= getattr(p, field) / base <= 1.1
 
 
+@pytest.mark.slow
 def test_two_workers_give_the_per_sample_results_of_one_and_failures_are_kept(fmu_dir, tmp_path):
     runs = {}
     for workers in (2, 1):

@@ -9,7 +9,9 @@ import sys
 import numpy as np
 import pytest
 
-from components.reference import SimulationError, fig6_iae, number_of_steps, simulate
+from components.reference import fig6_iae, simulate
+from components.runtime.errors import SimulationError
+from components.runtime.timing import number_of_steps
 from components.system import loop_parameters
 
 

@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from scenarios import plots, report
+from scenarios import claims, plots, report
 from scenarios.api import run_scenario
 from scenarios.run_all import SCENARIOS
 
@@ -76,11 +76,11 @@ def test_report_holds_the_claim_table_and_the_fig6_ratio(short_runs):
     out, _ = short_runs
     text = report.write_report(out, list(SCENARIOS)).read_text()
     assert "| source | claim | measured | verdict |" in text
-    for claim in report.CLAIMS:
+    for claim in claims.CLAIMS:
         assert claim.text in text
     rows = [line for line in text.splitlines() if line.startswith("| ") and " | " in line
-            and line.rstrip().endswith(("holds |", "not measured |")) or "does not hold" in line]
-    assert len(rows) >= len(report.CLAIMS)
+            and line.rstrip().endswith(("holds |", "not run |", "error |")) or "does not hold" in line]
+    assert len(rows) >= len(claims.CLAIMS)
     match = re.search(r"IDOB-FUZZY \(.*\) reduces the IAE on both outputs against FUZZY: "
                       r"IAE\(IDOB-FUZZY\)/IAE\(FUZZY\) = (0\.\d+) on y1 and (0\.\d+) on y2", text)
     assert match, text[:2000]

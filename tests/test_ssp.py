@@ -2,10 +2,6 @@
 
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
-import textwrap
 
 import numpy as np
 import pytest
@@ -15,6 +11,7 @@ from components.cosim.master import simulate
 from components.cosim.ssp import Experiment, fmpy_parameter_set, write_ssp
 from components.cosim.ssp_read import read_ssp
 from components.system import loop_parameters
+from engines import run_libcosim
 
 SIGNALS = ("plant.y1", "plant.y2", "idob1.u", "idob2.u")
 
@@ -51,32 +48,7 @@ def test_system_structure_is_schema_valid(fig6_archive):
 def test_libcosim_runs_the_same_archive_like_the_jacobi_master(fig6_archive):
     pytest.importorskip("libcosimpy")
     system, path = fig6_archive
-    script = textwrap.dedent("""
-        import json, sys
-        from libcosimpy.CosimExecution import CosimExecution
-        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-        from libcosimpy.CosimObserver import CosimObserver
-        log_output_level(CosimLogLevel.ERROR)
-        execution = CosimExecution.from_ssp_file(sys.argv[1])
-        index = {s.name.decode(): s.index for s in execution.slave_infos()}
-        observer = CosimObserver.create_last_value()
-        execution.add_observer(observer)
-        wanted = []
-        for signal in json.loads(sys.argv[2]):
-            instance, variable = signal.split(".")
-            ref = [v.reference for v in execution.slave_variables(index[instance])
-                   if v.name.decode() == variable][0]
-            wanted.append((index[instance], ref))
-        rows = []
-        for _ in range(int(sys.argv[3])):
-            execution.step(1)
-            rows.append([observer.last_real_values(s, [r])[0] for s, r in wanted])
-        print(json.dumps(rows))
-    """)
-    result = subprocess.run([sys.executable, "-c", script, str(path), json.dumps(SIGNALS), "3000"],
-                            capture_output=True, text=True, timeout=300)
-    assert result.returncode == 0, result.stderr[-3000:]
-    cosim = np.array(json.loads(result.stdout.strip().splitlines()[-1]))
+    cosim = run_libcosim(path, SIGNALS, 3000)
     jacobi = simulate(system, 0.1, 300.0, mode="jacobi")
     for j, name in enumerate(SIGNALS):
         # libcosim observes after each step: rows are t = 0.1 ... 300

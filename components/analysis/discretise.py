@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from ..runtime.lti import expm, switch_tolerance
+from ..runtime.timing import TIME_TOLERANCE
 
 __all__ = ["zoh_discretise"]
 
@@ -37,7 +38,7 @@ def zoh_discretise(A, B, delay: float, step: float):
     """
     A, B = np.asarray(A, float), np.asarray(B, float)
     n = A.shape[0]
-    m = int(math.floor(delay / step + 1e-9))
+    m = int(math.floor(delay / step + TIME_TOLERANCE))
     tau = delay - m * step
     if tau < switch_tolerance(delay) or tau < 0.0:
         tau = 0.0

@@ -23,10 +23,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..runtime.fuzzy_engine import MamdaniSystem
-from ..runtime.fuzzy_rules import PI_SYSTEM
+from ..runtime.fuzzy_rules import PI_SYSTEM, pi_system
 from ..runtime.fuzzy_pi import DEFAULT_GAINS
 from ..runtime.idob import design_idob
 from ..runtime.lti import realise
+from ..runtime.timing import TIME_TOLERANCE
 from .discretise import zoh_discretise
 from ..runtime.plant import NOMINAL, REAL, element_transfer_function
 from .bisection import boundary
@@ -35,13 +36,27 @@ __all__ = ["fuzzy_gradient", "LoopModel", "spectral_radius", "predicted_alpha_mi
 
 
 def fuzzy_gradient(system: MamdaniSystem = PI_SYSTEM, h: float = 1e-6) -> tuple[float, float]:
-    """``(df/dE, df/dDE)`` at the origin by central differences.
+    """``(df/dE, df/dDE)``: the slopes of the fuzzy surface along its axes at the origin.
 
-    For the paper's rule base both are of order ``h`` (the surface is
-    quadratic there); values below ``10 h`` are returned as exactly 0.
+    The surfaces are odd but not smooth at the origin (``f(E, 0) = a E + b E |E| + ...``),
+    so a central difference ``D(h)`` is off by ``O(h)``; ``2 D(h/2) - D(h)``
+    removes that term. Values below ``10 h`` are returned as exactly 0.
+
+    Slopes of the PI systems (:func:`~components.runtime.fuzzy_rules.pi_system`):
+    span 1 min-max 0 (``f(E, 0) ~ E^2/2``); span 1 product-sum 1/3
+    (``f ~ (E + DE)/3``); span 2 min-max 3/2 (``f(E, 0) = (3E - E^2) /
+    (2 (1 + E - E^2))`` for ``E >= 0``; near the origin ``f ~ 3/2 (E + DE)``
+    where ``E DE <= 0`` but ``3/2 max(E, DE)`` for ``E, DE > 0`` and
+    ``3/2 min(E, DE)`` for ``E, DE < 0``: not differentiable, 3/2 is the
+    slope along each axis); span 2 product-sum 1 (``f = E + DE`` where
+    ``E DE <= 0``, ``E + DE -+ E DE`` elsewhere: the linear PI near the origin).
     """
-    a = (system(h, 0.0) - system(-h, 0.0)) / (2 * h)
-    b = (system(0.0, h) - system(0.0, -h)) / (2 * h)
+    def slope(f):
+        def central(step):
+            return (f(step) - f(-step)) / (2 * step)
+        return 2.0 * central(h / 2) - central(h)
+    a = slope(lambda x: system(x, 0.0))
+    b = slope(lambda x: system(0.0, x))
     return tuple(0.0 if abs(v) < 10 * h else float(v) for v in (a, b))
 
 
@@ -81,13 +96,19 @@ class LoopModel:
     fuzzy_sample_time : float
         The fuzzy PIs' sample time (a multiple of ``step``).
     gradient : (float, float), optional
-        Linearisation of the fuzzy surface at the origin; from
-        :func:`fuzzy_gradient` by default.
+        Linearisation of the fuzzy surface at the origin; by default
+        :func:`fuzzy_gradient` of the PI system of ``output_span`` and
+        ``inference``.
+    output_span, inference : int
+        The FuzzyPrefilter parameters of the same names (DESIGN section 6):
+        the fuzzy PI whose slope at the origin the model uses; default the
+        paper's (1, 0), whose slope is zero.
     """
 
     def __init__(self, alpha, step: float = 0.1, plant=REAL, nominal=NOMINAL,
                  order: int | None = None, gains=None, fuzzy_sample_time: float = 1.0,
-                 gradient: tuple[float, float] | None = None):
+                 gradient: tuple[float, float] | None = None, output_span: int = 1,
+                 inference: int = 0):
         self.step = float(step)
         self.elements = {}
         for i in (1, 2):
@@ -102,12 +123,13 @@ class LoopModel:
             A, B, C, D = realise(design.fy_num, design.fy_den)
             phi, _, gamma, _ = zoh_discretise(A, B, 0.0, step)
             self.filters[i] = (phi, gamma, C, D)
-        gradient = fuzzy_gradient() if gradient is None else gradient
+        if gradient is None:
+            gradient = fuzzy_gradient(pi_system(output_span, inference))
         gains = DEFAULT_GAINS if gains is None else gains
         self.fuzzy = None
         if any(gradient):
             ratio = fuzzy_sample_time / step
-            if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            if abs(ratio - round(ratio)) > TIME_TOLERANCE or round(ratio) < 1:
                 raise ValueError(f"fuzzy_sample_time {fuzzy_sample_time} must be a "
                                  f"multiple of the step {step}")
             self.fuzzy = (gains, gradient, int(round(ratio)))

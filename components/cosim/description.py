@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
 
-from ..system import CONNECTIONS, INSTANCES
+from ..system import FUZZY_LOOP, Topology
 
 __all__ = ["System", "loop_system"]
 
@@ -48,12 +48,14 @@ class System:
                                      f"'instance.variable' of a known instance")
 
 
-def loop_system(fmu_dir: Path, parameters: Mapping[str, Mapping] | None = None) -> System:
-    """The six-instance closed loop on the FMUs in ``fmu_dir``."""
+def loop_system(fmu_dir: Path, parameters: Mapping[str, Mapping] | None = None,
+                topology: Topology = FUZZY_LOOP) -> System:
+    """The closed loop ``topology`` (the six-instance IDOB-FUZZY loop by default) on the
+    FMUs ``<fmu_dir>/<type>.fmu``."""
     fmu_dir = Path(fmu_dir)
-    components = {name: fmu_dir / f"{kind}.fmu" for name, kind in INSTANCES.items()}
+    components = {name: fmu_dir / f"{kind}.fmu" for name, kind in topology.instances.items()}
     missing = sorted({str(p) for p in components.values() if not p.is_file()})
     if missing:
         raise FileNotFoundError(f"FMUs not found: {missing} (run python build_fmus.py)")
-    return System(components, list(CONNECTIONS),
+    return System(components, list(topology.connections),
                   {name: dict(values) for name, values in (parameters or {}).items()})

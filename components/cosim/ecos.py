@@ -36,7 +36,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..reference import number_of_steps
+from ..runtime.timing import number_of_steps
 from ..results import structured
 from ..runtime.errors import EcosError
 from .ssp import PARAMETER_SET

@@ -18,30 +18,28 @@ from __future__ import annotations
 
 import shutil
 import sys
-import tempfile
 import time as clock
 from pathlib import Path
 from typing import Sequence
 
-import fmpy
 import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (FMU2Slave, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE,
-                       fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                       fmi2CallbackLoggerTYPE, fmi2Integer, fmi2Real, fmi2True,
-                       fmi2ValueReference, fmi2Warning)
+from fmpy.fmi2 import fmi2Real, fmi2True, fmi2ValueReference, fmi2Warning
 
-from ..runtime.errors import MasterError, SimulationError, SimulationInterrupted
-from ..reference import number_of_steps
-from ..results import structured
+from ..plan import execute
+from ..runtime.errors import MasterError, SimulationError
+from ..runtime.timing import number_of_steps
 from ..schedule import gauss_seidel_schedule
-from ..runtime.timing import reached
+from ..tempdirs import make_temp
 from .description import System
+from .session import FmuSession
 
 __all__ = ["MasterError", "Master", "simulate"]
 
 MODES = ("gauss-seidel", "jacobi")
+#: prefix of the master's extraction folders in the system temp folder
+TEMP_PREFIX = "idobfuzzy_master_"
 
 
 def _inputs_of(md) -> list[str]:
@@ -59,33 +57,6 @@ def _output_dependencies(md) -> dict[str, list[str]]:
             deps[unknown.variable.name] = [v.name for v in unknown.dependencies
                                            if v.causality == "input"]
     return deps
-
-
-class _Instance:
-    """One FMU instance of a run and the log lines it produced."""
-
-    def __init__(self, name: str, unzipdir: str, model_description, logging_on: bool):
-        self.name = name
-        self.variables = {v.name: v for v in model_description.modelVariables}
-        self.log: list[str] = []
-        self.logging_on = logging_on
-        self.fmu = FMU2Slave(guid=model_description.guid, unzipDirectory=unzipdir,
-                             modelIdentifier=model_description.coSimulation.modelIdentifier,
-                             instanceName=name)
-
-        def logger(env, instance_name, status, category, message):
-            text = message.decode("utf-8", "replace") if message else ""
-            self.log.append(f"[status {status}] {text}")
-
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
-        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
-        self.component = None
-
-    def instantiate(self) -> None:
-        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=self.logging_on)
-        self.component = self.fmu.component
 
 
 class Master:
@@ -111,7 +82,7 @@ class Master:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         self.system, self.mode, self.logging_on = system, mode, logging_on
-        self._tmp = tempfile.mkdtemp(prefix="idobfuzzy_master_")
+        self._tmp = make_temp(TEMP_PREFIX)
         try:
             self._load(system)
         except BaseException:
@@ -126,7 +97,7 @@ class Master:
                 md = read_model_description(str(path))
                 if md.coSimulation is None:
                     raise ValueError(f"{path.name} is not a co-simulation FMU")
-                unzipdir = extract(str(path), unzipdir=tempfile.mkdtemp(dir=self._tmp))
+                unzipdir = extract(str(path), unzipdir=str(self._tmp / f"fmu{len(self._unzipped)}"))
                 self._unzipped[path] = (unzipdir, md)
         self._descriptions = {name: self._unzipped[Path(p).resolve()][1]
                               for name, p in system.components.items()}
@@ -186,16 +157,15 @@ class Master:
         """
         steps = number_of_steps(start_time, stop_time, step_size)
         names = list(self.system.components)
-        instances = {n: _Instance(n, self._unzipped[Path(p).resolve()][0],
-                                  self._descriptions[n], self.logging_on)
+        instances = {n: FmuSession(self._unzipped[Path(p).resolve()][0], self._descriptions[n],
+                                   n, self.logging_on, instantiate=False)
                      for n, p in self.system.components.items()}
         # every output of every instance is read into one ctypes array per
         # instance; every set action has its own array; all built once
         slot, reads, writes = {}, [], []
         for n in names:
             outs = list(self._outputs[n])
-            vrs = (fmi2ValueReference * len(outs))(
-                *[instances[n].variables[o].valueReference for o in outs])
+            vrs = (fmi2ValueReference * len(outs))(*[instances[n].vr[o] for o in outs])
             values = (fmi2Real * len(outs))()
             reads.append((n, vrs, values))
             slot.update({f"{n}.{o}": (values, k) for k, o in enumerate(outs)})
@@ -203,7 +173,7 @@ class Master:
             if action.kind == "set":
                 n = action.instance
                 vrs = (fmi2ValueReference * len(action.variables))(
-                    *[instances[n].variables[v].valueReference for v in action.variables])
+                    *[instances[n].vr[v] for v in action.variables])
                 values = (fmi2Real * len(action.variables))()
                 writes.append((n, vrs, values, [(k, *slot[src]) for k, src
                                                 in enumerate(action.sources)]))
@@ -214,92 +184,82 @@ class Master:
         if missing:
             raise ValueError(f"cannot record {missing}: only outputs and connected inputs")
         record_slots = [slot[r] for r in record]
-        changes = sorted(parameter_changes)
-        for _, target, _ in changes:
+        for _, target, _ in parameter_changes:
             inst, _, parameter = target.partition(".")
-            v = instances.get(inst) and instances[inst].variables.get(parameter)
+            v = inst in instances and instances[inst].variables.get(parameter)
             if not v or v.causality != "parameter":
                 raise ValueError(f"parameter change of unknown parameter {target!r}")
-        data = np.zeros((steps + 1, len(record) + 1))
-        where = {"instance": names[0], "call": "fmi2Instantiate", "time": start_time}
-        rows = 0
+        where = {"instance": names[0], "call": "fmi2Instantiate"}
+        calls: dict = {}
+        gauss_seidel = self.mode == "gauss-seidel"
         bar = _Progress(steps, progress)
-        try:
-            try:
-                for n in names:
-                    where["instance"] = n
-                    _initialise(instances[n], where, start_time, stop_time,
-                                self.system.parameters.get(n, {}))
-                # the FMI calls of one communication point, as flat tuples of
-                # FMPy's raw ctypes functions (FMPy's Python wrappers cost ~2 us a call)
-                get_plan = [(instances[n].fmu.dll.fmi2GetReal, instances[n].component, vrs,
-                             len(values), values, (), n, "fmi2GetReal") for n, vrs, values in reads]
-                set_plan = [(instances[n].fmu.dll.fmi2SetReal, instances[n].component, vrs,
-                             len(values), values, sources, n, "fmi2SetReal")
-                            for n, vrs, values, sources in writes]
-                by_instance = {entry[6]: entry for entry in get_plan}
-                sets = iter(set_plan)
-                propagation = [by_instance[a.instance] if a.kind == "get" else next(sets)
-                               for a in self.schedule]
-                jacobi = get_plan + set_plan
-                stepping = [(instances[n].fmu.dll.fmi2DoStep, instances[n].component, n)
-                            for n in names]
-                _run_calls(propagation)
-                for n in names:
-                    where["instance"], where["call"] = n, "fmi2ExitInitializationMode"
-                    instances[n].fmu.exitInitializationMode()
-                next_change = 0
-                gauss_seidel = self.mode == "gauss-seidel"
-                for k in range(steps + 1):
-                    t = start_time + k * step_size
-                    where["time"] = t
-                    while next_change < len(changes) and reached(t, changes[next_change][0]):
-                        _, target, value = changes[next_change]
-                        where["instance"], _, parameter = target.partition(".")
-                        where["call"] = f"set parameter {parameter}"
-                        _set_typed(instances[where["instance"]], parameter, value)
-                        next_change += 1
-                    _run_calls(propagation if gauss_seidel or k == 0 else jacobi)
-                    row = data[k]
-                    row[0] = t
-                    row[1:] = [array[index] for array, index in record_slots]
-                    rows = k + 1
-                    if k == steps:
-                        break
-                    for do_step, component, n in stepping:
-                        if do_step(component, t, step_size, fmi2True) > fmi2Warning:
-                            raise _CallFailed(n, "fmi2DoStep")
-                    bar.update(k + 1)
-                for n in names:
-                    where["instance"], where["call"] = n, "fmi2Terminate"
-                    instances[n].fmu.terminate()
-            except (FMICallException, _CallFailed) as error:
+
+        def initialise():
+            for n in names:
+                where["instance"] = n
+                _initialise(instances[n], where, start_time, stop_time,
+                            self.system.parameters.get(n, {}))
+            # the FMI calls of one communication point, as flat tuples of
+            # FMPy's raw ctypes functions (FMPy's Python wrappers cost ~2 us a call)
+            get_plan = [(instances[n].fmu.dll.fmi2GetReal, instances[n].component, vrs,
+                         len(values), values, (), n, "fmi2GetReal") for n, vrs, values in reads]
+            set_plan = [(instances[n].fmu.dll.fmi2SetReal, instances[n].component, vrs,
+                         len(values), values, sources, n, "fmi2SetReal")
+                        for n, vrs, values, sources in writes]
+            by_instance = {entry[6]: entry for entry in get_plan}
+            sets = iter(set_plan)
+            calls["propagation"] = [by_instance[a.instance] if a.kind == "get" else next(sets)
+                                    for a in self.schedule]
+            calls["jacobi"] = get_plan + set_plan
+            calls["stepping"] = [(instances[n].fmu.dll.fmi2DoStep, instances[n].component, n)
+                                 for n in names]
+            _run_calls(calls["propagation"])
+            for n in names:
+                where["instance"], where["call"] = n, "fmi2ExitInitializationMode"
+                instances[n].fmu.exitInitializationMode()
+            where["call"] = "propagation"
+
+        def propagate(k, t):
+            _run_calls(calls["propagation"] if gauss_seidel or k == 0 else calls["jacobi"])
+
+        def read(row):
+            row[1:] = [array[index] for array, index in record_slots]
+
+        def advance(t, h):
+            for do_step, component, n in calls["stepping"]:
+                if do_step(component, t, h, fmi2True) > fmi2Warning:
+                    raise _CallFailed(n, "fmi2DoStep")
+            bar.update(round((t - start_time) / h) + 1)
+
+        def apply_change(target, value):
+            where["instance"], _, parameter = target.partition(".")
+            where["call"] = f"set parameter {parameter}"
+            instances[where["instance"]].set_one(parameter, value)
+
+        def finish():
+            for n in names:
+                where["instance"], where["call"] = n, "fmi2Terminate"
+                instances[n].fmu.terminate()
+
+        def failure(error, t, partial):
+            if isinstance(error, (FMICallException, _CallFailed)):
                 if isinstance(error, _CallFailed):
                     where["instance"], where["call"] = error.instance, error.call
                 inst = instances[where["instance"]]
-                raise MasterError(inst.name, where["call"], where["time"],
-                                  getattr(error, "status", None), inst.log,
-                                  structured(data[:rows], record)) from None
-            except Exception as error:  # anything else still keeps the rows so far
-                raise SimulationError(f"run failed at t = {where['time']} in "
-                                      f"{where['instance']} ({where['call']}): "
-                                      f"{type(error).__name__}: {error}",
-                                      structured(data[:rows], record)) from error
-        except (KeyboardInterrupt, SystemExit) as stop:
-            # Ctrl-C, also when raised inside an FMU call (the bridge re-raises it
-            # here): the run stops, it is not an FMU failure
-            raise SimulationInterrupted(
-                f"interrupted at t = {where['time']} ({where['instance']}, {where['call']})",
-                structured(data[:rows], record)) from stop
+                return MasterError(inst.name, where["call"], t, getattr(error, "status", None),
+                                   inst.log, partial)
+            return SimulationError(f"run failed at t = {t} in {where['instance']} "
+                                   f"({where['call']}): {type(error).__name__}: {error}",
+                                   partial)
+
+        try:
+            return execute(steps, start_time, step_size, record, propagate, read, advance,
+                           initialise=initialise, finish=finish, changes=parameter_changes,
+                           apply_change=apply_change, failure=failure, where=where)
         finally:
             bar.close()
             for inst in instances.values():
-                if inst.component is not None:
-                    try:
-                        inst.fmu.freeInstance()
-                    except Exception:  # noqa: BLE001 - freeing must not hide the error
-                        pass
-        return structured(data, record)
+                inst.close()
 
 
 class _CallFailed(Exception):
@@ -320,36 +280,12 @@ def _run_calls(plan) -> None:
             raise _CallFailed(instance, name, status)
 
 
-def _initialise(inst: _Instance, where: dict, start_time: float, stop_time: float,
+def _initialise(inst: FmuSession, where: dict, start_time: float, stop_time: float,
                 parameters: dict) -> None:
-    """Instantiate, set up, apply parameters, enter initialization mode."""
+    """Instantiate, set up, apply the parameters, enter initialization mode."""
     where["call"] = "fmi2Instantiate"
-    try:
-        inst.instantiate()
-    except FMICallException:
-        raise
-    except Exception as error:  # FMPy raises a bare Exception when instantiation fails
-        raise FMICallException("fmi2Instantiate", None) from error
-    where["call"] = "fmi2SetupExperiment"
-    inst.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
-    for parameter, value in parameters.items():
-        where["call"] = f"set parameter {parameter}"
-        _set_typed(inst, parameter, value)
-    where["call"] = "fmi2EnterInitializationMode"
-    inst.fmu.enterInitializationMode()
-
-
-def _set_typed(inst: _Instance, name: str, value) -> None:
-    v = inst.variables[name]
-    vr = (fmi2ValueReference * 1)(v.valueReference)
-    if v.type == "Real":
-        inst.fmu.fmi2SetReal(inst.component, vr, 1, (fmi2Real * 1)(float(value)))
-    elif v.type == "Integer":
-        inst.fmu.fmi2SetInteger(inst.component, vr, 1, (fmi2Integer * 1)(int(value)))
-    elif v.type == "Boolean":
-        inst.fmu.fmi2SetBoolean(inst.component, vr, 1, (fmi2Boolean * 1)(bool(value)))
-    else:
-        raise ValueError(f"{inst.name}.{name}: unsupported type {v.type}")
+    inst.instantiate()
+    inst.start(start_time, stop_time, parameters, exit_initialization=False, where=where)
 
 
 class _Progress:

@@ -24,6 +24,7 @@ from xml.etree import ElementTree as ET
 
 from fmpy import read_model_description
 
+from ..atomic import atomic_path
 from .description import System
 
 __all__ = ["Experiment", "PARAMETER_SET", "write_ssp", "fmpy_parameter_set"]
@@ -73,7 +74,6 @@ def write_ssp(path: Path, system: System, experiment: Experiment = Experiment(),
         If a parameter or connector is not a variable of its FMU.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     sources, descriptions = {}, {}
     for instance, fmu in system.components.items():
         fmu = Path(fmu).resolve()
@@ -130,7 +130,7 @@ def write_ssp(path: Path, system: System, experiment: Experiment = Experiment(),
                       {"baseStepSize": repr(float(experiment.step_size))})
     ET.indent(root)
     xml = ET.tostring(root, encoding="utf-8", xml_declaration=True)
-    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
+    with atomic_path(path) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as archive:
         archive.writestr(SSD_NAME, xml)
         for fmu, source in sources.items():
             archive.write(fmu, source)

@@ -36,6 +36,7 @@ script: every FMU carries a copy as ``resources/write_python_cfg.py``.
 
 from __future__ import annotations
 
+import importlib.machinery
 import importlib.util
 import os
 import sys
@@ -91,12 +92,31 @@ def _package_dir(name: str) -> Path:
     RuntimeError
         If the package is not importable.
     """
-    spec = importlib.util.find_spec(name)
+    # searched in the installation's part of sys.path only: in a process that runs FMUs,
+    # an FMU's resources folder (with its own copy of pythonfmu) may stand before it
+    spec = importlib.machinery.PathFinder.find_spec(name, _installation_path())
     if spec is None or not spec.origin or spec.origin in ("built-in", "frozen"):
         raise RuntimeError(f"{name} is not importable in Python {sys.version.split()[0]} "
                            f"({sys.executable}); the FMU needs {' and '.join(REQUIRED_PACKAGES)}")
     origin = Path(spec.origin)
     return origin.parent.parent if origin.name == "__init__.py" else origin.parent
+
+
+def _prefixes() -> set[Path]:
+    return {Path(p).resolve() for p in (sys.prefix, sys.base_prefix, sys.exec_prefix,
+                                        sys.base_exec_prefix)}
+
+
+def _installation_path() -> list[str]:
+    """The entries of ``sys.path`` inside this Python's installation (or its venv)."""
+    prefixes = _prefixes()
+    out = []
+    for entry in sys.path:
+        if entry and os.path.exists(entry):
+            path = Path(entry).resolve()
+            if any(path == p or p in path.parents for p in prefixes):
+                out.append(entry)
+    return out
 
 
 def _search_path() -> list[str]:
@@ -108,8 +128,7 @@ def _search_path() -> list[str]:
     directory and build folders are not. The directories of the required
     packages are appended if ``sys.path`` did not list them.
     """
-    prefixes = {Path(p).resolve() for p in (sys.prefix, sys.base_prefix, sys.exec_prefix,
-                                            sys.base_exec_prefix)}
+    prefixes = _prefixes()
     required = [_package_dir(name).resolve() for name in REQUIRED_PACKAGES]
     kept: list[str] = []
     for entry in sys.path:

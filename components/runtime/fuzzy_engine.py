@@ -1,10 +1,22 @@
 """Mamdani fuzzy inference over triangular terms with an exact centroid (DESIGN section 6).
 
-Triangular terms, rule tables as data, AND = min, implication = min,
-aggregation = max (the paper's "Minimum" method), centroid defuzzification
-computed exactly: the aggregate is piecewise linear, so it is integrated
-segment by segment between its breakpoints (term corners, clip points and
-the crossings of the clipped terms). Standard library only.
+Triangular terms, rule tables as data, and two inference methods
+(:data:`INFERENCES`, indexed by the FuzzyPrefilter parameter ``inference``):
+
+``"min-max"`` (0, the paper's "Minimum" method)
+    AND = min, implication = min (each consequent clipped at its rule's
+    strength), aggregation = max. The aggregate is piecewise linear, so its
+    centroid is integrated exactly segment by segment between its
+    breakpoints (term corners, clip points and the crossings of the clipped
+    terms): :func:`clipped_centroid`.
+``"product-sum"`` (1, Mizumoto's product-sum-gravity)
+    AND = product, implication = product (each consequent scaled by its
+    rule's strength), aggregation = sum. With ``W_k`` the summed strength of
+    the rules that conclude term ``k`` and ``A_k``, ``M_k = A_k c_k`` the
+    term's area and first moment within the universe, the centroid is
+    exactly ``sum W_k M_k / sum W_k A_k``: :func:`scaled_centroid`.
+
+Standard library only.
 """
 
 from __future__ import annotations
@@ -12,7 +24,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
-__all__ = ["Triangle", "MamdaniSystem", "clipped_centroid"]
+__all__ = ["INFERENCES", "Triangle", "MamdaniSystem", "clipped_centroid", "scaled_centroid"]
+
+#: the inference methods, in the order of the FuzzyPrefilter parameter ``inference``
+INFERENCES = ("min-max", "product-sum")
 
 
 @dataclass(frozen=True)
@@ -44,6 +59,21 @@ class Triangle:
         """Centroid of the unclipped triangle."""
         return (self.a + self.b + self.c) / 3.0
 
+    def integrals(self, lo: float, hi: float) -> tuple[float, float]:
+        """``(area, first moment)`` of the term over ``[lo, hi]``, exactly.
+
+        A term that reaches past the interval is cut there (so the moment
+        over the area is not :attr:`centroid` then).
+        """
+        area = moment = 0.0
+        for p, q in ((self.a, self.b), (self.b, self.c)):   # rising, falling edge
+            p, q = max(p, lo), min(q, hi)
+            if q > p:
+                fp, fq = self(p), self(q)
+                area += (q - p) * (fp + fq) / 2.0
+                moment += (q - p) * (p * (2.0 * fp + fq) + q * (fp + 2.0 * fq)) / 6.0
+        return area, moment
+
 
 class MamdaniSystem:
     """Mamdani inference over triangular terms with an exact centroid.
@@ -57,18 +87,26 @@ class MamdaniSystem:
     rules : mapping of tuple of str -> str
         Antecedent term names (one per input) -> consequent term name.
     universe : (float, float)
-        Output universe of discourse; the aggregate is integrated over it.
+        Output universe of discourse; the aggregate is integrated over it
+        (output terms reaching past it are cut there).
+    inference : str
+        One of :data:`INFERENCES`; ``"min-max"`` (the paper's) by default.
     """
 
     def __init__(self, input_terms: Sequence[Mapping[str, Triangle]],
                  output_terms: Mapping[str, Triangle],
-                 rules: Mapping[tuple, str], universe: tuple[float, float]):
+                 rules: Mapping[tuple, str], universe: tuple[float, float],
+                 inference: str = "min-max"):
         self.input_terms = [dict(terms) for terms in input_terms]
         self.output_terms = dict(output_terms)
         self.universe = (float(universe[0]), float(universe[1]))
         if not self.universe[0] < self.universe[1]:
             raise ValueError(f"universe must be (low, high) with low < high, "
                              f"got {universe}")
+        if inference not in INFERENCES:
+            raise ValueError(f"inference must be one of {INFERENCES}, got {inference!r}")
+        self.inference = inference
+        self._product = inference == "product-sum"
         self._input_names = [list(terms) for terms in self.input_terms]
         self._input_tris = [list(terms.values()) for terms in self.input_terms]
         # (a, b, c, 1/(b - a) or None, 1/(c - b) or None) per input term
@@ -77,6 +115,8 @@ class MamdaniSystem:
                               for tris in self._input_tris]
         self._output_names = list(self.output_terms)
         self._output_tris = list(self.output_terms.values())
+        # (area, moment) of each output term within the universe (product-sum)
+        self._integrals = [t.integrals(*self.universe) for t in self._output_tris]
         self.rules = {}
         compiled = []
         for antecedent, consequent in rules.items():
@@ -98,10 +138,20 @@ class MamdaniSystem:
         self._compiled = compiled
 
     def levels(self, *inputs: float) -> list[float]:
-        """Clip level of each output term: max over its rules of min(memberships)."""
+        """Strength of each output term.
+
+        min-max: its clip level, the max over its rules of min(memberships);
+        product-sum: its weight, the sum over its rules of prod(memberships).
+        """
+        return self._weights(inputs) if self._product else self._clip_levels(inputs)
+
+    def _memberships(self, inputs) -> list[list[float]]:
         if len(inputs) != len(self._input_tris):
             raise ValueError(f"need {len(self._input_tris)} inputs, got {len(inputs)}")
-        memberships = [_memberships(x, shapes) for x, shapes in zip(inputs, self._input_shapes)]
+        return [_memberships(x, shapes) for x, shapes in zip(inputs, self._input_shapes)]
+
+    def _clip_levels(self, inputs) -> list[float]:
+        memberships = self._memberships(inputs)
         levels = [0.0] * len(self._output_tris)
         if len(memberships) == 2:                # the PI case: inline the min
             first, second = memberships
@@ -116,6 +166,16 @@ class MamdaniSystem:
                 levels[out] = w
         return levels
 
+    def _weights(self, inputs) -> list[float]:
+        memberships = self._memberships(inputs)
+        weights = [0.0] * len(self._output_tris)
+        for indices, out in self._compiled:
+            w = 1.0
+            for k, i in enumerate(indices):
+                w *= memberships[k][i]
+            weights[out] += w
+        return weights
+
     def infer(self, *inputs: float) -> float:
         """Crisp output: exact centroid of the aggregated output set.
 
@@ -124,8 +184,9 @@ class MamdaniSystem:
         ValueError
             If no rule fires (the aggregate is empty).
         """
-        return clipped_centroid(self._output_tris, self.levels(*inputs),
-                                self.universe)
+        if self._product:
+            return scaled_centroid(self._integrals, self._weights(inputs))
+        return clipped_centroid(self._output_tris, self._clip_levels(inputs), self.universe)
 
     __call__ = infer
 
@@ -188,8 +249,7 @@ def clipped_centroid(terms: Sequence[Triangle], levels: Sequence[float],
     if not shapes:
         raise ValueError("no rule fires: the aggregated output set is empty")
     # where an edge or top of one trapezoid meets one of another
-    for i in range(len(shapes)):
-        a1, c1 = shapes[i][0], shapes[i][3]
+    for i, (a1, _, _, c1, _) in enumerate(shapes):
         for j in range(i + 1, len(shapes)):
             if c1 <= shapes[j][0] or shapes[j][3] <= a1:
                 continue                          # disjoint supports
@@ -199,32 +259,60 @@ def clipped_centroid(terms: Sequence[Triangle], levels: Sequence[float],
                         x = (k2 - k1) / (s1 - s2)
                         if x0 < x < x1 and y0 < x < y1:
                             points.append(x)
-    grid = sorted(set(p for p in points if lo <= p <= hi))
-    values = []
-    for p in grid:
-        best = 0.0
+    # the aggregate at each breakpoint, integrated (trapezoids) as it goes
+    area = moment = 0.0
+    p = fp = None
+    for q in sorted({x for x in points if lo <= x <= hi}):
+        fq = 0.0
         for a, top_left, r, c, h in shapes:
-            if a < p < c:
-                if p < top_left:
-                    m = h * (p - a) / (top_left - a)
-                elif p > r:
-                    m = h * (c - p) / (c - r)
+            if a < q < c:
+                if q < top_left:
+                    m = h * (q - a) / (top_left - a)
+                elif q > r:
+                    m = h * (c - q) / (c - r)
                 else:
                     m = h
-            elif (p == a and top_left == a) or (p == c and r == c):
+            elif (q == a and top_left == a) or (q == c and r == c):
                 m = h                              # a shoulder at the end of the support
             else:
                 continue
-            if m > best:
-                best = m
-        values.append(best)
-    area = moment = 0.0
-    p, fp = grid[0], values[0]
-    for q, fq in zip(grid[1:], values[1:]):
-        width = q - p
-        area += width * (fp + fq)
-        moment += width * (p * (2.0 * fp + fq) + q * (fp + 2.0 * fq))
+            if m > fq:
+                fq = m
+        if p is not None:
+            width = q - p
+            area += width * (fp + fq)
+            moment += width * (p * (2.0 * fp + fq) + q * (fp + 2.0 * fq))
         p, fp = q, fq
     if area <= 0.0:
         raise ValueError("no rule fires: the aggregated output set is empty")
     return moment / (3.0 * area)
+
+
+def scaled_centroid(integrals: Sequence[tuple[float, float]],
+                    weights: Sequence[float]) -> float:
+    """Exact centroid of ``sum_k weights[k] * term_k(y)`` over the universe.
+
+    Product implication scales each term (its centroid stays), sum
+    aggregation adds the scaled terms, so the centroid is
+    ``sum w_k M_k / sum w_k A_k``.
+
+    Parameters
+    ----------
+    integrals : sequence of (float, float)
+        ``(A_k, M_k)``: area and first moment of each term within the
+        universe (:meth:`Triangle.integrals`).
+    weights : sequence of float
+        Summed rule strength of each term, >= 0.
+
+    Raises
+    ------
+    ValueError
+        If the aggregate has zero area.
+    """
+    area = moment = 0.0
+    for (a, m), w in zip(integrals, weights):
+        area += w * a
+        moment += w * m
+    if area <= 0.0:
+        raise ValueError("no rule fires: the aggregated output set is empty")
+    return moment / area

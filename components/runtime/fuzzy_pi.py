@@ -2,7 +2,8 @@
 
 At sample j ``e = r - y``, ``de = e - e_prev`` (0 at the first sample),
 ``E = clip(GE e)``, ``DE = clip(GCE de)``, ``dU = f(E, DE)`` from the 3x3
-rule base :data:`~components.runtime.fuzzy_rules.PI_RULES`, and
+rule base :data:`~components.runtime.fuzzy_rules.PI_RULES` (output terms
+and inference chosen by ``output_span`` and ``inference``), and
 ``u0 = clip(u0_prev + GU dU, u_min, u_max)`` held between samples.
 Standard library only.
 """
@@ -12,7 +13,7 @@ from __future__ import annotations
 import math
 
 from .fuzzy_engine import MamdaniSystem
-from .fuzzy_rules import PI_SYSTEM
+from .fuzzy_rules import pi_system
 from .interface import Block, Interface, Parameter, Port, checked_limits
 from .sampling import SampleClock
 from .state import boolean, entries, finite, finite_list
@@ -33,7 +34,7 @@ INTERFACE = Interface(
     ),
     outputs=(
         Port("u0", "control action before the Idob", ("r", "y"),
-             ("GE", "GU", "u_min", "u_max", "u_start")),
+             ("GE", "GU", "u_min", "u_max", "u_start", "output_span", "inference")),
     ),
     parameters=(
         Parameter("GE", DEFAULT_GAINS[1][0], "error gain: E = clip(GE e)",
@@ -48,6 +49,13 @@ INTERFACE = Interface(
         Parameter("u_min", -1e10, "lower limit of u0", tunable=True),
         Parameter("u_max", 1e10, "upper limit of u0", tunable=True),
         Parameter("u_start", 0.0, "u0 before the first sample"),
+        Parameter("output_span", 1,
+                  "output terms: 1 = cut to [-1, 1] (the paper's, zero gain at the origin), "
+                  "2 = full triangles on [-2, 2]", minimum=1, maximum=2),
+        Parameter("inference", 0,
+                  "0 = min AND, min implication, max aggregation (the paper's); "
+                  "1 = product AND, product implication, sum aggregation",
+                  minimum=0, maximum=1),
     ),
 )
 
@@ -68,14 +76,22 @@ class FuzzyPI(Block):
     t_start : float
         Time of the first sample instant.
     system : MamdaniSystem, optional
-        The inference ``f``; :data:`PI_SYSTEM` by default.
+        The inference ``f``; by default the PI system of ``output_span`` and
+        ``inference`` (:func:`~components.runtime.fuzzy_rules.pi_system`).
+    output_span : int
+        1: output terms cut to [-1, 1] (the paper's); 2: full triangles on [-2, 2].
+    inference : int
+        0: min-max (the paper's); 1: product-sum.
     """
 
     interface = INTERFACE
 
     def __init__(self, GE: float, GCE: float, GU: float, sample_time: float = 1.0,
                  u_min: float = -1e10, u_max: float = 1e10, u_start: float = 0.0,
-                 t_start: float = 0.0, system: MamdaniSystem = PI_SYSTEM):
+                 t_start: float = 0.0, system: MamdaniSystem | None = None,
+                 output_span: int = 1, inference: int = 0):
+        if system is None:
+            system = pi_system(output_span, inference)
         self.set_gains(GE, GCE, GU)
         self.set_limits(u_min, u_max)
         if not math.isfinite(u_start):
@@ -91,19 +107,15 @@ class FuzzyPI(Block):
         """Build from the parameters of :data:`INTERFACE`."""
         p = INTERFACE.resolve(values)
         return cls(p["GE"], p["GCE"], p["GU"], p["sample_time"], p["u_min"],
-                   p["u_max"], p["u_start"], t_start)
+                   p["u_max"], p["u_start"], t_start, output_span=p["output_span"],
+                   inference=p["inference"])
 
-    def tune(self, values: dict) -> None:
-        """Change tunable parameters (gains and limits) between steps."""
-        unknown = set(values) - {"GE", "GCE", "GU", "u_min", "u_max"}
-        if unknown:
-            raise ValueError(f"FuzzyPrefilter parameters {sorted(unknown)} are fixed "
-                             f"after initialisation")
+    def retune(self, values: dict) -> None:
+        """Change gains and limits between steps (all checked before anything changes)."""
         gains = [float(values.get(name, getattr(self, name))) for name in ("GE", "GCE", "GU")]
         limits = checked_limits(values.get("u_min", self.u_min), values.get("u_max", self.u_max))
-        self.set_gains(*gains)          # checked before anything changes
+        self.set_gains(*gains)
         self.u_min, self.u_max = limits
-        self._last = None
 
     def set_gains(self, GE: float, GCE: float, GU: float) -> None:
         """Change the gains; ``ValueError`` names a non-finite one (nothing changes then)."""
@@ -111,12 +123,10 @@ class FuzzyPI(Block):
             if not math.isfinite(value):
                 raise ValueError(f"{name} must be finite, got {value}")
         self.GE, self.GCE, self.GU = float(GE), float(GCE), float(GU)
-        self._last = None
 
     def set_limits(self, u_min: float, u_max: float) -> None:
         """Change the saturation; ``ValueError`` if ``u_min > u_max``."""
         self.u_min, self.u_max = checked_limits(u_min, u_max)
-        self._last = None
 
     def reset(self) -> None:
         self.clock = SampleClock(self.clock.sample_time, self.t_start)
@@ -124,13 +134,9 @@ class FuzzyPI(Block):
         self.u0 = min(max(self.u_start, self.u_min), self.u_max)
         self.e_prev = 0.0
         self.sampled = False
-        self._last = None
 
     def _compute(self, r: float, y: float) -> tuple[float, float]:
-        """``(u0, e)`` at a sample; kept so ``do_step`` reuses what ``evaluate`` computed."""
-        last = self._last
-        if last is not None and last[0] == self.time and last[1] == r and last[2] == y:
-            return last[3]
+        """``(u0, e)`` at a sample for the inputs ``(r, y)``."""
         e = r - y
         if e - e != 0.0:
             raise ValueError(f"FuzzyPrefilter: the error r - y overflows (r = {r}, y = {y})")
@@ -138,9 +144,7 @@ class FuzzyPI(Block):
         E = min(max(self.GE * e, -1.0), 1.0)
         DE = min(max(self.GCE * de, -1.0), 1.0)
         du = self.system.infer(E, DE)
-        result = (min(max(self.u0 + self.GU * du, self.u_min), self.u_max), e)
-        self._last = (self.time, r, y, result)
-        return result
+        return min(max(self.u0 + self.GU * du, self.u_min), self.u_max), e
 
     def evaluate_trusted(self, inputs) -> tuple[float]:
         """``(u0,)`` at the current communication point for ``(r, y)``."""
@@ -149,16 +153,16 @@ class FuzzyPI(Block):
             return (self.u0,)
         return (self._compute(r, y)[0],)
 
-    def do_step_trusted(self, t: float, h: float, inputs) -> None:
+    def do_step_trusted(self, t: float, h: float, inputs, evaluated=None) -> None:
         """Commit the sample at ``t`` (if due) and hold ``u0`` to ``t + h``."""
         r, y = inputs
         if self.clock.is_due(t):
-            u0, e = self._compute(r, y)              # may refuse: nothing changed yet
+            # may refuse: nothing changed yet
+            u0, e = self._compute(r, y) if evaluated is None else (evaluated[0], r - y)
             next_index = self.clock.index_after(t)
             self.u0, self.e_prev, self.sampled = u0, e, True
             self.clock.next_index = next_index
         self.time = t + h
-        self._last = None
 
     def to_state(self) -> dict:
         return {"u0": self.u0, "e_prev": self.e_prev, "sampled": self.sampled,
@@ -181,4 +185,3 @@ class FuzzyPI(Block):
         self.set_gains(*gains)
         self.u0, self.e_prev, self.sampled, self.time = u0, e_prev, sampled, now
         self.clock, self.u_min, self.u_max = clock, u_min, u_max
-        self._last = None

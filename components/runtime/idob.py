@@ -33,151 +33,15 @@ nominal model and ``F_y`` start relaxed. Standard library and numpy only.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
-
-import numpy as np
-
+from .idob_design import DEFAULT_ALPHA, MAX_ORDER, IdobDesign, design_idob, relative_degree
 from .interface import Block, Interface, Parameter, Port, checked_limits
-from .lti import DelayedLTI, strip_leading_zeros
+from .lti import DelayedLTI
 from .plant import NOMINAL
 from .sampling import SampleClock
 from .state import boolean, entries, finite, finite_list
 
 __all__ = ["IdobDesign", "design_idob", "relative_degree", "Idob",
            "INTERFACE", "DEFAULT_ALPHA", "MAX_ORDER"]
-
-#: Default filter time constant alpha in s; how it was chosen is in the README.
-DEFAULT_ALPHA = 20.0
-#: Highest low-pass order (a bound, so that no order can make a design run for ever)
-MAX_ORDER = 8
-
-
-def relative_degree(K: float, zero: float, T1: float, T2: float) -> int:
-    """Relative degree of ``K (zero s + 1) / ((T1 s + 1)(T2 s + 1))``."""
-    den_degree = int(T1 != 0.0) + int(T2 != 0.0)
-    return den_degree - int(zero != 0.0)
-
-
-@dataclass(frozen=True)
-class IdobDesign:
-    """A validated Idob design and its two filters.
-
-    Attributes
-    ----------
-    K, zero, T1, T2, delay : float
-        The nominal model (see module docstring).
-    alpha : float
-        Time constant of the low-pass part of ``q`` in s.
-    order : int
-        Order of the low-pass part.
-    fy_num, fy_den : ndarray
-        ``F_y = q/g_n`` (no delay), highest power first.
-    fu_num, fu_den : ndarray
-        The rational part of ``F_u = q``; its delay is ``delay``.
-    """
-
-    K: float
-    zero: float
-    T1: float
-    T2: float
-    delay: float
-    alpha: float
-    order: int
-    fy_num: np.ndarray
-    fy_den: np.ndarray
-    fu_num: np.ndarray
-    fu_den: np.ndarray
-
-    @property
-    def rhp_zeros(self) -> tuple[float, ...]:
-        """Right-half-plane zeros ``z = -1/zero`` of the nominal model."""
-        return (-1.0 / self.zero,) if self.zero < 0.0 else ()
-
-    def nominal_num_den(self):
-        """``(num, den)`` of the rational part of the nominal model ``g_n``."""
-        return (strip_leading_zeros(self.K * np.array([self.zero, 1.0])),
-                strip_leading_zeros(np.polymul([self.T1, 1.0], [self.T2, 1.0])))
-
-
-def design_idob(K: float, zero: float, T1: float, T2: float, delay: float,
-                alpha: float = DEFAULT_ALPHA, order: int | None = None) -> IdobDesign:
-    """Design the Idob filters of Eq. (1) for a nominal SOPDT-with-zero model.
-
-    Parameters
-    ----------
-    K, zero, T1, T2, delay : float
-        Nominal ``K (zero s + 1) e^{-delay s} / ((T1 s+1)(T2 s+1))``.
-    alpha : float
-        Low-pass time constant in s (> 0).
-    order : int, optional
-        Low-pass order; default the relative degree of the rational part
-        (at least 1). Must be at least the relative degree so that
-        ``F_y = q/g_n`` is proper, and at least 1 so that ``F_u`` is strictly
-        proper (no algebraic loop inside the observer).
-
-    Returns
-    -------
-    IdobDesign
-
-    Raises
-    ------
-    ValueError
-        Naming the parameter and the rule it breaks.
-    """
-    values = {"K": K, "zero": zero, "T1": T1, "T2": T2, "delay": delay,
-              "alpha": alpha}
-    for name, value in values.items():
-        if not isinstance(value, (int, float)) or isinstance(value, bool) \
-                or not math.isfinite(value):
-            raise ValueError(f"{name} must be a finite number, got {value!r}")
-    if alpha <= 0.0:
-        raise ValueError(f"alpha must be > 0 (the time constant of q's "
-                         f"low-pass (alpha s + 1)^order), got {alpha}")
-    if K == 0.0:
-        raise ValueError("K must be nonzero: F_y = q/g_n divides by the "
-                         "nominal gain K")
-    for name in ("T1", "T2", "delay"):
-        if values[name] < 0.0:
-            raise ValueError(f"{name} must be >= 0 (a time constant or delay "
-                             f"of the nominal model), got {values[name]}")
-    if T1 == 0.0 and T2 == 0.0 and zero != 0.0:
-        raise ValueError(f"zero={zero} with T1 = T2 = 0 makes the nominal "
-                         f"model improper")
-    degree = relative_degree(K, zero, T1, T2)
-    if degree == 0 and delay == 0.0:
-        raise ValueError("a nominal model of relative degree 0 needs delay > 0: the "
-                         "observer compares y with the model's output before it "
-                         "sends u")
-    if order is None:
-        order = max(1, degree)
-    if isinstance(order, bool) or not float(order).is_integer():
-        raise ValueError(f"order must be an integer, got {order!r}")
-    order = int(order)
-    if order > MAX_ORDER:
-        raise ValueError(f"order must be <= {MAX_ORDER}, got {order}")
-    if order < max(1, degree):
-        raise ValueError(
-            f"order must be >= max(1, relative degree {degree}) of the "
-            f"nominal model so that F_y = q/g_n is proper and F_u = q strictly "
-            f"proper, got {order}")
-    lowpass = np.array([1.0])
-    for _ in range(order):
-        lowpass = np.polymul(lowpass, [alpha, 1.0])
-    lag = np.polymul([T1, 1.0], [T2, 1.0])
-    zero_factor = np.array([abs(zero), 1.0])
-    fy_num = strip_leading_zeros(lag)
-    fy_den = strip_leading_zeros(K * np.polymul(zero_factor, lowpass))
-    if zero < 0.0:
-        fu_num = np.array([zero, 1.0])           # 1 - |zero| s
-        fu_den = np.polymul([-zero, 1.0], lowpass)  # (1 + |zero| s)(...)
-    else:
-        fu_num = np.array([1.0])
-        fu_den = lowpass
-    return IdobDesign(float(K), float(zero), float(T1), float(T2), float(delay),
-                      float(alpha), order, fy_num, fy_den,
-                      strip_leading_zeros(fu_num), strip_leading_zeros(fu_den))
-
 
 _G11 = NOMINAL["g11"]
 # at the first sample d_hat = F_y(infinity) y: the design fixes the gain
@@ -252,7 +116,6 @@ class Idob(Block):
         self.t_start = float(t_start)
         self.time = self.t_start
         self.held = (0.0, 0.0)
-        self._last = None
 
     @classmethod
     def from_parameters(cls, values=None, t_start: float = 0.0) -> "Idob":
@@ -267,20 +130,14 @@ class Idob(Block):
         return cls(design, p["sample_time"], p["enabled"], p["u_min"],
                    p["u_max"], t_start)
 
-    def tune(self, values: dict) -> None:
-        """Change tunable parameters (``enabled``, ``u_min``, ``u_max``) between steps."""
-        unknown = set(values) - {"enabled", "u_min", "u_max"}
-        if unknown:
-            raise ValueError(f"Idob parameters {sorted(unknown)} are fixed after "
-                             f"initialisation")
+    def retune(self, values: dict) -> None:
+        """Change ``enabled``, ``u_min``, ``u_max`` between steps (checked first)."""
         self.set_limits(values.get("u_min", self.u_min), values.get("u_max", self.u_max))
         self.enabled = bool(values.get("enabled", self.enabled))
-        self._last = None
 
     def set_limits(self, u_min: float, u_max: float) -> None:
         """Change the saturation; ``ValueError`` if ``u_min > u_max``."""
         self.u_min, self.u_max = checked_limits(u_min, u_max)
-        self._last = None
 
     def reset(self) -> None:
         self.f_y.reset()
@@ -288,7 +145,6 @@ class Idob(Block):
         self.clock = SampleClock(self.clock.sample_time, self.t_start)
         self.time = self.t_start
         self.held = (0.0, 0.0)
-        self._last = None
 
     def evaluate_trusted(self, inputs) -> tuple[float, float]:
         """``(u, d_hat)`` at the current communication point.
@@ -299,16 +155,11 @@ class Idob(Block):
         u0, y = inputs
         if not self.clock.is_due(self.time):
             return self.held
-        return self._compute(u0, y)[:2]
+        return self._compute(u0, y)
 
-    def _compute(self, u0: float, y: float) -> tuple[float, float, float]:
-        """``(u, d_hat, residual)`` at a sample; the last one is kept so that
-        ``do_step`` with the inputs ``evaluate`` saw does not compute it again."""
-        last = self._last
-        if last is not None and last[0] == self.time and last[1] == u0 and last[2] == y:
-            return last[3]
-        residual = y - self.model.output()
-        d_hat = self.f_y.peek_output(residual)
+    def _compute(self, u0: float, y: float) -> tuple[float, float]:
+        """``(u, d_hat)`` at a sample for the inputs ``(u0, y)``."""
+        d_hat = self.f_y.peek_output(y - self.model.output())
         if self.enabled:
             u = min(max(u0 - d_hat, self.u_min), self.u_max)
         else:
@@ -316,11 +167,9 @@ class Idob(Block):
         if u - u != 0.0 or d_hat - d_hat != 0.0:
             raise ValueError(f"Idob: the inputs u0 = {u0}, y = {y} make an output non-finite "
                              f"(d_hat = {d_hat}, u = {u})")
-        result = (u, d_hat, residual)
-        self._last = (self.time, u0, y, result)
-        return result
+        return u, d_hat
 
-    def do_step_trusted(self, t: float, h: float, inputs) -> None:
+    def do_step_trusted(self, t: float, h: float, inputs, evaluated=None) -> None:
         """Commit the sample at ``t`` (if due) and advance both filters.
 
         Both filters are stepped into temporaries and committed together,
@@ -336,7 +185,8 @@ class Idob(Block):
         held, next_index = self.held, self.clock.next_index
         try:
             if self.clock.is_due(t):
-                u, d_hat, residual = self._compute(u0, y)
+                u, d_hat = self._compute(u0, y) if evaluated is None else evaluated
+                residual = y - self.model.output()
                 held, next_index = (u, d_hat), self.clock.index_after(t)
                 stepped_f = self.f_y.stepped(residual, t, t_next)
                 stepped_m = self.model.stepped(u, t, t_next)
@@ -350,7 +200,6 @@ class Idob(Block):
         self.model.commit(stepped_m)
         self.held, self.clock.next_index = held, next_index
         self.time = t_next
-        self._last = None
 
     def to_state(self) -> dict:
         return {"f_y": self.f_y.to_state(), "model": self.model.to_state(),
@@ -375,7 +224,6 @@ class Idob(Block):
         self.f_y, self.model, self.clock = fresh.f_y, fresh.model, fresh.clock
         self.held, self.time, self.enabled = held, now, enabled
         self.u_min, self.u_max = fresh.u_min, fresh.u_max
-        self._last = None
 
 
 def _filter(design: IdobDesign, what: str, parameters, num, den, delay) -> DelayedLTI:

@@ -14,13 +14,18 @@ reference simulator rely on:
 - ``evaluate(inputs)`` returns the outputs (interface order) at the current
   communication point for the inputs (interface order), without
   committing anything, so it may be called any number of times;
-- ``do_step(t, h, inputs)`` commits the inputs held at ``t`` and advances
-  the block to ``t + h``;
+- ``do_step(t, h, inputs, evaluated=None)`` commits the inputs held at ``t``
+  and advances the block to ``t + h``; ``evaluated``, if given, is what
+  ``evaluate`` returned for these inputs at ``t``, which the block reuses
+  instead of computing it again (no hidden memo); a step that fails
+  changes nothing;
 - both check their inputs (:meth:`Interface.check_inputs`) and then call
   ``evaluate_trusted`` / ``do_step_trusted``, which a caller that has
   already checked them (the FMU adapter, at ``fmi2SetReal``) uses directly;
+- ``tune(values)`` changes tunable parameters between steps (the table's
+  ``tunable`` flag decides which; all of one call or none);
 - ``reset()``, ``to_state()`` (plain Python values, a deep copy) and
-  ``from_state(state)``.
+  ``from_state(state)`` (validated; nothing changes if it is refused).
 """
 
 from __future__ import annotations
@@ -271,8 +276,9 @@ class Block:
     """Base of the runtime blocks: checked ``evaluate``/``do_step`` over trusted ones.
 
     Subclasses set ``interface`` and implement ``evaluate_trusted(inputs)``
-    and ``do_step_trusted(t, h, inputs)`` for a list of finite floats in
-    interface order.
+    and ``do_step_trusted(t, h, inputs, evaluated)`` for a list of finite
+    floats in interface order, and ``retune(values)`` if they have tunable
+    parameters.
     """
 
     interface: Interface
@@ -281,6 +287,26 @@ class Block:
         """Outputs at the current communication point; inputs checked first."""
         return self.evaluate_trusted(self.interface.check_inputs(inputs))
 
-    def do_step(self, t: float, h: float, inputs=()) -> None:
+    def do_step(self, t: float, h: float, inputs=(), evaluated: tuple | None = None) -> None:
         """Commit the inputs held at ``t`` and advance to ``t + h``; inputs checked first."""
-        self.do_step_trusted(t, h, self.interface.check_inputs(inputs))
+        self.do_step_trusted(t, h, self.interface.check_inputs(inputs), evaluated)
+
+    def tune(self, values: Mapping) -> None:
+        """Change tunable parameters between steps: all of them, or none.
+
+        Raises
+        ------
+        ValueError
+            If a parameter is fixed after initialisation (its table row is
+            not ``tunable``) or a value is refused; nothing changes then.
+        """
+        fixed = sorted(n for n in values if not self.interface.parameter(n).tunable)
+        if fixed:
+            raise ValueError(f"{self.interface.name} parameters {fixed} are fixed after "
+                             f"initialisation")
+        if values:
+            self.retune(dict(values))
+
+    def retune(self, values: dict) -> None:
+        """Apply checked tunable ``values`` (blocks with tunable parameters override it)."""
+        raise ValueError(f"{self.interface.name} has no tunable parameters")

@@ -163,12 +163,6 @@ class GrindingCircuit(Block):
             *(p[f"{name}_{f}"] for f in ("K", "zero", "T1", "T2", "delay")))
             for name in ELEMENTS})
 
-    def tune(self, values: dict) -> None:
-        """The plant has no tunable parameters."""
-        if values:
-            raise ValueError(f"GrindingCircuit parameters {sorted(values)} are fixed "
-                             f"after initialisation")
-
     def reset(self) -> None:
         for row in self._blocks:
             for block in row:
@@ -195,7 +189,7 @@ class GrindingCircuit(Block):
                              f"{d_out2}, n1 = {n1}, n2 = {n2} make an output non-finite")
         return outputs
 
-    def do_step_trusted(self, t: float, h: float, inputs) -> None:
+    def do_step_trusted(self, t: float, h: float, inputs, evaluated=None) -> None:
         """Hold ``u + d_in`` over ``[t, t + h]`` and propagate exactly.
 
         Nothing changes if the step fails (the four elements are stepped

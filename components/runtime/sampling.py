@@ -13,10 +13,13 @@ from __future__ import annotations
 import math
 
 from .state import entries, integer
+from .timing import TIME_TOLERANCE
 
 __all__ = ["SampleClock"]
 
-SAMPLE_TOLERANCE = 1e-9
+#: sample instants are matched to 1e-9 of a sample time (DESIGN 2): the one time
+#: tolerance, relative to Ts
+SAMPLE_TOLERANCE = TIME_TOLERANCE
 
 
 class SampleClock:

@@ -18,7 +18,7 @@ import math
 
 from .interface import Block, Interface, Parameter, Port
 from .state import entries, finite
-from .timing import reached
+from .timing import TIME_TOLERANCE, reached
 
 __all__ = ["CHANNELS", "NOISE_CHANNELS", "gaussian",
            "Excitation", "INTERFACE"]
@@ -106,7 +106,7 @@ def _value(spec: tuple, t: float) -> float:
     if sine != 0.0 and reached(t, t_sine):
         value += sine * math.sin(frequency * max(0.0, t - t_sine))
     if std != 0.0:
-        value += std * gaussian(seed, math.floor(t / period + 1e-9))
+        value += std * gaussian(seed, math.floor(t / period + TIME_TOLERANCE))
     return value
 
 
@@ -166,12 +166,8 @@ class Excitation(Block):
                                  f"{spec[2]} and noise std {spec[5]} overflow the signal")
         self.parameters, self._specs = merged, specs
 
-    def tune(self, values: dict) -> None:
-        """Change parameters between steps (all but the noise seed and period)."""
-        fixed = {n for n in values if n.endswith(("_noise_seed", "_noise_period"))}
-        if fixed:
-            raise ValueError(f"Excitation parameters {sorted(fixed)} are fixed after "
-                             f"initialisation")
+    def retune(self, values: dict) -> None:
+        """Change tunable parameters between steps (all but the noise seed and period)."""
         self.update(values)
 
     def reset(self) -> None:
@@ -183,7 +179,7 @@ class Excitation(Block):
         return tuple(_checked_value(channel, spec, t)
                      for channel, spec in zip(CHANNELS, self._specs))
 
-    def do_step_trusted(self, t: float, h: float, inputs=()) -> None:
+    def do_step_trusted(self, t: float, h: float, inputs=(), evaluated=None) -> None:
         self.time = t + h
 
     def to_state(self) -> dict:

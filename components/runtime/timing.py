@@ -9,7 +9,9 @@ only: FMUs run this module.
 
 from __future__ import annotations
 
-__all__ = ["TIME_TOLERANCE", "time_tolerance", "is_close", "reached"]
+import math
+
+__all__ = ["TIME_TOLERANCE", "time_tolerance", "is_close", "reached", "number_of_steps"]
 
 #: relative tolerance of every time comparison
 TIME_TOLERANCE = 1e-9
@@ -28,3 +30,26 @@ def is_close(t: float, s: float) -> bool:
 def reached(t: float, t_event: float) -> bool:
     """True at the first communication point at or after ``t_event``."""
     return t >= t_event - time_tolerance(t_event)
+
+
+def number_of_steps(start_time: float, stop_time: float, step_size: float) -> int:
+    """Communication steps from ``start_time`` to ``stop_time``.
+
+    Raises
+    ------
+    ValueError
+        If the step is not positive or the interval not a whole number of
+        steps (within :data:`TIME_TOLERANCE` of a step).
+    """
+    if not (math.isfinite(step_size) and step_size > 0.0):
+        raise ValueError(f"step_size must be finite and > 0, got {step_size}")
+    if not (math.isfinite(start_time) and math.isfinite(stop_time)) \
+            or stop_time < start_time:
+        raise ValueError(f"need finite start_time <= stop_time, got "
+                         f"{start_time}, {stop_time}")
+    ratio = (stop_time - start_time) / step_size
+    steps = round(ratio)
+    if abs(ratio - steps) > TIME_TOLERANCE * max(1.0, ratio):
+        raise ValueError(f"stop_time - start_time = {stop_time - start_time} is "
+                         f"not a whole number of steps of {step_size}")
+    return int(steps)

@@ -78,10 +78,8 @@ class ComponentSlave(SavedState, Fmi2Slave):
         # value reference -> ("input" | "output" | "parameter", index or name)
         self._slots: list[tuple[str, Any]] = []
         self._kinds: list[type] = []   # value reference -> float, int or bool
-        # tuple of value references -> indices, for reads of outputs only and
-        # writes of inputs only (checked once, then reused every step)
-        self._output_plans: dict[tuple, tuple] = {}
-        self._input_plans: dict[tuple, tuple] = {}
+        # (value references, type) -> checked plan (see _plan)
+        self._plans: dict[tuple, tuple] = {}
         for k, port in enumerate(itf.inputs):
             self._register(Real(port.name, causality=Fmi2Causality.input,
                                 variability=Fmi2Variability.continuous,
@@ -117,29 +115,39 @@ class ComponentSlave(SavedState, Fmi2Slave):
         return root
 
     # -- values -----------------------------------------------------------
-    # get_real/set_real run several times per communication step: they
-    # check the value references once per call and touch nothing else
-    def _checked_slots(self, vrs, kind: type) -> list:
-        slots, kinds = self._slots, self._kinds
-        try:
-            found = [slots[vr] for vr in vrs]
-        except (IndexError, TypeError):
-            bad = [vr for vr in vrs if not (isinstance(vr, int) and 0 <= vr < len(slots))]
-            raise FmiError(f"unknown value reference {bad[0] if bad else vrs}") from None
-        for vr in vrs:
-            if kinds[vr] is not kind:
-                raise FmiError(f"value reference {vr} ({self.vars[vr].name}) is a "
-                               f"{kinds[vr].__name__}, not a {kind.__name__}")
-        return found
+    # Every get/set goes through one plan per (value references, type): the
+    # references and types are checked once, the plan is reused every step.
+    def _plan(self, vrs, kind: type) -> tuple:
+        """``(slots, output keys or None, input keys or None)`` of these references."""
+        key = (vrs if type(vrs) is tuple else tuple(vrs), kind)
+        plan = self._plans.get(key)
+        if plan is None:
+            slots, kinds = self._slots, self._kinds
+            bad = [vr for vr in key[0] if not (isinstance(vr, int) and 0 <= vr < len(slots))]
+            if bad:
+                raise FmiError(f"unknown value reference {bad[0]}")
+            for vr in key[0]:
+                if kinds[vr] is not kind:
+                    raise FmiError(f"value reference {vr} ({self.vars[vr].name}) is a "
+                                   f"{kinds[vr].__name__}, not a {kind.__name__}")
+            found = tuple(slots[vr] for vr in key[0])
+            roles = {role for role, _ in found}
+            keys = tuple(k for _, k in found)
+            plan = (found, keys if roles == {"output"} else None,
+                    keys if roles == {"input"} else None)
+            if len(self._plans) < 256:
+                self._plans[key] = plan
+        return plan
 
     def _get(self, vrs, kind: type) -> list:
-        outputs = None
+        slots, output_keys, _ = self._plan(vrs, kind)
+        if output_keys is not None:
+            outputs = self._outputs if self._outputs is not None else self._current_outputs()
+            return [outputs[k] for k in output_keys]
         values = []
-        for role, key in self._checked_slots(vrs, kind):
+        for role, key in slots:
             if role == "output":
-                if outputs is None:
-                    outputs = self._current_outputs()
-                values.append(outputs[key])
+                values.append(self._current_outputs()[key])
             elif role == "input":
                 values.append(self._inputs[key])
             else:
@@ -148,18 +156,25 @@ class ComponentSlave(SavedState, Fmi2Slave):
 
     def _set(self, vrs, values, kind: type) -> None:
         # check every value first, then apply: a refused call changes nothing
-        if len(vrs) != len(values):
-            raise FmiError(f"{len(vrs)} value references but {len(values)} values")
-        slots = self._checked_slots(vrs, kind)
+        slots, _, input_keys = self._plan(vrs, kind)
+        if len(slots) != len(values):
+            raise FmiError(f"{len(slots)} value references but {len(values)} values")
         if self._fmi_state == TERMINATED:
             raise FmiError("cannot set values: the FMU is terminated")
-        checked = []
+        if input_keys is not None:
+            numbers = [float(value) for value in values]
+            for vr, number in zip(vrs, numbers):
+                if number - number != 0.0:   # NaN or infinite
+                    raise FmiError(f"input {self.vars[vr].name} must be finite, got {number}")
+            self._apply_inputs(zip(input_keys, numbers))
+            return
+        inputs, changes = [], {}
         for vr, (role, key), value in zip(vrs, slots, values):
             if role == "input":
                 number = float(value)
-                if number - number != 0.0:   # NaN or infinite
+                if number - number != 0.0:
                     raise FmiError(f"input {self.vars[vr].name} must be finite, got {number}")
-                checked.append((role, key, number))
+                inputs.append((key, number))
             elif role == "output":
                 raise FmiError(f"{self.vars[vr].name} is an output and cannot be set")
             else:
@@ -168,13 +183,12 @@ class ComponentSlave(SavedState, Fmi2Slave):
                     raise FmiError(f"parameter {key} is fixed and cannot change after "
                                    f"fmi2ExitInitializationMode")
                 try:
-                    checked.append((role, key, parameter.coerce(value)))
+                    changes[key] = parameter.coerce(value)
                 except (TypeError, ValueError) as error:
                     raise FmiError(str(error)) from None
-        changes = {key: value for role, key, value in checked if role == "parameter"}
         if changes:
             self._set_parameters(changes)
-        self._apply_inputs([(key, value) for role, key, value in checked if role == "input"])
+        self._apply_inputs(inputs)
 
     def _apply_inputs(self, pairs) -> None:
         # new inputs; a feedthrough input changes the outputs now, so they are
@@ -251,20 +265,7 @@ class ComponentSlave(SavedState, Fmi2Slave):
         return self._outputs
 
     def get_real(self, vrs):
-        # hot path: a repeated read of outputs only (the master's every step);
-        # the bridge passes a tuple, pythonfmu's own binary a list
-        try:
-            plan = self._output_plans.get(vrs)
-        except TypeError:
-            plan = self._output_plans.get(tuple(vrs))
-        if plan is not None:
-            outputs = self._outputs if self._outputs is not None else self._current_outputs()
-            return [outputs[k] for k in plan]
-        values = self._get(vrs, float)
-        slots = [self._slots[vr] for vr in vrs]
-        if all(role == "output" for role, _ in slots):
-            self._output_plans[tuple(vrs)] = tuple(key for _, key in slots)
-        return values
+        return self._get(vrs, float)
 
     def get_integer(self, vrs):
         return self._get(vrs, int)
@@ -273,22 +274,7 @@ class ComponentSlave(SavedState, Fmi2Slave):
         return self._get(vrs, bool)
 
     def set_real(self, vrs, values):
-        # hot path: a repeated write of finite values to inputs only
-        try:
-            plan = self._input_plans.get(vrs)
-        except TypeError:
-            plan = self._input_plans.get(tuple(vrs))
-        if plan is None or self._fmi_state == TERMINATED or len(values) != len(plan):
-            self._set(vrs, values, float)
-            slots = [self._slots[vr] for vr in vrs]
-            if all(role == "input" for role, _ in slots):
-                self._input_plans[tuple(vrs)] = tuple(key for _, key in slots)
-            return
-        total = sum(values)
-        if total - total != 0.0:   # NaN or infinite (or an overflowing sum): the full path
-            self._set(vrs, values, float)
-            return
-        self._apply_inputs(zip(plan, values))
+        self._set(vrs, values, float)
 
     def set_integer(self, vrs, values):
         self._set(vrs, values, int)
@@ -343,7 +329,8 @@ class ComponentSlave(SavedState, Fmi2Slave):
         if not math.isfinite(t_next):
             raise FmiError(f"the step from {t!r} by {h!r} ends at a non-finite time")
         try:
-            self._block.do_step_trusted(t, h, self._inputs)
+            # the outputs evaluated for these inputs, if any, are reused by the block
+            self._block.do_step_trusted(t, h, self._inputs, self._outputs)
         except (ValueError, ArithmeticError) as error:
             raise FmiError(str(error)) from None
         self._time = t_next

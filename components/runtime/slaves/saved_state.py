@@ -55,7 +55,7 @@ class SavedState:
             if state["block"] is not None:
                 block = self.block_type.from_parameters(parameters, start_time)
                 block.from_state(copy.deepcopy(state["block"]))
-            elif fmi_state in (STEP_COMPLETE, TERMINATED):
+            elif fmi_state == STEP_COMPLETE:
                 raise ValueError(f"a state in {fmi_state} needs the block's state")
             outputs = None if block is None else self._evaluate(block, inputs)
         except (ValueError, TypeError, FmiError) as error:

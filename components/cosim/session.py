@@ -1,0 +1,178 @@
+"""One FMU instance on FMPy: instantiate, set up, start values, initialise (the one session).
+
+:class:`FmuSession` is how the master, the benchmark and the tests open an
+FMU instance. It keeps the instance's log, and :meth:`FmuSession.start`
+does what FMPy's ``simulateCS`` does: ``fmi2SetupExperiment``, the start
+values that may be set in the instantiated state (variability not
+constant, initial exact or approx: the parameters) before
+``fmi2EnterInitializationMode``, the rest that may be set in initialization
+mode (inputs) after it. A value that may be set in neither is refused by
+name before any call.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+import fmpy
+from fmpy import read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (FMU2Slave, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE,
+                       fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                       fmi2CallbackLoggerTYPE, fmi2Integer, fmi2OK, fmi2Real,
+                       fmi2ValueReference)
+
+__all__ = ["FmuSession", "settable_in_instantiated", "settable_in_initialization"]
+
+
+def settable_in_instantiated(variable) -> bool:
+    """FMI 2.0: may be set between instantiation and initialization mode."""
+    return variable.variability != "constant" and variable.initial in ("exact", "approx")
+
+
+def settable_in_initialization(variable) -> bool:
+    """FMI 2.0: may be set in initialization mode."""
+    return (variable.variability != "constant" and variable.initial == "exact") \
+        or variable.causality == "input"
+
+
+class FmuSession:
+    """An FMU instance (FMPy ``FMU2Slave``) and the log messages it produced.
+
+    Parameters
+    ----------
+    unzipdir : str or Path
+        The extracted FMU.
+    model_description : fmpy.model_description.ModelDescription, optional
+        Read from ``unzipdir`` if omitted.
+    name : str
+        Instance name.
+    logging_on : bool
+        Ask the FMU for debug logging.
+    guid : str, optional
+        The GUID passed to ``fmi2Instantiate``; the modelDescription's by default.
+    instantiate : bool
+        Call ``fmi2Instantiate`` now (FMPy raises if it returns NULL).
+    """
+
+    def __init__(self, unzipdir, model_description=None, name: str = "instance",
+                 logging_on: bool = False, guid: str | None = None, instantiate: bool = True):
+        md = model_description or read_model_description(str(unzipdir))
+        self.name, self.model_description, self.logging_on = name, md, logging_on
+        self.variables = {v.name: v for v in md.modelVariables}
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.types = {v.name: v.type for v in md.modelVariables}
+        #: (status, category, message) of every log call
+        self.messages: list[tuple[int, str, str]] = []
+        self.fmu = FMU2Slave(guid=md.guid if guid is None else guid,
+                             unzipDirectory=str(unzipdir),
+                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+
+        def logger(env, instance_name, status, category, message):
+            self.messages.append((status, category.decode("utf-8", "replace") if category else "",
+                                  message.decode("utf-8", "replace") if message else ""))
+
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+        self.component = None
+        if instantiate:
+            self.instantiate()
+
+    # -- log ---------------------------------------------------------------------
+    @property
+    def log(self) -> list[str]:
+        """The log as lines ``[status N] message``."""
+        return [f"[status {s}] {m}" for s, _, m in self.messages]
+
+    def texts(self, status: int | None = None) -> list[str]:
+        """The log messages, only those of ``status`` if given."""
+        return [m for s, _, m in self.messages if status is None or s == status]
+
+    # -- lifecycle ---------------------------------------------------------------
+    def instantiate(self) -> None:
+        """``fmi2Instantiate``; ``FMICallException`` if it returns NULL."""
+        try:
+            self.fmu.instantiate(callbacks=self.callbacks, loggingOn=self.logging_on)
+        except FMICallException:
+            raise
+        except Exception as error:  # FMPy raises a bare Exception for NULL
+            raise FMICallException("fmi2Instantiate", None) from error
+        self.component = self.fmu.component
+
+    def start(self, start_time: float = 0.0, stop_time: float | None = None,
+              start_values: Mapping | None = None, exit_initialization: bool = True,
+              where: dict | None = None) -> None:
+        """Set up, apply start values by variability and causality, initialise.
+
+        ``where["call"]``, if given, names each call as it is made (a caller
+        reporting a failure says which one failed).
+
+        Raises
+        ------
+        ValueError
+            Before any call, for a value that is not a variable or may not be set.
+        FMICallException
+            If a call fails.
+        """
+        start_values = dict(start_values or {})
+        early, late = {}, {}
+        for name, value in start_values.items():
+            variable = self.variables.get(name)
+            if variable is None:
+                raise ValueError(f"{self.name} has no variable {name!r}")
+            if settable_in_instantiated(variable):
+                early[name] = value
+            elif settable_in_initialization(variable):
+                late[name] = value
+            else:
+                raise ValueError(f"{self.name}.{name} ({variable.causality}, "
+                                 f"{variable.variability}) cannot be given a start value")
+        where = {} if where is None else where
+        where["call"] = "fmi2SetupExperiment"
+        self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
+        for name, value in early.items():
+            where["call"] = f"set parameter {name}"
+            self.set_one(name, value)
+        where["call"] = "fmi2EnterInitializationMode"
+        self.fmu.enterInitializationMode()
+        for name, value in late.items():
+            where["call"] = f"set input {name}"
+            self.set_one(name, value)
+        if exit_initialization:
+            where["call"] = "fmi2ExitInitializationMode"
+            self.fmu.exitInitializationMode()
+
+    def set(self, **values) -> None:
+        """Set variables by name, each with the FMI type of its variable."""
+        for name, value in values.items():
+            self.set_one(name, value)
+
+    def set_one(self, name: str, value) -> int:
+        """Set one variable with its FMI type; the status (FMPy raises above Warning)."""
+        kind = self.types[name]
+        vr = (fmi2ValueReference * 1)(self.vr[name])
+        if kind == "Real":
+            status = self.fmu.fmi2SetReal(self.component, vr, 1, (fmi2Real * 1)(float(value)))
+        elif kind == "Integer":
+            status = self.fmu.fmi2SetInteger(self.component, vr, 1, (fmi2Integer * 1)(int(value)))
+        elif kind == "Boolean":
+            status = self.fmu.fmi2SetBoolean(self.component, vr, 1,
+                                             (fmi2Boolean * 1)(bool(value)))
+        else:
+            raise ValueError(f"{self.name}.{name}: unsupported type {kind}")
+        return fmi2OK if status is None else status
+
+    def get(self, *names) -> list[float]:
+        """Real variables by name."""
+        return self.fmu.getReal([self.vr[n] for n in names])
+
+    def close(self) -> None:
+        """``fmi2FreeInstance`` (once; errors while freeing are ignored)."""
+        if self.component is not None:
+            try:
+                self.fmu.freeInstance()
+            except Exception:  # noqa: BLE001 - freeing must not hide an earlier error
+                pass
+            self.component = None

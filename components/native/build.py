@@ -1,0 +1,183 @@
+"""Build the native FMI 2.0 co-simulation FMUs into ``fmus/native/`` (DESIGN section 12).
+
+Each FMU holds
+
+- ``modelDescription.xml`` and ``sources/model_interface.h``, both generated
+  from the block's interface table (:mod:`components.native.generate`);
+- ``sources/``: the shared FMI layer (``fmi2_layer.c``), the helpers
+  (``support.c``), the block's model code (and ``lti.c`` where it needs the
+  delayed LTI primitive), their headers and the FMI 2.0 headers (from FMPy's
+  ``c-code``), so that ``cc -std=c99 -Wall -Wextra -Werror`` builds the FMU from
+  its own files alone; the C files are listed in ``<SourceFiles>``;
+- ``binaries/linux64/<id>.so``, ``binaries/win64/<id>.dll`` and
+  ``binaries/darwin64/<id>.dylib`` (universal x86_64 + arm64), all from those
+  sources (:mod:`components.native.toolchain`).
+
+``fmpy.validation.validate_fmu`` must report no problem. Usage::
+
+    python -m components.native.build [--dest fmus/native] [--only Idob ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import io
+import sys
+import tempfile
+import zipfile
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+from .generate import guid_for, interface_header, model_description
+from .toolchain import TARGETS, compile_target
+
+__all__ = ["MODELS", "SOURCES", "fmi_headers", "stage_sources", "build_native"]
+
+#: folder of the C sources
+SOURCES = Path(__file__).resolve().parent
+COMMON_C = ("fmi2_layer.c", "support.c")
+COMMON_H = ("fmi2_layer.h", "model.h", "support.h")
+#: model name -> its own C files (beside the common ones) and extra headers
+MODELS = {
+    "Excitation": (("excitation.c",), ()),
+    "GrindingCircuit": (("lti.c", "plant.c"), ("lti.h",)),
+    "FuzzyPrefilter": (("fuzzy.c",), ()),
+    "Idob": (("lti.c", "idob.c"), ("lti.h",)),
+}
+FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+
+
+def fmi_headers() -> Path:
+    """FMPy's folder of the FMI 2.0 headers (``<fmpy>/c-code``), found without importing FMPy.
+
+    Raises
+    ------
+    RuntimeError
+        If FMPy or its headers are missing.
+    """
+    spec = importlib.util.find_spec("fmpy")
+    for location in (spec.submodule_search_locations or []) if spec else []:
+        folder = Path(location) / "c-code"
+        if all((folder / name).is_file() for name in FMI_HEADERS):
+            return folder
+    raise RuntimeError("FMPy's FMI 2.0 headers (fmpy/c-code/fmi2Functions.h) are needed")
+
+
+def _interface(name: str):
+    from components.system import COMPONENTS
+    return COMPONENTS[name]
+
+
+def stage_sources(name: str, folder: Path) -> tuple[list[str], str]:
+    """Write the ``sources/`` of one FMU into ``folder``.
+
+    Returns
+    -------
+    c_files : list of str
+        The C files to compile, in ``<SourceFiles>`` order.
+    guid : str
+        The FMU's GUID (a hash of its interface and sources).
+    """
+    own_c, own_h = MODELS[name]
+    c_files = list(COMMON_C + own_c)
+    files = {n: (SOURCES / n).read_bytes() for n in c_files + list(COMMON_H + own_h)}
+    files.update({n: (fmi_headers() / n).read_bytes() for n in FMI_HEADERS})
+    interface = _interface(name)
+    guid = guid_for(name, interface, files)
+    files["model_interface.h"] = interface_header(name, interface, guid).encode()
+    folder.mkdir(parents=True, exist_ok=True)
+    for file_name, data in files.items():
+        (folder / file_name).write_bytes(data)
+    return c_files, guid
+
+
+def _write_fmu(final: Path, members: dict[str, bytes]) -> Path:
+    """Zip ``members`` into ``final`` (written beside it, then renamed)."""
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+        for member, data in members.items():
+            info = zipfile.ZipInfo(member, date_time=(2024, 1, 1, 0, 0, 0))
+            info.external_attr = (0o755 if member.startswith("binaries/") else 0o644) << 16
+            info.compress_type = zipfile.ZIP_DEFLATED
+            archive.writestr(info, data)
+    part = final.with_name(f".{final.name}.tmp")
+    part.write_bytes(buffer.getvalue())
+    part.replace(final)     # never rewrite an FMU a host may have open
+    return final
+
+
+def build_native(dest: Path, only=None, validate: bool = True, verbose: bool = True) -> list[Path]:
+    """Build the native FMUs into ``dest`` and return their paths.
+
+    Parameters
+    ----------
+    dest : Path
+        Output folder (created).
+    only : sequence of str, optional
+        Model names to build (those without a native version are skipped); all four
+        by default.
+    validate : bool
+        Run ``fmpy.validation.validate_fmu`` on each FMU.
+    verbose : bool
+        Print one line per FMU.
+
+    Raises
+    ------
+    ValueError
+        For a name that is no block of ``components.system.COMPONENTS``.
+    RuntimeError
+        If a compiler fails or warns, or ``validate_fmu`` reports a problem.
+    """
+    from components.system import COMPONENTS
+    unknown = sorted(set(only or ()) - set(COMPONENTS))
+    if unknown:
+        raise ValueError(f"unknown FMUs {unknown}; the native ones are {list(MODELS)}")
+    names = [name for name in (only or MODELS) if name in MODELS]   # blocks without C: skipped
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    built = []
+    with tempfile.TemporaryDirectory(prefix="native_build_") as tmp, \
+            ThreadPoolExecutor(max_workers=8) as pool:
+        staged = {}
+        for name in names:       # every binary of every FMU compiles at once
+            sources = Path(tmp) / name / "sources"
+            c_files, guid = stage_sources(name, sources)
+            staged[name] = (sources, c_files, guid, {
+                platform: pool.submit(compile_target, platform, name, sources, c_files)
+                for platform in TARGETS})
+        for name, (sources, c_files, guid, futures) in staged.items():
+            members = {"modelDescription.xml": model_description(name, _interface(name), guid,
+                                                                 c_files)}
+            members.update({f"sources/{p.name}": p.read_bytes()
+                            for p in sorted(sources.iterdir())})
+            members.update({f"binaries/{platform}/{name}{TARGETS[platform][0]}": f.result()
+                            for platform, f in futures.items()})
+            built.append(_write_fmu(dest / f"{name}.fmu", members))
+    for fmu in built:
+        if validate:
+            from fmpy.validation import validate_fmu
+            problems = validate_fmu(str(fmu))
+            if problems:
+                raise RuntimeError(f"validate_fmu found problems in {fmu}:\n" + "\n".join(problems))
+        if verbose:
+            print(f"built {fmu} (native: {', '.join(TARGETS)}; validate_fmu: no problem)")
+    return built
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--dest", type=Path,
+                        default=Path(__file__).resolve().parents[2] / "fmus" / "native")
+    parser.add_argument("--only", nargs="+", choices=list(MODELS))
+    args = parser.parse_args(argv)
+    try:
+        build_native(args.dest, args.only)
+    except (RuntimeError, ValueError) as error:
+        print(f"build_native: {error}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

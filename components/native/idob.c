@@ -1,0 +1,196 @@
+/*
+ * idob.c -- the improved disturbance observer (DESIGN section 5;
+ * components/runtime/idob.py): at each sample d_hat = F_y[ZOH(y - g_n[u])]
+ * with F_y = (T1 s+1)(T2 s+1) / (K (1 + |zero| s)(alpha s+1)^order) and the
+ * nominal model g_n driven by the u actually sent out;
+ * u = clip(u0 - d_hat, u_min, u_max) when enabled, else u = u0.
+ */
+#include <math.h>
+#include <stdlib.h>
+
+#include "lti.h"
+#include "model.h"
+#include "model_interface.h"
+
+#define MAX_ORDER 8
+
+struct ModelBlock {
+    Lti f_y, model;
+    SampleClock clock;
+    double time, held[2];
+    int enabled;
+    double u_min, u_max;
+};
+
+/* design_idob: the filter F_y, or -1 naming the rule a parameter breaks. */
+static int design(const double *p, double *num, int *nnum, double *den, int *nden, Err *err)
+{
+    double K = p[P_K], zero = p[P_zero], T1 = p[P_T1], T2 = p[P_T2], delay = p[P_delay];
+    double alpha = p[P_alpha];
+    const char *names[3] = {"T1", "T2", "delay"};
+    double values[3] = {T1, T2, delay};
+    if (alpha <= 0.0)
+        return err_set(err, "alpha must be > 0 (the time constant of q's low-pass "
+                            "(alpha s + 1)^order), got %s", R(alpha));
+    if (K == 0.0) return err_set(err, "K must be nonzero: F_y = q/g_n divides by the nominal gain K");
+    for (int k = 0; k < 3; k++)
+        if (values[k] < 0.0)
+            return err_set(err, "%s must be >= 0 (a time constant or delay of the nominal "
+                                "model), got %s", names[k], R(values[k]));
+    if (T1 == 0.0 && T2 == 0.0 && zero != 0.0)
+        return err_set(err, "zero=%s with T1 = T2 = 0 makes the nominal model improper", R(zero));
+    int degree = (T1 != 0.0) + (T2 != 0.0) - (zero != 0.0);
+    if (degree == 0 && delay == 0.0)
+        return err_set(err, "a nominal model of relative degree 0 needs delay > 0: the "
+                            "observer compares y with the model's output before it sends u");
+    int order = (int)p[P_order];
+    if (order == 0) order = degree > 1 ? degree : 1;
+    if (order > MAX_ORDER) return err_set(err, "order must be <= %d, got %d", MAX_ORDER, order);
+    if (order < (degree > 1 ? degree : 1))
+        return err_set(err, "order must be >= max(1, relative degree %d) of the nominal model "
+                            "so that F_y = q/g_n is proper and F_u = q strictly proper, got %d",
+                       degree, order);
+    double lowpass[LTI_MAX_COEFFS] = {1.0}, factor[2] = {alpha, 1.0};
+    int nlow = 1;
+    for (int k = 0; k < order; k++) nlow = poly_mul(lowpass, nlow, factor, 2, lowpass);
+    double l1[2] = {T1, 1.0}, l2[2] = {T2, 1.0}, zf[2] = {fabs(zero), 1.0};
+    double lag[3];
+    int nlag = poly_mul(l1, 2, l2, 2, lag);
+    *nnum = poly_strip(lag, nlag, num);
+    double d[LTI_MAX_COEFFS + 1];
+    int nd = poly_mul(zf, 2, lowpass, nlow, d);
+    for (int k = 0; k < nd; k++) d[k] = K * d[k];
+    *nden = poly_strip(d, nd, den);
+    return 0;
+}
+
+ModelBlock *model_new(const double *p, double t_start, Err *err)
+{
+    double num[3] = {0.0}, den[LTI_MAX_COEFFS + 1] = {0.0};
+    int nnum = 0, nden = 0;
+    if (design(p, num, &nnum, den, &nden, err)) return NULL;
+    ModelBlock *b = (ModelBlock *)calloc(1, sizeof *b);
+    if (!b) {
+        err_set(err, "out of memory");
+        return NULL;
+    }
+    double K = p[P_K], zero = p[P_zero], T1 = p[P_T1], T2 = p[P_T2], delay = p[P_delay];
+    double gn_num[2] = {K * zero, K}, gn_den[3], l1[2] = {T1, 1.0}, l2[2] = {T2, 1.0};
+    int ngn = poly_mul(l1, 2, l2, 2, gn_den);
+    if (clock_init(&b->clock, p[P_sample_time], t_start, err) ||
+        checked_limits(p[P_u_min], p[P_u_max], err))
+        goto fail;
+    if (lti_init(&b->f_y, num, nnum, den, nden, 0.0, err)) {
+        err_prefix(err, "F_y = q/g_n from alpha = %s, K = %s, zero = %s, T1 = %s, T2 = %s: ",
+                   R(p[P_alpha]), R(K), R(zero), R(T1), R(T2));
+        goto fail;
+    }
+    if (lti_init(&b->model, gn_num, 2, gn_den, ngn, delay, err)) {
+        err_prefix(err, "the nominal model g_n from K = %s, zero = %s, T1 = %s, T2 = %s, "
+                        "delay = %s: ", R(K), R(zero), R(T1), R(T2), R(delay));
+        goto fail;
+    }
+    b->enabled = p[P_enabled] != 0.0;
+    b->u_min = p[P_u_min];
+    b->u_max = p[P_u_max];
+    b->time = t_start;
+    return b;
+fail:
+    model_free(b);
+    return NULL;
+}
+
+void model_free(ModelBlock *b)
+{
+    if (!b) return;
+    lti_free(&b->f_y);
+    lti_free(&b->model);
+    free(b);
+}
+
+/* (u, d_hat, residual) at a sample */
+static int compute(const ModelBlock *b, double u0, double y, double *out, Err *err)
+{
+    double residual = y - lti_output(&b->model);
+    double d_hat = lti_peek_output(&b->f_y, residual);
+    double u = b->enabled ? clip(u0 - d_hat, b->u_min, b->u_max) : u0;
+    if (!isfin(u) || !isfin(d_hat))
+        return err_set(err, "Idob: the inputs u0 = %s, y = %s make an output non-finite "
+                            "(d_hat = %s, u = %s)", R(u0), R(y), R(d_hat), R(u));
+    out[0] = u;
+    out[1] = d_hat;
+    out[2] = residual;
+    return 0;
+}
+
+int model_evaluate(const ModelBlock *b, const double *in, double *out, Err *err)
+{
+    double r[3];
+    if (!clock_is_due(&b->clock, b->time)) {
+        out[OUT_u] = b->held[0];
+        out[OUT_d_hat] = b->held[1];
+        return 0;
+    }
+    if (compute(b, in[IN_u0], in[IN_y], r, err)) return -1;
+    out[OUT_u] = r[0];
+    out[OUT_d_hat] = r[1];
+    return 0;
+}
+
+int model_step(ModelBlock *b, double t, double h, const double *in, Err *err)
+{
+    double u0 = in[IN_u0], y = in[IN_y], t_next = t + h, held[2] = {b->held[0], b->held[1]};
+    long long next_index = b->clock.next_index;
+    LtiStep sf, sm;
+    int failed;
+    if (clock_is_due(&b->clock, t)) {
+        double r[3];
+        failed = compute(b, u0, y, r, err) || clock_index_after(&b->clock, t, &next_index, err) ||
+                 lti_stepped(&b->f_y, r[2], t, t_next, &sf, err) ||
+                 lti_stepped(&b->model, r[0], t, t_next, &sm, err);
+        held[0] = r[0];
+        held[1] = r[1];
+    } else {
+        failed = lti_stepped(&b->f_y, b->f_y.last_input, t, t_next, &sf, err) ||
+                 lti_stepped(&b->model, b->model.last_input, t, t_next, &sm, err);
+    }
+    if (failed)
+        return err_prefix(err, "Idob: the step to t = %s with u0 = %s, y = %s is refused: ",
+                          R(t_next), R(u0), R(y));
+    lti_commit(&b->f_y, &sf);
+    lti_commit(&b->model, &sm);
+    b->held[0] = held[0];
+    b->held[1] = held[1];
+    b->clock.next_index = next_index;
+    b->time = t_next;
+    return 0;
+}
+
+int model_tune(ModelBlock *b, const double *p, Err *err)
+{
+    if (checked_limits(p[P_u_min], p[P_u_max], err)) return -1;
+    b->u_min = p[P_u_min];
+    b->u_max = p[P_u_max];
+    b->enabled = p[P_enabled] != 0.0;
+    return 0;
+}
+
+void model_save(const ModelBlock *b, Writer *w)
+{
+    lti_save(&b->f_y, w);
+    lti_save(&b->model, w);
+    clock_save(&b->clock, w);
+    w_real(w, b->held[0]);
+    w_real(w, b->held[1]);
+    w_real(w, b->time);
+}
+
+int model_load(ModelBlock *b, Reader *r)
+{
+    return lti_load(&b->f_y, r, "idob.f_y") || lti_load(&b->model, r, "idob.model") ||
+                   clock_load(&b->clock, r, "idob.clock") ||
+                   r_real(r, &b->held[0], "idob.held[0]") ||
+                   r_real(r, &b->held[1], "idob.held[1]") || r_real(r, &b->time, "idob.time")
+               ? -1
+               : 0;
+}

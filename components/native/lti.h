@@ -1,0 +1,69 @@
+/*
+ * lti.h -- the one numerical primitive (DESIGN section 3): a SISO delayed
+ * LTI block N(s)/D(s) exp(-delay s) under piecewise-constant input, solved
+ * exactly with the matrix exponential of [[A, B], [0, 0]] tau, exactly as
+ * components/runtime/lti.py does (controllable canonical realisation,
+ * Pade-13 scaling and squaring, cache keyed by the interval length rounded
+ * to 45 significant bits, delayed switches crossed inside a step).
+ */
+#ifndef IDOBFUZZY_LTI_H
+#define IDOBFUZZY_LTI_H
+
+#include "support.h"
+
+#define LTI_MAX_STATES 10 /* Idob F_y: order 8 plus the zero factor */
+#define LTI_MAX_COEFFS (LTI_MAX_STATES + 1)
+#define LTI_CACHE 16
+#define LTI_MAX_PENDING (1u << 20) /* queued delayed switches; more is refused */
+
+/* Polynomials, highest power first, as numpy's poly1d: leading zeros dropped
+ * (the zero polynomial is [0]); the length is returned. */
+int poly_strip(const double *c, int n, double *out);
+/* numpy.polymul: both factors stripped, then convolved. */
+int poly_mul(const double *a, int na, const double *b, int nb, double *out);
+
+/* exp(a) of an m x m row-major matrix (m <= LTI_MAX_STATES + 1), scaling
+ * and squaring with Pade approximants (Higham 2005), as lti.py's expm.
+ * 0 on success, -1 if the 1-norm of `a` overflows. */
+int lti_expm(const double *a, int m, double *out);
+
+typedef struct {
+    double time, value;
+} Switch;
+
+typedef struct {
+    int n;
+    double A[LTI_MAX_STATES * LTI_MAX_STATES], B[LTI_MAX_STATES], C[LTI_MAX_STATES], D;
+    double delay;
+    /* cache: rounded interval length -> (Phi, Gamma) */
+    int cache_count, cache_next;
+    double cache_key[LTI_CACHE];
+    double *cache; /* LTI_CACHE blocks of n*n + n */
+    /* state */
+    double x[LTI_MAX_STATES], v, last_input;
+    Switch *pending; /* ring buffer */
+    size_t head, count, cap;
+} Lti;
+
+/* The block at t_to if its input takes the value u at t_from (nothing changes). */
+typedef struct {
+    double x[LTI_MAX_STATES], v, last_input, y;
+    size_t used;
+    int appended;
+    Switch append;
+} LtiStep;
+
+/* Realise num/den exp(-delay s); on failure the message says why (lti.py's words). */
+int lti_init(Lti *b, const double *num, int nnum, const double *den, int nden, double delay,
+             Err *err);
+void lti_free(Lti *b);
+double lti_output(const Lti *b);
+/* Output if the undelayed input took the value u now (nothing is committed). */
+double lti_peek_output(const Lti *b, double u);
+int lti_stepped(Lti *b, double u, double t_from, double t_to, LtiStep *out, Err *err);
+void lti_commit(Lti *b, const LtiStep *s);
+void lti_save(const Lti *b, Writer *w);
+/* Restore into a freshly realised block; `where` names it in messages. */
+int lti_load(Lti *b, Reader *r, const char *where);
+
+#endif

@@ -1,0 +1,163 @@
+"""Compilers of the native FMUs' binaries, with a cache, and the universal macOS binary.
+
+One C source set, four targets:
+
+- ``linux64``: the system's ``cc`` (or ``$CC``), links only libc and libm;
+- ``win64``: ``zig cc -target x86_64-windows-gnu`` (the ``ziglang`` wheel), imports
+  only KERNEL32 and the Universal C runtime (``api-ms-win-crt-*``);
+- ``darwin64``: ``zig cc -target x86_64-macos`` and ``-target aarch64-macos``, joined
+  here into one universal (fat) Mach-O file, as the Reference FMUs ship it: FMI 2.0
+  has only the one platform folder ``darwin64`` for both architectures, and
+  ``dlopen`` picks the slice of the running machine (zig has no ``lipo``).
+
+Each binary is cached under ``build/native-cache/`` by a SHA-256 of the target,
+the compiler command and version and every source file's name and bytes, so a
+second build (the test fixture, the main job) costs nothing; the first Windows
+build takes about 90 s while zig builds its C runtime (kept in ``~/.cache/zig``).
+Standard library only.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import shlex
+import shutil
+import struct
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+__all__ = ["TARGETS", "CACHE", "STRICT_FLAGS", "compile_target", "fat_macho", "zig"]
+
+ROOT = Path(__file__).resolve().parents[2]
+#: where compiled binaries are kept, by hash (``build/`` is not committed)
+CACHE = ROOT / "build" / "native-cache"
+#: the flags every source file must pass without a warning
+STRICT_FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror"]
+
+#: platform folder -> (file suffix, zig targets or None for the system cc)
+TARGETS = {
+    "linux64": (".so", None),
+    "win64": (".dll", ("x86_64-windows-gnu",)),
+    "darwin64": (".dylib", ("x86_64-macos", "aarch64-macos")),
+}
+
+_CPU = {"x86_64-macos": (0x01000007, 3, 12), "aarch64-macos": (0x0100000C, 0, 14)}
+
+
+def zig() -> list[str]:
+    """The command that runs ``zig`` from the ``ziglang`` wheel."""
+    return [sys.executable, "-m", "ziglang"]
+
+
+@functools.lru_cache(maxsize=None)
+def _version(command: tuple[str, ...]) -> str:
+    """First line of the compiler's version (part of the cache key)."""
+    args = list(command) + (["version"] if command[-1] == "ziglang" else ["--version"])
+    try:
+        out = subprocess.run(args, capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError) as error:
+        raise RuntimeError(f"cannot run the C compiler {shlex.join(args)}: {error}") from None
+    return out.splitlines()[0] if out else ""
+
+
+def _command(zig_target: str | None, identifier: str, sources: list[str]) -> list[str]:
+    """Compiler command for one architecture, run in the folder of ``sources``."""
+    common = [*STRICT_FLAGS, "-O2", "-shared", "-I.", *sources]
+    if zig_target is None:
+        cc = shlex.split(os.environ.get("CC", "cc"))
+        return [*cc, *common, "-fPIC", "-fvisibility=hidden", "-Wl,-z,defs", "-lm"]
+    command = [*zig(), "cc", "-target", zig_target, *common]
+    if zig_target.endswith("macos"):
+        command += ["-fvisibility=hidden", f"-Wl,-install_name,@rpath/{identifier}.dylib"]
+    return command
+
+
+def _compile(command: list[str], folder: Path, output: Path) -> bytes:
+    """Run ``command -o output`` in ``folder``; the binary's bytes."""
+    full = [*command, "-o", str(output)]
+    env = dict(os.environ, ZIG_GLOBAL_CACHE_DIR=os.environ.get(
+        "ZIG_GLOBAL_CACHE_DIR", str(Path.home() / ".cache" / "zig")))
+    result = subprocess.run(full, cwd=folder, capture_output=True, text=True, env=env)
+    if result.returncode != 0 or result.stderr.strip():
+        raise RuntimeError(f"compiling {output.name} failed (exit code {result.returncode}):\n"
+                           f"{shlex.join(full)}\n{result.stderr[-4000:]}")
+    return output.read_bytes()
+
+
+def compile_target(platform: str, identifier: str, folder: Path, sources: list[str],
+                   cache: Path | None = CACHE) -> bytes:
+    """The binary of one platform folder, compiled from ``folder`` (or from the cache).
+
+    Parameters
+    ----------
+    platform : str
+        A key of :data:`TARGETS`.
+    identifier : str
+        The modelIdentifier (file name of the binary).
+    folder : Path
+        The FMU's ``sources/`` folder: every file the compiler reads is in it.
+    sources : list of str
+        The C files to compile (file names in ``folder``).
+    cache : Path or None
+        Cache folder; None compiles every time.
+
+    Returns
+    -------
+    bytes
+        The shared library (for ``darwin64`` the universal binary).
+
+    Raises
+    ------
+    RuntimeError
+        If a compiler is missing, fails or warns.
+    """
+    suffix, zig_targets = TARGETS[platform]
+    commands = [_command(t, identifier, sources) for t in (zig_targets or (None,))]
+    compiler = tuple(zig()) if zig_targets else tuple(commands[0][:1])
+    key = hashlib.sha256(repr((platform, commands, _version(compiler))).encode())
+    for path in sorted(folder.iterdir()):
+        key.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    cached = cache / f"{identifier}-{platform}-{key.hexdigest()[:24]}{suffix}" if cache else None
+    if cached is not None and cached.is_file():
+        return cached.read_bytes()
+    with tempfile.TemporaryDirectory(prefix="native_build_") as tmp:
+        work = Path(tmp) / "sources"
+        shutil.copytree(folder, work)
+        slices = [(t, _compile(c, work, Path(tmp) / f"{identifier}-{t or platform}{suffix}"))
+                  for t, c in zip(zig_targets or (None,), commands)]
+    data = slices[0][1] if len(slices) == 1 else fat_macho(slices)
+    if cached is not None:
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        part = cached.with_suffix(cached.suffix + f".{os.getpid()}.tmp")
+        part.write_bytes(data)
+        os.replace(part, cached)
+    return data
+
+
+def fat_macho(slices: list[tuple[str, bytes]]) -> bytes:
+    """A universal Mach-O file of thin ones (``lipo -create``).
+
+    Parameters
+    ----------
+    slices : list of (zig target, thin Mach-O bytes)
+        ``x86_64-macos`` and/or ``aarch64-macos``.
+
+    Returns
+    -------
+    bytes
+        ``FAT_MAGIC`` header, one ``fat_arch`` per slice, each slice at an offset
+        aligned to its page size (2**12 for x86_64, 2**14 for arm64).
+    """
+    header = struct.pack(">II", 0xCAFEBABE, len(slices))
+    offset = 8 + 20 * len(slices)
+    arches, body = b"", b""
+    for target, data in slices:
+        cputype, subtype, align = _CPU[target]
+        start = -(-(offset + len(body)) // (1 << align)) * (1 << align)
+        body += b"\0" * (start - offset - len(body)) + data
+        arches += struct.pack(">IIIII", cputype, subtype, start, len(data), align)
+    return header + arches + body

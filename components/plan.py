@@ -1,0 +1,107 @@
+"""The one plan executor: the time loop that every simulator of the loop runs.
+
+At every communication point ``t_k = t_start + k*H`` (time from the integer
+``k``, never a running sum) the executor applies the parameter changes due
+at ``t_k``, lets the simulator propagate the values of that point (read
+outputs, set inputs), records one row, and then lets it step everything to
+``t_{k+1}``. The reference simulator (core blocks) and the FMPy master (raw
+FMI calls) differ only in those callables.
+
+A failure keeps the rows so far: an interrupt (``KeyboardInterrupt``, also
+when an FMU re-raises it, or ``SystemExit``) becomes
+:class:`~components.runtime.errors.SimulationInterrupted` ("interrupted at t
+= ..."), any other exception goes through the simulator's ``failure``
+callback, which names what failed.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Sequence
+
+import numpy as np
+
+from .results import structured
+from .runtime.errors import SimulationInterrupted
+from .runtime.timing import reached
+
+__all__ = ["execute"]
+
+
+def execute(steps: int, start_time: float, step_size: float, record: Sequence[str],
+            propagate: Callable[[int, float], None], read: Callable[[np.ndarray], None],
+            advance: Callable[[float, float], None], *, initialise: Callable[[], None] = None,
+            finish: Callable[[], None] = None, changes: Sequence[tuple] = (),
+            apply_change: Callable[[str, object], None] = None,
+            failure: Callable[[Exception, float, np.ndarray], Exception] = None,
+            where: dict | None = None, progress: Callable[[int], None] = None) -> np.ndarray:
+    """Run the loop and return its recorded rows.
+
+    Parameters
+    ----------
+    steps : int
+        Communication steps; ``steps + 1`` points are recorded.
+    start_time, step_size : float
+    record : sequence of str
+        Names of the recorded columns after ``time``.
+    propagate : callable
+        ``propagate(k, t)``: read outputs and set inputs at point ``k``.
+    read : callable
+        ``read(row)``: fill ``row[1:]`` with the recorded values.
+    advance : callable
+        ``advance(t, h)``: step every block from ``t`` to ``t + h``.
+    initialise, finish : callable, optional
+        Called before the first point and after the last one.
+    changes : sequence of (time, target, value)
+        Parameter changes, applied by ``apply_change(target, value)`` at the
+        first point at or after their time (before its propagation).
+    failure : callable, optional
+        ``failure(error, t, partial)`` returns the exception to raise for an
+        ``Exception`` (default: re-raise it).
+    where : dict, optional
+        Updated with ``time``: the simulator adds what it is calling.
+    progress : callable, optional
+        ``progress(k)`` after each step.
+
+    Returns
+    -------
+    ndarray
+        Structured array, ``time`` first.
+    """
+    where = {} if where is None else where
+    where["time"] = start_time
+    data = np.zeros((steps + 1, len(record) + 1))
+    changes = sorted(changes, key=lambda change: change[0])
+    rows = 0
+    try:
+        try:
+            if initialise is not None:
+                initialise()
+            next_change = 0
+            for k in range(steps + 1):
+                t = start_time + k * step_size
+                where["time"] = t
+                while next_change < len(changes) and reached(t, changes[next_change][0]):
+                    apply_change(changes[next_change][1], changes[next_change][2])
+                    next_change += 1
+                propagate(k, t)
+                row = data[k]
+                row[0] = t
+                read(row)
+                rows = k + 1
+                if k == steps:
+                    break
+                advance(t, step_size)
+                if progress is not None:
+                    progress(k + 1)
+            if finish is not None:
+                finish()
+        except Exception as error:
+            if failure is None:
+                raise
+            raise failure(error, where["time"], structured(data[:rows], record)) from error
+    except (KeyboardInterrupt, SystemExit) as stop:
+        detail = ", ".join(f"{k} {v}" for k, v in where.items() if k != "time")
+        raise SimulationInterrupted(
+            f"interrupted at t = {where['time']}" + (f" ({detail})" if detail else ""),
+            structured(data[:rows], record)) from stop
+    return structured(data, record)

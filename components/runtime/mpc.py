@@ -1,0 +1,449 @@
+"""MpcPrefilter: the 2x2 DMC outer loop of the IDOB-MPC scheme (DESIGN section 6b).
+
+Model. Element ``g_ij = K (zero s + 1) e^{-delay s} / ((T1 s + 1)(T2 s + 1))``
+(the nominal plant by default). ``S(l)`` is the 2x2 response at ``t = l T`` to
+unit steps applied at ``t = 0`` and held, computed with the exact delayed LTI
+primitive (DESIGN 3), so a delay that is not a multiple of ``T`` is exact too.
+
+Settling. With ``T1 >= T2`` the larger lag and ``tau = t - delay``,
+``(e^{-tau/T1} - e^{-tau/T2})/(T1 - T2) = (tau/xi^2) e^{-tau/xi}`` for some
+``xi`` in ``[T2, T1]``, increasing in ``xi`` once ``tau >= 2 xi``; hence, for
+``tau >= 2 T1`` (also when ``T1 = T2`` or ``T2 = 0``), where ``B`` decreases,
+``|s(t) - K| <= |K| B(tau)``, ``B(tau) = (1 + |T1 - zero| tau/T1^2) e^{-tau/T1}``.
+``N`` is the first sample after ``delay + tau*``, ``B(tau*) <= 1e-12``, of the
+slowest element: every ``S(l)``, ``l >= N``, is within ``1e-12 |K|`` of the
+gain, so the moves ``du(k-1) ... du(k-N)`` (a ring buffer: the state) suffice.
+
+Prediction at sample ``k`` (``j = 1..Np``, ``du(k+m) = 0`` for ``m >= Nc``)::
+
+    yhat(k+j) = y(k) + sum_{l=1..N} (S(j+l) - S(l)) du(k-l) + sum_{m=0..j-1} S(j-m) du(k+m)
+
+Stacked over ``j`` (``y1, y2`` per sample) ``Yhat = Y0 + A dU`` with the
+dynamic matrix blocks ``A[j, m] = S(j - m)`` for ``j > m``. With ``r`` held,
+``J = (R - Yhat)' WY (R - Yhat) + dU' WU dU`` is minimised by
+
+    dU = (A' WY A + WU)^{-1} A' WY (R - Y0),
+
+whose first two rows are the gain ``K_mpc``. ``u0(k) = u0(k-1) + du(k)`` is
+held between samples (sampling of DESIGN 2; ``u0`` starts at 0). When one
+of ``u_min u_max du_max`` is a limit (``|value| < 1e10``) the moves solve the
+QP ``min J`` subject to ``|du| <= du_max`` and ``u_min <= u0(k-1) + sum du
+<= u_max`` with the solver ``daqp`` (imported only then); a bound that the
+rate limit cannot reach at move ``m`` is relaxed to ``u0(k-1) +- (m+1)
+du_max`` (the fastest way back), so the QP is always feasible and unchanged
+when it was. Standard library and numpy only (daqp for limits).
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .interface import Block, Interface, Parameter, Port, checked_limits
+from .lti import DelayedLTI
+from .plant import ELEMENTS, NOMINAL, ElementParameters, element_transfer_function
+from .plant import INTERFACE as PLANT_INTERFACE
+from .sampling import SampleClock
+from .state import entries, finite, finite_list
+
+__all__ = ["SETTLE_TOLERANCE", "MAX_HORIZON", "MAX_SETTLE", "NO_LIMIT", "settling_samples",
+           "step_response", "dynamic_matrix", "mpc_gain", "MpcDesign", "design_mpc", "Mpc",
+           "INTERFACE"]
+
+#: relative distance from the gain at which an element counts as settled
+SETTLE_TOLERANCE = 1e-12
+#: bound of Np and Nc: 500 samples (2500 s at T = 5, four times the slowest settling
+#: time); the dense problem stays <= 1000 x 1000: built in about 0.4 s, and a QP with
+#: limits at Nc = 500 takes up to about 2 s a sample (0.2 ms at the seed's Nc = 20)
+MAX_HORIZON = 500
+#: bound of the settling horizon N in samples, so that no model can hang a call
+MAX_SETTLE = 20000
+#: limits at or beyond this magnitude are no limits (FMI start values are finite)
+NO_LIMIT = 1e10
+_FIELDS = ("K", "zero", "T1", "T2", "delay")
+_QP_INFINITY = 1e30          # daqp's infinite bound
+
+
+def settling_samples(p: ElementParameters, sample_time: float,
+                     tolerance: float = SETTLE_TOLERANCE) -> int:
+    """First sample ``N`` with ``|s(l T) - K| <= tolerance |K|`` for all ``l >= N``.
+
+    From the bound ``B`` of the module docstring, for a validated element
+    ``p`` and ``T = sample_time > 0``; ``ValueError`` beyond :data:`MAX_SETTLE`.
+    """
+    lag = max(p.T1, p.T2)
+    tau = 0.0
+    if p.K != 0.0 and lag > 0.0:
+        c = abs(lag - p.zero) / lag
+        if not math.isfinite(c):
+            raise ValueError(f"zero = {p.zero} over the lag {lag} overflows")
+
+        def settled(u):             # B(u * lag) <= tolerance
+            return math.log1p(c * u) - u <= math.log(tolerance)
+        lo = hi = 2.0
+        while not settled(hi):      # log1p(c u) <= 710 + log(u): hi stays below 2048
+            lo, hi = hi, 2.0 * hi
+        for _ in range(60):         # bisection, keeping B(hi) <= tolerance
+            lo, hi = (lo, (lo + hi) / 2) if settled((lo + hi) / 2) else ((lo + hi) / 2, hi)
+        tau = hi * lag
+    samples = (p.delay + tau) / sample_time
+    if not samples < MAX_SETTLE:
+        raise ValueError(f"the model settles only after {p.delay + tau:.6g} s, more than "
+                         f"{MAX_SETTLE} samples of sample_time = {sample_time}")
+    return math.floor(samples) + 1
+
+
+def step_response(p: ElementParameters, sample_time: float, count: int) -> np.ndarray:
+    """``s(l T)``, ``l = 0..count``: unit step at ``t = 0``, held, exact (DelayedLTI)."""
+    num, den, delay = element_transfer_function(p)
+    block = DelayedLTI(num, den, delay)
+    block.set_input(1.0, 0.0)
+    out = np.empty(count + 1)
+    out[0] = block.output()
+    for step in range(1, count + 1):
+        block.advance((step - 1) * sample_time, step * sample_time)
+        out[step] = block.output()
+    return out
+
+
+def dynamic_matrix(S: np.ndarray, Np: int, Nc: int) -> np.ndarray:
+    """``A`` (2Np x 2Nc): block ``(j, m)`` is ``S(j - m)`` for ``j > m``, else 0.
+
+    Rows ``y1(k+1), y2(k+1), y1(k+2) ...``, columns ``du1(k), du2(k), du1(k+1) ...``.
+    """
+    lags = np.arange(1, Np + 1)[:, None] - np.arange(Nc)[None, :]
+    blocks = np.where((lags >= 1)[:, :, None, None], S[np.maximum(lags, 0)], 0.0)
+    return blocks.transpose(0, 2, 1, 3).reshape(2 * Np, 2 * Nc)
+
+
+def mpc_gain(A: np.ndarray, wy, wu) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(H, A'WY, K_mpc)``: ``H = A'WY A + WU`` and the first two rows of ``H^{-1} A'WY``.
+
+    ``ValueError`` if ``H`` is not finite or singular: its Cholesky factorisation
+    fails or a pivot is below ``1e-12`` of the largest diagonal entry.
+    """
+    Np, Nc = A.shape[0] // 2, A.shape[1] // 2
+    weighted = A.T * np.tile(np.asarray(wy, float), Np)
+    with np.errstate(over="ignore", invalid="ignore"):
+        H = weighted @ A + np.diag(np.tile(np.asarray(wu, float), Nc))
+        H = 0.5 * (H + H.T)
+    if not (np.all(np.isfinite(H)) and np.all(np.isfinite(weighted))):
+        raise ValueError(f"wy1 = {wy[0]}, wy2 = {wy[1]}, wu1 = {wu[0]}, wu2 = {wu[1]} and "
+                         f"the step responses (up to {np.max(np.abs(A)):.3g}) make "
+                         f"A'WY A + WU non-finite")
+    try:
+        pivots = np.diag(np.linalg.cholesky(H)) ** 2
+    except np.linalg.LinAlgError:
+        pivots = np.zeros(1)
+    if not pivots.min() > 1e-12 * np.max(np.diag(H)):
+        raise ValueError("the MPC problem is singular (A'WY A + WU is not positive definite): "
+                         "make wu1, wu2 > 0 or lower Nc (late moves must reach the horizon)")
+    first = np.linalg.solve(H, np.eye(2 * Nc, 2))          # H symmetric: rows of H^{-1}
+    return H, weighted, first.T @ weighted
+
+
+@dataclass(frozen=True)
+class MpcDesign:
+    """A validated DMC design.
+
+    Attributes
+    ----------
+    sample_time, Np, Nc, wy, wu, elements
+        ``T`` in s, the horizons in samples, the diagonals of ``WY`` and
+        ``WU``, the model ``g11 ... g22``.
+    settle : int
+        ``N``: the past moves that act on the prediction.
+    S : ndarray, shape (settle + Np + 1, 2, 2)
+        ``S(l)``, ``l = 0 .. settle + Np``.
+    A, H, weighted, gain : ndarray
+        Dynamic matrix, ``A'WY A + WU``, ``A'WY`` and ``K_mpc`` (2 x 2Np), the
+        first two rows of ``H^{-1} A'WY``.
+    """
+
+    sample_time: float
+    Np: int
+    Nc: int
+    wy: tuple
+    wu: tuple
+    elements: dict
+    settle: int
+    S: np.ndarray
+    A: np.ndarray
+    H: np.ndarray
+    weighted: np.ndarray
+    gain: np.ndarray
+
+
+def design_mpc(elements=None, sample_time: float = 5.0, Np: int = 60, Nc: int = 20,
+               wy=(2.0, 2.0), wu=(4.0, 4.0)) -> MpcDesign:
+    """Validate the parameters and build the model, horizon and gain.
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter: ``sample_time <= 0``, ``Np``/``Nc`` outside
+        ``[1, MAX_HORIZON]``, ``Nc > Np``, a negative weight, a model element
+        against :meth:`ElementParameters.validate` or realising into non-finite
+        numbers, a model too slow for :data:`MAX_SETTLE`, a singular problem.
+    """
+    elements = dict(NOMINAL if elements is None else elements)
+    if not (math.isfinite(sample_time) and sample_time > 0.0):
+        raise ValueError(f"sample_time must be finite and > 0 (the model's sampling "
+                         f"period), got {sample_time}")
+    for name, value in (("Np", Np), ("Nc", Nc)):
+        if isinstance(value, bool) or not isinstance(value, int) \
+                or not 1 <= value <= MAX_HORIZON:
+            raise ValueError(f"{name} must be an integer in [1, {MAX_HORIZON}], got {value!r}")
+    if Nc > Np:
+        raise ValueError(f"Nc = {Nc} must be <= Np = {Np}")
+    for name, value in zip(("wy1", "wy2", "wu1", "wu2"), tuple(wy) + tuple(wu)):
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ValueError(f"{name} must be finite and >= 0, got {value}")
+    settle = 1
+    for name in ELEMENTS:
+        elements[name].validate(name)
+        try:
+            settle = max(settle, settling_samples(elements[name], sample_time))
+        except ValueError as error:
+            raise ValueError(f"{name}: {error}") from None
+    S = np.empty((settle + Np + 1, 2, 2))
+    for i in range(2):
+        for j in range(2):
+            name, p = f"g{i + 1}{j + 1}", elements[f"g{i + 1}{j + 1}"]
+            try:
+                S[:, i, j] = step_response(p, sample_time, settle + Np)
+            except ValueError as error:
+                values = ", ".join(f"{name}_{f} = {getattr(p, f)}" for f in _FIELDS)
+                raise ValueError(f"{values}: {error}") from None
+    A = dynamic_matrix(S, Np, Nc)
+    H, weighted, gain = mpc_gain(A, wy, wu)
+    return MpcDesign(float(sample_time), Np, Nc, tuple(map(float, wy)), tuple(map(float, wu)),
+                     elements, settle, S, A, H, weighted, gain)
+
+
+_PARAMETERS = (
+    Parameter("sample_time", 5.0, "sample time T in s (> 0: the model is sampled with it)"),
+    Parameter("Np", 60, "prediction horizon in samples", minimum=1, maximum=MAX_HORIZON),
+    Parameter("Nc", 20, "control horizon in samples (<= Np)", minimum=1, maximum=MAX_HORIZON),
+    Parameter("wy1", 2.0, "weight of the y1 prediction error (WY)"),
+    Parameter("wy2", 2.0, "weight of the y2 prediction error (WY)"),
+    Parameter("wu1", 4.0, "weight of the u01 moves (WU)"),
+    Parameter("wu2", 4.0, "weight of the u02 moves (WU)"),
+    Parameter("u_min", -NO_LIMIT, "lower limit of u01, u02 (<= -1e10: none)", tunable=True),
+    Parameter("u_max", NO_LIMIT, "upper limit of u01, u02 (>= 1e10: none)", tunable=True),
+    Parameter("du_max", NO_LIMIT, "limit of |u0(k) - u0(k-1)| (>= 1e10: none)", tunable=True),
+) + tuple(Parameter(f"{name}_{f}", float(getattr(NOMINAL[name], f)),
+                "model " + PLANT_INTERFACE.parameter(f"{name}_{f}").description)
+          for name in ELEMENTS for f in _FIELDS)
+_INPUTS = ("r1", "r2", "y1", "y2")
+_ALL = tuple(p.name for p in _PARAMETERS)
+
+INTERFACE = Interface(
+    name="MpcPrefilter",
+    description="2x2 DMC model predictive controller (outer loop of IDOB-MPC)",
+    inputs=(Port("r1", "set point of y1"), Port("r2", "set point of y2"),
+            Port("y1", "measured product particle size y1"),
+            Port("y2", "measured circulating load y2")),
+    outputs=(Port("u01", "control action u0 of loop 1 (fresh ore feed rate)", _INPUTS, _ALL),
+             Port("u02", "control action u0 of loop 2 (dilution water flow)", _INPUTS, _ALL)),
+    parameters=_PARAMETERS,
+)
+
+
+class Mpc(Block):
+    """Sampled DMC: ``u0(k) = u0(k-1) + du(k)``, held between samples.
+
+    Parameters
+    ----------
+    design : MpcDesign
+    u_min, u_max, du_max : float
+        Limits (tunable); magnitudes >= 1e10 are none.
+    t_start : float
+        Time of sample instant 0.
+    """
+
+    interface = INTERFACE
+
+    def __init__(self, design: MpcDesign, u_min: float = -NO_LIMIT, u_max: float = NO_LIMIT,
+                 du_max: float = NO_LIMIT, t_start: float = 0.0):
+        self.design = design
+        self.t_start = float(t_start)
+        self.clock = SampleClock(design.sample_time, t_start)
+        self._limits = _checked(u_min, u_max, du_max)
+        self._S1 = np.ascontiguousarray(design.S[1:].transpose(1, 2, 0))   # [a, b, l - 1]
+        self.reset()
+
+    @classmethod
+    def from_parameters(cls, values=None, t_start: float = 0.0) -> "Mpc":
+        """Build from the parameters of :data:`INTERFACE`."""
+        p = INTERFACE.resolve(values)
+        elements = {name: ElementParameters(*(p[f"{name}_{f}"] for f in _FIELDS))
+                    for name in ELEMENTS}
+        design = design_mpc(elements, p["sample_time"], p["Np"], p["Nc"],
+                            (p["wy1"], p["wy2"]), (p["wu1"], p["wu2"]))
+        return cls(design, p["u_min"], p["u_max"], p["du_max"], t_start)
+
+    def retune(self, values: dict) -> None:
+        """Change ``u_min u_max du_max`` (the weights and the model are fixed)."""
+        self._limits = _checked(*(values.get(n, v) for n, v in
+                                  zip(("u_min", "u_max", "du_max"), self._limits[:3])))
+
+    def reset(self) -> None:
+        """Back to the start: no past moves, ``u0 = 0``."""
+        self.clock = SampleClock(self.design.sample_time, self.t_start)
+        self.time = self.t_start
+        self.u0 = (0.0, 0.0)
+        self._ring = np.zeros((self.design.settle, 2))
+        self._head = 0
+
+    def past_moves(self) -> np.ndarray:
+        """``du(k-1), du(k-2) ... du(k-N)`` (rows), the realised moves ``u0(k) - u0(k-1)``."""
+        return self._ring[(self._head - np.arange(len(self._ring))) % len(self._ring)]
+
+    def _error(self, r, y) -> np.ndarray:
+        """``R - Y0`` (2Np): set point minus the prediction without future moves."""
+        past, S1 = self.past_moves(), self._S1
+        with np.errstate(over="ignore", invalid="ignore"):
+            sums = np.array([[np.correlate(S1[a, b], past[:, b], "valid") for b in (0, 1)]
+                             for a in (0, 1)]).sum(axis=1)  # [a, j] = sum_l S_a.(j+l) du(k-l)
+            free = (sums[:, 1:] - sums[:, :1]).T
+            return ((np.asarray(r) - np.asarray(y)) - free).ravel()
+
+    def _moves(self, error, first_only: bool) -> np.ndarray:
+        """The planned moves, rows ``m = 0 ..`` (only the first if ``first_only``)."""
+        d, solver = self.design, self._limits[3]
+        with np.errstate(over="ignore", invalid="ignore"):
+            if solver is None and first_only:
+                return (d.gain @ error).reshape(1, 2)
+            f = -(d.weighted @ error)
+        if not np.all(np.isfinite(f)):
+            raise ValueError("the prediction error overflows the problem")
+        if solver is None:
+            return np.linalg.solve(d.H, -f).reshape(d.Nc, 2)
+        lower, upper, rows, row_lower, row_upper = self._bounds()
+        x, _, flag, _ = solver.solve(d.H.copy(), f, rows, np.concatenate((upper, row_upper)),
+                                     np.concatenate((lower, row_lower)), primal_tol=1e-12)
+        if flag != 1 or not np.all(np.isfinite(x)):
+            raise ValueError(f"the QP solver daqp failed (exitflag {flag})")
+        return np.asarray(x, float).reshape(d.Nc, 2)
+
+    def _bounds(self) -> tuple:
+        """QP bounds: on each move, and (``rows`` = cumulative sums) on ``u0 - u0(k-1)``."""
+        u_min, u_max, du_max, _ = self._limits
+        n = 2 * self.design.Nc
+        rate = du_max if _limited(du_max) else _QP_INFINITY
+        if not (_limited(u_min) or _limited(u_max)):
+            return np.full(n, -rate), np.full(n, rate), np.zeros((0, n)), (), ()
+        reach = np.repeat(np.arange(1.0, self.design.Nc + 1), 2) * rate
+        prev = np.tile(self.u0, self.design.Nc)
+        lo = u_min - prev if _limited(u_min) else np.full(n, -_QP_INFINITY)
+        hi = u_max - prev if _limited(u_max) else np.full(n, _QP_INFINITY)
+        rows = np.kron(np.tril(np.ones((n // 2, n // 2))), np.eye(2))
+        return (np.full(n, -rate), np.full(n, rate), rows, np.minimum(lo, reach),
+                np.maximum(hi, -reach))
+
+    def _sample(self, inputs) -> tuple[float, float]:
+        """``u0(k)`` for the inputs at a sample (checked finite, within the limits)."""
+        try:
+            du = self._moves(self._error(inputs[:2], inputs[2:]), True)[0]
+        except ValueError as error:
+            raise ValueError(f"MpcPrefilter: the inputs {_named(inputs)} are refused: "
+                             f"{error}") from None
+        u0 = np.add(self.u0, du)
+        if self._limits[3] is not None:       # exactly within the bounds (daqp: 1e-12)
+            lower, upper, rows, row_lower, row_upper = self._bounds()
+            u0 = np.add(self.u0, np.clip(du, lower[:2], upper[:2]))
+            if len(rows):
+                u0 = np.clip(u0, np.add(self.u0, row_lower[:2]), np.add(self.u0, row_upper[:2]))
+        if not np.all(np.isfinite(u0)):
+            raise ValueError(f"MpcPrefilter: the inputs {_named(inputs)} make an output "
+                             f"non-finite ({u0.tolist()})")
+        return float(u0[0]), float(u0[1])
+
+    def plan(self, inputs) -> tuple[np.ndarray, np.ndarray]:
+        """What a sample taken now with ``inputs`` (``r1 r2 y1 y2``) plans.
+
+        Returns
+        -------
+        moves : ndarray, shape (Nc, 2)
+            ``du(k+m)``, ``m = 0 .. Nc-1`` (the QP's when limited).
+        predicted : ndarray, shape (Np, 2)
+            ``yhat(k+j)``, ``j = 1 .. Np``, for these moves.
+        """
+        inputs = self.interface.check_inputs(inputs)
+        error = self._error(inputs[:2], inputs[2:])
+        moves = self._moves(error, False)
+        free = np.add(inputs[:2], -error.reshape(-1, 2))          # Y0 = R - (R - Y0)
+        return moves, free + (self.design.A @ moves.ravel()).reshape(-1, 2)
+
+    def evaluate_trusted(self, inputs) -> tuple[float, float]:
+        """``(u01, u02)``: at a sample for these inputs, else the held values."""
+        if not self.clock.is_due(self.time):
+            return self.u0
+        return self._sample(inputs)
+
+    def do_step_trusted(self, t: float, h: float, inputs, evaluated=None) -> None:
+        """Commit the sample at ``t`` (if due) and hold ``u0`` to ``t + h``.
+
+        ``ValueError`` naming the inputs if ``u0`` is not finite; nothing changes then.
+        """
+        if self.clock.is_due(t):
+            u0 = self._sample(inputs) if evaluated is None else tuple(map(float, evaluated))
+            try:
+                next_index = self.clock.index_after(t)
+            except ValueError as error:
+                raise ValueError(f"MpcPrefilter: the step from t = {t} is refused: "
+                                 f"{error}") from None
+            self._head = (self._head + 1) % len(self._ring)
+            self._ring[self._head] = (u0[0] - self.u0[0], u0[1] - self.u0[1])
+            self.u0, self.clock.next_index = u0, next_index
+        self.time = t + h
+
+    def to_state(self) -> dict:
+        return {"u0": list(self.u0), "past_moves": self.past_moves().tolist(),
+                "time": self.time, "clock": self.clock.to_state(),
+                "limits": list(self._limits[:3])}
+
+    def from_state(self, state: dict) -> None:
+        """Restore :meth:`to_state`; ``ValueError`` names a bad entry (nothing changes)."""
+        state = entries(state, ("u0", "past_moves", "time", "clock", "limits"), "mpc")
+        u0 = tuple(finite_list(state["u0"], "mpc.u0", 2))
+        moves = state["past_moves"]
+        if not isinstance(moves, list) or len(moves) != self.design.settle:
+            raise ValueError(f"state mpc.past_moves must be a list of {self.design.settle} "
+                             f"moves, got {moves!r:.60}")
+        past = np.array([finite_list(m, f"mpc.past_moves[{k}]", 2) for k, m in enumerate(moves)])
+        now = finite(state["time"], "mpc.time")
+        clock = SampleClock(self.design.sample_time, self.t_start)
+        clock.from_state(state["clock"], "mpc.clock")
+        limits = _checked(*finite_list(state["limits"], "mpc.limits", 3))
+        self.u0, self.time, self.clock, self._limits = u0, now, clock, limits
+        self._ring, self._head = past.reshape(-1, 2)[(-np.arange(len(past))) % len(past)], 0
+
+
+def _checked(u_min, u_max, du_max) -> tuple:
+    """``(u_min, u_max, du_max, daqp module or None)``; ``ValueError`` names a bad limit."""
+    u_min, u_max = checked_limits(u_min, u_max)
+    du_max = float(du_max)
+    if not (math.isfinite(du_max) and du_max > 0.0):
+        raise ValueError(f"du_max must be finite and > 0, got {du_max}")
+    if not any(map(_limited, (u_min, u_max, du_max))):
+        return u_min, u_max, du_max, None
+    try:
+        solver = importlib.import_module("daqp")
+    except ImportError:
+        raise ValueError("limits (u_min, u_max or du_max with magnitude < 1e10) need the QP "
+                         "solver package 'daqp' (pip install daqp), which is not "
+                         "installed") from None
+    return u_min, u_max, du_max, solver
+
+
+def _limited(value: float) -> bool:
+    return abs(value) < NO_LIMIT
+
+
+def _named(inputs) -> str:
+    return ", ".join(f"{n} = {v}" for n, v in zip(_INPUTS, inputs))

@@ -1,0 +1,796 @@
+"""Seeded random FMI 2.0 call sequences against one of the project's FMUs (issue 9).
+
+Sequence ``i`` of model ``m`` (20-60 calls) comes from
+``numpy.random.default_rng([seed, MODELS.index(m), i])`` and mixes valid and
+invalid calls. A fork server (a worker process without threads) loads the FMU
+library once and forks one child per sequence; the child runs two instances
+A and B: every call goes to A, and to B only if A accepted it (fmi2OK or
+fmi2Warning). It checks, after DESIGN sections 2 and 11:
+
+- no crash (signal or abnormal exit) and no hang (killed after ``timeout``);
+- no call returns fmi2Fatal, no call the validity model knows to be invalid
+  returns fmi2OK (wrong state for the call, non-finite Real, unknown or
+  wrongly typed value reference, setting an output or a fixed parameter after
+  initialisation, h <= 0 or non-finite, a communication point off the FMU's
+  time by more than 1e-9*max(1, |time|), a step past a defined stopTime, an
+  Integer parameter outside its bounds, a NULL or corrupted FMU state), and
+  Reals read with fmi2OK are finite;
+- a refused call changes nothing: after every call the outputs and
+  fmi2LastSuccessfulTime of A and B, and after every refused call (and every
+  8th call) also all variables and the serialized states, are equal bit for
+  bit (A's FMU state handles map to B's).
+
+Where the model cannot know (a parameter value that may realise into
+something invalid, a perturbed state), either answer is accepted. A failure
+carries seed, model, index and the concrete call list, shrunk to a minimal
+list that fails the same way. Usage::
+
+    python tests/fmi_fuzz.py --model Idob --sequences 5000 --seed 1 [--fmus DIR] [--jobs 2]
+    python tests/fmi_fuzz.py --model Idob --seed 1 --replay 17     # one sequence, call by call
+"""
+
+import os
+
+if __name__ == "__main__":  # before numpy: a fork server must not start BLAS threads
+    os.environ.update(OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+
+import argparse
+import copy
+import functools
+import gc
+import json
+import math
+import select
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import traceback
+import warnings
+from ctypes import byref, c_double, c_int, c_size_t, c_uint, c_void_p, create_string_buffer
+from pathlib import Path
+
+import numpy as np
+from numpy.random import default_rng   # imported lazily by numpy: once, before any fork
+
+ROOT = Path(__file__).resolve().parents[1]
+MODELS = ["GrindingCircuit", "Idob", "FuzzyPrefilter", "Excitation"]
+BOUNDS = {("Idob", "order"): (0, 8)}   # used when neither the table nor the XML has bounds
+OK, WARNING, DISCARD, ERROR, FATAL = range(5)
+NAN, INF = float("nan"), float("inf")
+SPECIAL = [NAN, INF, -INF, 1e308, -1e308, 5e-324, -0.0]
+CT, TYPE = {"R": c_double, "I": c_int, "B": c_int}, {"R": "Real", "I": "Integer", "B": "Boolean"}
+PLAIN = {"enter": "fmi2EnterInitializationMode", "exit": "fmi2ExitInitializationMode",
+         "terminate": "fmi2Terminate", "reset": "fmi2Reset"}
+WEIGHTS = {  # kind of call: how often in the states Instantiated, InitializationMode, Step, Terminated
+    "setup": (4, 1, 1, 1), "enter": (5, 1, 1, 1), "exit": (1, 6, 1, 1), "terminate": (.5, .5, 1.5, 1),
+    "reset": (.5, .5, 1, 6), "setin": (6, 6, 10, 2), "setpar": (6, 6, 4, 2), "setbad": (3, 3, 4, 1),
+    "get": (3, 4, 5, 3), "step": (3, 3, 30, 2), "getst": (2, 2, 3, 2), "setst": (2, 2, 3, 4),
+    "freest": (1, 1, 1, 1), "ser": (2, 2, 3, 2), "deser": (2, 3, 4, 2)}
+KINDS = list(WEIGHTS)
+CUMULATIVE = {st: np.cumsum([w[i] for w in WEIGHTS.values()]) for i, st in enumerate("INST")}
+INVALID_CORRUPTIONS = {"trunc", "utf8", "nan", "drop-key", "type"}
+WARMUP = [  # valid and plainly invalid calls, run a few times in the fork server before it forks
+    ["step", "step", 0.0, 1.0], ["setup", "setup", 0.0, 100.0, None], ["enter", "enter"],
+    ["enter", "enter"], ["exit", "exit"], ["get", "get:outputs"], ["step", "step", 0.0, 0.5],
+    ["step", "step", 0.0, 0.5], ["step", "step", 0.5, NAN], ["setup", "setup", 0.0, None, None],
+    ["set", "set", "R", [2**32 - 1], [0.0]], ["get", "get", "I", [2**32 - 1]],
+    ["getst", "getst", 0], ["ser", "ser", 0], ["deser", "deser:valid", 0, 1, None],
+    ["setst", "setst", 1], ["deser", "deser:trunc", 0, 2, ["trunc", 5]], ["setst", "setst", -1],
+    ["step", "step", 0.5, 3.0], ["terminate", "terminate"], ["reset", "reset"]]
+
+
+def tol(x):
+    return 1e-9 * max(1.0, abs(x))
+
+
+def pick(rng, seq):
+    return seq[int(rng.integers(len(seq)))]
+
+
+def real(rng, around=0.0):
+    r = rng.random()
+    if r < 0.25:
+        return pick(rng, SPECIAL) if r < 0.2 else 0.0
+    return float(around * rng.uniform(0.5, 2.0) if around and r < 0.7 else rng.normal(around, 1.0))
+
+
+def in_bounds(row, value):
+    return (row[6] is None or value >= row[6]) and (row[7] is None or value <= row[7])
+
+
+def variables(unzipdir, model):
+    """modelDescription and rows (name, vr, R/I/B, causality, tunable, default, min, max)."""
+    from fmpy import read_model_description
+    sys.path.insert(0, str(ROOT))
+    try:
+        from components.system import COMPONENTS
+    except Exception:   # the FMU's modelDescription and BOUNDS still apply
+        COMPONENTS = {}
+    md, itf, rows = read_model_description(str(unzipdir)), COMPONENTS.get(model), []
+    table = {p.name: p for p in itf.parameters} if itf else {}
+    for v in md.modelVariables:
+        p = table.get(v.name)
+        lo, hi = getattr(p, "minimum", None), getattr(p, "maximum", None)
+        lo = lo if lo is not None or getattr(v, "min", None) is None else int(float(v.min))
+        hi = hi if hi is not None or getattr(v, "max", None) is None else int(float(v.max))
+        lo, hi = BOUNDS.get((model, v.name), (lo, hi)) if lo is hi is None else (lo, hi)
+        convert = {"R": float, "I": int, "B": lambda s: str(s).lower() in ("true", "1")}[v.type[0]]
+        rows.append((v.name, v.valueReference, v.type[0], v.causality,
+                     v.variability == "tunable", convert(v.start) if v.start else 0, lo, hi))
+    return md, rows
+
+
+class Model:
+    """What the validity oracle knows: FMI state I/N/S/T, times, out-of-bounds Integers."""
+
+    def __init__(self):
+        self.st, self.time, self.start, self.stop = "I", 0.0, 0.0, None
+        self.bad, self.dirty, self.taint = frozenset(), False, False
+
+    def copy(self):
+        return copy.copy(self)
+
+
+def nodes(obj, path=()):
+    """(path, value) of every node of a JSON tree except the root."""
+    items = obj.items() if isinstance(obj, dict) else enumerate(obj) if isinstance(obj, list) else ()
+    for k, v in items:
+        yield path + (k,), v
+        yield from nodes(v, path + (k,))
+
+
+def corrupt(data, corr):
+    """``data`` with the corruption ``corr`` applied; ValueError if it does not apply."""
+    kind, where = corr[0], corr[1]
+    if kind in ("trunc", "utf8", "byte"):
+        if not 0 <= where < len(data):
+            raise ValueError("corruption outside the data")
+        return data[:where] + (b"" if kind == "trunc" else bytes([corr[2]]) + data[where + 1:])
+    obj = json.loads(data)
+    parent = functools.reduce(lambda o, k: o[k], where[:-1], obj)
+    old = parent[where[-1]]
+    if kind == "nan" and type(old) not in (int, float) or kind == "type" and type(old) is type(corr[2]):
+        raise ValueError("corruption does not apply")
+    if kind.startswith("drop"):
+        del parent[where[-1]]
+    else:
+        parent[where[-1]] = corr[2]
+    return json.dumps(obj).encode()
+
+
+def first_diff(a, b, path=""):
+    """Where two JSON trees differ first (None if equal)."""
+    if isinstance(a, (dict, list)) and type(a) is type(b) and len(a) == len(b):
+        keys = list(a) if isinstance(a, dict) else range(len(a))
+        if isinstance(a, dict) and set(a) != set(b):
+            return f"{path}: keys {sorted(a)} != {sorted(b)}"
+        return next((d for k in keys if (d := first_diff(a[k], b[k], f"{path}/{k}"))), None)
+    return None if json.dumps(a) == json.dumps(b) else f"{path}: A {a!r} != B {b!r}"
+
+
+class Run:
+    """One sequence: instances A and B, the validity model, the generator and the checks."""
+
+    def __init__(self, server, fd):
+        from fmi_helpers import make_callbacks
+        self.f, self.fd, self.rows, self.msg = server.lib._functions, fd, server.rows, {}
+        self.by_vr = {r[1]: r for r in self.rows}
+        self.of = {c: [r for r in self.rows if r[3] == c] for c in ("input", "output", "parameter")}
+        self.nvr, groups = max(self.by_vr) + 1, {}
+        for r in self.rows:
+            groups.setdefault((r[2], r[3] == "output"), []).append(r[1])
+        self.groups = [(t, vrs, (c_uint * len(vrs))(*vrs)) for (t, _), vrs in sorted(groups.items())]
+        self.cb = make_callbacks(lambda env, name, status, cat, msg: self.msg.__setitem__(
+            name.decode(), msg.decode(errors="replace")))
+        uri = (Path(server.unzipdir) / "resources").as_uri().encode()
+        self.c = [self.f["fmi2Instantiate"](n, 1, server.md.guid.encode(), uri, byref(self.cb), 0, 0)
+                  for n in (b"A", b"B")]
+        if not all(self.c):
+            raise RuntimeError(f"fmi2Instantiate returned NULL: {self.msg}")
+
+    def emit(self, **record):
+        os.write(self.fd, (json.dumps(record) + "\n").encode())
+
+    def run(self, rng=None, ops=None):
+        """Generate (``rng``) or replay (``ops``) one sequence, reporting through ``fd``."""
+        self.m, self.slots, self.plan, self.nslot, self.seen = Model(), {}, [], 0, {}
+        n = len(ops) if ops is not None else int(rng.integers(20, 61))
+        if ops is None and rng.random() < 0.75:
+            self.plan = ["setup", "enter"] + ["setpar"] * int(rng.integers(0, 4)) + ["exit"]
+        for i in range(n):
+            op, data = self.gen(rng) if ops is None else ops[i], None
+            if op[0] == "get" and len(op) == 2:     # WARMUP: all outputs
+                op = op + ["R", [r[1] for r in self.of["output"]]]
+            if op[0] == "deser":
+                try:   # replayed lists may lack the source or the corrupted item
+                    data = bytes(self.slots[op[2]]["bytes"])
+                    data = corrupt(data, op[4]) if op[4] else data
+                except (KeyError, IndexError, TypeError, ValueError):
+                    self.emit(c=op, skip=True)
+                    continue
+            verdict, reason = self.judge(op)
+            self.emit(c=op, v=verdict, r=reason)
+            self.msg.pop("A", None)
+            sa, ra = self.call(0, op, data)
+            if sa > WARNING:
+                self.emit(s=sa, m=self.msg.get("A"))
+            else:
+                os.write(self.fd, b'{"s": %d, "m": null}\n' % sa)
+            fail = self.check(op, verdict, sa, ra)
+            if fail is None and sa <= WARNING:
+                sb, rb = self.call(1, op, data)
+                self.seen = {}      # B changed: observe it afresh
+                fail = self.twin(op, sa, ra, sb, rb)
+                if fail is None:
+                    self.apply(op, ra, rb)
+            if fail is None:
+                fail = self.compare(full=sa > WARNING or i % 8 == 7 or i == n - 1)
+            if fail:
+                return self.emit(fail=fail)
+        self.emit(end=True)
+
+    # -- FMI calls -----------------------------------------------------------------
+    def call(self, side, op, data=None):
+        """Status of ``op`` on instance ``side`` (0 = A, 1 = B) and what it returned."""
+        f, c, name = self.f, self.c[side], op[0]
+        if name == "setup":
+            t0, t1, tl = op[2:]
+            return f["fmi2SetupExperiment"](c, tl is not None, tl or 0.0, t0, t1 is not None,
+                                            0.0 if t1 is None else t1), None
+        if name in PLAIN:
+            return f[PLAIN[name]](c), None
+        if name in ("set", "get"):
+            t, vrs = op[2], op[3]
+            values = (CT[t] * len(vrs))(*(op[4] if name == "set" else ()))
+            return f[f"fmi2{name.title()}{TYPE[t]}"](c, (c_uint * len(vrs))(*vrs), len(vrs),
+                                                      values), values
+        if name == "step":
+            return f["fmi2DoStep"](c, op[2], op[3], 0), None
+        slot = self.slots.get(op[3] if name == "deser" else op[2])
+        h = slot["h"][side] if slot else c_void_p()
+        if name == "setst":
+            return f["fmi2SetFMUstate"](c, h), None
+        if name == "ser":
+            return self.serialize(c, h)
+        if name == "deser":
+            buf = create_string_buffer(data, max(1, len(data)))
+            return f["fmi2DeSerializeFMUstate"](c, buf, len(data), byref(h)), h
+        return f["fmi2GetFMUstate" if name == "getst" else "fmi2FreeFMUstate"](c, byref(h)), h
+
+    def serialize(self, c, h):
+        size = c_size_t()
+        s = self.f["fmi2SerializedFMUstateSize"](c, h, byref(size))
+        if s > WARNING:
+            return s, None
+        buf = create_string_buffer(max(1, size.value))
+        return max(s, self.f["fmi2SerializeFMUstate"](c, h, buf, size.value)), buf.raw[:size.value]
+
+    # -- the validity model --------------------------------------------------------
+    def judge(self, op):
+        """("valid" | "unsure" | "invalid", reason) of ``op`` in the model's state."""
+        m, name = self.m, op[0]
+        if name == "setup":
+            t0, t1, tl = op[2:]
+            return ("invalid", "fmi2SetupExperiment outside Instantiated") if m.st != "I" else \
+                ("invalid", "non-finite startTime") if not math.isfinite(t0) else \
+                ("invalid", "stopTime before startTime") if t1 is not None and not t1 >= t0 else \
+                ("valid" if (tl is None or tl > 0) and (t1 is None or t1 < INF) else "unsure", "")
+        if name in PLAIN:
+            allowed = {"enter": "I", "exit": "N", "terminate": "S", "reset": m.st}[name]
+            if m.st != allowed and not (name == "terminate" and m.st == "N"):
+                return "invalid", f"{PLAIN[name]} in state {m.st}"
+            if name == "exit" and m.bad and not m.taint:
+                return "invalid", "Integer parameter out of bounds"
+            return ("unsure" if m.dirty or m.taint or m.st != allowed else "valid"), ""
+        if name in ("set", "get"):
+            return self.judge_values(op)
+        if name == "step":
+            t, h = op[2], op[3]
+            return ("invalid", "fmi2DoStep outside StepComplete") if m.st != "S" else \
+                ("invalid", "step size not finite and > 0") if not (math.isfinite(h) and h > 0) else \
+                ("invalid", "non-finite communication point") if not math.isfinite(t) else \
+                ("unsure", "") if m.taint else \
+                ("invalid", "communication point is not the FMU's time") \
+                if abs(t - m.time) > tol(m.time) else \
+                ("invalid", "step end overflows") if not math.isfinite(t + h) else \
+                ("unsure", "") if m.stop == "?" else \
+                ("invalid", "step past stopTime") \
+                if m.stop is not None and t + h > m.stop + tol(m.stop) else \
+                ("unsure" if m.dirty or h > 1e6 or abs(t) > 1e12 else "valid", "")
+        slot = self.slots.get(op[3] if name == "deser" else op[2])
+        if name in ("getst", "freest"):
+            return "valid", ""
+        if name == "deser":
+            return ("valid" if op[4] is None and self.slots[op[2]]["bm"] else "unsure"), ""
+        if slot is None or not slot["h"][0]:
+            return "invalid", "NULL or freed FMU state"
+        if name == "setst" and slot["m"] is None:
+            return "invalid", "corrupted FMU state"
+        return ("unsure" if slot["m"] is None or slot["m"].taint or slot["m"].dirty else "valid"), ""
+
+    def judge_values(self, op):
+        m, t, rows = self.m, op[2], [self.by_vr.get(vr) for vr in op[3]]
+        if None in rows:
+            return "invalid", "unknown value reference"
+        if any(r[2] != t for r in rows):
+            return "invalid", "wrong type for the value reference"
+        outputs = any(r[3] == "output" for r in rows)
+        if op[0] == "get":
+            if m.st == "I":
+                return ("invalid", "outputs read in Instantiated") if outputs else ("unsure", "")
+            if outputs and m.st == "N" and m.bad and not m.taint:
+                return "invalid", "outputs of out-of-bounds Integer parameters"
+            return ("unsure" if outputs and (m.dirty or m.taint) else "valid"), ""
+        if m.st == "T":
+            return "invalid", "value set after fmi2Terminate"
+        verdict = "valid"
+        for r, v in zip(rows, op[4]):
+            if r[3] == "output":
+                return "invalid", "output set"
+            if t == "R" and not math.isfinite(v):
+                return "invalid", "non-finite Real"
+            if r[3] == "parameter" and m.st == "S" and not r[4]:
+                return "invalid", "fixed parameter set after initialisation"
+            if r[3] == "parameter" and t == "I" and m.st == "S" and not in_bounds(r, v):
+                return "invalid", "Integer parameter out of bounds"
+            if (r[3] == "parameter" and (v != r[5] or t == "B" and v not in (0, 1))) or abs(v) > 1e300:
+                verdict = "unsure"
+        return verdict, ""
+
+    def apply(self, op, ra, rb):
+        """Advance the model after A and B accepted ``op``."""
+        m, name = self.m, op[0]
+        if name == "setup":
+            m.start = m.time = op[2]
+            m.stop = op[3]
+        elif name in PLAIN:
+            self.m = m = Model() if name == "reset" else m
+            m.st = {"enter": "N", "exit": "S", "terminate": "T"}.get(name, m.st)
+            m.time = m.start if name == "exit" else m.time
+        elif name == "set":
+            for vr, v in zip(op[3], op[4]):
+                r = self.by_vr[vr]
+                if r[3] == "parameter" and r[2] == "I":
+                    m.bad = m.bad - {r[0]} if in_bounds(r, v) else m.bad | {r[0]}
+                m.dirty = m.dirty or (v != r[5] if r[3] == "parameter" else abs(v) > 1e300)
+        elif name == "step":
+            m.time = op[2] + op[3]
+        elif name in ("getst", "deser"):
+            slot = self.slots.setdefault(op[2] if name == "getst" else op[3],
+                                         {"bytes": None, "bm": None})
+            slot["h"], src = [ra, rb], m if name == "getst" else self.slots[op[2]]["bm"]
+            bad = name == "deser" and op[4] and op[4][0] in INVALID_CORRUPTIONS
+            slot["m"] = None if bad or src is None else src.copy()
+            if slot["m"] and name == "deser" and op[4]:
+                slot["m"].taint = True
+        elif name == "setst":
+            new = self.slots[op[2]]["m"].copy()
+            new.stop = new.stop if new.stop == m.stop else "?"   # is stopTime in the state?
+            self.m = new
+        elif name == "ser":
+            self.slots[op[2]].update(bytes=ra, bm=self.slots[op[2]]["m"])
+        elif name == "freest" and op[2] in self.slots:   # FMI sets the handles to NULL
+            self.slots[op[2]]["h"][0].value = self.slots[op[2]]["h"][1].value = None
+
+    # -- checks ----------------------------------------------------------------------
+    def check(self, op, verdict, sa, ra):
+        if sa == FATAL:
+            return {"kind": "fatal"}
+        if sa not in (OK, WARNING, DISCARD, ERROR):
+            return {"kind": "bad-status", "detail": sa}
+        if sa == OK and verdict == "invalid":
+            return {"kind": "accepted-invalid"}
+        if op[0] == "get" and op[2] == "R" and sa <= WARNING and not all(map(math.isfinite, ra)):
+            return {"kind": "non-finite-output", "detail": f"fmi2OK with {list(ra)}"}
+
+    def twin(self, op, sa, ra, sb, rb):
+        if sb > WARNING:
+            return {"kind": "twin-status", "detail": f"A {sa}, B {sb}: {self.msg.get('B')}"}
+        if op[0] == "get" and bytes(ra) != bytes(rb):
+            return {"kind": "divergence", "detail": f"values read: A {list(ra)} B {list(rb)}"}
+        if op[0] == "ser" and ra != rb:
+            return {"kind": "divergence", "detail": "serialized bytes of the same state"}
+
+    def observe(self, side, full=True):
+        f, c, out = self.f, self.c[side], []
+        for t, vrs, arr in self.groups if full else self.groups[-1:]:
+            buf = (CT[t] * len(vrs))()
+            s = f[f"fmi2Get{TYPE[t]}"](c, arr, len(vrs), buf)
+            out.append((s, bytes(buf) if s <= WARNING else None, (t, vrs)))
+        t = c_double()
+        s = f["fmi2GetRealStatus"](c, 2, byref(t))   # fmi2LastSuccessfulTime
+        out.append((s, bytes(t) if s <= WARNING else None, ("R", ["fmi2LastSuccessfulTime"])))
+        h = c_void_p()
+        if full and f["fmi2GetFMUstate"](c, byref(h)) <= WARNING:
+            out.append(self.serialize(c, h) + ("state",))
+            f["fmi2FreeFMUstate"](c, byref(h))
+        return out
+
+    def compare(self, full=True):
+        """Outputs and time of A and B (``full``: all variables and the state) equal?"""
+        if full not in self.seen:   # B only changes by calls A accepted
+            self.seen[full] = self.observe(1, full)
+        for (sa, va, what), (sb, vb, _) in zip(self.observe(0, full), self.seen[full]):
+            if sa == sb and va == vb:
+                continue
+            if sa != sb:
+                names = what if what == "state" else [self.by_vr.get(v, (v,))[0] for v in what[1]]
+                return {"kind": "divergence", "detail": f"status A {sa} B {sb} reading {names}"}
+            if what == "state":
+                try:
+                    where = first_diff(json.loads(va), json.loads(vb))
+                except ValueError:
+                    where = "(bytes differ)"
+                return {"kind": "divergence", "detail": f"serialized state {where}"}
+            t, vrs = what
+            xa, xb = (list((CT[t] * len(vrs)).from_buffer_copy(x)) for x in (va, vb))
+            k = next((k for k in range(len(vrs)) if repr(xa[k]) != repr(xb[k])), 0)
+            name = self.by_vr[vrs[k]][0] if isinstance(vrs[k], int) else vrs[k]
+            return {"kind": "divergence", "detail": f"{name}: A {xa[k]!r} != B {xb[k]!r}"}
+
+    # -- the generator -----------------------------------------------------------------
+    def gen(self, rng):
+        if not self.plan:
+            c = CUMULATIVE[self.m.st]
+            self.plan.append(KINDS[int(np.searchsorted(c, rng.random() * c[-1], side="right"))])
+        kind = self.plan.pop(0)
+        return kind if isinstance(kind, list) else [kind, kind] if kind in PLAIN else \
+            getattr(self, "g_" + kind)(rng)
+
+    def value(self, rng, row, kind=None):
+        kind, d = kind or row[2], row[5]
+        if kind == "R":
+            return real(rng, float(d) if row[3] == "parameter" and row[2] == "R" else 0.0)
+        if kind == "I":
+            return pick(rng, [int(d), 0, 1, 2, 3, 8, 9, -1, -5, 2**31 - 1, -2**31, 100])
+        return pick(rng, [0, 1, 0, 1, 2])
+
+    def g_setup(self, rng):
+        t0 = pick(rng, [0.0, 0.0, 0.0, 5.0, 123.456, -2.5, NAN])
+        t1 = pick(rng, [None, None, None, t0 + float(rng.uniform(1, 200)), t0, t0 - 1.0, NAN, INF])
+        return ["setup", "setup", t0, t1, pick(rng, [None, None, 1e-6])]
+
+    def g_setin(self, rng):
+        if not self.of["input"]:
+            return self.g_setpar(rng)
+        rows = [pick(rng, self.of["input"]) for _ in range(int(rng.integers(1, 4)))]
+        return ["set", "set:input", "R", [r[1] for r in rows], [self.value(rng, r) for r in rows]]
+
+    def g_setpar(self, rng):
+        r = pick(rng, self.of["parameter"])
+        rows = [r] + [x for x in self.of["parameter"] if x[2] == r[2] and rng.random() < 0.05]
+        return ["set", "set:parameter", r[2], [x[1] for x in rows], [self.value(rng, x) for x in rows]]
+
+    def g_setbad(self, rng):
+        v, unknown = int(rng.integers(5)), pick(rng, [self.nvr, self.nvr + 7, 2**32 - 1])
+        ins = self.of["input"] or [r for r in self.of["parameter"] if r[2] == "R"]
+        r = pick(rng, ins)
+        if v == 0 and self.of["output"]:
+            return ["set", "set:output", "R", [pick(rng, self.of["output"])[1]], [real(rng)]]
+        if v == 1:
+            return ["set", "set:unknown", "R", [unknown], [0.5]]
+        if v == 2:
+            r = pick(rng, self.rows)
+            t = pick(rng, [k for k in "RIB" if k != r[2]])
+            return ["set", "set:wrong-type", t, [r[1]], [self.value(rng, r, t)]]
+        if v == 3:
+            return ["set", "set:mixed-unknown", "R", [r[1], unknown], [float(rng.normal())] * 2]
+        return ["set", "set:mixed-nan", "R", [r[1], pick(rng, ins)[1]],
+                [float(rng.normal()), pick(rng, [NAN, INF, -INF])]]
+
+    def g_get(self, rng):
+        v = rng.random()
+        if v < 0.5 and self.of["output"]:
+            return ["get", "get:outputs", "R", [r[1] for r in self.of["output"]]]
+        r = pick(rng, self.rows)
+        if v < 0.85:
+            rows = [x for x in self.rows if x[2] == r[2] and x is not r and rng.random() < 0.3]
+            return ["get", "get:variables", r[2], [r[1]] + [x[1] for x in rows]]
+        if v < 0.93:
+            return ["get", "get:wrong-type", pick(rng, [k for k in "RIB" if k != r[2]]), [r[1]]]
+        return ["get", "get:unknown", "R", [pick(rng, [self.nvr, 2**32 - 1])]]
+
+    def g_step(self, rng):
+        m, v = self.m, rng.random()
+        t, h, stop = m.time, float(10 ** rng.uniform(-2, math.log10(50))), m.stop
+        if v < 0.55:
+            return ["step", "step", t, h]
+        if v < 0.70 and isinstance(stop, float) and math.isfinite(stop):
+            if v < 0.62 and stop > t:
+                return ["step", "step:to-stop", t, stop - t]
+            return ["step", "step:past-stop", t, max(stop - t, 0.0) + pick(rng, [0.5, 1e-3, 10.0])]
+        if v < 0.80:
+            d = pick(rng, [0.5, -0.5, 1e-3, -1e-3, 1e-6, 3e-9]) * max(1.0, abs(t))
+            return ["step", "step:wrong-time", t + d, pick(rng, [h, h, 1e9, 1e308])]
+        if v < 0.88:
+            return ["step", "step:bad-h", t, pick(rng, [0.0, -0.0, -1.0, NAN, INF, -INF])]
+        if v < 0.95:
+            return ["step", "step:huge-h", t, pick(rng, [1e308, 1e9, 1e15, 5e-324])]
+        return ["step", "step:bad-time", pick(rng, [NAN, INF, -INF]), h]
+
+    def g_getst(self, rng):
+        if self.slots and rng.random() < 0.3:
+            return ["getst", "getst:overwrite", pick(rng, list(self.slots))]
+        self.nslot += 1
+        return ["getst", "getst", self.nslot - 1]
+
+    def g_setst(self, rng, name="setst"):
+        if not self.slots or rng.random() < 0.1:
+            return [name, f"{name}:null", -1]
+        return [name, name, pick(rng, list(self.slots))]
+
+    def g_freest(self, rng):
+        return self.g_setst(rng, "freest")
+
+    def g_ser(self, rng):
+        return self.g_setst(rng, "ser") if self.slots else self.g_getst(rng)
+
+    def g_deser(self, rng):
+        sources = [k for k, s in self.slots.items() if s["bytes"]]
+        if not sources:
+            return self.g_ser(rng)
+        k = pick(rng, sources)
+        dst = pick(rng, list(self.slots)) if rng.random() < 0.3 else self.g_getst(rng)[2]
+        corr = None if rng.random() < 0.4 else self.corruption(rng, self.slots[k]["bytes"])
+        if rng.random() < 0.6:      # and restore it next
+            self.plan.append(["setst", "setst:deserialized", dst])
+        return ["deser", "deser:" + (corr[0] if corr else "valid"), k, dst, corr]
+
+    def corruption(self, rng, data):
+        try:
+            obj = json.loads(data)
+        except ValueError:
+            obj = None
+        kind = pick(rng, ["trunc", "byte"] + ["utf8", "nan", "drop-key", "drop-item", "type",
+                                               "perturb"] * (2 if obj is not None else 0))
+        if kind in ("trunc", "utf8", "byte"):
+            return [kind, int(rng.integers(len(data))), 0xFF if kind == "utf8" else int(rng.integers(256))]
+        want = {"drop-key": lambda p, v: isinstance(p[-1], str),
+                "drop-item": lambda p, v: isinstance(p[-1], int),
+                "nan": lambda p, v: type(v) in (int, float), "type": lambda p, v: True}
+        cands = [(p, v) for p, v in nodes(obj) if want.get(kind, want["nan"])(p, v)]
+        if not cands:
+            return ["trunc", 0]
+        path, old = pick(rng, cands)
+        if kind == "nan":
+            return [kind, list(path), pick(rng, [NAN, INF, -INF])]
+        if kind == "perturb":
+            return [kind, list(path), pick(rng, [-1, 0, 2**53, 10**9, -10**9]) if type(old) is int
+                    else pick(rng, [-1.0, 0.0, 1e308, -1e308, 1e9, old * 2 + 1])]
+        if kind == "type":
+            return [kind, list(path), 7 if isinstance(old, str) else [] if isinstance(old, dict) else "x"]
+        return [kind, list(path)]
+
+
+class Server:
+    """Fork server: loads the FMU library once, forks one child per sequence."""
+
+    def __init__(self, model, unzipdir, seed=1, timeout=5.0):
+        from components.cosim.session import FmuSession
+        warnings.simplefilter("ignore")   # numpy warnings of the FMUs' Python
+        self.model, self.unzipdir, self.seed, self.timeout = model, str(unzipdir), seed, timeout
+        self.md, self.rows = variables(unzipdir, model)
+        # instantiating imports the FMU's Python once, before any fork
+        self.session = FmuSession(self.unzipdir, self.md, "warm")  # keeps its callbacks alive
+        self.lib = self.session.fmu
+        for _ in range(10):   # runs its lazy imports and specialises the bytecode once
+            warm = self.run_one(ops=WARMUP, fork=False)
+            if warm["fail"] and warm["fail"]["kind"] == "harness":   # FMU bugs: left to the runs
+                raise RuntimeError(f"{model}: the warm-up sequence fails: {warm['fail']}")
+        gc.freeze()                       # children do not copy pages for the collector
+        threads = len(os.listdir("/proc/self/task"))
+        if threads != 1:
+            raise RuntimeError(f"the fork server runs {threads} threads; it may not fork")
+
+    def run_one(self, index=None, ops=None, fork=True):
+        """Sequence ``index`` (or the call list ``ops``) in a child: its result record."""
+        rfd, wfd = os.pipe()
+        pid = os.fork() if fork else None
+        if not pid:
+            code = 0
+            if fork:
+                gc.disable()
+            try:
+                rng = None if ops else default_rng([self.seed, MODELS.index(self.model), index])
+                run = Run(self, wfd)
+                run.run(rng, ops)
+                if not fork:
+                    for c in run.c:
+                        self.lib._functions["fmi2FreeInstance"](c)
+            except BaseException:
+                code = 3
+                os.write(wfd, (json.dumps({"error": traceback.format_exc()}) + "\n").encode())
+            if fork:
+                os._exit(code)
+        os.close(wfd)
+        chunks, deadline, hung = [], time.monotonic() + self.timeout, False
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0 or not select.select([rfd], [], [], left)[0]:
+                os.kill(pid, signal.SIGKILL)
+                hung = True
+                break
+            chunk = os.read(rfd, 1 << 16)
+            if not chunk:
+                break
+            chunks.append(chunk)
+        os.close(rfd)
+        status = os.waitpid(pid, 0)[1] if fork else 0
+        res = {"index": index, "log": [], "fail": None, "end": False}
+        for line in b"".join(chunks).decode(errors="replace").splitlines():
+            try:
+                rec = json.loads(line)
+            except ValueError:
+                continue
+            if "c" in rec and not rec.get("skip"):
+                res["log"].append({"op": rec["c"], "v": rec["v"], "r": rec["r"]})
+            elif "s" in rec:
+                res["log"][-1].update(s=rec["s"], m=rec["m"])
+            res["fail"] = rec.get("fail", res["fail"])
+            if "error" in rec:
+                res["fail"] = {"kind": "harness", "detail": rec["error"]}
+            res["end"] = res["end"] or "end" in rec
+        if res["fail"] is None and not res["end"]:
+            res["fail"] = {"kind": "hang" if hung else "crash", "detail": (
+                f"no answer in {self.timeout} s" if hung else
+                f"signal {signal.Signals(os.WTERMSIG(status)).name}" if os.WIFSIGNALED(status)
+                else f"exit status {os.WEXITSTATUS(status)}")}
+        if res["fail"] and res["log"]:
+            last = res["log"][-1]
+            late = res["fail"]["kind"] in ("hang", "crash") and "s" in last
+            res["fail"].update(call=len(res["log"]) - 1, op=last["op"], message=last.get("m"),
+                               reason="in B's call or the twin check" if late else last["r"])
+        res["ops"] = [e["op"] for e in res["log"]]
+        res["calls"] = sum("s" in e for e in res["log"])
+        res["refused"] = sum(e.get("s", 0) > WARNING for e in res["log"])
+        res["refused_valid"] = [e["op"][1] for e in res["log"]
+                                if e.get("s", 0) > WARNING and e["v"] == "valid"]
+        return res
+
+    def shrink(self, ops, key, budget=20.0):
+        """A shorter call list failing with the same key (complement-only ddmin)."""
+        deadline, n = time.monotonic() + budget, 2
+        while len(ops) >= 2 and time.monotonic() < deadline:
+            chunk = max(1, len(ops) // n)
+            for start in range(0, len(ops), chunk):
+                trial = ops[:start] + ops[start + chunk:]
+                if key_of(self.run_one(ops=trial)) == key:
+                    ops, n = trial, max(n - 1, 2)
+                    break
+            else:
+                if chunk == 1:
+                    break
+                n = min(2 * n, len(ops))
+        return ops
+
+
+def key_of(res):
+    """The failure class of a result: kind, FMI call and the model's reason."""
+    f = res["fail"]
+    return f and " | ".join(x for x in (f["kind"], (f.get("op") or ["-"])[0], f.get("reason")) if x)
+
+
+def work(model, unzipdir, seed, indices, timeout=5.0, shrink=20.0):
+    """Run the sequences ``indices`` in one fork server; the summary as a dict."""
+    server, t0 = Server(model, unzipdir, seed, timeout), time.monotonic()
+    out = {"model": model, "seed": seed, "sequences": 0, "calls": 0, "refused": 0,
+           "refused_valid": {}, "classes": {}}
+    for index in indices:
+        res = server.run_one(index=index)
+        for k in ("calls", "refused"):
+            out[k] += res[k]
+        out["sequences"] += 1
+        for label in res["refused_valid"]:
+            out["refused_valid"][label] = out["refused_valid"].get(label, 0) + 1
+        key = key_of(res)
+        if key:
+            cls = out["classes"].setdefault(key, {"count": 0, "first": dict(
+                res["fail"], index=index, ops=res["ops"])})
+            cls["count"] += 1
+    for key, cls in out["classes"].items():   # ``shrink`` seconds in all, shared by the classes
+        ops = cls["first"]["ops"]
+        budget = shrink / len(out["classes"])
+        cls["minimal"] = server.shrink(ops, key, budget) if shrink > 0 else ops
+    out["seconds"] = time.monotonic() - t0
+    return out
+
+
+def fuzz(model, unzipdir, seed=1, sequences=500, jobs=2, timeout=5.0, shrink=20.0):
+    """``sequences`` sequences split over ``jobs`` fork-server processes; merged summary."""
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    with tempfile.TemporaryDirectory(prefix="fmi_fuzz_") as tmp:
+        errs = [open(Path(tmp) / f"{k}.err", "wb") for k in range(jobs)]
+        procs = [subprocess.Popen(
+            [sys.executable, __file__, "--worker", str(Path(tmp) / f"{k}.json"), "--model", model,
+             "--dir", str(unzipdir), "--seed", str(seed), "--sequences", str(sequences),
+             "--jobs", str(jobs), "--offset", str(k), "--timeout", str(timeout),
+             "--shrink", str(shrink)], env=env, stdout=subprocess.DEVNULL,
+            stderr=errs[k], cwd=str(ROOT)) for k in range(jobs)]
+        parts = []
+        for k, p in enumerate(procs):
+            errs[k].close()
+            if p.wait() != 0:
+                err = (Path(tmp) / f"{k}.err").read_text(errors="replace")
+                raise RuntimeError(f"fuzz worker {k} of {model} failed:\n{err[-3000:]}")
+            parts.append(json.loads((Path(tmp) / f"{k}.json").read_text()))
+    out = dict(parts[0], classes={}, refused_valid={})
+    for key in ("sequences", "calls", "refused"):
+        out[key] = sum(p[key] for p in parts)
+    out["seconds"] = max(p["seconds"] for p in parts)
+    for p in parts:
+        for label, k in p["refused_valid"].items():
+            out["refused_valid"][label] = out["refused_valid"].get(label, 0) + k
+        for key, cls in p["classes"].items():
+            old = out["classes"].setdefault(key, cls)
+            if old is not cls:
+                count = old["count"] + cls["count"]
+                out["classes"][key] = min(old, cls, key=lambda c: len(c["minimal"]))
+                out["classes"][key]["count"] = count
+    out["failures"] = sum(c["count"] for c in out["classes"].values())
+    return out
+
+
+def report(out):
+    """The summary as text: counts, then one minimal reproducer per failure class."""
+    lines = [f"{out['model']} (seed {out['seed']}): {out['sequences']} sequences, "
+             f"{out['calls']} calls, {out['refused']} refused, {out['failures']} failing "
+             f"sequences in {len(out['classes'])} classes, {out['seconds']:.1f} s",
+             f"  refused although valid to the model: {out['refused_valid'] or 'none'}"]
+    for key, cls in sorted(out["classes"].items()):
+        f = cls["first"]
+        lines.append(f"  [{cls['count']}x] {key}: {f.get('detail', '')}\n    first: sequence "
+                     f"{f['index']}, call {f.get('call')}; FMU said: {f.get('message') or '-'}; "
+                     f"minimal call list:")
+        lines += [f"      {json.dumps(op)}" for op in cls["minimal"]]
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--model", choices=MODELS, required=True)
+    ap.add_argument("--fmus", type=Path, default=ROOT / "fmus", help="folder with <model>.fmu")
+    ap.add_argument("--dir", type=Path, help="an extracted FMU (instead of --fmus)")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--sequences", type=int, default=500)
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--offset", type=int, default=0, help=argparse.SUPPRESS)
+    ap.add_argument("--timeout", type=float, default=5.0, help="seconds per sequence")
+    ap.add_argument("--shrink", type=float, default=30.0,
+                    help="seconds per worker to shrink the failing call lists")
+    ap.add_argument("--replay", type=int, help="print sequence REPLAY call by call")
+    ap.add_argument("--ops", type=Path, help="replay the JSON call list in this file")
+    ap.add_argument("--worker", type=Path, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix="fmi_fuzz_") as tmp:
+        if args.dir is None:
+            from fmpy import extract
+            args.dir = Path(extract(str(args.fmus / f"{args.model}.fmu"), unzipdir=tmp))
+        return command(args)
+
+
+def command(args):
+    """What ``main`` does once the FMU is extracted."""
+    if args.worker:
+        args.worker.write_text(json.dumps(work(
+            args.model, args.dir, args.seed, range(args.offset, args.sequences, args.jobs),
+            args.timeout, args.shrink)))
+        return 0
+    if args.replay is not None or args.ops:
+        server = Server(args.model, args.dir, args.seed, args.timeout)
+        res = server.run_one(args.replay, json.loads(args.ops.read_text()) if args.ops else None)
+        for e in res["log"]:
+            print(f"{json.dumps(e['op'])} -> {e.get('s', '?')} (model: {e['v']} {e['r']})"
+                  + (f": {e['m']}" if e.get("m") else ""))
+        print(json.dumps(res["fail"], indent=1) if res["fail"] else "no failure")
+        return 1 if res["fail"] else 0
+    out = fuzz(args.model, args.dir, args.seed, args.sequences, args.jobs, args.timeout,
+               args.shrink)
+    print(report(out))
+    return 1 if out["failures"] else 0
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    sys.exit(main())

@@ -1,0 +1,117 @@
+"""Fault injection: kill a scenario run at seeded random moments and check what is left.
+
+After SIGKILL at any moment every CSV, SSP and JSON under the results folder
+is complete or absent, and the scenario folder holds exactly one run (the
+previous one or the new one). After SIGINT the run stops with
+"interrupted", the completed cases' files stay, and no temporary folder is
+left behind.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from components.results import read_csv
+
+ROOT = Path(__file__).resolve().parents[1]
+
+SCRIPT = """
+import sys
+from pathlib import Path
+from components.system import loop_parameters
+from scenarios.api import Scenario, scenario_main
+from scenarios.runner import Case
+
+def build():
+    cases = [Case(f"case{k}", f"case {k}", loop_parameters(alpha=(10.0 + 5 * k,) * 2,
+             excitation={"d_out1_step_amplitude": 0.1, "d_out1_step_time": 10.0}))
+             for k in range(4)]
+    return Scenario("faults", "fault injection", cases, stop_time=400.0,
+                    events={1: 10.0, 2: 10.0})
+
+sys.exit(scenario_main(build, ["--out", sys.argv[1], "--fmus", sys.argv[2]]))
+"""
+
+
+def _start(out: Path, fmus: Path, tmp: Path) -> subprocess.Popen:
+    env = {**os.environ, "TMPDIR": str(tmp), "PYTHONPATH": str(ROOT)}
+    return subprocess.Popen([sys.executable, "-c", SCRIPT, str(out), str(fmus)], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _check_whole(out: Path) -> set[str]:
+    """Every result file parses completely; the scenario folder is one run. Its cases."""
+    for path in out.rglob("*"):
+        if path.suffix == ".csv":
+            read_csv(path)
+        elif path.suffix == ".ssp":
+            with zipfile.ZipFile(path) as archive:
+                assert archive.testzip() is None, path
+        elif path.suffix == ".json":
+            json.loads(path.read_text())
+    folder = out / "faults"
+    if not folder.exists():
+        return set()
+    summary = json.loads((folder / "metrics.json").read_text())
+    files = {p.stem for p in folder.glob("*.csv")}
+    assert files == set(summary["cases"]), (files, summary["cases"].keys())
+    for key in files:
+        rows = read_csv(folder / f"{key}.csv")
+        assert len(rows) == summary["cases"][key]["rows"]
+    return files
+
+
+@pytest.mark.slow
+def test_sigkill_at_random_moments_leaves_whole_files_and_one_run(fmu_dir, tmp_path):
+    out, tmp = tmp_path / "results", tmp_path / "tmp"
+    tmp.mkdir()
+    first = _start(out, fmu_dir, tmp)
+    assert first.wait(timeout=120) == 0, first.stderr.read()
+    assert _check_whole(out) == {f"case{k}" for k in range(4)}
+    reference = (out / "faults" / "case2.csv").read_bytes()
+    rng = np.random.default_rng(2026)
+    for delay in rng.uniform(0.3, 4.0, size=10):
+        process = _start(out, fmu_dir, tmp)
+        time.sleep(float(delay))
+        process.send_signal(signal.SIGKILL)
+        process.wait(timeout=60)
+        cases = _check_whole(out)
+        assert cases in (set(), {f"case{k}" for k in range(4)})
+        if cases:      # the previous complete run, or the new complete one: the same numbers
+            assert (out / "faults" / "case2.csv").read_bytes() == reference
+    # the next start removes what the killed runs left
+    last = _start(out, fmu_dir, tmp)
+    assert last.wait(timeout=120) == 0, last.stderr.read()
+    assert not [p for p in out.iterdir() if p.name.startswith(".faults.")]
+    assert not list(tmp.glob("idobfuzzy_master_*"))
+    assert _check_whole(out) == {f"case{k}" for k in range(4)}
+
+
+@pytest.mark.slow
+def test_sigint_stops_the_run_keeps_completed_cases_and_no_temp_folder(fmu_dir, tmp_path):
+    out, tmp = tmp_path / "results", tmp_path / "tmp"
+    tmp.mkdir()
+    process = _start(out, fmu_dir, tmp)
+    deadline = time.monotonic() + 60
+    while not list(out.glob(".faults.run-*/case1.csv")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert "interrupted" in stderr
+    summary = json.loads((out / "faults" / "metrics.json").read_text())
+    assert summary["interrupted"]
+    done = _check_whole(out)
+    assert {"case0", "case1"} <= done and len(done) < 4
+    assert not [p for p in out.iterdir() if p.name.startswith(".faults.")]
+    assert not list(tmp.glob("idobfuzzy_master_*"))

@@ -1,0 +1,54 @@
+"""The IDOB-MPC loop (DESIGN 1) through the same master, SSP writer, reference and engines.
+
+Five instances (excitation, plant, mpc, idob1, idob2) as one Topology: the
+reference simulator equals the Gauss-Seidel master within 1e-9, libcosim and
+ecos on the written ``.ssp`` equal the Jacobi master within 1e-9.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from components.cosim.description import loop_system
+from components.cosim.ecos import run_ssp
+from components.cosim.master import simulate
+from components.cosim.ssp import Experiment, write_ssp
+from components.reference import simulate as reference
+from components.system import MPC_LOOP, loop_parameters
+from engines import run_libcosim
+
+H, STOP = 0.5, 300.0
+EXCITATION = {"r1_step_amplitude": 0.05, "r1_step_time": 10.0,
+              "d_in1_sine_amplitude": 0.1, "d_in1_sine_frequency": 0.01,
+              "d_in2_step_amplitude": 0.1, "d_in2_step_time": 100.0}
+# (no d_out steps: ecos reads plant.y after setting the new d_out, the Jacobi master before)
+SIGNALS = ("plant.y1", "plant.y2", "idob1.u", "idob2.u", "mpc.u01", "mpc.u02")
+
+
+@pytest.fixture(scope="module")
+def mpc_system(fmu_dir):
+    parameters = loop_parameters(alpha=(15.0, 15.0), excitation=EXCITATION, topology=MPC_LOOP)
+    return parameters, loop_system(fmu_dir, parameters, MPC_LOOP)
+
+
+def test_reference_equals_the_gauss_seidel_master_on_the_mpc_loop(mpc_system):
+    parameters, system = mpc_system
+    master = simulate(system, H, STOP)
+    ref = reference(parameters, H, STOP, topology=MPC_LOOP)
+    assert master.dtype.names == ref.dtype.names
+    worst = max(float(np.max(np.abs(master[n] - ref[n]))) for n in master.dtype.names)
+    assert worst <= 1e-9
+    assert np.ptp(master["mpc.u01"]) > 1e-3 and np.ptp(master["idob2.u"]) > 1e-3
+
+
+def test_libcosim_and_ecos_equal_the_jacobi_master_on_the_mpc_loop(mpc_system, tmp_path):
+    _, system = mpc_system
+    archive = write_ssp(tmp_path / "mpc.ssp", system, Experiment(0.0, STOP, H))
+    jacobi = simulate(system, H, STOP, mode="jacobi")
+    cosim = run_libcosim(archive, SIGNALS, int(round(STOP / H)))
+    for j, name in enumerate(SIGNALS):
+        assert np.max(np.abs(cosim[:, j] - jacobi[name][1:])) <= 1e-9, name
+    ecos = run_ssp(archive, H, STOP, ("plant.y1", "plant.y2"), isolated=True)
+    for name in ("plant.y1", "plant.y2"):
+        assert np.max(np.abs(ecos[name] - jacobi[name])) <= 1e-9, name

@@ -1,0 +1,422 @@
+"""The native FMUs (DESIGN section 12): valid, self-contained, equal to the Python FMUs.
+
+Every test compares with the Python FMU of the same block or names a property of
+the FMU itself: the modelDescription (generated from the same table), the
+linux64 binary (libc and libm only, the FMI 2.0 CS functions exported), the
+sources (they build alone with strict flags), the numbers (native = Python
+within 1e-10 on random inputs, the noise bit for bit), the state functions, the
+errors (the Python FMUs' messages) and the host contract of DESIGN section 11.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import signal
+import struct
+import subprocess
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.fmi2 import fmi2Error, fmi2OK
+from fmpy.validation import validate_fmu
+
+from components.cosim.description import loop_system
+from components.cosim.master import simulate
+from components.system import COMPONENTS, FIG6_EXCITATION, loop_parameters
+from fmi_helpers import Opened, status_of
+from native_helpers import FMI2_CS, NATIVE
+from test_fmus import CORE_CASES, ERROR_CASES, random_inputs, run_fmu
+
+TOLERANCE = 1e-10
+
+
+@pytest.mark.parametrize("name", NATIVE)
+def test_built_valid_and_self_contained(native, name):
+    fmu, unzipdir = native[name]
+    assert validate_fmu(str(fmu)) == []
+    md = read_model_description(str(fmu))
+    cs = md.coSimulation
+    assert not cs.needsExecutionTool and cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
+    with zipfile.ZipFile(fmu) as zf:
+        members = set(zf.namelist())
+    for platform, suffix in (("linux64", ".so"), ("win64", ".dll"), ("darwin64", ".dylib")):
+        assert f"binaries/{platform}/{name}{suffix}" in members
+    assert not any(m.startswith("resources/") for m in members)        # no Python inside
+    listed = [f.get("name") for f in ET_sources(unzipdir)]
+    assert listed and all((unzipdir / "sources" / f).is_file() for f in listed)
+    assert {"fmi2_layer.c", "support.c"} <= set(listed)
+    assert ("lti.c" in listed) == (name in ("GrindingCircuit", "Idob"))
+
+
+def ET_sources(unzipdir: Path):
+    from xml.etree import ElementTree as ET
+    return ET.parse(unzipdir / "modelDescription.xml").getroot().iter("File")
+
+
+def _variables(md):
+    return [(v.name, v.valueReference, v.description, v.causality, v.variability, v.initial,
+             v.type, None if v.start is None else (v.start.lower() if v.type == "Boolean"
+                                                   else float(v.start)),
+             v.min and float(v.min), v.max and float(v.max)) for v in md.modelVariables]
+
+
+@pytest.mark.parametrize("name", NATIVE)
+def test_model_description_equals_the_python_one(extracted, native, name):
+    python = read_model_description(str(extracted[name][0]))
+    md = read_model_description(str(native[name][0]))
+    assert _variables(md) == _variables(python)
+    assert [(u.variable.name, [d.name for d in u.dependencies], u.dependenciesKind)
+            for u in md.outputs] == [(u.variable.name, [d.name for d in u.dependencies],
+                                      u.dependenciesKind) for u in python.outputs]
+    assert [(u.variable.name, sorted(d.name for d in u.dependencies)) for u in md.initialUnknowns] \
+        == [(u.variable.name, sorted(d.name for d in u.dependencies))
+            for u in python.initialUnknowns]
+    assert (md.modelName, md.description, md.coSimulation.modelIdentifier) == \
+        (python.modelName, python.description, python.coSimulation.modelIdentifier)
+    header = (native[name][1] / "sources" / "model_interface.h").read_text()
+    assert f'#define MODEL_GUID "{md.guid}"' in header          # one GUID, generated
+    for p in COMPONENTS[name].parameters:                         # defaults from the table
+        assert f'X("{p.name}", ' in header
+
+
+def _readelf(*args) -> str:
+    if shutil.which("readelf") is None:
+        pytest.skip("readelf (binutils) is not installed")
+    return subprocess.run(["readelf", *args], capture_output=True, text=True, check=True).stdout
+
+
+@pytest.mark.parametrize("name", NATIVE)
+def test_linux_binary_needs_only_libc_and_libm_and_exports_fmi2(native, name):
+    library = native[name][1] / "binaries" / "linux64" / f"{name}.so"
+    needed = {line.split("[")[1].split("]")[0]
+              for line in _readelf("-d", str(library)).splitlines() if "(NEEDED)" in line}
+    assert needed <= {"libc.so.6", "libm.so.6"} and "libc.so.6" in needed, needed
+    exported = set()
+    for line in _readelf("--dyn-syms", "-W", str(library)).splitlines():
+        fields = line.split()
+        if len(fields) >= 8 and fields[4] == "GLOBAL" and fields[6] != "UND":
+            exported.add(fields[7].split("@")[0])
+    assert exported == FMI2_CS, exported ^ FMI2_CS
+
+
+@pytest.mark.parametrize("name", NATIVE)
+def test_sources_build_from_the_fmu_alone_and_run(native, name, tmp_path):
+    fmu, _ = native[name]
+    unzipdir = tmp_path / "unzipped"
+    with zipfile.ZipFile(fmu) as zf:
+        zf.extractall(unzipdir)
+    listed = [f.get("name") for f in ET_sources(unzipdir)]
+    shipped = unzipdir / "binaries" / "linux64" / f"{name}.so"
+    shipped.rename(tmp_path / "shipped.so")
+    command = ["cc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-shared", "-fPIC",
+               *listed, "-o", str(shipped), "-lm"]
+    result = subprocess.run(command, cwd=unzipdir / "sources", capture_output=True, text=True,
+                            env={"PATH": "/usr/bin:/bin"})
+    assert result.returncode == 0 and not result.stderr, result.stderr
+    H, steps = 0.37, 100
+    inputs = random_inputs(name, 3, steps)
+    rebuilt = run_fmu(Opened(fmu, unzipdir, "rebuilt"), H, inputs, steps)
+    shipped.unlink()
+    shutil.copy(tmp_path / "shipped.so", shipped)
+    original = run_fmu(Opened(fmu, unzipdir, "shipped"), H, inputs, steps)
+    assert np.array_equal(rebuilt, original)
+
+
+# -- native = Python ------------------------------------------------------------------
+#: delays that are no multiple of H, sampled blocks whose sample time is no multiple of H
+NATIVE_CASES = CORE_CASES + [
+    ("GrindingCircuit", 0.1, {"g11_delay": 9.05, "g22_delay": 1.13, "start": 2.0}),
+    ("Idob", 0.1, {"sample_time": 0.45, "delay": 8.53}),
+    ("Idob", 0.37, {"sample_time": 1.0, "delay": 0.81, "order": 3, "alpha": 4.0,
+                    "enabled": False}),
+    ("FuzzyPrefilter", 0.1, {"sample_time": 0.25, "u_min": -0.3, "u_max": 0.3}),
+    ("FuzzyPrefilter", 0.37, {"sample_time": 1.0, "output_span": 2}),
+    ("FuzzyPrefilter", 0.37, {"sample_time": 0.0, "output_span": 2, "inference": 1}),
+    ("Excitation", 0.1, {"r2_step_amplitude": -0.2, "r2_step_time": 1.05,
+                         "d_out1_sine_amplitude": 0.3, "d_out1_sine_frequency": 0.7,
+                         "d_out1_sine_time": 2.02, "n1_noise_std": 0.1, "n1_noise_seed": -7}),
+]
+
+
+@pytest.mark.parametrize("name, H, parameters", NATIVE_CASES)
+def test_native_equals_the_python_fmu(extracted, open_native, name, H, parameters):
+    parameters = dict(parameters)
+    start = parameters.pop("start", 0.0)
+    inputs = random_inputs(name, 11, 300)
+    python = Opened(*extracted[name], "python")
+    try:
+        expected = run_fmu(python, H, inputs, 300, parameters, start)
+    finally:
+        python.close()
+    actual = run_fmu(open_native(name), H, inputs, 300, parameters, start)
+    assert np.ptp(expected) > 0.0
+    error = float(np.max(np.abs(actual - expected)))
+    print(f"{name} H = {H} {parameters}: max |native - python| = {error:.3g}")
+    assert error <= TOLERANCE
+
+
+def test_the_noise_equals_the_python_noise_bit_for_bit(extracted, open_native):
+    parameters = {"n1_noise_std": 0.3, "n1_noise_seed": 123456, "n2_noise_std": 2.0,
+                  "n2_noise_seed": -2**31, "n2_noise_period": 0.05}
+    python = Opened(*extracted["Excitation"], "python")
+    try:
+        expected = run_fmu(python, 0.05, lambda k: [], 4000, parameters)
+    finally:
+        python.close()
+    actual = run_fmu(open_native("Excitation"), 0.05, lambda k: [], 4000, parameters)
+    assert np.std(expected[:, 7]) > 1.0
+    assert np.array_equal(actual, expected)       # glibc's log, sqrt, cos: the same bits
+
+
+@pytest.mark.parametrize("H, stop, mode, noise", [(0.1, 600.0, "gauss-seidel", False),
+                                                  (0.37, 370.0, "jacobi", True)])
+def test_the_loop_equals_the_python_loop(fmu_dir, native_dir, H, stop, mode, noise):
+    excitation = dict(FIG6_EXCITATION, r1_step_amplitude=0.02, r1_step_time=50.0)
+    if noise:
+        excitation.update(n1_noise_std=0.01, n2_noise_std=0.02, n2_noise_period=0.25)
+    parameters = loop_parameters(excitation=excitation,
+                                 fuzzy_extra={"sample_time": 1.0} if noise else None,
+                                 idob_extra={"sample_time": 0.5} if noise else None)
+    python = simulate(loop_system(fmu_dir, parameters), H, stop, mode=mode)
+    ours = simulate(loop_system(native_dir, parameters), H, stop, mode=mode)
+    assert ours.dtype.names == python.dtype.names
+    errors = {n: float(np.max(np.abs(ours[n] - python[n]))) for n in python.dtype.names}
+    print(f"loop H = {H} {mode}: max |native - python| = {max(errors.values()):.3g}")
+    assert max(errors.values()) <= TOLERANCE, errors
+    assert np.ptp(python["plant.y1"]) > 1e-3 and np.ptp(python["idob2.d_hat"]) > 1e-3
+
+
+# -- states ------------------------------------------------------------------------------
+@pytest.mark.parametrize("name", NATIVE)
+def test_state_get_set_serialize_and_reset(open_native, name):
+    H, inputs = 0.37, random_inputs(name, 5, 300)
+    parameters = {"n1_noise_std": 0.01} if name == "Excitation" else {}
+    itf = COMPONENTS[name]
+    o = open_native(name, "first")
+    o.start(0.0, parameters)
+
+    def advance(fmu_o, k_from, k_to):
+        rows = []
+        for k in range(k_from, k_to):
+            fmu_o.set(**dict(zip(itf.input_names, inputs(k))))
+            rows.append(fmu_o.get(*itf.output_names))
+            fmu_o.fmu.doStep(k * H, H)
+        return rows
+
+    first = advance(o, 0, 200)
+    state = o.fmu.getFMUstate()
+    original = advance(o, 200, 300)
+    o.fmu.setFMUstate(state)
+    assert advance(o, 200, 300) == original          # bit for bit
+    data = o.fmu.serializeFMUstate(state)
+    o.fmu.freeFMUstate(state)
+    fresh = open_native(name, "fresh")
+    fresh.fmu.setFMUstate(fresh.fmu.deSerializeFMUstate(data))
+    assert advance(fresh, 200, 300) == original
+    o.fmu.reset()
+    o.start(0.0, parameters)
+    assert advance(o, 0, 200) == first
+
+
+def _checksummed(data: bytes) -> bytes:
+    """``data`` (without its last 8 bytes) with a valid FNV-1a 64 checksum (fmi2_layer.h)."""
+    h = 0xCBF29CE484222325
+    for byte in data[:-8]:
+        h = ((h ^ byte) * 0x100000001B3) & (2**64 - 1)
+    return data[:-8] + struct.pack("<Q", h)
+
+
+def _item_offset(data: bytes, guid: str, index: int) -> int:
+    """Offset of the tagged payload item number ``index``."""
+    return 8 + 8 + 8 + len(guid) + 8 + 9 * index
+
+
+def _broken_states(o, data: bytes, guid: str):
+    n_inputs = len([v for v in o.model_description.modelVariables if v.causality == "input"])
+    time_item = _item_offset(data, guid, 4)
+    nan = data[:time_item + 1] + struct.pack("<d", math.nan) + data[time_item + 9:]
+    wrong_tag = data[:time_item] + b"I" + data[time_item + 1:]
+    order = next(k for k, p in enumerate(COMPONENTS["Idob"].parameters) if p.name == "order")
+    order_item = _item_offset(data, guid, 5 + n_inputs + order)
+    huge_order = data[:order_item + 1] + struct.pack("<q", 2**31 - 1) + data[order_item + 9:]
+    flipped = bytearray(data)
+    flipped[len(data) // 2] ^= 0x40
+    return [(data[:-20], "its header announces"), (data[:30], "its header announces more"),
+            (bytes(flipped), "checksum does not match"),
+            (_checksummed(nan), "state time must be finite, got nan"),
+            (_checksummed(wrong_tag), "state time must be a number"),
+            (_checksummed(huge_order), "order must be in [0, 8], got 2147483647"),
+            (_checksummed(data[:-8] + b"\0" * 9 + data[-8:]), "its header announces"),
+            (b"IDOBFUZZ" + data[8:16] + struct.pack("<Q", 4) + b"{00}" + data[-40:],
+             "saved by another FMU or build")]
+
+
+def test_corrupted_states_are_refused_by_name_and_change_nothing(open_native):
+    o = open_native("Idob")
+    o.start(0.0)
+    for k in range(30):
+        o.set(u0=0.01 * k, y=0.02 * k)
+        o.fmu.doStep(0.1 * k, 0.1)
+    before = o.get("u", "d_hat")
+    state = o.fmu.getFMUstate()
+    data = bytes(o.fmu.serializeFMUstate(state))
+    guid = o.model_description.guid
+    for broken, message in _broken_states(o, data, guid):
+        try:
+            handle = o.fmu.deSerializeFMUstate(broken)
+            status = status_of(o.fmu.setFMUstate, handle)
+        except Exception:   # noqa: BLE001 - FMPy raises FMICallException: refused at parse
+            status = fmi2Error
+        assert status == fmi2Error, message
+        assert any(message in t for t in o.texts(fmi2Error)), (message, o.texts()[-1:])
+        assert o.get("u", "d_hat") == before
+    other = open_native("FuzzyPrefilter")          # a state of another FMU
+    assert status_of(other.fmu.deSerializeFMUstate, data) == fmi2Error
+    assert any("saved by another FMU" in t for t in other.texts(fmi2Error))
+    o.fmu.doStep(3.0, 0.1)                          # still usable, at its own time
+    o.fmu.setFMUstate(state)
+    assert o.get("u", "d_hat") == before
+
+
+# -- errors and the host contract -------------------------------------------------------------
+@pytest.mark.parametrize("name, prepare, call, message", ERROR_CASES,
+                         ids=[f"{c[0]}-{c[3][:40]}" for c in ERROR_CASES])
+def test_errors_are_the_python_fmus_errors(open_native, name, prepare, call, message):
+    o = open_native(name)
+    prepare(o)
+    assert status_of(call, o) == fmi2Error
+    assert any(message in text for text in o.texts()), o.texts()
+    value = o.fmu.getReal([o.vr[COMPONENTS[name].parameters[0].name]])
+    assert len(value) == 1 and math.isfinite(value[0])
+
+
+def test_refused_steps_leave_the_state_as_it_was(open_native):
+    for model, setup, good in (("GrindingCircuit", {"u1": 2.0}, ("y1", "y2")),
+                               ("Idob", {"u0": 0.3, "y": -0.2}, ("u", "d_hat"))):
+        refused, clean = open_native(model, "a"), open_native(model, "b")
+        for o in (refused, clean):
+            o.start(0.0)
+            for k in range(10):
+                o.set(**{n: 0.1 * k * (j + 1) for j, n in enumerate(setup)})
+                o.fmu.doStep(0.5 * k, 0.5)
+            o.set(**setup)
+        assert status_of(refused.fmu.doStep, 5.0, 1e308) == fmi2Error
+        assert any("is refused" in t for t in refused.texts(fmi2Error))
+        for o in (refused, clean):
+            o.fmu.doStep(5.0, 20.0)
+        assert refused.get(*good) == clean.get(*good)
+
+
+@pytest.mark.parametrize("model, parameters, named", [
+    ("GrindingCircuit", {"g11_T2": 5e-324}, "g11_T2 = 5e-324"),
+    ("GrindingCircuit", {"g22_T1": 1e-300, "g22_T2": 1e-300}, "g22_T1 = 1e-300"),
+    ("Idob", {"alpha": 5e-324}, "alpha = 5e-324"),
+    ("Idob", {"order": 9}, "order must be in [0, 8]"),
+    ("Excitation", {"r1_step_amplitude": 1e308, "r1_sine_amplitude": 1e308}, "r1"),
+])
+def test_degenerate_parameters_are_refused_by_name(open_native, model, parameters, named):
+    o = open_native(model)
+    o.fmu.setupExperiment(startTime=0.0)
+    o.fmu.enterInitializationMode()
+    statuses = [status_of(lambda: o.set(**{n: v})) for n, v in parameters.items()]
+    if fmi2Error not in statuses:
+        assert status_of(o.fmu.exitInitializationMode) == fmi2Error
+    assert any(named in t for t in o.texts(fmi2Error)), o.texts()
+
+
+@pytest.mark.parametrize("model, inputs, named", [
+    ("GrindingCircuit", {"d_out1": 1e308, "n1": 1e308}, "n1 = 1e+308"),
+    ("Idob", {"u0": 0.0, "y": 1.7e308}, "y = 1.7e+308"),
+])
+def test_inputs_that_overflow_an_output_are_refused(open_native, model, inputs, named):
+    o = open_native(model)
+    o.start(0.0)
+    outputs = [p.variable.name for p in o.model_description.outputs]
+    before = o.get(*outputs)
+    assert status_of(lambda: o.fmu.setReal([o.vr[n] for n in inputs], list(inputs.values()))) \
+        == fmi2Error
+    assert any(named in t and "non-finite" in t for t in o.texts(fmi2Error))
+    assert o.get(*outputs) == before and o.get(*inputs) == [0.0] * len(inputs)
+
+
+def test_communication_points_and_the_stop_time(open_native):
+    o = open_native("FuzzyPrefilter")
+    o.fmu.setupExperiment(startTime=1000.0, stopTime=1000.1)
+    o.fmu.enterInitializationMode()
+    o.fmu.exitInitializationMode()
+    # the tolerance is 1e-9*max(1, |t|), whatever the step: never scaled by h
+    assert status_of(o.fmu.doStep, 1000.0 + 2e-6, 1e-6) == fmi2Error
+    assert status_of(o.fmu.doStep, 1000.0 - 2e-6, 1e9) == fmi2Error
+    assert status_of(o.fmu.doStep, 1000.0 + 5e-7, 1e-6) == fmi2OK
+    t = 1000.0 + 1e-6
+    for k in range(10):
+        assert status_of(o.fmu.doStep, t, 0.01) == fmi2OK       # ends near 1000.1: accepted
+        t = 1000.0 + 1e-6 + (k + 1) * 0.01
+    assert status_of(o.fmu.doStep, t, 0.01) == fmi2Error
+    assert any("after the stop time 1000.1" in m for m in o.texts(fmi2Error))
+
+
+def test_a_huge_order_is_refused_at_once(open_native):
+    o = open_native("Idob")
+    o.fmu.setupExperiment(startTime=0.0)
+    o.fmu.enterInitializationMode()
+    start = time.monotonic()
+    assert status_of(lambda: o.set(order=2**31 - 1)) == fmi2Error
+    assert status_of(o.fmu.exitInitializationMode) == fmi2OK
+    assert time.monotonic() - start < 0.5
+    assert any("order must be in [0, 8], got 2147483647" in t for t in o.texts(fmi2Error))
+
+
+def test_wrong_guid_is_refused(native):
+    from fmpy.fmi1 import FMICallException
+
+    from components.cosim.session import FmuSession
+    fmu, unzipdir = native["Idob"]
+    wrong = "{00000000-0000-0000-0000-000000000000}"
+    session = FmuSession(unzipdir, read_model_description(str(fmu)), "wrong", guid=wrong,
+                         instantiate=False)
+    with pytest.raises(FMICallException):
+        session.instantiate()
+    assert any("wrong GUID" in m and wrong in m and session.model_description.guid in m
+               for m in session.texts(fmi2Error)), session.texts()
+
+
+def test_fmpy_simulates_every_native_fmu(native):
+    import fmpy
+    for name in NATIVE:
+        result = fmpy.simulate_fmu(str(native[name][1]), stop_time=5.0, output_interval=0.5)
+        assert len(result) == 11 and all(np.all(np.isfinite(result[n])) for n in
+                                         result.dtype.names)
+
+
+def test_calls_never_hang(open_native):
+    """A step of 1e9 s with a delayed switch per 1e-3 s of input history stays fast."""
+    def expire(signum, frame):
+        raise TimeoutError("a call took longer than 5 s")
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, 5.0)
+    try:
+        o = open_native("GrindingCircuit")
+        o.start(0.0)
+        for k in range(2000):
+            o.set(u1=float(k % 7), u2=float(k % 5))
+            o.fmu.doStep(k * 1e-3, 1e-3)
+        o.fmu.doStep(2.0, 1e9)
+        assert all(np.isfinite(o.get("y1", "y2")))
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def test_serialized_state_is_documented_bytes(open_native):
+    o = open_native("Excitation")
+    o.start(0.0)
+    data = bytes(o.fmu.serializeFMUstate(o.fmu.getFMUstate()))
+    guid = o.model_description.guid.encode()
+    assert data[:8] == b"IDOBFUZZ" and struct.unpack("<QQ", data[8:24]) == (1, len(guid))
+    assert data[24:24 + len(guid)] == guid and _checksummed(data) == data

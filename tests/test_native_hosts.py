@@ -1,0 +1,156 @@
+"""The native FMUs in every host: the C test host, libcosim, ecos, and the FMI call fuzzer.
+
+- ``tests/c_host/fmi_host.c`` with an empty environment (only ``PATH``), one
+  instance, and two instances across a ``dlclose``/``dlopen`` of the binary (the
+  library really is unmapped in between: nothing of an instance lives in it);
+- libcosim (``libcosimpy``) and ecos (``ecospy``) run the ``.ssp`` of the Fig. 6
+  loop on the native FMUs like the Jacobi master, within 1e-9;
+- ``tests/fmi_fuzz.py``: random call sequences, no crash, no hang, no invalid call
+  answered with fmi2OK, refused calls change nothing.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import subprocess
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+
+from components.cosim.description import loop_system
+from components.cosim.master import simulate
+from components.cosim.ssp import Experiment, write_ssp
+from components.system import FIG6_EXCITATION, loop_parameters
+from fmi_helpers import Opened
+from native_helpers import NATIVE, ROOT, fmi_include, host_rows
+from engines import run_libcosim  # noqa: E402
+
+STEPS, H = 40, 0.37
+#: model -> (values set in initialization mode, Real outputs compared)
+HOST_CASES = {
+    "GrindingCircuit": ({"u1": 0.3, "u2": -0.2, "d_in1": 0.05, "d_out2": 0.01},
+                        ["y1", "y2", "y1_meas", "y2_meas"]),
+    "Idob": ({"u0": 0.4, "y": 0.1, "sample_time": 0.5}, ["u", "d_hat"]),
+    "FuzzyPrefilter": ({"r": 1.0, "y": 0.2, "inference": 1}, ["u0"]),
+    "Excitation": ({"r1_step_amplitude": 1.0, "r1_step_time": 3.0, "n1_noise_std": 0.01},
+                   ["r1", "r2", "d_in1", "d_in2", "d_out1", "d_out2", "n1", "n2"]),
+}
+
+
+@pytest.fixture(scope="module")
+def fmi_host(tmp_path_factory):
+    """tests/c_host/fmi_host.c, compiled (warnings are errors)."""
+    exe = tmp_path_factory.mktemp("fmi_host") / "fmi_host"
+    command = [*os.environ.get("CC", "cc").split(), "-O1", "-Wall", "-Wextra", "-Werror",
+               "-I", str(fmi_include()), str(ROOT / "tests" / "c_host" / "fmi_host.c"),
+               "-o", str(exe), "-ldl"]
+    result = subprocess.run(command, capture_output=True, text=True)
+    assert result.returncode == 0 and not result.stderr, result.stderr
+    return exe
+
+
+def _host(fmi_host, fmu, unzipdir, settings, outputs, mode="single", guid=None):
+    md = read_model_description(str(fmu))
+    var = {v.name: v for v in md.modelVariables}
+    args = ["-m", mode, "-n", str(STEPS), "-H", repr(H),
+            "-o", ",".join(str(var[n].valueReference) for n in outputs)]
+    for name, value in settings.items():
+        args += ["-s", f"{var[name].type[0]}:{var[name].valueReference}={value!r}"]
+    library = unzipdir / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
+    return subprocess.run([str(fmi_host), str(library), str(unzipdir), guid or md.guid, *args],
+                          env={"PATH": os.environ.get("PATH", "/usr/bin:/bin")},
+                          capture_output=True, text=True, timeout=60)
+
+
+def _fmpy(fmu, unzipdir, settings, outputs):
+    o = Opened(fmu, unzipdir, "fmpy")
+    try:
+        o.fmu.setupExperiment(startTime=0.0)
+        o.fmu.enterInitializationMode()
+        o.set(**settings)
+        o.fmu.exitInitializationMode()
+        rows = []
+        for k in range(STEPS):
+            o.fmu.doStep(k * H, H)
+            rows.append([k + 1, (k + 1) * H, *o.get(*outputs)])
+        return np.array(rows)
+    finally:
+        o.close()
+
+
+@pytest.mark.parametrize("name", NATIVE)
+def test_c_host_with_an_empty_environment_and_a_reload(fmi_host, native, name):
+    fmu, unzipdir = native[name]
+    expected = _fmpy(fmu, unzipdir, *HOST_CASES[name])
+    single = _host(fmi_host, fmu, unzipdir, *HOST_CASES[name])
+    assert single.returncode == 0, single.stdout + single.stderr
+    assert np.array_equal(host_rows(single.stdout), expected)
+    reload = _host(fmi_host, fmu, unzipdir, *HOST_CASES[name], mode="reload")
+    assert reload.returncode == 0, reload.stdout + reload.stderr
+    assert "unloaded: yes" in reload.stdout          # the binary was unmapped in between
+    for instance in ("A", "B"):
+        assert np.array_equal(host_rows(reload.stdout, instance), expected)
+    assert " 3 logStatusError" not in single.stdout + reload.stdout
+
+
+def test_c_host_is_refused_a_wrong_guid(fmi_host, native):
+    fmu, unzipdir = native["FuzzyPrefilter"]
+    wrong = "{00000000-0000-0000-0000-000000000000}"
+    proc = _host(fmi_host, fmu, unzipdir, {}, ["u0"], guid=wrong)
+    assert proc.returncode == 2 and "fmi2Instantiate = NULL" in proc.stdout, proc.stdout
+    assert wrong in proc.stdout and read_model_description(str(fmu)).guid in proc.stdout
+
+
+# -- libcosim and ecos: the Jacobi master ---------------------------------------------------
+SIGNALS = ("plant.y1", "plant.y2", "idob1.u", "idob2.u", "fuzzy1.u0", "idob1.d_hat")
+STOP, STEP = 300.0, 0.1
+
+
+@pytest.fixture(scope="module")
+def native_loop(native_dir, tmp_path_factory):
+    """(system, .ssp, Jacobi master run) of the Fig. 6 loop on the native FMUs."""
+    excitation = dict(FIG6_EXCITATION, r1_step_amplitude=0.02, r1_step_time=50.0)
+    system = loop_system(native_dir, loop_parameters(alpha=(15.0, 15.0), excitation=excitation,
+                                                     idob_extra={"order": 1}))
+    archive = write_ssp(tmp_path_factory.mktemp("native_ssp") / "fig6.ssp", system,
+                        Experiment(0.0, STOP, STEP))
+    return system, archive, simulate(system, STEP, STOP, mode="jacobi")
+
+
+def test_libcosim_runs_the_native_ssp_like_the_jacobi_master(native_loop):
+    pytest.importorskip("libcosimpy")
+    _, archive, jacobi = native_loop
+    cosim = run_libcosim(archive, SIGNALS, round(STOP / STEP))
+    errors = {name: float(np.max(np.abs(cosim[:, j] - jacobi[name][1:])))   # observed after
+              for j, name in enumerate(SIGNALS[:2])}                           # each step
+    print(f"libcosim: max |libcosim - jacobi master| = {max(errors.values()):.3g}")
+    assert max(errors.values()) <= 1e-9, errors
+    assert np.ptp(cosim[:, 0]) > 0.01 and all(np.ptp(cosim[:, j]) > 0 for j in range(len(SIGNALS)))
+
+
+def test_ecos_runs_the_native_ssp_like_the_jacobi_master(native_loop):
+    if importlib.util.find_spec("ecospy") is None:
+        pytest.skip("ecospy is not installed")
+    from components.cosim.ecos import run_ssp
+    system, archive, jacobi = native_loop
+    assert len(set(system.components.values())) == 4     # two instances of two files: reloads
+    ecos = run_ssp(archive, STEP, STOP, list(SIGNALS), isolated=True)
+    assert np.array_equal(ecos["time"], jacobi["time"])
+    errors = {name: float(np.max(np.abs(ecos[name] - jacobi[name]))) for name in SIGNALS[:2]}
+    print(f"ecos: max |ecos - jacobi master| = {max(errors.values()):.3g}")
+    assert max(errors.values()) <= 1e-9, errors
+    assert all(np.ptp(ecos[name]) > 0.0 for name in SIGNALS)      # no instance got stuck
+
+
+# -- the FMI call fuzzer ------------------------------------------------------------------------
+@pytest.mark.parametrize("name", NATIVE)
+def test_random_call_sequences_on_the_native_fmus(native, request, name):
+    from fmi_fuzz import fuzz, report
+    sequences = request.config.getoption("--fuzz-sequences")
+    out = fuzz(name, native[name][1], seed=2, sequences=sequences, jobs=2, timeout=5.0,
+               shrink=10.0)
+    print(report(out))
+    assert out["sequences"] == sequences
+    assert out["failures"] == 0, "\n" + report(out)

@@ -1,0 +1,144 @@
+"""The one runner and results that can be trusted (issue: one runner, one FMU session).
+
+Known answers: the same case through the scenario, alpha-sweep and Monte
+Carlo paths gives byte-identical CSVs; every failure trigger found by the
+fault-injection review is recorded against its case (or refused by name)
+while the other cases still run.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from components.results import read_csv, write_csv
+from components.system import loop_parameters
+from scenarios import alpha_sweep, monte_carlo, report
+from scenarios.api import Scenario, run_scenario
+from scenarios.parallel import run_case_task
+from scenarios.records import RunRecord
+from scenarios.runner import Case, Experiment, classify_stability, run_case
+
+
+def _scenario(name, cases, stop=30.0, **kwargs):
+    return Scenario(name, f"test scenario {name}", cases, stop_time=stop, **kwargs)
+
+
+def test_one_case_through_the_three_paths_gives_identical_csvs(fmu_dir, tmp_path):
+    case = alpha_sweep.case(15.0, 0.1)
+    experiment = alpha_sweep.experiment(60.0)
+    scenario = Scenario("one", "one case", [case], stop_time=60.0, step_size=experiment.step_size,
+                        events=experiment.events)
+    run_scenario(scenario, tmp_path / "scenario", fmu_dir, verbose=False)
+    sweep = tmp_path / "sweep"
+    run_case_task({"case": case, "experiment": experiment, "folder": str(sweep),
+                   "fmus": str(fmu_dir)})
+    # the Monte Carlo path: its own case builder, given this plant, scheme and excitation
+    mc = tmp_path / "mc"
+    mc_case = monte_carlo.case(0, {}, "idob_fuzzy")
+    mc_case = Case(case.key, case.label, {**mc_case.parameters, **case.parameters})
+    run_case_task({"case": mc_case, "experiment": experiment, "folder": str(mc),
+                   "fmus": str(fmu_dir)})
+    texts = [(p / f"{case.key}.csv").read_bytes() for p in
+             (tmp_path / "scenario" / "one", sweep, mc)]
+    assert texts[0] == texts[1] == texts[2]
+    assert len(read_csv(sweep / f"{case.key}.csv")) == 601
+
+
+def test_a_parameter_typo_is_recorded_and_the_other_cases_run(fmu_dir, tmp_path):
+    typo = loop_parameters()
+    typo["idob1"]["alhpa"] = 12.0
+    cases = [Case("typo", "typo", typo), Case("fine", "fine", loop_parameters())]
+    run_scenario(_scenario("typo", cases), tmp_path, fmu_dir, verbose=False)
+    summary = json.loads((tmp_path / "typo" / "metrics.json").read_text())
+    assert "idob1 has no parameter 'alhpa'" in summary["cases"]["typo"]["error"]
+    assert summary["cases"]["fine"]["error"] is None
+    assert len(read_csv(tmp_path / "typo" / "typo.csv")) == 0        # zero rows, readable
+    assert len(read_csv(tmp_path / "typo" / "fine.csv")) == 301
+
+
+def test_every_case_failing_still_writes_metrics_and_records_the_plot_error(fmu_dir, tmp_path):
+    from scenarios import sinusoidal_input_disturbance as fig6
+    bad = loop_parameters(alpha=(-1.0, -1.0))
+    cases = [Case("a", "a", bad), Case("b", "b", bad)]
+    results = run_scenario(_scenario("failing", cases, plot=fig6.plot), tmp_path, fmu_dir,
+                           verbose=False)
+    assert all(r.error and "alpha must be > 0" in r.error for r in results)
+    summary = json.loads((tmp_path / "failing" / "metrics.json").read_text())
+    assert set(summary["cases"]) == {"a", "b"}
+    assert all(not c["stable"] and c["stability"].startswith("failed") for c in
+               summary["cases"].values())
+    assert summary["errors"]["figures"].startswith("StopIteration")
+
+
+def test_a_short_stop_time_is_recorded_not_fatal(fmu_dir, tmp_path):
+    from scenarios import sinusoidal_input_disturbance as fig6
+    scenario = fig6.build()
+    scenario.cases = scenario.cases[-1:]
+    run_scenario(scenario, tmp_path, fmu_dir, stop_time=300.0, verbose=False)
+    summary = json.loads((tmp_path / scenario.name / "metrics.json").read_text())
+    assert summary["cases"]["fuzzy"]["error"] is None
+    assert "at least 16 samples" in summary["errors"]["scenario_metrics"]
+    assert summary["figures"]
+
+
+def test_an_infinite_metric_is_stored_as_null_with_its_reason(tmp_path):
+    record = RunRecord("k", "k", True, None, False, "diverged", None, 3)
+    from scenarios.records import finite_or_none
+    assert finite_or_none(math.inf, "y1.IAE", record.null_reasons) is None
+    assert record.null_reasons == {"y1.IAE": "not finite (inf)"}
+    text = json.dumps(record.to_json(), allow_nan=False)
+    assert RunRecord.from_json(json.loads(text)) == record
+
+
+def test_a_diverging_run_is_unstable_by_the_one_rule(fmu_dir, tmp_path):
+    experiment = Experiment(200.0, events={1: 50.0, 2: 50.0})
+    case = alpha_sweep.case(1.25 ** 3, 0.1)          # far below the stability bound
+    record, data = run_case(case, experiment, tmp_path, fmu_dir)
+    assert not record.stable and record.stability.startswith(("diverged", "not settled"))
+    assert classify_stability(data, experiment, "boom") == (False, "failed: boom")
+
+
+@pytest.mark.parametrize("text, message", [
+    ("time,a\n0,1\n0,2,3\n", "line 3: 3 fields, the header has 2"),
+    ("time,a\n0,x\n", "line 2: not a number"),
+    ("time,time\n", "line 1: empty or repeated column names"),
+    ("", "no header line"),
+])
+def test_read_csv_refuses_a_malformed_file_naming_the_line(tmp_path, text, message):
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=message):
+        read_csv(path)
+
+
+def test_read_csv_reads_a_zero_row_file(tmp_path):
+    empty = np.zeros(0, dtype=[("time", float), ("plant.y1", float)])
+    back = read_csv(write_csv(tmp_path / "empty.csv", empty))
+    assert back.dtype.names == ("time", "plant.y1") and len(back) == 0
+
+
+def test_the_report_names_a_file_it_cannot_read(tmp_path):
+    folder = tmp_path / "step_output_disturbance"
+    folder.mkdir()
+    (folder / "metrics.json").write_text('{"scenario": "step_output_dist')
+    with pytest.raises(ValueError, match="cannot read .*step_output_disturbance/metrics.json"):
+        report.write_report(tmp_path, ["step_output_disturbance"])
+
+
+def test_a_claim_whose_case_is_missing_is_an_error_naming_it(fmu_dir, tmp_path):
+    from scenarios import claims, step_output_disturbance
+    scenario = step_output_disturbance.build()
+    scenario.cases = [c for c in scenario.cases if c.key != "idob_fuzzy_alpha40"]
+    run_scenario(scenario, tmp_path, fmu_dir, stop_time=120.0, verbose=False)
+    results = report.load_all(tmp_path, ["step_output_disturbance"])
+    by_text = {c.text: (m, h) for c, m, h in claims.verdicts(results)}
+    measured, holds = by_text["a smaller alpha speeds up rejection but gives a larger, "
+                              "jittery response"]
+    assert holds is False and "has no case 'idob_fuzzy_alpha40'" in measured
+    measured, holds = by_text["the fluctuation frequencies are almost the same under both "
+                              "schemes"]
+    assert holds is None and measured.startswith("not run")
