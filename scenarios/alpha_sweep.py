@@ -34,7 +34,8 @@ from components.analysis.sampled_loop import predicted_alpha_min
 from components.atomic import atomic_path, write_text
 from components.system import loop_parameters
 
-from .api import DEFAULT_FMUS, DEFAULT_RESULTS, ensure_fmus, fresh_folder, publish
+from .api import (DEFAULT_FMUS, DEFAULT_RESULTS, FMU_SETS, ensure_fmus, fmu_folder,
+                  fresh_folder, publish)
 from .parallel import run_case_task, run_tasks
 from .runner import Case, Experiment
 
@@ -167,6 +168,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description="alpha sweep against the predicted bound")
     parser.add_argument("--out", type=Path, default=DEFAULT_RESULTS)
     parser.add_argument("--fmus", type=Path, default=DEFAULT_FMUS)
+    parser.add_argument("--fmu-set", choices=FMU_SETS, default="python",
+                        help="the pythonfmu FMUs (default) or the native C ones")
     parser.add_argument("--workers", type=int, default=2, help="local Dask worker processes")
     parser.add_argument("--scheduler", default=None,
                         help="address of a running Dask scheduler (tcp://host:8786)")
@@ -180,7 +183,8 @@ def main(argv=None) -> int:
         centre = math.floor(math.log(predicted_alpha_min(STEP)) / math.log(RATIO))
         alphas = grid(range(centre - args.span + 1, centre + args.span + 1))
     amplitudes = (SMALL,) if args.small_only else (SMALL, LARGE)
-    summary = run_sweep(args.out, args.fmus, alphas, amplitudes, args.workers, args.scheduler)
+    summary = run_sweep(args.out, fmu_folder(args.fmus, args.fmu_set), alphas, amplitudes,
+                        args.workers, args.scheduler)
     print(f"predicted alpha_min {summary['predicted_alpha_min']:.3g} s, simulated "
           f"{summary['simulated_alpha_min']} s (small steps), "
           f"{summary['simulated_alpha_min_large_signal']} s (steps of {LARGE:g})")

@@ -42,7 +42,8 @@ DEFAULT_FMUS = ROOT / "fmus"
 DEFAULT_RESULTS = ROOT / "results"
 
 __all__ = ["Case", "Scenario", "CaseResult", "run_scenario", "scenario_main",
-           "loop_parameters", "ensure_fmus", "fresh_folder", "publish"]
+           "loop_parameters", "ensure_fmus", "fresh_folder", "publish", "FMU_SETS",
+           "fmu_folder"]
 
 
 @dataclass
@@ -96,16 +97,35 @@ class CaseResult:
     error: str | None = None
 
 
+#: FMU sets: the pythonfmu FMUs in ``fmus/``, the C ones in ``fmus/native/``
+FMU_SETS = ("python", "native")
+
+
+def fmu_folder(fmus: Path, fmu_set: str = "python") -> Path:
+    """The folder of ``fmu_set`` under the FMU folder ``fmus``."""
+    if fmu_set not in FMU_SETS:
+        raise ValueError(f"fmu_set must be one of {FMU_SETS}, got {fmu_set!r}")
+    return Path(fmus) / "native" if fmu_set == "native" else Path(fmus)
+
+
 def ensure_fmus(fmu_dir: Path = DEFAULT_FMUS) -> Path:
-    """Build the FMUs with ``build_fmus.py`` unless every model of it is there."""
+    """Build the FMUs with ``build_fmus.py`` unless every model of that set is there.
+
+    ``fmu_dir`` is a Python set's folder or its ``native/`` subfolder; both
+    sets are built together.
+    """
     sys.path.insert(0, str(ROOT))
     try:
         import build_fmus
+        from components.native.build import MODELS as NATIVE_MODELS
     finally:
         sys.path.remove(str(ROOT))
-    if all((Path(fmu_dir) / f"{n}.fmu").is_file() for n in build_fmus.MODELS):
-        return fmu_dir
-    build_fmus.build(Path(fmu_dir))
+    fmu_dir = Path(fmu_dir)
+    native = fmu_dir.name == "native"
+    base = fmu_dir.parent if native else fmu_dir
+    models = NATIVE_MODELS if native else build_fmus.MODELS
+    if not all((fmu_dir / f"{n}.fmu").is_file() for n in models):
+        build_fmus.build(base)
     return fmu_dir
 
 
@@ -200,6 +220,8 @@ def scenario_main(build: Callable[[], Scenario], argv=None) -> int:
     parser = argparse.ArgumentParser(description=scenario.title)
     parser.add_argument("--out", type=Path, default=DEFAULT_RESULTS, help="results folder")
     parser.add_argument("--fmus", type=Path, default=DEFAULT_FMUS, help="FMU folder")
+    parser.add_argument("--fmu-set", choices=FMU_SETS, default="python",
+                        help="the pythonfmu FMUs (default) or the native C ones")
     parser.add_argument("--engine", choices=("master", "reference"), default="master")
     parser.add_argument("--stop-time", type=float, default=None,
                         help=f"shorter run (default {scenario.stop_time} s)")
@@ -207,7 +229,8 @@ def scenario_main(build: Callable[[], Scenario], argv=None) -> int:
     stop_on_sigterm()
     print(f"{scenario.name}: {scenario.title}")
     try:
-        results = run_scenario(scenario, args.out, args.fmus, args.engine, args.stop_time)
+        results = run_scenario(scenario, args.out, fmu_folder(args.fmus, args.fmu_set),
+                               args.engine, args.stop_time)
     except KeyboardInterrupt as stop:
         print(f"{scenario.name}: {str(stop) or 'interrupted'}; the completed cases are in "
               f"{Path(args.out) / scenario.name}", file=sys.stderr)

@@ -36,7 +36,8 @@ from components.atomic import atomic_path, write_text
 from components.runtime.plant import ELEMENTS, NOMINAL, ElementParameters
 from components.system import loop_parameters
 
-from .api import DEFAULT_FMUS, DEFAULT_RESULTS, ensure_fmus, fresh_folder, publish
+from .api import (DEFAULT_FMUS, DEFAULT_RESULTS, FMU_SETS, ensure_fmus, fmu_folder,
+                  fresh_folder, publish)
 from .parallel import run_case_task, run_tasks
 from .runner import Case, Experiment
 from .sinusoidal_input_disturbance import EXCITATION
@@ -183,6 +184,8 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--out", type=Path, default=DEFAULT_RESULTS)
     parser.add_argument("--fmus", type=Path, default=DEFAULT_FMUS)
+    parser.add_argument("--fmu-set", choices=FMU_SETS, default="python",
+                        help="the pythonfmu FMUs (default) or the native C ones")
     parser.add_argument("--workers", type=int, default=2, help="local Dask worker processes")
     parser.add_argument("--scheduler", default=None,
                         help="address of a running Dask scheduler (tcp://host:8786)")
@@ -190,7 +193,8 @@ def main(argv=None) -> int:
     parser.add_argument("--invalid-sample", type=int, action="append", default=[],
                         help="give this sample an invalid Idob design (tests the failure path)")
     args = parser.parse_args(argv)
-    summary = run_monte_carlo(args.samples, args.spread, args.seed, args.out, args.fmus,
+    summary = run_monte_carlo(args.samples, args.spread, args.seed, args.out,
+                              fmu_folder(args.fmus, args.fmu_set),
                               args.workers, args.scheduler, args.stop_time, args.invalid_sample)
     for scheme in SCHEMES:
         s = summary[scheme]

@@ -21,7 +21,8 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from . import alpha_sweep, monte_carlo
-from .api import DEFAULT_FMUS, DEFAULT_RESULTS, ensure_fmus, run_scenario, stop_on_sigterm
+from .api import (DEFAULT_FMUS, DEFAULT_RESULTS, FMU_SETS, ensure_fmus, fmu_folder,
+                  run_scenario, stop_on_sigterm)
 from .claims import verdicts
 from .report import fig6_iae_statement, load_all, write_report
 
@@ -40,6 +41,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=DEFAULT_RESULTS)
     parser.add_argument("--fmus", type=Path, default=DEFAULT_FMUS)
+    parser.add_argument("--fmu-set", choices=FMU_SETS, default="python",
+                        help="the pythonfmu FMUs (default, the design card) or the native C ones")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--stop-time", type=float, default=None,
                         help="shorter runs for a quick look (the report then says so)")
@@ -60,7 +63,7 @@ def main(argv=None) -> int:
 
 
 def _main(args) -> int:
-    ensure_fmus(args.fmus)
+    args.fmus = ensure_fmus(fmu_folder(args.fmus, args.fmu_set))
     failed = False
     with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
         jobs = [pool.submit(_run, name, args.out, args.fmus, args.stop_time) for name in args.only]

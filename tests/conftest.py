@@ -110,17 +110,18 @@ def native_dir(fmu_dir) -> Path:
     """The native FMUs, built by ``build_fmus.py`` beside the Python ones."""
     folder = fmu_dir / "native"
     from native_helpers import NATIVE
-    assert sorted(p.stem for p in folder.glob("*.fmu")) == sorted(NATIVE)
+    assert sorted(p.stem for p in folder.glob("*.fmu")) == sorted(NATIVE + ["IdobFuzzyLoop"])
     return folder
 
 
 @pytest.fixture(scope="session")
 def native(native_dir, tmp_path_factory):
-    """model name -> (native fmu path, extracted directory)."""
+    """model name -> (native fmu path, extracted directory); the four blocks."""
     from fmpy import extract
+    from native_helpers import NATIVE
     return {name: (native_dir / f"{name}.fmu", Path(extract(
         str(native_dir / f"{name}.fmu"), unzipdir=str(tmp_path_factory.mktemp(f"n_{name}")))))
-        for name in sorted(p.stem for p in native_dir.glob("*.fmu"))}
+        for name in sorted(NATIVE)}
 
 
 @pytest.fixture

@@ -55,7 +55,7 @@ import numpy as np
 from numpy.random import default_rng   # imported lazily by numpy: once, before any fork
 
 ROOT = Path(__file__).resolve().parents[1]
-MODELS = ["GrindingCircuit", "Idob", "FuzzyPrefilter", "Excitation"]
+MODELS = ["GrindingCircuit", "Idob", "FuzzyPrefilter", "Excitation", "MpcPrefilter"]
 BOUNDS = {("Idob", "order"): (0, 8)}   # used when neither the table nor the XML has bounds
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)
 NAN, INF = float("nan"), float("inf")

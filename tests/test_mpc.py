@@ -234,7 +234,9 @@ def test_limits_without_daqp_name_the_package(monkeypatch):
     ({"wu1": 0.0, "wu2": 0.0, "Np": 2, "Nc": 2}, "singular"),
     ({"g11_T1": -1.0}, "g11_T1 must be >= 0"),
     ({"g21_T2": 5e-324}, "g21_T2 = 5e-324"),
-    ({"g12_K": 1e300}, "non-finite"),
+    ({"g12_K": 1e300}, "non-finite (the largest step response is g12's)"),
+    ({"g11_zero": 1e308}, "non-finite (the largest step response is g11's)"),
+    ({"wy2": 1e308}, "wy2 = 1e+308"),
     ({"g11_T1": 1e6}, "g11: the model settles only after"),
     ({"du_max": 0.0}, "du_max must be finite and > 0"),
     ({"u_min": 1.0, "u_max": 0.0}, "u_min must be <= u_max"),
@@ -434,3 +436,31 @@ def test_fmu_refuses_nc_above_np_naming_it(open_fmu):
     o.set(Nc=20)
     o.fmu.exitInitializationMode()     # fixed in initialization mode, then it runs
     o.fmu.doStep(0.0, 1.0)
+
+
+def test_fmu_state_get_set_serialize_and_reset(open_fmu):
+    inputs, parameters = random_inputs(5, 300), {"du_max": 0.3}
+    o = open_fmu(NAME, "first")
+    o.start(0.0, parameters)
+
+    def advance(fmu_o, k_from, k_to):
+        rows = []
+        for k in range(k_from, k_to):
+            fmu_o.set(**dict(zip(ITF.input_names, inputs[k])))
+            rows.append(fmu_o.get("u01", "u02"))
+            fmu_o.fmu.doStep(float(k), 1.0)
+        return rows
+
+    first = advance(o, 0, 200)                      # 40 samples of T = 5
+    state = o.fmu.getFMUstate()
+    original = advance(o, 200, 300)
+    o.fmu.setFMUstate(state)
+    assert advance(o, 200, 300) == original         # bit for bit
+    data = o.fmu.serializeFMUstate(state)
+    o.fmu.freeFMUstate(state)
+    fresh = open_fmu(NAME, "fresh")
+    fresh.fmu.setFMUstate(fresh.fmu.deSerializeFMUstate(data))
+    assert advance(fresh, 200, 300) == original
+    o.fmu.reset()
+    o.start(0.0, parameters)
+    assert advance(o, 0, 200) == first

@@ -420,3 +420,27 @@ def test_serialized_state_is_documented_bytes(open_native):
     guid = o.model_description.guid.encode()
     assert data[:8] == b"IDOBFUZZ" and struct.unpack("<QQ", data[8:24]) == (1, len(guid))
     assert data[24:24 + len(guid)] == guid and _checksummed(data) == data
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["step_output_disturbance", "sinusoidal_input_disturbance",
+                                  "setpoint_tracking", "measurement_noise"])
+def test_every_scenario_on_the_native_set_equals_the_python_set(fmu_dir, native_dir, tmp_path,
+                                                                name):
+    """The scenarios of run_all (first 150 s) on both FMU sets: every recorded signal."""
+    import importlib
+
+    from components.results import read_csv
+    from scenarios.api import run_scenario
+    for fmu_set, folder in (("python", fmu_dir), ("native", native_dir)):
+        run_scenario(importlib.import_module(f"scenarios.{name}").build(), tmp_path / fmu_set,
+                     folder, stop_time=150.0, verbose=False)
+    worst, noise_equal = 0.0, True
+    for csv in sorted((tmp_path / "python" / name).glob("*.csv")):
+        a, b = read_csv(csv), read_csv(tmp_path / "native" / name / csv.name)
+        assert a.dtype.names == b.dtype.names and len(a) == len(b) == 1501
+        worst = max(worst, *(float(np.max(np.abs(a[n] - b[n]))) for n in a.dtype.names))
+        noise_equal &= all(np.array_equal(a[n], b[n]) for n in ("excitation.n1", "excitation.n2"))
+    print(f"{name}: max |native - python| = {worst:.3g}; noise bit for bit: {noise_equal}")
+    assert worst <= 1e-10
+    assert noise_equal        # glibc's log, sqrt and cos: the same bits in C and Python

@@ -13,7 +13,8 @@ Each FMU holds
   ``binaries/darwin64/<id>.dylib`` (universal x86_64 + arm64), all from those
   sources (:mod:`components.native.toolchain`).
 
-``fmpy.validation.validate_fmu`` must report no problem. Usage::
+Once all four exist, ``IdobFuzzyLoop.fmu`` (the whole loop, :mod:`components.native.container`)
+is built beside them. ``fmpy.validation.validate_fmu`` must report no problem. Usage::
 
     python -m components.native.build [--dest fmus/native] [--only Idob ...]
 """
@@ -162,6 +163,9 @@ def build_native(dest: Path, only=None, validate: bool = True, verbose: bool = T
                 raise RuntimeError(f"validate_fmu found problems in {fmu}:\n" + "\n".join(problems))
         if verbose:
             print(f"built {fmu} (native: {', '.join(TARGETS)}; validate_fmu: no problem)")
+    if all((dest / f"{m}.fmu").is_file() for m in MODELS):   # the loop as one FMU
+        from .container import build_container
+        built.append(build_container(dest, validate=validate, verbose=verbose))
     return built
 
 

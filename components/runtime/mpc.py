@@ -24,8 +24,12 @@ dynamic matrix blocks ``A[j, m] = S(j - m)`` for ``j > m``. With ``r`` held,
 
     dU = (A' WY A + WU)^{-1} A' WY (R - Y0),
 
-whose first two rows are the gain ``K_mpc``. ``u0(k) = u0(k-1) + du(k)`` is
-held between samples (sampling of DESIGN 2; ``u0`` starts at 0). When one
+the first two rows of that matrix being the gain ``K_mpc``. ``u0(k) = u0(k-1)
++ du(k)`` is held between samples (sampling of DESIGN 2; ``u0`` starts at 0;
+the model has the moves at the instants ``l T``, as they are when ``H``
+divides ``T``). State: ``u0``, the ring buffer of the realised moves
+``u0(k) - u0(k-1)``, the sample clock, the limits. Only the limits are
+tunable (the weights and the model fix the factorised problem). When one
 of ``u_min u_max du_max`` is a limit (``|value| < 1e10``) the moves solve the
 QP ``min J`` subject to ``|du| <= du_max`` and ``u_min <= u0(k-1) + sum du
 <= u_max`` with the solver ``daqp`` (imported only then); a bound that the
@@ -38,13 +42,14 @@ from __future__ import annotations
 
 import importlib
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from .interface import Block, Interface, Parameter, Port, checked_limits
-from .lti import DelayedLTI
-from .plant import ELEMENTS, NOMINAL, ElementParameters, element_transfer_function
+from .mpc_design import (_FIELDS, _QP_INFINITY, MAX_HORIZON, MAX_SETTLE, NO_LIMIT,
+                         SETTLE_TOLERANCE, MpcDesign, design_mpc, dynamic_matrix, mpc_gain,
+                         settling_samples, step_response)
+from .plant import ELEMENTS, NOMINAL, ElementParameters
 from .plant import INTERFACE as PLANT_INTERFACE
 from .sampling import SampleClock
 from .state import entries, finite, finite_list
@@ -52,177 +57,6 @@ from .state import entries, finite, finite_list
 __all__ = ["SETTLE_TOLERANCE", "MAX_HORIZON", "MAX_SETTLE", "NO_LIMIT", "settling_samples",
            "step_response", "dynamic_matrix", "mpc_gain", "MpcDesign", "design_mpc", "Mpc",
            "INTERFACE"]
-
-#: relative distance from the gain at which an element counts as settled
-SETTLE_TOLERANCE = 1e-12
-#: bound of Np and Nc: 500 samples (2500 s at T = 5, four times the slowest settling
-#: time); the dense problem stays <= 1000 x 1000: built in about 0.4 s, and a QP with
-#: limits at Nc = 500 takes up to about 2 s a sample (0.2 ms at the seed's Nc = 20)
-MAX_HORIZON = 500
-#: bound of the settling horizon N in samples, so that no model can hang a call
-MAX_SETTLE = 20000
-#: limits at or beyond this magnitude are no limits (FMI start values are finite)
-NO_LIMIT = 1e10
-_FIELDS = ("K", "zero", "T1", "T2", "delay")
-_QP_INFINITY = 1e30          # daqp's infinite bound
-
-
-def settling_samples(p: ElementParameters, sample_time: float,
-                     tolerance: float = SETTLE_TOLERANCE) -> int:
-    """First sample ``N`` with ``|s(l T) - K| <= tolerance |K|`` for all ``l >= N``.
-
-    From the bound ``B`` of the module docstring, for a validated element
-    ``p`` and ``T = sample_time > 0``; ``ValueError`` beyond :data:`MAX_SETTLE`.
-    """
-    lag = max(p.T1, p.T2)
-    tau = 0.0
-    if p.K != 0.0 and lag > 0.0:
-        c = abs(lag - p.zero) / lag
-        if not math.isfinite(c):
-            raise ValueError(f"zero = {p.zero} over the lag {lag} overflows")
-
-        def settled(u):             # B(u * lag) <= tolerance
-            return math.log1p(c * u) - u <= math.log(tolerance)
-        lo = hi = 2.0
-        while not settled(hi):      # log1p(c u) <= 710 + log(u): hi stays below 2048
-            lo, hi = hi, 2.0 * hi
-        for _ in range(60):         # bisection, keeping B(hi) <= tolerance
-            lo, hi = (lo, (lo + hi) / 2) if settled((lo + hi) / 2) else ((lo + hi) / 2, hi)
-        tau = hi * lag
-    samples = (p.delay + tau) / sample_time
-    if not samples < MAX_SETTLE:
-        raise ValueError(f"the model settles only after {p.delay + tau:.6g} s, more than "
-                         f"{MAX_SETTLE} samples of sample_time = {sample_time}")
-    return math.floor(samples) + 1
-
-
-def step_response(p: ElementParameters, sample_time: float, count: int) -> np.ndarray:
-    """``s(l T)``, ``l = 0..count``: unit step at ``t = 0``, held, exact (DelayedLTI)."""
-    num, den, delay = element_transfer_function(p)
-    block = DelayedLTI(num, den, delay)
-    block.set_input(1.0, 0.0)
-    out = np.empty(count + 1)
-    out[0] = block.output()
-    for step in range(1, count + 1):
-        block.advance((step - 1) * sample_time, step * sample_time)
-        out[step] = block.output()
-    return out
-
-
-def dynamic_matrix(S: np.ndarray, Np: int, Nc: int) -> np.ndarray:
-    """``A`` (2Np x 2Nc): block ``(j, m)`` is ``S(j - m)`` for ``j > m``, else 0.
-
-    Rows ``y1(k+1), y2(k+1), y1(k+2) ...``, columns ``du1(k), du2(k), du1(k+1) ...``.
-    """
-    lags = np.arange(1, Np + 1)[:, None] - np.arange(Nc)[None, :]
-    blocks = np.where((lags >= 1)[:, :, None, None], S[np.maximum(lags, 0)], 0.0)
-    return blocks.transpose(0, 2, 1, 3).reshape(2 * Np, 2 * Nc)
-
-
-def mpc_gain(A: np.ndarray, wy, wu) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(H, A'WY, K_mpc)``: ``H = A'WY A + WU`` and the first two rows of ``H^{-1} A'WY``.
-
-    ``ValueError`` if ``H`` is not finite or singular: its Cholesky factorisation
-    fails or a pivot is below ``1e-12`` of the largest diagonal entry.
-    """
-    Np, Nc = A.shape[0] // 2, A.shape[1] // 2
-    weighted = A.T * np.tile(np.asarray(wy, float), Np)
-    with np.errstate(over="ignore", invalid="ignore"):
-        H = weighted @ A + np.diag(np.tile(np.asarray(wu, float), Nc))
-        H = 0.5 * (H + H.T)
-    if not (np.all(np.isfinite(H)) and np.all(np.isfinite(weighted))):
-        raise ValueError(f"wy1 = {wy[0]}, wy2 = {wy[1]}, wu1 = {wu[0]}, wu2 = {wu[1]} and "
-                         f"the step responses (up to {np.max(np.abs(A)):.3g}) make "
-                         f"A'WY A + WU non-finite")
-    try:
-        pivots = np.diag(np.linalg.cholesky(H)) ** 2
-    except np.linalg.LinAlgError:
-        pivots = np.zeros(1)
-    if not pivots.min() > 1e-12 * np.max(np.diag(H)):
-        raise ValueError("the MPC problem is singular (A'WY A + WU is not positive definite): "
-                         "make wu1, wu2 > 0 or lower Nc (late moves must reach the horizon)")
-    first = np.linalg.solve(H, np.eye(2 * Nc, 2))          # H symmetric: rows of H^{-1}
-    return H, weighted, first.T @ weighted
-
-
-@dataclass(frozen=True)
-class MpcDesign:
-    """A validated DMC design.
-
-    Attributes
-    ----------
-    sample_time, Np, Nc, wy, wu, elements
-        ``T`` in s, the horizons in samples, the diagonals of ``WY`` and
-        ``WU``, the model ``g11 ... g22``.
-    settle : int
-        ``N``: the past moves that act on the prediction.
-    S : ndarray, shape (settle + Np + 1, 2, 2)
-        ``S(l)``, ``l = 0 .. settle + Np``.
-    A, H, weighted, gain : ndarray
-        Dynamic matrix, ``A'WY A + WU``, ``A'WY`` and ``K_mpc`` (2 x 2Np), the
-        first two rows of ``H^{-1} A'WY``.
-    """
-
-    sample_time: float
-    Np: int
-    Nc: int
-    wy: tuple
-    wu: tuple
-    elements: dict
-    settle: int
-    S: np.ndarray
-    A: np.ndarray
-    H: np.ndarray
-    weighted: np.ndarray
-    gain: np.ndarray
-
-
-def design_mpc(elements=None, sample_time: float = 5.0, Np: int = 60, Nc: int = 20,
-               wy=(2.0, 2.0), wu=(4.0, 4.0)) -> MpcDesign:
-    """Validate the parameters and build the model, horizon and gain.
-
-    Raises
-    ------
-    ValueError
-        Naming the parameter: ``sample_time <= 0``, ``Np``/``Nc`` outside
-        ``[1, MAX_HORIZON]``, ``Nc > Np``, a negative weight, a model element
-        against :meth:`ElementParameters.validate` or realising into non-finite
-        numbers, a model too slow for :data:`MAX_SETTLE`, a singular problem.
-    """
-    elements = dict(NOMINAL if elements is None else elements)
-    if not (math.isfinite(sample_time) and sample_time > 0.0):
-        raise ValueError(f"sample_time must be finite and > 0 (the model's sampling "
-                         f"period), got {sample_time}")
-    for name, value in (("Np", Np), ("Nc", Nc)):
-        if isinstance(value, bool) or not isinstance(value, int) \
-                or not 1 <= value <= MAX_HORIZON:
-            raise ValueError(f"{name} must be an integer in [1, {MAX_HORIZON}], got {value!r}")
-    if Nc > Np:
-        raise ValueError(f"Nc = {Nc} must be <= Np = {Np}")
-    for name, value in zip(("wy1", "wy2", "wu1", "wu2"), tuple(wy) + tuple(wu)):
-        if not (math.isfinite(value) and value >= 0.0):
-            raise ValueError(f"{name} must be finite and >= 0, got {value}")
-    settle = 1
-    for name in ELEMENTS:
-        elements[name].validate(name)
-        try:
-            settle = max(settle, settling_samples(elements[name], sample_time))
-        except ValueError as error:
-            raise ValueError(f"{name}: {error}") from None
-    S = np.empty((settle + Np + 1, 2, 2))
-    for i in range(2):
-        for j in range(2):
-            name, p = f"g{i + 1}{j + 1}", elements[f"g{i + 1}{j + 1}"]
-            try:
-                S[:, i, j] = step_response(p, sample_time, settle + Np)
-            except ValueError as error:
-                values = ", ".join(f"{name}_{f} = {getattr(p, f)}" for f in _FIELDS)
-                raise ValueError(f"{values}: {error}") from None
-    A = dynamic_matrix(S, Np, Nc)
-    H, weighted, gain = mpc_gain(A, wy, wu)
-    return MpcDesign(float(sample_time), Np, Nc, tuple(map(float, wy)), tuple(map(float, wu)),
-                     elements, settle, S, A, H, weighted, gain)
-
 
 _PARAMETERS = (
     Parameter("sample_time", 5.0, "sample time T in s (> 0: the model is sampled with it)"),
