@@ -6,6 +6,9 @@ fuzzy1, fuzzy2, idob1, idob2). FMPy's container runtime (a Rust library shipped 
 linux64, win64 and darwin64) loads the nested native FMUs from ``resources/``, so the loop
 needs no Python either. Chosen over ``fmu_manipulation_toolbox`` because it is already a
 dependency, it is the one the issue names first and its FMI 2.0 runtime does all this loop needs.
+One limit of FMPy 0.3.32: for FMI 2.0 it copies both of its macOS builds to
+``binaries/darwin64/``, the x86_64 one last, so the container's darwin64 binary is x86_64
+only (Apple silicon runs it in an x86_64 host, under Rosetta).
 
 Interface, as a vendor-tool user drops it in:
 
