@@ -20,7 +20,7 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from . import alpha_sweep, monte_carlo
+from . import alpha_sweep, fuzzy_surfaces, monte_carlo
 from .api import (DEFAULT_FMUS, DEFAULT_RESULTS, FMU_SETS, ensure_fmus, fmu_folder,
                   run_scenario, stop_on_sigterm)
 from .claims import verdicts
@@ -84,6 +84,7 @@ def _main(args) -> int:
         for scheme in monte_carlo.SCHEMES:
             print(f"monte_carlo: {scheme} {study[scheme]['stable']}/{study[scheme]['samples']} "
                   f"stable")
+    fuzzy_surfaces.write_all(args.out)       # f(E, DE) of every fuzzy mode
     report = write_report(args.out, list(args.only))
     print(f"wrote {report}")
     metrics = load_all(args.out, list(args.only))
