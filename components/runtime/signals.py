@@ -100,9 +100,9 @@ def _channel_tuple(p: dict, channel: str) -> tuple:
 
 def _value(spec: tuple, t: float) -> float:
     # events fire at the first communication point at or after their time,
-    # like a sample instant (DESIGN section 2)
+    # like a sample instant (DESIGN section 2); a zero step or sine costs nothing
     step, t_step, sine, frequency, t_sine, std, period, seed = spec
-    value = step if reached(t, t_step) else 0.0
+    value = step if step != 0.0 and reached(t, t_step) else 0.0
     if sine != 0.0 and reached(t, t_sine):
         value += sine * math.sin(frequency * max(0.0, t - t_sine))
     if std != 0.0:

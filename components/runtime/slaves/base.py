@@ -163,9 +163,11 @@ class ComponentSlave(SavedState, Fmi2Slave):
             raise FmiError("cannot set values: the FMU is terminated")
         if input_keys is not None:
             numbers = [float(value) for value in values]
-            for vr, number in zip(vrs, numbers):
-                if number - number != 0.0:   # NaN or infinite
-                    raise FmiError(f"input {self.vars[vr].name} must be finite, got {number}")
+            total = sum(numbers)
+            if total - total != 0.0:        # some value is NaN or infinite (or the sum overflows)
+                for vr, number in zip(vrs, numbers):
+                    if number - number != 0.0:
+                        raise FmiError(f"input {self.vars[vr].name} must be finite, got {number}")
             self._apply_inputs(zip(input_keys, numbers))
             return
         inputs, changes = [], {}
@@ -198,8 +200,10 @@ class ComponentSlave(SavedState, Fmi2Slave):
         if not changed:
             return
         block = self._block if self._block is not None else self._buildable_block()
-        if block is not None and not self._feedthrough.isdisjoint(k for k, _ in changed):
-            trial = list(inputs)
+        feedthrough = self._feedthrough
+        direct = any(k in feedthrough for k, _ in changed)
+        if block is not None and direct:
+            trial = inputs.copy()
             for k, v in changed:
                 trial[k] = v
             self._outputs = self._evaluate(block, trial)
@@ -207,7 +211,7 @@ class ComponentSlave(SavedState, Fmi2Slave):
             return
         for k, v in changed:
             inputs[k] = v
-        if block is None or not self._feedthrough.isdisjoint(k for k, _ in changed):
+        if block is None or direct:
             self._outputs = None
 
     def _buildable_block(self):
