@@ -40,3 +40,40 @@ class Opened(FmuSession):
     def start(self, start_time: float = 0.0, parameters=None):
         """The session's start: set up, parameters, initialise."""
         super().start(start_time, None, parameters)
+
+
+def check_state_round_trip(open_fmu, name: str, inputs_of_k, step: float, parameters=None,
+                           outputs=None) -> None:
+    """fmi2Get/SetFMUstate, serialize into a fresh instance, and reset: each replays bit for bit.
+
+    ``open_fmu(name, instance)`` opens an :class:`Opened`; ``inputs_of_k(k)``
+    gives the inputs (interface order) at point ``k``; ``outputs`` are the
+    names read (every output by default).
+    """
+    from components.system import COMPONENTS
+    itf = COMPONENTS[name]
+    outputs = list(outputs or itf.output_names)
+    o = open_fmu(name, "first")
+    o.start(0.0, parameters)
+
+    def advance(fmu_o, k_from, k_to):
+        rows = []
+        for k in range(k_from, k_to):
+            fmu_o.set(**dict(zip(itf.input_names, inputs_of_k(k))))
+            rows.append(fmu_o.get(*outputs))
+            fmu_o.fmu.doStep(k * step, step)
+        return rows
+
+    first = advance(o, 0, 200)
+    state = o.fmu.getFMUstate()
+    original = advance(o, 200, 300)
+    o.fmu.setFMUstate(state)
+    assert advance(o, 200, 300) == original          # bit for bit
+    data = o.fmu.serializeFMUstate(state)
+    o.fmu.freeFMUstate(state)
+    fresh = open_fmu(name, "fresh")
+    fresh.fmu.setFMUstate(fresh.fmu.deSerializeFMUstate(data))
+    assert advance(fresh, 200, 300) == original
+    o.fmu.reset()
+    o.start(0.0, parameters)
+    assert advance(o, 0, 200) == first

@@ -17,7 +17,7 @@ from components.runtime import fuzzy_pi, idob, plant, signals
 from components.runtime.plant import REAL
 from components.system import COMPONENTS
 from conftest import sopdt_step
-from fmi_helpers import Opened, status_of
+from fmi_helpers import Opened, check_state_round_trip, status_of
 
 MODELS = ["GrindingCircuit", "Idob", "FuzzyPrefilter", "Excitation"]
 CORE = {"GrindingCircuit": plant.GrindingCircuit, "Idob": idob.Idob,
@@ -164,35 +164,8 @@ def test_fmu_reproduces_its_core_block(open_fmu, name, H, parameters):
 
 @pytest.mark.parametrize("name", MODELS)
 def test_state_get_set_serialize_and_reset(open_fmu, name):
-    H, inputs = 0.37, random_inputs(name, 5, 300)
     parameters = {"n1_noise_std": 0.01} if name == "Excitation" else {}
-    itf = COMPONENTS[name]
-    o = open_fmu(name, "first")
-    o.start(0.0, parameters)
-
-    def advance(fmu_o, k_from, k_to):
-        rows = []
-        for k in range(k_from, k_to):
-            fmu_o.set(**dict(zip(itf.input_names, inputs(k))))
-            rows.append(fmu_o.get(*itf.output_names))
-            fmu_o.fmu.doStep(k * H, H)
-        return rows
-
-    first = advance(o, 0, 200)
-    state = o.fmu.getFMUstate()
-    original = advance(o, 200, 300)
-    o.fmu.setFMUstate(state)
-    assert advance(o, 200, 300) == original          # bit for bit
-    data = o.fmu.serializeFMUstate(state)
-    o.fmu.freeFMUstate(state)
-
-    fresh = open_fmu(name, "fresh")
-    fresh.fmu.setFMUstate(fresh.fmu.deSerializeFMUstate(data))
-    assert advance(fresh, 200, 300) == original
-
-    o.fmu.reset()
-    o.start(0.0, parameters)
-    assert advance(o, 0, 200) == first
+    check_state_round_trip(open_fmu, name, random_inputs(name, 5, 300), 0.37, parameters)
 
 
 def test_two_idob_instances_stay_independent(open_fmu):

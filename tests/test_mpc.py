@@ -15,7 +15,7 @@ from components.runtime import mpc
 from components.runtime.plant import NOMINAL, REAL, ElementParameters, GrindingCircuit
 from components.system import COMPONENTS
 from conftest import sopdt_step
-from fmi_helpers import status_of
+from fmi_helpers import check_state_round_trip, status_of
 
 T = 5.0
 R = (1.0, 0.5)        # a set-point step: y1 (particle size) and y2 (circulating load)
@@ -439,28 +439,6 @@ def test_fmu_refuses_nc_above_np_naming_it(open_fmu):
 
 
 def test_fmu_state_get_set_serialize_and_reset(open_fmu):
-    inputs, parameters = random_inputs(5, 300), {"du_max": 0.3}
-    o = open_fmu(NAME, "first")
-    o.start(0.0, parameters)
-
-    def advance(fmu_o, k_from, k_to):
-        rows = []
-        for k in range(k_from, k_to):
-            fmu_o.set(**dict(zip(ITF.input_names, inputs[k])))
-            rows.append(fmu_o.get("u01", "u02"))
-            fmu_o.fmu.doStep(float(k), 1.0)
-        return rows
-
-    first = advance(o, 0, 200)                      # 40 samples of T = 5
-    state = o.fmu.getFMUstate()
-    original = advance(o, 200, 300)
-    o.fmu.setFMUstate(state)
-    assert advance(o, 200, 300) == original         # bit for bit
-    data = o.fmu.serializeFMUstate(state)
-    o.fmu.freeFMUstate(state)
-    fresh = open_fmu(NAME, "fresh")
-    fresh.fmu.setFMUstate(fresh.fmu.deSerializeFMUstate(data))
-    assert advance(fresh, 200, 300) == original
-    o.fmu.reset()
-    o.start(0.0, parameters)
-    assert advance(o, 0, 200) == first
+    inputs = random_inputs(5, 300)
+    check_state_round_trip(open_fmu, NAME, lambda k: inputs[k], 1.0, {"du_max": 0.3},
+                           ["u01", "u02"])

@@ -28,7 +28,7 @@ from fmpy.validation import validate_fmu
 from components.cosim.description import loop_system
 from components.cosim.master import simulate
 from components.system import COMPONENTS, FIG6_EXCITATION, loop_parameters
-from fmi_helpers import Opened, status_of
+from fmi_helpers import Opened, check_state_round_trip, status_of
 from native_helpers import FMI2_CS, NATIVE
 from test_fmus import CORE_CASES, ERROR_CASES, random_inputs, run_fmu
 
@@ -194,33 +194,8 @@ def test_the_loop_equals_the_python_loop(fmu_dir, native_dir, H, stop, mode, noi
 # -- states ------------------------------------------------------------------------------
 @pytest.mark.parametrize("name", NATIVE)
 def test_state_get_set_serialize_and_reset(open_native, name):
-    H, inputs = 0.37, random_inputs(name, 5, 300)
     parameters = {"n1_noise_std": 0.01} if name == "Excitation" else {}
-    itf = COMPONENTS[name]
-    o = open_native(name, "first")
-    o.start(0.0, parameters)
-
-    def advance(fmu_o, k_from, k_to):
-        rows = []
-        for k in range(k_from, k_to):
-            fmu_o.set(**dict(zip(itf.input_names, inputs(k))))
-            rows.append(fmu_o.get(*itf.output_names))
-            fmu_o.fmu.doStep(k * H, H)
-        return rows
-
-    first = advance(o, 0, 200)
-    state = o.fmu.getFMUstate()
-    original = advance(o, 200, 300)
-    o.fmu.setFMUstate(state)
-    assert advance(o, 200, 300) == original          # bit for bit
-    data = o.fmu.serializeFMUstate(state)
-    o.fmu.freeFMUstate(state)
-    fresh = open_native(name, "fresh")
-    fresh.fmu.setFMUstate(fresh.fmu.deSerializeFMUstate(data))
-    assert advance(fresh, 200, 300) == original
-    o.fmu.reset()
-    o.start(0.0, parameters)
-    assert advance(o, 0, 200) == first
+    check_state_round_trip(open_native, name, random_inputs(name, 5, 300), 0.37, parameters)
 
 
 def _checksummed(data: bytes) -> bytes:

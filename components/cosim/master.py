@@ -229,7 +229,6 @@ class Master:
             for do_step, component, n in calls["stepping"]:
                 if do_step(component, t, h, fmi2True) > fmi2Warning:
                     raise _CallFailed(n, "fmi2DoStep")
-            bar.update(round((t - start_time) / h) + 1)
 
         def apply_change(target, value):
             where["instance"], _, parameter = target.partition(".")
@@ -255,7 +254,8 @@ class Master:
         try:
             return execute(steps, start_time, step_size, record, propagate, read, advance,
                            initialise=initialise, finish=finish, changes=parameter_changes,
-                           apply_change=apply_change, failure=failure, where=where)
+                           apply_change=apply_change, failure=failure, where=where,
+                           progress=bar.update)
         finally:
             bar.close()
             for inst in instances.values():

@@ -28,13 +28,12 @@ import math
 from typing import Any
 from xml.etree.ElementTree import Element
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Integer, Real
-from pythonfmu.enums import Fmi2Initial, Fmi2Variability
+from pythonfmu import Fmi2Slave
 
 from ..errors import FmiError
 from ..interface import Interface
 from ..timing import is_close, time_tolerance
-from .model_structure import add_model_structure
+from .model_structure import add_model_structure, interface_variables
 from .saved_state import (INITIALIZATION, INSTANTIATED, STEP_COMPLETE, TERMINATED,
                           SavedState)
 
@@ -80,23 +79,8 @@ class ComponentSlave(SavedState, Fmi2Slave):
         self._kinds: list[type] = []   # value reference -> float, int or bool
         # (value references, type) -> checked plan (see _plan)
         self._plans: dict[tuple, tuple] = {}
-        for k, port in enumerate(itf.inputs):
-            self._register(Real(port.name, causality=Fmi2Causality.input,
-                                variability=Fmi2Variability.continuous,
-                                description=port.description, start=0.0),
-                           ("input", k))
-        for k, port in enumerate(itf.outputs):
-            self._register(Real(port.name, causality=Fmi2Causality.output,
-                                variability=Fmi2Variability.continuous,
-                                initial=Fmi2Initial.calculated,
-                                description=port.description), ("output", k))
-        for p in itf.parameters:
-            kind = {float: Real, int: Integer, bool: Boolean}[p.kind]
-            variability = Fmi2Variability.tunable if p.tunable else Fmi2Variability.fixed
-            self._register(kind(p.name, causality=Fmi2Causality.parameter,
-                                variability=variability, initial=Fmi2Initial.exact,
-                                description=p.description, start=p.default),
-                           ("parameter", p.name), p.kind)
+        for variable, slot, kind in interface_variables(itf):
+            self._register(variable, slot, kind)
 
     def _register(self, variable, slot, kind: type = float) -> None:
         vr = len(self._slots)
