@@ -46,7 +46,8 @@ def execute(steps: int, start_time: float, step_size: float, record: Sequence[st
     propagate : callable
         ``propagate(k, t)``: read outputs and set inputs at point ``k``.
     read : callable
-        ``read(row)``: fill ``row[1:]`` with the recorded values.
+        ``read(row)``: fill ``row[1:]`` with the recorded values (the
+        executor writes the time column).
     advance : callable
         ``advance(t, h)``: step every block from ``t`` to ``t + h``.
     initialise, finish : callable, optional
@@ -58,7 +59,9 @@ def execute(steps: int, start_time: float, step_size: float, record: Sequence[st
         ``failure(error, t, partial)`` returns the exception to raise for an
         ``Exception`` (default: re-raise it).
     where : dict, optional
-        Updated with ``time``: the simulator adds what it is calling.
+        The simulator keeps what it is calling in it; the executor adds the
+        ``time`` of the point where the run stopped (failed, interrupted or
+        finished) before it calls ``failure``.
     progress : callable, optional
         ``progress(k)`` after each step.
 
@@ -68,10 +71,17 @@ def execute(steps: int, start_time: float, step_size: float, record: Sequence[st
         Structured array, ``time`` first.
     """
     where = {} if where is None else where
-    where["time"] = start_time
     data = np.zeros((steps + 1, len(record) + 1))
     changes = sorted(changes, key=lambda change: change[0])
-    rows = 0
+    pending = len(changes)
+    rows = k = 0
+
+    def partial():
+        # the rows so far, and where the run was: the time column from k, as in the loop
+        where["time"] = start_time + k * step_size
+        data[:rows, 0] = start_time + np.arange(rows) * step_size
+        return structured(data[:rows], record)
+
     try:
         try:
             if initialise is not None:
@@ -79,14 +89,11 @@ def execute(steps: int, start_time: float, step_size: float, record: Sequence[st
             next_change = 0
             for k in range(steps + 1):
                 t = start_time + k * step_size
-                where["time"] = t
-                while next_change < len(changes) and reached(t, changes[next_change][0]):
+                while next_change < pending and reached(t, changes[next_change][0]):
                     apply_change(changes[next_change][1], changes[next_change][2])
                     next_change += 1
                 propagate(k, t)
-                row = data[k]
-                row[0] = t
-                read(row)
+                read(data[k])
                 rows = k + 1
                 if k == steps:
                     break
@@ -98,10 +105,14 @@ def execute(steps: int, start_time: float, step_size: float, record: Sequence[st
         except Exception as error:
             if failure is None:
                 raise
-            raise failure(error, where["time"], structured(data[:rows], record)) from error
+            results = partial()
+            raise failure(error, where["time"], results) from error
     except (KeyboardInterrupt, SystemExit) as stop:
+        results = partial()
         detail = ", ".join(f"{k} {v}" for k, v in where.items() if k != "time")
         raise SimulationInterrupted(
             f"interrupted at t = {where['time']}" + (f" ({detail})" if detail else ""),
-            structured(data[:rows], record)) from stop
+            results) from stop
+    where["time"] = start_time + k * step_size
+    data[:, 0] = start_time + np.arange(steps + 1) * step_size
     return structured(data, record)

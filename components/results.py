@@ -9,7 +9,6 @@ refused with its line number. numpy only.
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import numpy as np
@@ -33,9 +32,10 @@ def write_csv(path: Path, results: np.ndarray) -> Path:
     names = results.dtype.names
     table = np.column_stack([results[n] for n in names]) if len(results) else \
         np.zeros((0, len(names)))
-    buffer = io.StringIO()
-    np.savetxt(buffer, table, delimiter=",", header=",".join(names), comments="", fmt="%.17g")
-    return write_text(path, buffer.getvalue())
+    # what np.savetxt(fmt="%.17g", delimiter=",") writes: one format for the whole table
+    row = ",".join(["%.17g"] * len(names))
+    body = "".join(["\n" + row] * len(table)) % tuple(table.ravel().tolist())
+    return write_text(path, ",".join(names) + body + "\n")
 
 
 def read_csv(path: Path) -> np.ndarray:

@@ -1,21 +1,40 @@
 """The alpha trade-off: sweep alpha (both loops), co-simulate each, draw the predicted bound.
 
-Grid ``alpha = 1.25^k`` s. Each point runs the real plant with IDOB-FUZZY
-(default fuzzy gains, H = 0.1 s, 2000 s) under step output disturbances on
-both outputs at t = 50 s, twice: with a small amplitude (0.001, where the
-linearisation about the origin holds) and with the Fig. 4 amplitude (0.1).
-A run is unstable if it fails, or if an output is still outside a 5 % band
-of its peak in the last 5 % of the run (it diverges or does not settle).
+Grid ``alpha = 1.25^k`` s. Each point runs the real plant (H = 0.1 s, 2000 s)
+under step output disturbances on both outputs at t = 50 s, twice: with a
+small amplitude (0.001, where the fuzzy PI's linearisation about the origin
+holds) and with the Fig. 4 amplitude (0.1). A run is unstable if it fails,
+or if an output is still outside a 5 % band of its peak in the last 5 % of
+the run (it diverges or does not settle). Outer loops (``--outer``, one or
+more; all points go to Dask in one batch, :mod:`scenarios.parallel`):
 
-``metrics.json`` holds ``predicted_alpha_min`` (the sampled-loop analysis,
-:func:`components.analysis.sampled_loop.predicted_alpha_min`) and
-``simulated_alpha_min`` (the smallest grid alpha from which every small-signal
-run is stable), plus the large-signal boundary; the figure plots IAE,
-settling time and total variation of u against alpha with the predicted
-bound. Every run leaves its CSV and ``.ssp``. The runs go to Dask
-(:mod:`scenarios.parallel`).
+- ``fuzzy`` (default): IDOB-FUZZY, the project's fuzzy gains, on the whole
+  grid ``k = 3 .. 18`` (1.95 s ... 55.5 s); predicted bound
+  :func:`components.analysis.sampled_loop.predicted_alpha_min`;
+- ``mpc``: IDOB-MPC (:data:`components.system.MPC_LOOP`, the default DMC),
+  predicted bound :func:`components.analysis.mpc_loop.predicted_alpha_min`
+  (exact: the unconstrained MPC is linear);
+- ``fuzzy_span2``: IDOB-FUZZY with ``output_span = 2`` (min-max inference)
+  and :data:`components.runtime.fuzzy_pi.SPAN2_GAINS`, predicted with the
+  same LoopModel settings.
 
-    python -m scenarios.alpha_sweep [--workers 2 | --scheduler tcp://host:8786]
+``mpc`` and ``fuzzy_span2`` run only a window of the grid around their
+prediction (:data:`WINDOWS`: from 4 grid steps below to 4 above the grid
+point at or below it, nine points), to keep ``run_all`` within its budget;
+their large-signal boundaries (measured) lie inside it too.
+
+``metrics.json``: ``grid_ratio, step_size, stop_time, small_amplitude,
+large_amplitude`` and, per outer loop run (key ``fuzzy``, ``mpc``,
+``fuzzy_span2``), ``predicted_alpha_min``, ``simulated_alpha_min`` (the
+smallest grid alpha from which every small-signal run is stable),
+``simulated_alpha_min_large_signal``, ``runs`` and ``figure`` (one PNG per
+outer loop: IAE, settling time and total variation of u against alpha with
+the predicted bound). Case keys carry the outer loop (``alpha_...`` for
+fuzzy, ``mpc_alpha_...``, ``fuzzy_span2_alpha_...``); every run leaves its
+CSV and ``.ssp``.
+
+    python -m scenarios.alpha_sweep [--outer fuzzy mpc fuzzy_span2] [--workers 2 |
+                                     --scheduler tcp://host:8786] --out /tmp/sweep
 """
 
 from __future__ import annotations
@@ -30,33 +49,75 @@ import math
 import shutil
 from pathlib import Path
 
+from components.analysis import mpc_loop
 from components.analysis.sampled_loop import predicted_alpha_min
 from components.atomic import atomic_path, write_text
-from components.system import loop_parameters
+from components.runtime import fuzzy_pi
 
 from .api import (DEFAULT_FMUS, DEFAULT_RESULTS, FMU_SETS, ensure_fmus, fmu_folder,
                   fresh_folder, publish)
 from .parallel import run_case_task, run_tasks
 from .runner import Case, Experiment
+from .schemes import SCHEMES
 
 NAME = "alpha_sweep"
 RATIO = 1.25
 GRID_EXPONENTS = range(3, 19)          # 1.95 s ... 55.5 s
 STEP, STOP, EVENT = 0.1, 2000.0, 50.0
 SMALL, LARGE = 0.001, 0.1
+#: the outer loops the sweep can run, in the order of the metrics and the figures
+OUTER_LOOPS = ("fuzzy", "mpc", "fuzzy_span2")
+#: outer loop -> title of its figure and label of its cases
+TITLES = {"fuzzy": "IDOB-FUZZY", "mpc": "IDOB-MPC", "fuzzy_span2": "IDOB-FUZZY, output span 2"}
+#: outer loop -> (grid steps below, above) the grid point at or below its prediction;
+#: None: the whole grid GRID_EXPONENTS
+WINDOWS = {"fuzzy": None, "mpc": (4, 4), "fuzzy_span2": (4, 4)}
 
 
 def grid(exponents=GRID_EXPONENTS) -> list[float]:
     return [RATIO ** k for k in exponents]
 
 
-def case(alpha: float, amplitude: float) -> Case:
-    """The sweep point: IDOB-FUZZY at ``alpha`` (both loops), steps of ``amplitude`` at EVENT."""
+def _checked_outer(outer: str) -> str:
+    if outer not in OUTER_LOOPS:
+        raise ValueError(f"outer loop must be one of {OUTER_LOOPS}, got {outer!r}")
+    return outer
+
+
+def case(alpha: float, amplitude: float, outer: str = "fuzzy") -> Case:
+    """The sweep point: ``outer`` at ``alpha`` (both loops), steps of ``amplitude`` at EVENT.
+
+    The loop's parameters are those of the scheme of the same name
+    (:data:`scenarios.schemes.SCHEMES`), as in the paper scenarios.
+    """
     excitation = {"d_out1_step_amplitude": amplitude, "d_out1_step_time": EVENT,
                   "d_out2_step_amplitude": amplitude, "d_out2_step_time": EVENT}
-    return Case(f"alpha_{alpha:.4g}_amplitude_{amplitude:g}",
-                f"IDOB-FUZZY, alpha = {alpha:.4g} s, steps of {amplitude:g}",
-                loop_parameters(alpha=(alpha, alpha), excitation=excitation))
+    scheme = SCHEMES[_checked_outer(outer)]
+    prefix = "" if outer == "fuzzy" else f"{outer}_"
+    return Case(f"{prefix}alpha_{alpha:.4g}_amplitude_{amplitude:g}",
+                f"{TITLES[outer]}, alpha = {alpha:.4g} s, steps of {amplitude:g}",
+                scheme.parameters(alpha=(alpha, alpha), excitation=excitation),
+                topology=scheme.topology)
+
+
+def predicted_bound(outer: str = "fuzzy") -> float:
+    """The analysis' alpha_min (both loops) for ``outer`` at H = STEP."""
+    if _checked_outer(outer) == "mpc":
+        return mpc_loop.predicted_alpha_min(STEP)
+    if outer == "fuzzy_span2":
+        return predicted_alpha_min(STEP, gains=fuzzy_pi.SPAN2_GAINS, output_span=2)
+    return predicted_alpha_min(STEP)
+
+
+def predicted_bound_task(item: dict) -> dict:
+    """:func:`predicted_bound` of ``item["outer"]`` on a worker (single-threaded BLAS there)."""
+    return {"outer": item["outer"], "predicted": predicted_bound(item["outer"])}
+
+
+def window(predicted: float, below: int, above: int) -> list[float]:
+    """Grid points from ``below`` steps under the one at or below ``predicted`` to ``above`` over."""
+    centre = math.floor(math.log(predicted) / math.log(RATIO))
+    return grid(range(centre - below, centre + above + 1))
 
 
 def experiment(stop: float = STOP) -> Experiment:
@@ -92,12 +153,13 @@ def boundary(runs: list[dict]) -> float | None:
     return best
 
 
-def plot(runs: list[dict], predicted: float, folder: Path) -> Path:
+def plot(runs: list[dict], predicted: float, folder: Path, outer: str = "fuzzy") -> Path:
+    """The figure of one outer loop: ``alpha_sweep.png`` (fuzzy), ``alpha_sweep_<outer>.png``."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
-    fig.suptitle("alpha sweep: real plant, IDOB-FUZZY, step output disturbances")
+    fig.suptitle(f"alpha sweep: real plant, {TITLES[outer]}, step output disturbances")
     panels = [("IAE", "IAE of y1 + y2"), ("settling_time", "settling time (s)"),
               ("total_variation_u", "total variation of u1 + u2")]
     for ax, (key, label) in zip(axes, panels):
@@ -124,39 +186,71 @@ def plot(runs: list[dict], predicted: float, folder: Path) -> Path:
         ax.legend(fontsize=8)
     axes[-1].set_xlabel("alpha, both loops (s)")
     fig.tight_layout()
-    path = folder / f"{NAME}.png"
+    path = folder / (f"{NAME}.png" if outer == "fuzzy" else f"{NAME}_{outer}.png")
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
     return path
 
 
+def _alphas_of(outer: str, alphas, predicted: float) -> list[float]:
+    if isinstance(alphas, dict):
+        alphas = alphas.get(outer)
+    if alphas is not None:
+        return list(alphas)
+    return grid() if WINDOWS[outer] is None else window(predicted, *WINDOWS[outer])
+
+
 def run_sweep(out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, alphas=None,
               amplitudes=(SMALL, LARGE), workers: int = 2, scheduler: str | None = None,
-              stop: float = STOP, progress: bool | None = None) -> dict:
-    """Run the sweep and write ``results/alpha_sweep/``; returns the metrics dict.
+              stop: float = STOP, progress: bool | None = None,
+              outers=OUTER_LOOPS) -> dict:
+    """Run the sweep of each outer loop in ``outers`` and write ``results/alpha_sweep/``.
 
-    The runs go to a fresh folder that replaces the old one when complete.
+    Parameters
+    ----------
+    alphas : sequence or mapping, optional
+        The grid of every outer loop, or outer -> grid; by default the whole
+        grid for ``fuzzy`` and the :data:`WINDOWS` around the prediction.
+    outers : sequence of str
+        Keys of :data:`OUTER_LOOPS` (default all: what ``run_all`` runs; the
+        command line's default is ``fuzzy`` alone); all their points run in one
+        Dask batch, after their predictions (one small batch: the windows need them).
+
+    Returns the metrics dict (the module docstring's schema). The runs go to a
+    fresh folder that replaces the old one when complete.
     """
+    outers = list(dict.fromkeys(_checked_outer(o) for o in outers))
+    if not outers:
+        raise ValueError("give at least one outer loop")
     ensure_fmus(fmus)
+    # on the workers: the eigenvalue problems are ~10x slower with threaded BLAS on a busy machine
+    bounds = run_tasks(predicted_bound_task, [{"outer": o} for o in outers], workers, scheduler,
+                       False, label="predicted bounds")
+    failed = [b for b in bounds if "predicted" not in b]
+    if failed:
+        raise ValueError(f"the predicted bound failed: {failed[0].get('error')}")
+    predicted = {b["outer"]: b["predicted"] for b in bounds}
+    grids = {o: _alphas_of(o, alphas, predicted[o]) for o in outers}
     folder = fresh_folder(out, NAME)
     try:
-        alphas = grid() if alphas is None else list(alphas)
-        points = [(a, amp) for amp in amplitudes for a in alphas]
-        items = [{"case": case(a, amp), "experiment": experiment(stop), "folder": str(folder),
-                  "fmus": str(Path(fmus).resolve())} for a, amp in points]
+        points = [(o, a, amp) for o in outers for amp in amplitudes for a in grids[o]]
+        items = [{"case": case(a, amp, o), "experiment": experiment(stop), "folder": str(folder),
+                  "fmus": str(Path(fmus).resolve())} for o, a, amp in points]
         records = run_tasks(run_case_task, items, workers, scheduler, progress,
                             label="alpha sweep")
-        runs = [summarise_point(a, amp, r) for (a, amp), r in zip(points, records)]
-        predicted = predicted_alpha_min(STEP)
-        small = [r for r in runs if r["amplitude"] == SMALL]
-        large = [r for r in runs if r["amplitude"] == LARGE]
-        summary = {"predicted_alpha_min": predicted,
-                   "simulated_alpha_min": boundary(small) if small else None,
-                   "simulated_alpha_min_large_signal": boundary(large) if large else None,
-                   "grid_ratio": RATIO, "step_size": STEP, "stop_time": stop,
-                   "small_amplitude": SMALL, "large_amplitude": LARGE, "runs": runs}
-        summary["figure"] = plot(runs, predicted, folder).name
+        summary = {"grid_ratio": RATIO, "step_size": STEP, "stop_time": stop,
+                   "small_amplitude": SMALL, "large_amplitude": LARGE}
+        for o in outers:
+            runs = [summarise_point(a, amp, r) for (oo, a, amp), r in zip(points, records)
+                    if oo == o]
+            small = [r for r in runs if r["amplitude"] == SMALL]
+            large = [r for r in runs if r["amplitude"] == LARGE]
+            summary[o] = {"predicted_alpha_min": predicted[o],
+                          "simulated_alpha_min": boundary(small) if small else None,
+                          "simulated_alpha_min_large_signal": boundary(large) if large else None,
+                          "runs": runs,
+                          "figure": plot(runs, predicted[o], folder, o).name}
         write_text(folder / "metrics.json", json.dumps(summary, indent=2, allow_nan=False))
         publish(folder, out, NAME)
     finally:
@@ -170,24 +264,27 @@ def main(argv=None) -> int:
     parser.add_argument("--fmus", type=Path, default=DEFAULT_FMUS)
     parser.add_argument("--fmu-set", choices=FMU_SETS, default="python",
                         help="the pythonfmu FMUs (default) or the native C ones")
+    parser.add_argument("--outer", nargs="+", choices=OUTER_LOOPS, default=["fuzzy"],
+                        help="outer loops to sweep (default: fuzzy)")
     parser.add_argument("--workers", type=int, default=2, help="local Dask worker processes")
     parser.add_argument("--scheduler", default=None,
                         help="address of a running Dask scheduler (tcp://host:8786)")
     parser.add_argument("--span", type=int, default=None,
-                        help="only this many grid steps either side of the prediction")
+                        help="only this many grid steps either side of each prediction")
     parser.add_argument("--small-only", action="store_true",
                         help="skip the large-signal (0.1) runs")
     args = parser.parse_args(argv)
     alphas = None
     if args.span is not None:
-        centre = math.floor(math.log(predicted_alpha_min(STEP)) / math.log(RATIO))
-        alphas = grid(range(centre - args.span + 1, centre + args.span + 1))
+        alphas = {o: window(predicted_bound(o), args.span - 1, args.span) for o in args.outer}
     amplitudes = (SMALL,) if args.small_only else (SMALL, LARGE)
     summary = run_sweep(args.out, fmu_folder(args.fmus, args.fmu_set), alphas, amplitudes,
-                        args.workers, args.scheduler)
-    print(f"predicted alpha_min {summary['predicted_alpha_min']:.3g} s, simulated "
-          f"{summary['simulated_alpha_min']} s (small steps), "
-          f"{summary['simulated_alpha_min_large_signal']} s (steps of {LARGE:g})")
+                        args.workers, args.scheduler, outers=args.outer)
+    for o in args.outer:
+        part = summary[o]
+        print(f"{o}: predicted alpha_min {part['predicted_alpha_min']:.3g} s, simulated "
+              f"{part['simulated_alpha_min']} s (small steps), "
+              f"{part['simulated_alpha_min_large_signal']} s (steps of {LARGE:g})")
     return 0
 
 

@@ -25,7 +25,7 @@ import json
 import shutil
 import signal
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
@@ -41,28 +41,23 @@ ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_FMUS = ROOT / "fmus"
 DEFAULT_RESULTS = ROOT / "results"
 
-__all__ = ["Case", "Scenario", "CaseResult", "run_scenario", "scenario_main",
+__all__ = ["Case", "Experiment", "Scenario", "CaseResult", "run_scenario", "scenario_main",
            "loop_parameters", "ensure_fmus", "fresh_folder", "publish", "FMU_SETS",
            "fmu_folder"]
 
 
 @dataclass
 class Scenario:
-    """A paper experiment: cases, run length, what is measured and plotted.
+    """A paper experiment: cases, how they are run and measured, what is plotted.
 
     Attributes
     ----------
     name, title : str
         Folder name under ``results/``, and what it reproduces.
     cases : list of Case
-    stop_time, step_size : float
-    events : dict
-        output index (1, 2) -> time its disturbance or set point acts.
-    input_disturbance : bool
-        Measure ``RMS(d_hat - d_in)`` after ``transient`` seconds.
-    transient : float
-    persistent : bool
-        The excitation goes on to the end (stability = bounded).
+    setup : Experiment
+        Run length, step, events and what is measured, shared by every case
+        (:class:`~scenarios.runner.Experiment`; default 1500 s at H = 0.1 s).
     plot : callable
         ``plot(scenario, results, out_dir) -> list of Path``.
     extra_metrics : callable, optional
@@ -72,20 +67,14 @@ class Scenario:
     name: str
     title: str
     cases: list[Case]
-    stop_time: float = 1500.0
-    step_size: float = 0.1
-    events: dict = field(default_factory=lambda: {1: 0.0, 2: 0.0})
-    input_disturbance: bool = False
-    transient: float = 300.0
-    persistent: bool = False
+    setup: Experiment = field(default_factory=lambda: Experiment(1500.0))
     plot: Callable | None = None
     extra_metrics: Callable | None = None
 
     def experiment(self, stop_time: float | None = None, engine: str = "master") -> Experiment:
-        """The :class:`Experiment` of every case (``stop_time`` shortens it)."""
-        return Experiment(self.stop_time if stop_time is None else float(stop_time),
-                          self.step_size, 0.0, dict(self.events), self.input_disturbance,
-                          self.transient, self.persistent, None, engine)
+        """:attr:`setup` for one run (``stop_time`` shortens it, ``engine`` picks the engine)."""
+        stop = self.setup.stop_time if stop_time is None else float(stop_time)
+        return replace(self.setup, stop_time=stop, engine=engine)
 
 
 @dataclass
@@ -112,7 +101,8 @@ def ensure_fmus(fmu_dir: Path = DEFAULT_FMUS) -> Path:
     """Build the FMUs with ``build_fmus.py`` unless every model of that set is there.
 
     ``fmu_dir`` is a Python set's folder or its ``native/`` subfolder; both
-    sets are built together.
+    sets are built together, and the native set also needs the Python one
+    (:func:`components.cosim.description.set_fallback`: MpcPrefilter).
     """
     sys.path.insert(0, str(ROOT))
     try:
@@ -123,8 +113,11 @@ def ensure_fmus(fmu_dir: Path = DEFAULT_FMUS) -> Path:
     fmu_dir = Path(fmu_dir)
     native = fmu_dir.name == "native"
     base = fmu_dir.parent if native else fmu_dir
-    models = NATIVE_MODELS if native else build_fmus.MODELS
-    if not all((fmu_dir / f"{n}.fmu").is_file() for n in models):
+    # the native set's runs take the Python FMU of a model it has no C build of
+    wanted = [base / f"{n}.fmu" for n in build_fmus.MODELS]
+    if native:
+        wanted += [fmu_dir / f"{n}.fmu" for n in NATIVE_MODELS]
+    if not all(path.is_file() for path in wanted):
         build_fmus.build(base)
     return fmu_dir
 
@@ -175,7 +168,7 @@ def run_scenario(scenario: Scenario, out_dir: Path = DEFAULT_RESULTS,
         ensure_fmus(fmu_dir)
     folder = fresh_folder(out_dir, scenario.name)
     summary = {"scenario": scenario.name, "title": scenario.title, "engine": engine,
-               "step_size": scenario.step_size, "stop_time": experiment.stop_time,
+               "step_size": experiment.step_size, "stop_time": experiment.stop_time,
                "interrupted": False, "cases": {}, "errors": {}}
     results = []
     try:
@@ -224,7 +217,7 @@ def scenario_main(build: Callable[[], Scenario], argv=None) -> int:
                         help="the pythonfmu FMUs (default) or the native C ones")
     parser.add_argument("--engine", choices=("master", "reference"), default="master")
     parser.add_argument("--stop-time", type=float, default=None,
-                        help=f"shorter run (default {scenario.stop_time} s)")
+                        help=f"shorter run (default {scenario.setup.stop_time} s)")
     args = parser.parse_args(argv)
     stop_on_sigterm()
     print(f"{scenario.name}: {scenario.title}")

@@ -1,14 +1,17 @@
 """Benchmarks: the co-simulation's cost against what a user would use instead, side by side.
 
-Every case (:mod:`scenarios.benchmark_cases`) runs several times in this one
+Every case (:mod:`scenarios.benchmark_cases`, :mod:`scenarios.benchmark_native`;
+timing in :mod:`scenarios.benchmark_timing`) runs several times in this one
 process (one warm-up round first, not counted) and reports the median; the
 runs that a ratio compares take turns, so the ratio compares runs made
 seconds apart on the same machine, never timings from another run.
 
 Writes ``results/benchmark.json`` (``ratios``, ``targets``, raw medians) and
-prints a table. ``--smoke`` runs everything once, briefly (for CI).
+prints a table. ``--smoke`` runs everything once, briefly (for CI). The
+native FMUs are those in ``<fmus>/native``; the trivial C FMUs of the call
+floor are built into a temporary folder.
 
-    python -m scenarios.benchmark [--repeat 5] [--smoke]
+    python -m scenarios.benchmark [--repeat 5] [--smoke] [--out results]
 """
 
 from __future__ import annotations
@@ -30,39 +33,57 @@ from components.system import COMPONENTS
 
 from .api import DEFAULT_FMUS, DEFAULT_RESULTS, ensure_fmus
 from .benchmark_cases import dask_case, fig6_case, floor_case, fuzzy_case, per_block_case
+from .benchmark_native import idob_call_case, monte_carlo_case
 
-TARGETS = {"master_vs_libcosim": ("<=", 0.3), "master_vs_reference": ("<=", 1.5),
-           "master_vs_bare_loop": ("<=", 1.2), "fuzzy_speedup_vs_skfuzzy": (">=", 300.0),
-           "dask_2_vs_1_workers": (">=", 1.7)}
+#: ratio -> (target, numerator, denominator): medians of runs that took turns
+RATIOS = {
+    "master_vs_libcosim": (("<=", 0.3), "master_gauss_seidel", "libcosim"),
+    "master_vs_reference": (("<=", 1.5), "master_gauss_seidel", "reference"),
+    "master_vs_bare_loop": (("<=", 1.2), "master_trivial", "bare_loop"),
+    "fuzzy_speedup_vs_skfuzzy": ((">=", 300.0), "skfuzzy_per_inference",
+                                 "project_per_inference"),
+    "dask_2_vs_1_workers": ((">=", 1.7), "throughput_2_workers_samples_per_s",
+                            "throughput_1_workers_samples_per_s"),
+    "native_master_vs_python_master": (("<=", 0.2), "native_master_gauss_seidel",
+                                       "master_gauss_seidel"),
+    "native_master_vs_reference": (("<=", 0.25), "native_master_gauss_seidel", "reference"),
+    "native_libcosim_vs_python_libcosim": (("<=", 0.1), "native_libcosim", "libcosim"),
+    "native_master_vs_c_floor": (("<=", 1.5), "native_master_gauss_seidel", "c_floor"),
+    "native_idob_call_vs_python_idob_call": (("<=", 0.1), "native_idob_call_per_step",
+                                             "python_idob_call_per_step"),
+    "monte_carlo_native_vs_python": ((">=", 4.0), "monte_carlo_native_samples_per_s",
+                                     "monte_carlo_python_samples_per_s"),
+}
+TARGETS = {name: target for name, (target, _, _) in RATIOS.items()}
 
 
 def run(out_dir: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, repeat: int = 5,
         smoke: bool = False) -> dict:
     """Run every case and write ``benchmark.json``; returns its content."""
     ensure_fmus(fmus)
+    native = Path(fmus) / "native"
+    ensure_fmus(native)
     size = {"fig6_stop": 20.0 if smoke else 1500.0, "floor_stop": 20.0 if smoke else 1500.0,
             "fuzzy_inferences": 50 if smoke else 400, "block_steps": 200 if smoke else 3000,
-            "dask_samples": 2 if smoke else 8, "dask_stop": 10.0 if smoke else 300.0}
+            "idob_steps": 200 if smoke else 20000,
+            "dask_samples": 2 if smoke else 8, "dask_stop": 10.0 if smoke else 300.0,
+            "mc_samples": 1 if smoke else 6, "mc_stop": 10.0 if smoke else 1500.0}
     repeat = 1 if smoke else repeat
     medians = {}
     with tempfile.TemporaryDirectory(prefix="idobfuzzy_bench_") as tmp:
         work = Path(tmp)
-        for case in (lambda: fig6_case(fmus, size["fig6_stop"], repeat, work),
+        for case in (lambda: fig6_case(fmus, native, size["fig6_stop"], repeat, work),
                      lambda: floor_case(size["floor_stop"], repeat, work),
                      lambda: fuzzy_case(size["fuzzy_inferences"], repeat),
                      lambda: per_block_case(fmus, size["block_steps"], repeat, work),
+                     lambda: idob_call_case(fmus, native, size["idob_steps"], repeat, work),
                      lambda: dask_case(fmus, size["dask_samples"], size["dask_stop"],
-                                       max(1, min(repeat, 3)), work)):
+                                       max(1, min(repeat, 3)), work),
+                     lambda: monte_carlo_case(fmus, native, size["mc_samples"], size["mc_stop"],
+                                              max(1, min(repeat, 3)), work)):
             medians.update(case())
     m = {k: v[0] for k, v in medians.items()}
-    ratios = {
-        "master_vs_libcosim": m["master_gauss_seidel"] / m["libcosim"],
-        "master_vs_reference": m["master_gauss_seidel"] / m["reference"],
-        "master_vs_bare_loop": m["master_trivial"] / m["bare_loop"],
-        "fuzzy_speedup_vs_skfuzzy": m["skfuzzy_per_inference"] / m["project_per_inference"],
-        "dask_2_vs_1_workers": m["throughput_2_workers_samples_per_s"]
-        / m["throughput_1_workers_samples_per_s"],
-    }
+    ratios = {name: m[top] / m[bottom] for name, (_, top, bottom) in RATIOS.items()}
     met = {k: (ratios[k] <= bound if op == "<=" else ratios[k] >= bound)
            for k, (op, bound) in TARGETS.items()}
     result = {"ratios": ratios, "targets": {k: f"{op} {b:g}" for k, (op, b) in TARGETS.items()},
@@ -83,9 +104,13 @@ def table(result: dict) -> str:
         lines.append(f"| {key} | {value:.3g} | {result['targets'][key]} | "
                      f"{'yes' if result['met'][key] else 'no'} |")
     lines += ["", "| case | median |", "|---|---|"]
-    for key in ("master_gauss_seidel", "master_jacobi", "libcosim", "reference",
-                "master_trivial", "bare_loop"):
+    for key in ("master_gauss_seidel", "native_master_gauss_seidel", "master_jacobi",
+                "libcosim", "native_libcosim", "reference", "c_floor", "master_trivial",
+                "bare_loop"):
         lines.append(f"| {key} | {m[key]:.3f} s |")
+    lines.append(f"| Idob set/doStep/get, Python / native | "
+                 f"{m['python_idob_call_per_step'] * 1e6:.2f} us / "
+                 f"{m['native_idob_call_per_step'] * 1e6:.2f} us |")
     lines.append(f"| project fuzzy inference | {m['project_per_inference'] * 1e6:.2f} us |")
     lines.append(f"| scikit-fuzzy compute() | {m['skfuzzy_per_inference'] * 1e6:.0f} us |")
     for kind in COMPONENTS:
@@ -95,6 +120,9 @@ def table(result: dict) -> str:
     lines.append(f"| Monte Carlo, 1 / 2 workers | "
                  f"{m['throughput_1_workers_samples_per_s']:.2f} / "
                  f"{m['throughput_2_workers_samples_per_s']:.2f} samples/s |")
+    lines.append(f"| Monte Carlo study (2 workers), Python / native FMUs | "
+                 f"{m['monte_carlo_python_samples_per_s']:.2f} / "
+                 f"{m['monte_carlo_native_samples_per_s']:.2f} samples/s |")
     return "\n".join(lines)
 
 

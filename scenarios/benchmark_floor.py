@@ -1,10 +1,13 @@
 """The FMI-call floor: trivial FMUs and the bare loop the master is measured against.
 
 The trivial FMUs have the variables and wiring of the project's four, and
-copy inputs to outputs at each step. :func:`bare_loop` is a deliberate,
+copy inputs to outputs at each step: Python ones (:func:`build_trivial_fmus`)
+and C ones (:func:`components.native.build.build_trivial`, generated from the
+same interface tables as the native FMUs, with the shared FMI layer). :func:`bare_loop` is a deliberate,
 hand-inlined copy of the master's calls (instantiate, Gauss-Seidel
-set/get/doStep through FMPy's raw ctypes functions, free): it is the floor,
-so it does not use the project's FMU session or plan executor on purpose.
+set/get/doStep as the master binds them, :mod:`components.cosim.calls`,
+free): it is the floor, so it does not use the project's FMU session or
+plan executor on purpose.
 """
 
 from __future__ import annotations
@@ -14,11 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
+from components.cosim.calls import StepCells, step_call, value_arrays, value_call
 from components.cosim.description import System
 from components.schedule import gauss_seidel_schedule
-from components.system import COMPONENTS
+from components.system import COMPONENTS, CONNECTIONS, INSTANCES
 
-__all__ = ["TRIVIAL_TEMPLATE", "build_trivial_fmus", "describe", "bare_loop"]
+__all__ = ["TRIVIAL_TEMPLATE", "build_trivial_fmus", "floor_system", "describe", "bare_loop"]
 
 TRIVIAL_TEMPLATE = '''
 """Trivial {name}: outputs copied from inputs at each step (benchmark only)."""
@@ -87,6 +91,22 @@ def build_trivial_fmus(dest: Path) -> Path:
     return dest
 
 
+def floor_system(trivial: Path, work: Path) -> tuple:
+    """The Fig. 6 wiring on the trivial FMUs in ``trivial``, ready for :func:`bare_loop`.
+
+    Returns
+    -------
+    (System, dict, dict)
+        The system, each instance's unzipped folder (in ``work``) and its
+        parsed modelDescription.
+    """
+    from fmpy import extract
+    system = System({n: trivial / f"{kind}.fmu" for n, kind in INSTANCES.items()},
+                    list(CONNECTIONS))
+    unzipped = {n: extract(str(p), unzipdir=str(work / n)) for n, p in system.components.items()}
+    return system, unzipped, describe(system)
+
+
 def describe(system: System) -> dict:
     """Each instance's parsed modelDescription (done once, like the master's constructor)."""
     from fmpy import read_model_description
@@ -100,14 +120,16 @@ def bare_loop(system: System, unzipped: dict, steps: int, step: float,
     Like one ``Master.simulate``: instantiate and initialise every instance,
     run the Gauss-Seidel calls with the same arrays and recording, free them.
     """
-    from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2True, fmi2ValueReference
+    from fmpy.fmi2 import FMU2Slave
     descriptions = describe(system) if descriptions is None else descriptions
     names = list(system.components)
     fmus, variables, outputs, inputs = {}, {}, {}, {}
     for n in names:
         md = descriptions[n]
         variables[n] = {v.name: v.valueReference for v in md.modelVariables}
-        outputs[n] = {u.variable.name: () for u in md.outputs}
+        # the declared dependencies, so the calls come in the master's order
+        outputs[n] = {u.variable.name: [v.name for v in u.dependencies or ()
+                                        if v.causality == "input"] for u in md.outputs}
         inputs[n] = [v.name for v in md.modelVariables if v.causality == "input"]
         fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped[n],
                         modelIdentifier=md.coSimulation.modelIdentifier, instanceName=n)
@@ -117,43 +139,41 @@ def bare_loop(system: System, unzipped: dict, steps: int, step: float,
         fmu.exitInitializationMode()
         fmus[n] = fmu
     schedule = gauss_seidel_schedule(names, outputs, inputs, system.connections)
-    arrays, calls = {}, []
+    arrays, gets = {}, {}
     for n in names:
         outs = list(outputs[n])
-        vrs = (fmi2ValueReference * len(outs))(*[variables[n][o] for o in outs])
-        values = (fmi2Real * len(outs))()
+        vrs, values = value_arrays([variables[n][o] for o in outs])
         arrays.update({f"{n}.{o}": (values, k) for k, o in enumerate(outs)})
-        calls.append((n, vrs, values))
-    gets = {n: (fmus[n].dll.fmi2GetReal, fmus[n].component, vrs, len(values), values)
-            for n, vrs, values in calls}
+        gets[n] = (value_call(fmus[n].dll.fmi2GetReal, fmus[n].component, vrs, values),
+                   values, ())
     plan = []
     for action in schedule:
         n = action.instance
         if action.kind == "get":
-            plan.append((*gets[n], ()))
+            plan.append(gets[n])
         else:
-            vrs = (fmi2ValueReference * len(action.variables))(
-                *[variables[n][v] for v in action.variables])
-            values = (fmi2Real * len(action.variables))()
-            plan.append((fmus[n].dll.fmi2SetReal, fmus[n].component, vrs, len(values), values,
-                         [(k, *arrays[s]) for k, s in enumerate(action.sources)]))
-    stepping = [(fmus[n].dll.fmi2DoStep, fmus[n].component) for n in names]
+            vrs, values = value_arrays([variables[n][v] for v in action.variables])
+            plan.append((value_call(fmus[n].dll.fmi2SetReal, fmus[n].component, vrs, values),
+                         values, [(k, *arrays[s]) for k, s in enumerate(action.sources)]))
+    cells = StepCells()
+    stepping = [step_call(fmus[n].dll.fmi2DoStep, fmus[n].component, cells) for n in names]
     recorded = [arrays[f"{n}.{o}"] for n in names for o in outputs[n]]
     data = np.zeros((steps + 1, len(recorded) + 1))
     for k in range(steps + 1):
         t = k * step
-        for call, component, vrs, count, values, sources in plan:
+        for call, values, sources in plan:
             for j, array, index in sources:
                 values[j] = array[index]
-            if call(component, vrs, count, values) > 1:
+            if call() > 1:
                 raise RuntimeError("FMI call failed")
         row = data[k]
         row[0] = t
         row[1:] = [array[index] for array, index in recorded]
         if k == steps:
             break
-        for do_step, component in stepping:
-            if do_step(component, t, step, fmi2True) > 1:
+        cells.set(t, step)
+        for do_step in stepping:
+            if do_step() > 1:
                 raise RuntimeError("fmi2DoStep failed")
     for fmu in fmus.values():
         fmu.terminate()

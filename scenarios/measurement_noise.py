@@ -4,7 +4,8 @@ Gaussian noise (std 0.005 on y1, 0.02 on y2, held 0.1 s) all along, and
 the step output disturbances of Fig. 4 (0.1 on y1 at 600 s, 0.1 on y2 at
 1100 s) after a noise-only stretch. A small alpha rejects the steps faster
 and passes more noise into u; an alpha below the stability bound makes the
-loop diverge (the ``alpha = 4`` case, measured, not plotted).
+loop diverge (the ``alpha = 4`` cases of IDOB-FUZZY and IDOB-MPC,
+measured, not plotted). Every scheme of :mod:`scenarios.schemes` runs.
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ if __name__ == "__main__" and not __package__:
 import numpy as np
 
 from . import plots
-from .api import Case, Scenario, loop_parameters, scenario_main
+from .api import Case, Experiment, Scenario, scenario_main
+from .schemes import SCHEMES, paper_cases, scheme_cases
 from .step_output_disturbance import STATIC_GAIN
 
 NOISE = {"n1_noise_std": 0.005, "n2_noise_std": 0.02,
@@ -24,20 +26,17 @@ NOISE = {"n1_noise_std": 0.005, "n2_noise_std": 0.02,
 STEPS = {"d_out1_step_amplitude": 0.1, "d_out1_step_time": 600.0,
          "d_out2_step_amplitude": 0.1, "d_out2_step_time": 1100.0}
 NOISE_ONLY_UNTIL = 600.0
-ALPHAS = (15.0, 40.0)
+#: an alpha below both loops' predicted bounds: the loop should go unstable
 UNSTABLE_ALPHA = 4.0
 
 
 def cases() -> list[Case]:
+    """Every scheme at its alphas and without the Idobs; IDOB-FUZZY and IDOB-MPC at
+    :data:`UNSTABLE_ALPHA`."""
     excitation = {**NOISE, **STEPS}
-    out = [Case(f"idob_fuzzy_alpha{a:g}", f"IDOB-FUZZY, alpha = {a:g} s",
-                loop_parameters(alpha=(a, a), excitation=excitation)) for a in ALPHAS]
-    out.append(Case("fuzzy", "FUZZY", loop_parameters(idob_enabled=False, excitation=excitation),
-                    idob=False))
-    out.append(Case(f"idob_fuzzy_alpha{UNSTABLE_ALPHA:g}",
-                    f"IDOB-FUZZY, alpha = {UNSTABLE_ALPHA:g} s",
-                    loop_parameters(alpha=(UNSTABLE_ALPHA,) * 2, excitation=excitation)))
-    return out
+    return paper_cases(excitation) + [
+        c for name in ("fuzzy", "mpc")
+        for c in scheme_cases(SCHEMES[name], excitation, (UNSTABLE_ALPHA,), with_baseline=False)]
 
 
 def extra(scenario, results):
@@ -60,7 +59,7 @@ def extra(scenario, results):
 
 
 def plot(scenario, results, folder):
-    shown = [r for r in results if not r.case.key.endswith(f"alpha{UNSTABLE_ALPHA:g}")]
+    shown = [r for r in results if not r.case.key.endswith(f"_alpha{UNSTABLE_ALPHA:g}")]
     data = next(r.data for r in shown if len(r.data))
     actual = plots.input_equivalent(data, STATIC_GAIN)
     return plots.save(plots.disturbance_figures(scenario, shown, actual), folder)
@@ -68,8 +67,8 @@ def plot(scenario, results, folder):
 
 def build() -> Scenario:
     return Scenario("measurement_noise", "Remark 4: measurement noise and the alpha trade-off",
-                    cases(), events={1: 600.0, 2: 1100.0}, persistent=True, plot=plot,
-                    extra_metrics=extra)
+                    cases(), Experiment(1500.0, events={1: 600.0, 2: 1100.0}, persistent=True),
+                    plot=plot, extra_metrics=extra)
 
 
 if __name__ == "__main__":

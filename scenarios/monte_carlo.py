@@ -4,8 +4,10 @@ Sample ``i`` scales each of the 20 plant parameters of the *nominal* model
 by a factor uniform in ``[1 - p, 1 + p]`` drawn from
 ``numpy.random.default_rng([seed, i])``, so a sample is the same whatever
 the number of workers or the order they finish in. Each sample runs the
-Fig. 6 case (sinusoidal input disturbances) with IDOB-FUZZY (Idobs designed
-on the nominal model, default alpha and gains) and with FUZZY. A run is
+Fig. 6 case (sinusoidal input disturbances) under four schemes (:data:`SCHEMES`):
+IDOB-FUZZY (Idobs designed on the nominal model, default alpha and gains),
+FUZZY, IDOB-MPC (the MPC's model is the nominal one, the Idobs at the alpha
+the analysis recommends for that loop) and MPC. A run is
 unstable if it fails or if an output exceeds 1.0 (ten times the disturbance
 amplitude; stable runs stay below 0.2). A failing FMU or a dead worker is
 recorded against its sample with the reason; the other samples finish.
@@ -28,23 +30,44 @@ import argparse
 import csv
 import json
 import shutil
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from components.atomic import atomic_path, write_text
+from components.runtime.idob import DEFAULT_ALPHA
 from components.runtime.plant import ELEMENTS, NOMINAL, ElementParameters
-from components.system import loop_parameters
 
 from .api import (DEFAULT_FMUS, DEFAULT_RESULTS, FMU_SETS, ensure_fmus, fmu_folder,
                   fresh_folder, publish)
 from .parallel import run_case_task, run_tasks
 from .runner import Case, Experiment
+from .schemes import MPC_RECOMMENDED_ALPHA
+from .schemes import SCHEMES as OUTER_LOOPS
 from .sinusoidal_input_disturbance import EXCITATION
 
 NAME = "monte_carlo"
 FIELDS = ("K", "zero", "T1", "T2", "delay")
-SCHEMES = {"idob_fuzzy": True, "fuzzy": False}
+
+
+@dataclass(frozen=True)
+class McScheme:
+    """A scheme of the study: an outer loop, with the Idobs at ``alpha`` or without."""
+
+    outer: str
+    idob: bool
+    alpha: float
+    label: str
+
+
+#: scheme key -> what it runs (the keys are the columns of samples.csv)
+SCHEMES = {
+    "idob_fuzzy": McScheme("fuzzy", True, DEFAULT_ALPHA, "IDOB-FUZZY"),
+    "fuzzy": McScheme("fuzzy", False, DEFAULT_ALPHA, "FUZZY"),
+    "idob_mpc": McScheme("mpc", True, MPC_RECOMMENDED_ALPHA, "IDOB-MPC"),
+    "mpc": McScheme("mpc", False, MPC_RECOMMENDED_ALPHA, "MPC"),
+}
 
 
 def draw_plant(seed: int, index: int, spread: float) -> dict[str, ElementParameters]:
@@ -58,12 +81,14 @@ def draw_plant(seed: int, index: int, spread: float) -> dict[str, ElementParamet
 
 def case(index: int, plant: dict, scheme: str, invalid: bool = False) -> Case:
     """Scheme ``scheme`` on the drawn ``plant`` in the Fig. 6 case."""
-    parameters = loop_parameters(idob_enabled=SCHEMES[scheme], plant_elements=plant,
-                                 excitation=EXCITATION)
+    chosen = SCHEMES[scheme]
+    outer = OUTER_LOOPS[chosen.outer]
+    parameters = outer.parameters(alpha=(chosen.alpha, chosen.alpha), idob_enabled=chosen.idob,
+                                  plant_elements=plant, excitation=EXCITATION)
     if invalid:
         parameters["idob1"]["alpha"] = -1.0   # an invalid design: the FMU refuses it
-    return Case(f"sample_{index}_{scheme}", f"{scheme}, sample {index}", parameters,
-                idob=SCHEMES[scheme])
+    return Case(f"sample_{index}_{scheme}", f"{chosen.label}, sample {index}", parameters,
+                idob=chosen.idob, topology=outer.topology)
 
 
 def experiment(stop: float = 1500.0) -> Experiment:
@@ -81,10 +106,10 @@ def _scheme_result(record: dict) -> dict:
     return out
 
 
-def summarise(samples: list[dict]) -> dict:
-    """Fractions of stable runs and IAE distributions per scheme."""
-    summary = {}
-    for scheme in SCHEMES:
+def summarise(samples: list[dict], schemes=tuple(SCHEMES)) -> dict:
+    """Fractions of stable runs and IAE distributions of each scheme in ``schemes``."""
+    summary = {"schemes": list(schemes)}
+    for scheme in schemes:
         runs = [s.get(scheme) for s in samples]
         ran = [r for r in runs if r is not None and r.get("error") is None]
         stable = [r for r in ran if r["stable"]]
@@ -102,12 +127,12 @@ def summarise(samples: list[dict]) -> dict:
     return summary
 
 
-def _write_csv(path: Path, samples: list[dict]) -> None:
+def _write_csv(path: Path, samples: list[dict], schemes) -> None:
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(["sample", "scheme", "stable", "IAE_y1", "IAE_y2", "peak", "error"])
         for s in sorted(samples, key=lambda s: s["index"]):
-            for scheme in SCHEMES:
+            for scheme in schemes:
                 r = s.get(scheme) or {"stable": False, "error": s.get("error")}
                 writer.writerow([s["index"], scheme, r.get("stable"), r.get("IAE_y1"),
                                  r.get("IAE_y2"), r.get("peak"), r.get("error") or ""])
@@ -120,11 +145,11 @@ def plot(samples: list[dict], folder: Path) -> Path:
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     fig.suptitle(f"Monte Carlo, Fig. 6 case, {len(samples)} plants: IAE of the stable runs")
     for ax, output in zip(axes, ("IAE_y1", "IAE_y2")):
-        for scheme, label in (("idob_fuzzy", "IDOB-FUZZY"), ("fuzzy", "FUZZY")):
+        for scheme, chosen in SCHEMES.items():
             values = [s[scheme][output] for s in samples
                       if s.get(scheme) and s[scheme].get("stable")]
             if values:
-                ax.hist(values, bins=12, alpha=0.6, label=f"{label} ({len(values)} stable)")
+                ax.hist(values, bins=12, alpha=0.5, label=f"{chosen.label} ({len(values)} stable)")
         ax.set_xlabel(f"IAE of {output[-2:]}")
         ax.set_ylabel("number of plants")
         ax.legend(fontsize=8)
@@ -139,19 +164,24 @@ def plot(samples: list[dict], folder: Path) -> Path:
 def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
                     out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, workers: int = 2,
                     scheduler: str | None = None, stop: float = 1500.0,
-                    invalid_samples=(), progress: bool | None = None) -> dict:
+                    invalid_samples=(), progress: bool | None = None,
+                    schemes=tuple(SCHEMES)) -> dict:
     """Run the study and write ``results/monte_carlo/``; returns the summary.
 
     Every (sample, scheme) is one :func:`scenarios.runner.run_case` on Dask;
     the runs go to a fresh folder that replaces the old one when complete.
+    ``schemes`` (keys of :data:`SCHEMES`, default all) chooses what runs.
     """
+    unknown = sorted(set(schemes) - set(SCHEMES))
+    if unknown:
+        raise ValueError(f"unknown Monte Carlo schemes {unknown}; they are {sorted(SCHEMES)}")
     if not 0.0 <= spread < 1.0:
         raise ValueError(f"spread must be in [0, 1), got {spread}")
     ensure_fmus(fmus)
     folder = fresh_folder(out, NAME)
     try:
         plants = [draw_plant(seed, i, spread) for i in range(samples)]
-        jobs = [(i, scheme) for i in range(samples) for scheme in SCHEMES]
+        jobs = [(i, scheme) for i in range(samples) for scheme in schemes]
         items = [{"case": case(i, plants[i], scheme, i in set(invalid_samples)),
                   "experiment": experiment(stop), "folder": str(folder / "runs"),
                   "fmus": str(Path(fmus).resolve())} for i, scheme in jobs]
@@ -165,8 +195,8 @@ def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
             if record.get("error"):
                 results[i]["error"] = " | ".join(str(record["error"]).splitlines()[:4])
         summary = {"samples": samples, "spread": spread, "seed": seed, "stop_time": stop,
-                   **summarise(results)}
-        _write_csv(folder / "samples.csv", results)
+                   **summarise(results, schemes)}
+        _write_csv(folder / "samples.csv", results, schemes)
         summary["figure"] = plot(results, folder).name
         write_text(folder / "samples.json", json.dumps(results, indent=1, allow_nan=False))
         write_text(folder / "metrics.json", json.dumps(summary, indent=2, allow_nan=False))
@@ -190,13 +220,16 @@ def main(argv=None) -> int:
     parser.add_argument("--scheduler", default=None,
                         help="address of a running Dask scheduler (tcp://host:8786)")
     parser.add_argument("--stop-time", type=float, default=1500.0)
+    parser.add_argument("--scheme", nargs="+", choices=tuple(SCHEMES), default=list(SCHEMES),
+                        help="the schemes to run (default all)")
     parser.add_argument("--invalid-sample", type=int, action="append", default=[],
                         help="give this sample an invalid Idob design (tests the failure path)")
     args = parser.parse_args(argv)
     summary = run_monte_carlo(args.samples, args.spread, args.seed, args.out,
                               fmu_folder(args.fmus, args.fmu_set),
-                              args.workers, args.scheduler, args.stop_time, args.invalid_sample)
-    for scheme in SCHEMES:
+                              args.workers, args.scheduler, args.stop_time, args.invalid_sample,
+                              schemes=tuple(args.scheme))
+    for scheme in summary["schemes"]:
         s = summary[scheme]
         print(f"{scheme}: {s['stable']}/{s['samples']} stable; median IAE "
               f"{s['IAE_y1'] and round(s['IAE_y1']['median'], 3)} (y1), "

@@ -18,7 +18,9 @@ import numpy as np  # noqa: E402
 
 from components.atomic import atomic_path  # noqa: E402
 
-__all__ = ["SIGNAL_LABELS", "disturbance_figures", "tracking_figures", "save"]
+from .schemes import SCHEMES, scheme_of  # noqa: E402
+
+__all__ = ["SIGNAL_LABELS", "by_scheme", "disturbance_figures", "tracking_figures", "save"]
 
 SIGNAL_LABELS = {
     "y1": "y1 product particle size deviation (%)",
@@ -87,27 +89,45 @@ def manipulated_figure(title: str, results):
     return _finish(fig, axes)
 
 
+def by_scheme(results) -> dict:
+    """``(file prefix, title suffix) -> results`` of each scheme, in the order they come.
+
+    The paper's IDOB-FUZZY / FUZZY figures keep the scenario's own names;
+    the other schemes' files get the scheme in their name (``..._mpc_a_rejection.png``).
+    """
+    groups: dict = {}
+    for r in results:
+        scheme = scheme_of(r.case.key)
+        key = ("", "") if scheme == "fuzzy" else (f"_{scheme}", f", {SCHEMES[scheme].label}")
+        groups.setdefault(key, []).append(r)
+    return groups
+
+
 def disturbance_figures(scenario, results, actual: dict) -> dict:
-    """Fig. 4 / Fig. 6 layout: (a) rejection, (b) estimation, manipulated variables."""
-    head = scenario.title
-    return {
-        f"{scenario.name}_a_rejection.png": rejection_figure(f"{head}\n(a) disturbance rejection",
-                                                             results),
-        f"{scenario.name}_b_estimation.png": estimation_figure(
-            f"{head}\n(b) disturbance estimation", results, actual),
-        f"{scenario.name}_u.png": manipulated_figure(f"{head}\nmanipulated variables", results),
-    }
+    """Fig. 4 / Fig. 6 layout per scheme: (a) rejection, (b) estimation, manipulated variables."""
+    figures = {}
+    for (suffix, scheme), group in by_scheme(results).items():
+        head, stem = scenario.title + scheme, scenario.name + suffix
+        figures.update({
+            f"{stem}_a_rejection.png": rejection_figure(f"{head}\n(a) disturbance rejection",
+                                                        group),
+            f"{stem}_b_estimation.png": estimation_figure(
+                f"{head}\n(b) disturbance estimation", group, actual),
+            f"{stem}_u.png": manipulated_figure(f"{head}\nmanipulated variables", group)})
+    return figures
 
 
 def tracking_figures(scenario, results) -> dict:
-    """Set-point tracking: outputs with the set point, and the manipulated variables."""
+    """Set-point tracking per scheme: outputs with the set point, and the manipulated variables."""
     reference = _usable(results)[0].data if _usable(results) else None
-    return {
-        f"{scenario.name}_a_tracking.png": rejection_figure(
-            f"{scenario.title}\n(a) set-point tracking", results, reference),
-        f"{scenario.name}_u.png": manipulated_figure(f"{scenario.title}\nmanipulated variables",
-                                                     results),
-    }
+    figures = {}
+    for (suffix, scheme), group in by_scheme(results).items():
+        head, stem = scenario.title + scheme, scenario.name + suffix
+        figures.update({
+            f"{stem}_a_tracking.png": rejection_figure(f"{head}\n(a) set-point tracking", group,
+                                                       reference),
+            f"{stem}_u.png": manipulated_figure(f"{head}\nmanipulated variables", group)})
+    return figures
 
 
 def save(figures: dict, folder: Path) -> list[Path]:

@@ -11,24 +11,70 @@ from pathlib import Path
 
 from components.atomic import write_text
 
-from .claims import format_value, load_results, verdicts
+from .claims import CLAIM_SCHEMES, verdicts
+from .measurement_noise import UNSTABLE_ALPHA
+from .results_view import format_value, load_results
+from .schemes import SCHEMES
 
-__all__ = ["write_report", "fig6_iae_statement", "load_all"]
+__all__ = ["write_report", "headline", "load_all"]
 
 
 def _fmt(value) -> str:
     return format_value(value)
 
 
-def fig6_iae_statement(all_metrics: dict) -> str:
-    """The sentence on the Fig. 6 IAE, with the measured ratios."""
-    s = all_metrics["sinusoidal_input_disturbance"]
-    case = "idob_fuzzy_alpha15"
-    ratios = [s.metric(case, o, "IAE") / s.metric("fuzzy", o, "IAE") for o in ("y1", "y2")]
-    verb = "reduces" if all(r < 1 for r in ratios) else "does not reduce"
-    return (f"In the Fig. 6 case IDOB-FUZZY ({s.case(case).label}) {verb} the IAE on both "
-            f"outputs against FUZZY: IAE(IDOB-FUZZY)/IAE(FUZZY) = {ratios[0]:.2f} on y1 and "
-            f"{ratios[1]:.2f} on y2.")
+#: what the headline asks of each outer loop: does the Idob help here?
+HEADLINE_SCENARIOS = (("step_output_disturbance", "output steps (Fig. 4)"),
+                      ("sinusoidal_input_disturbance", "input sines (Fig. 6)"))
+#: the outer loops of the headline: both paper schemes, and the span-2 fuzzy PI
+HEADLINE_SCHEMES = CLAIM_SCHEMES + ("fuzzy_span2",)
+
+
+def _ratio(value) -> str:
+    return "not finite" if value is None else f"{value:.2f}"
+
+
+def _helps(scenario, scheme) -> str:
+    ratios = {}
+    for case in scheme.idob_keys(scenario.cases):
+        if case.endswith(f"_alpha{UNSTABLE_ALPHA:g}"):
+            continue
+        values = [scenario.metric(case, o, "IAE") for o in ("y1", "y2")]
+        base = [scenario.metric(scheme.key, o, "IAE") for o in ("y1", "y2")]
+        ratios[case] = [None if v is None or b is None else v / b for v, b in zip(values, base)]
+    helped = [c for c, r in ratios.items() if all(x is not None and x < 1 for x in r)]
+    verdict = ("helps at every alpha" if len(helped) == len(ratios) else
+               "does not help at any alpha" if not helped else
+               "helps only at " + ", ".join(scenario.case(c).label.split(", ")[-1] for c in helped))
+    shown = ", ".join(f"{_ratio(r[0])} / {_ratio(r[1])} ({scenario.case(c).label.split(', ')[-1]})"
+                      for c, r in ratios.items())
+    return f"the Idob {verdict}: IAE({scheme.label}) / IAE({scheme.baseline_label}) = {shown} " \
+           f"on y1 / y2"
+
+
+#: the outer loops of the alpha sweep, as the report names them
+SWEEP_LOOPS = (("fuzzy", "IDOB-FUZZY (fuzzy PI linearised at the origin)"),
+               ("mpc", "IDOB-MPC (exact)"),
+               ("fuzzy_span2", "IDOB-FUZZY span 2 (slope 3/2 at the origin, its own gains)"))
+
+
+def headline(all_metrics: dict) -> list[str]:
+    """One line per outer loop: does the Idob help for output steps and for input sines?"""
+    lines = []
+    for name in HEADLINE_SCHEMES:
+        scheme = SCHEMES[name]
+        parts = []
+        for scenario, what in HEADLINE_SCENARIOS:
+            if scenario not in all_metrics:
+                continue
+            try:
+                parts.append(f"for {what} {_helps(all_metrics[scenario], scheme)}")
+            except KeyError as error:
+                parts.append(f"for {what} error: {error}")
+        if parts:
+            lines.append(f"- **{scheme.label} against {scheme.baseline_label}**: "
+                         + "; ".join(parts) + ".")
+    return lines
 
 
 def _metric_table(scenario) -> list[str]:
@@ -56,6 +102,8 @@ def _analysis_section(all_metrics: dict) -> list[str]:
     from components.analysis.robustness import robust_alpha_min
     from components.runtime.idob import DEFAULT_ALPHA, design_idob
     from components.runtime.plant import NOMINAL, REAL
+
+    from .monte_carlo import SCHEMES as MC_SCHEMES
     lines = ["## Design analysis (components/analysis)", ""]
     bounds = [robust_alpha_min(NOMINAL[f"g{i}{i}"], plants=[REAL[f"g{i}{i}"]]) for i in (1, 2)]
     lines.append(f"SISO robust stability against the real element (||q Delta|| < 1): alpha > "
@@ -69,22 +117,35 @@ def _analysis_section(all_metrics: dict) -> list[str]:
                  f"2/z + alpha/2.")
     if "alpha_sweep" in all_metrics:
         sweep = all_metrics["alpha_sweep"]
-        lines += ["", f"Coupled sampled loop (H = {sweep['step_size']:g} s): unstable below "
-                  f"alpha = {sweep['predicted_alpha_min']:.3g} s on both loops; the co-simulation "
-                  f"sweep finds {_fmt(sweep['simulated_alpha_min'])} s for small steps and "
-                  f"{_fmt(sweep.get('simulated_alpha_min_large_signal'))} s for steps of "
-                  f"{sweep['large_amplitude']:g} (the fuzzy PI is flat at the origin, so only "
-                  f"large signals feel its gain).", "", f"![alpha sweep](alpha_sweep/"
-                  f"{sweep['figure']})"]
-    lines += ["", "Recommended alpha per loop:", "", "```", format_table(recommend_alpha()), "```", ""]
+        lines += ["", f"Coupled sampled loop (H = {sweep['step_size']:g} s), both loops' alpha "
+                  f"equal, against the co-simulation sweep (grid ratio {sweep['grid_ratio']:g}):", "",
+                  "| outer loop | predicted alpha_min (s) | simulated, steps of "
+                  f"{sweep['small_amplitude']:g} | simulated, steps of {sweep['large_amplitude']:g} |",
+                  "|---|---|---|---|"]
+        figures = []
+        for name, how in SWEEP_LOOPS:
+            if name in sweep:
+                loop = sweep[name]
+                lines.append(f"| {how} | {_fmt(loop['predicted_alpha_min'])} | "
+                             f"{_fmt(loop['simulated_alpha_min'])} | "
+                             f"{_fmt(loop.get('simulated_alpha_min_large_signal'))} |")
+                figures.append(f"![alpha sweep, {name}](alpha_sweep/{loop['figure']})")
+        lines += ["", "The paper's fuzzy PI is flat at the origin, so only large signals feel "
+                  "its gain; the MPC is linear, so its prediction is exact.", ""] + figures
+    for name in CLAIM_SCHEMES:
+        lines += ["", f"Recommended alpha per loop, {SCHEMES[name].label}:", "", "```",
+                  format_table(recommend_alpha(outer=name)), "```", ""]
     if "monte_carlo" in all_metrics:
         mc = all_metrics["monte_carlo"]
         lines += [f"## Monte Carlo ({mc['samples']} plants, parameters x U[{1 - mc['spread']:g}, "
                   f"{1 + mc['spread']:g}], seed {mc['seed']}, Fig. 6 case)", "",
                   "| scheme | stable | median IAE y1 | median IAE y2 | p90 IAE y1 | p90 IAE y2 |",
                   "|---|---|---|---|---|---|"]
-        for scheme, label in (("idob_fuzzy", "IDOB-FUZZY"), ("fuzzy", "FUZZY")):
-            s = mc[scheme]
+        for scheme, chosen in MC_SCHEMES.items():
+            if scheme not in mc:
+                continue
+            s, label = mc[scheme], f"{chosen.label}" + (f" (alpha {chosen.alpha:g} s)"
+                                                        if chosen.idob else "")
             cells = [_fmt(s[o][k]) if s[o] else "-" for k in ("median",) for o in ("IAE_y1", "IAE_y2")]
             cells += [_fmt(s[o]["p90"]) if s[o] else "-" for o in ("IAE_y1", "IAE_y2")]
             lines.append(f"| {label} | {s['stable']}/{s['samples']} | " + " | ".join(cells) + " |")
@@ -113,18 +174,19 @@ def write_report(results: Path, scenarios: list[str]) -> Path:
     interrupted = [n for n, m in all_metrics.items() if getattr(m, "interrupted", False)]
     if interrupted:
         lines += [f"**Interrupted runs** (partial): {', '.join(interrupted)}.", ""]
-    if "sinusoidal_input_disturbance" in all_metrics:
-        try:
-            lines += ["## Headline", "", fig6_iae_statement(all_metrics), ""]
-        except KeyError as error:
-            lines += ["## Headline", "", f"error: {error}", ""]
+    top = headline(all_metrics)
+    if top:
+        lines += ["## Headline", "", "Does the Idob help its outer loop? (IAE ratios with / "
+                  "without the Idobs, real plant)", ""] + top + [""]
     lines += ["## The paper's claims against our measurements", "",
-              "| source | claim | measured | verdict |", "|---|---|---|---|"]
+              "Every claim is checked under both outer loops: IDOB-FUZZY against FUZZY, and "
+              "IDOB-MPC against MPC.", "",
+              "| source | scheme | claim | measured | verdict |", "|---|---|---|---|---|"]
     for claim, measured, holds in verdicts(all_metrics):
         verdict = "not run" if holds is None else "holds" if holds else \
             ("error" if measured.startswith("error:") else
              f"does not hold, because {claim.reason}")
-        cells = [claim.source, claim.text, measured, verdict]
+        cells = [claim.source, SCHEMES[claim.scheme].label, claim.text, measured, verdict]
         lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
     lines.append("")
     lines += _analysis_section(all_metrics)

@@ -24,7 +24,7 @@ from . import alpha_sweep, fuzzy_surfaces, monte_carlo
 from .api import (DEFAULT_FMUS, DEFAULT_RESULTS, FMU_SETS, ensure_fmus, fmu_folder,
                   run_scenario, stop_on_sigterm)
 from .claims import verdicts
-from .report import fig6_iae_statement, load_all, write_report
+from .report import headline, load_all, write_report
 
 SCENARIOS = ("step_output_disturbance", "sinusoidal_input_disturbance", "setpoint_tracking",
              "measurement_noise")
@@ -76,20 +76,23 @@ def _main(args) -> int:
     if not args.no_sweeps:
         sweep = alpha_sweep.run_sweep(args.out, args.fmus, workers=args.workers,
                                       scheduler=args.scheduler)
-        print(f"alpha_sweep: predicted alpha_min {sweep['predicted_alpha_min']:.3g} s, "
-              f"simulated {sweep['simulated_alpha_min']} s (small steps), "
-              f"{sweep['simulated_alpha_min_large_signal']} s (steps of 0.1)")
+        for outer in alpha_sweep.OUTER_LOOPS:
+            if outer in sweep:
+                loop = sweep[outer]
+                print(f"alpha_sweep {outer}: predicted alpha_min {loop['predicted_alpha_min']:.3g} "
+                      f"s, simulated {loop['simulated_alpha_min']} s (small steps), "
+                      f"{loop['simulated_alpha_min_large_signal']} s (steps of 0.1)")
         study = monte_carlo.run_monte_carlo(args.samples, out=args.out, fmus=args.fmus,
                                             workers=args.workers, scheduler=args.scheduler)
-        for scheme in monte_carlo.SCHEMES:
+        for scheme in study["schemes"]:
             print(f"monte_carlo: {scheme} {study[scheme]['stable']}/{study[scheme]['samples']} "
                   f"stable")
     fuzzy_surfaces.write_all(args.out)       # f(E, DE) of every fuzzy mode
     report = write_report(args.out, list(args.only))
     print(f"wrote {report}")
     metrics = load_all(args.out, list(args.only))
-    if "sinusoidal_input_disturbance" in metrics:
-        print(fig6_iae_statement(metrics))
+    for line in headline(metrics):
+        print(line)
     errors = [(c.text, m) for c, m, holds in verdicts(metrics) if m.startswith("error:")]
     for text, measured in errors:
         print(f"claim {text!r}: {measured}", file=sys.stderr)

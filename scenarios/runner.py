@@ -21,7 +21,7 @@ from typing import Sequence
 import numpy as np
 
 from components import metrics
-from components.cosim.description import loop_system
+from components.cosim.description import loop_system, set_fallback
 from components.cosim.master import simulate as master_simulate
 from components.cosim.ssp import Experiment as SspExperiment
 from components.cosim.ssp import write_ssp
@@ -120,8 +120,10 @@ def classify_stability(data: np.ndarray, experiment: Experiment,
 
     Unstable if the run failed, if an output is not finite or exceeds
     :data:`DIVERGENCE_FACTOR` times the largest excitation (set points and
-    disturbances), or, for a non-persistent excitation, if an output is
-    still outside the 5 % band of its peak in the last 5 % of the run.
+    disturbances), or, for a non-persistent excitation, if an output's
+    error ``r - y`` is still outside the 5 % band of its peak in the last
+    5 % of the run (the error, not ``y``: after a set-point step ``y``
+    settles at the set point).
     """
     if error is not None:
         return False, f"failed: {error.splitlines()[0]}"
@@ -138,7 +140,8 @@ def classify_stability(data: np.ndarray, experiment: Experiment,
         t = data["time"]
         for i, y in zip((1, 2), outputs):
             event = experiment.events[i]
-            if event < t[-1] and metrics.settling_time(t, y, event) is None:
+            error = data[f"excitation.r{i}"] - y
+            if event < t[-1] and metrics.settling_time(t, error, event) is None:
                 return False, f"not settled: y{i} is still outside the 5 % band at the end"
     return True, "stable"
 
@@ -147,7 +150,7 @@ def _simulate(case: Case, experiment: Experiment, fmus: Path, folder: Path) -> n
     if experiment.engine == "reference":
         return reference_simulate(case.parameters, experiment.step_size, experiment.stop_time,
                                   experiment.start_time, experiment.record, case.topology)
-    system = loop_system(fmus, case.parameters, case.topology)
+    system = loop_system(fmus, case.parameters, case.topology, set_fallback(fmus))
     write_ssp(folder / f"{case.key}.ssp", system,
               SspExperiment(experiment.start_time, experiment.stop_time, experiment.step_size))
     return master_simulate(system, experiment.step_size, experiment.stop_time,

@@ -4,7 +4,9 @@ Set-point steps of 0.1 on r1 at t = 0 and on r2 at t = 750 s. Cases: the
 real plant with the Idobs (IDOB-FUZZY), the nominal plant without them
 (the behaviour the Idobs should restore) and the real plant without them;
 and, to separate the model error from the cross-coupling that the Idobs
-also cancel, the nominal plant with the Idobs.
+also cancel, the nominal plant with the Idobs. The same cases of the
+IDOB-MPC loop (its real-plant cases at every alpha of
+:mod:`scenarios.schemes`), and the span-2 fuzzy PI on the real plant.
 """
 
 from __future__ import annotations
@@ -16,15 +18,31 @@ if __name__ == "__main__" and not __package__:
 import numpy as np
 
 from components.runtime.plant import NOMINAL
+from components.system import MPC_LOOP
 
 from . import plots
-from .api import Case, Scenario, loop_parameters, scenario_main
+from .api import Case, Experiment, Scenario, loop_parameters, scenario_main
+from .schemes import MPC_RECOMMENDED_ALPHA, SCHEMES, scheme_cases, scheme_of
 
 EXCITATION = {"r1_step_amplitude": 0.1, "r1_step_time": 0.0,
               "r2_step_amplitude": 0.1, "r2_step_time": 750.0}
 
 
+#: Remark 3's cases per scheme: (real plant with the Idobs, real plant without them,
+#: nominal plant without them, nominal plant with them)
+REMARK3_CASES = {
+    "fuzzy": ("real_idob_fuzzy", "real_fuzzy", "nominal_fuzzy", "nominal_idob_fuzzy"),
+    "mpc": (SCHEMES["mpc"].idob_key(MPC_RECOMMENDED_ALPHA), "mpc", "nominal_mpc",
+            "nominal_idob_mpc"),
+}
+#: the nominal-plant responses every real-plant case of the same scheme is compared with
+NOMINAL_REFERENCES = tuple(key for cases in REMARK3_CASES.values() for key in cases[2:])
+
+
 def cases() -> list[Case]:
+    """IDOB-FUZZY and FUZZY on the real and the nominal plant (Remark 3), the same for the
+    MPC loop (IDOB-MPC at its alphas on the real plant, at the recommended alpha on the
+    nominal one), and the span-2 fuzzy PI on the real plant."""
     return [
         Case("real_idob_fuzzy", "real plant, IDOB-FUZZY", loop_parameters(excitation=EXCITATION)),
         Case("nominal_fuzzy", "nominal plant, FUZZY",
@@ -34,19 +52,26 @@ def cases() -> list[Case]:
              loop_parameters(idob_enabled=False, excitation=EXCITATION), idob=False),
         Case("nominal_idob_fuzzy", "nominal plant, IDOB-FUZZY",
              loop_parameters(plant_elements=NOMINAL, excitation=EXCITATION)),
-    ]
+    ] + scheme_cases(SCHEMES["mpc"], EXCITATION) + [
+        Case("nominal_mpc", "nominal plant, MPC",
+             SCHEMES["mpc"].parameters(idob_enabled=False, plant_elements=NOMINAL,
+                                       excitation=EXCITATION), idob=False, topology=MPC_LOOP),
+        Case("nominal_idob_mpc", f"nominal plant, IDOB-MPC, alpha = {MPC_RECOMMENDED_ALPHA:g} s",
+             SCHEMES["mpc"].parameters(alpha=(MPC_RECOMMENDED_ALPHA,) * 2, plant_elements=NOMINAL,
+                                       excitation=EXCITATION), topology=MPC_LOOP),
+    ] + scheme_cases(SCHEMES["fuzzy_span2"], EXCITATION)
 
 
 def extra(scenario, results):
     """Largest distance of each response from each nominal-plant response."""
     by_key = {r.case.key: r.data for r in results if not r.error}
     out = {}
-    for reference in ("nominal_fuzzy", "nominal_idob_fuzzy"):
+    for reference in NOMINAL_REFERENCES:
         if reference not in by_key:
             continue
         nominal = by_key[reference]
         for key, data in by_key.items():
-            if key != reference:
+            if key != reference and scheme_of(key) == scheme_of(reference):
                 out.setdefault(key, {}).update({
                     f"y{i}_max_distance_from_{reference}":
                     float(np.max(np.abs(data[f"plant.y{i}"] - nominal[f"plant.y{i}"])))
@@ -60,7 +85,8 @@ def plot(scenario, results, folder):
 
 def build() -> Scenario:
     return Scenario("setpoint_tracking", "Remark 3: set-point tracking", cases(),
-                    events={1: 0.0, 2: 750.0}, plot=plot, extra_metrics=extra)
+                    Experiment(1500.0, events={1: 0.0, 2: 750.0}), plot=plot,
+                    extra_metrics=extra)
 
 
 if __name__ == "__main__":

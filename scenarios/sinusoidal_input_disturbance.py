@@ -1,4 +1,4 @@
-"""Fig. 6: sinusoidal input disturbances, IDOB-FUZZY (two alphas) vs FUZZY.
+"""Fig. 6: sinusoidal input disturbances, every scheme with and without the Idobs.
 
 ``d_in1 = d_in2 = 0.1 sin(0.01 t)`` from t = 0, real plant, H = 0.1 s,
 1500 s. Panel (b) compares each Idob's estimate with the actual input
@@ -17,18 +17,15 @@ import numpy as np
 from components.system import FIG6_EXCITATION
 
 from . import plots
-from .api import Case, Scenario, loop_parameters, scenario_main
+from .api import Case, Experiment, Scenario, scenario_main
+from .schemes import paper_cases
 
 EXCITATION = FIG6_EXCITATION
-ALPHAS = (15.0, 40.0)
 
 
 def cases() -> list[Case]:
-    out = [Case(f"idob_fuzzy_alpha{a:g}", f"IDOB-FUZZY, alpha = {a:g} s",
-                loop_parameters(alpha=(a, a), excitation=EXCITATION)) for a in ALPHAS]
-    out.append(Case("fuzzy", "FUZZY", loop_parameters(idob_enabled=False, excitation=EXCITATION),
-                    idob=False))
-    return out
+    """Every scheme at its alphas, and without the Idobs."""
+    return paper_cases(EXCITATION)
 
 
 def dominant_frequency(t, y) -> float:
@@ -48,7 +45,7 @@ def extra(scenario, results):
         if r.error:
             continue
         t = r.data["time"]
-        keep = t >= scenario.transient
+        keep = t >= scenario.setup.transient
         out[r.case.key] = {f"y{i}_dominant_frequency_rad_s":
                            dominant_frequency(t[keep], r.data[f"plant.y{i}"][keep])
                            for i in (1, 2)}
@@ -63,8 +60,8 @@ def plot(scenario, results, folder):
 
 def build() -> Scenario:
     return Scenario("sinusoidal_input_disturbance", "Fig. 6: sinusoidal input disturbances",
-                    cases(), input_disturbance=True, transient=300.0, persistent=True, plot=plot,
-                    extra_metrics=extra)
+                    cases(), Experiment(1500.0, input_disturbance=True, transient=300.0,
+                                       persistent=True), plot=plot, extra_metrics=extra)
 
 
 if __name__ == "__main__":

@@ -1,9 +1,11 @@
-"""Fig. 4: step output disturbances on y1 and y2, IDOB-FUZZY (two alphas) vs FUZZY.
+"""Fig. 4: step output disturbances on y1 and y2, every scheme with and without the Idobs.
 
 A step of 0.1 on y1 at t = 100 s and of 0.1 on y2 at t = 600 s (the paper
 gives no amplitudes or times), real plant, H = 0.1 s, 1500 s. Panel (b)
 compares each Idob's estimate with the steady-state input equivalent
-``G(0)^-1 d_out`` of the output disturbances.
+``G(0)^-1 d_out`` of the output disturbances. The cases are
+:func:`scenarios.schemes.paper_cases`: IDOB-FUZZY / FUZZY, IDOB-MPC / MPC
+and the span-2 fuzzy PI.
 """
 
 from __future__ import annotations
@@ -17,21 +19,17 @@ import numpy as np
 from components.runtime.plant import REAL
 
 from . import plots
-from .api import Case, Scenario, loop_parameters, scenario_main
+from .api import Case, Experiment, Scenario, scenario_main
+from .schemes import paper_cases
 
 EXCITATION = {"d_out1_step_amplitude": 0.1, "d_out1_step_time": 100.0,
               "d_out2_step_amplitude": 0.1, "d_out2_step_time": 600.0}
-ALPHAS = (15.0, 40.0)
 STATIC_GAIN = np.array([[REAL["g11"].K, REAL["g12"].K], [REAL["g21"].K, REAL["g22"].K]])
 
 
 def cases(excitation=EXCITATION) -> list[Case]:
-    """IDOB-FUZZY at the two alphas, then the FUZZY baseline."""
-    out = [Case(f"idob_fuzzy_alpha{a:g}", f"IDOB-FUZZY, alpha = {a:g} s",
-                loop_parameters(alpha=(a, a), excitation=excitation)) for a in ALPHAS]
-    out.append(Case("fuzzy", "FUZZY", loop_parameters(idob_enabled=False, excitation=excitation),
-                    idob=False))
-    return out
+    """Every scheme at its alphas, and without the Idobs."""
+    return paper_cases(excitation)
 
 
 def extra(scenario, results):
@@ -57,7 +55,8 @@ def plot(scenario, results, folder):
 
 def build() -> Scenario:
     return Scenario("step_output_disturbance", "Fig. 4: step output disturbances", cases(),
-                    events={1: 100.0, 2: 600.0}, plot=plot, extra_metrics=extra)
+                    Experiment(1500.0, events={1: 100.0, 2: 600.0}), plot=plot,
+                    extra_metrics=extra)
 
 
 if __name__ == "__main__":

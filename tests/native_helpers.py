@@ -31,9 +31,12 @@ def fmi_include() -> Path:
     return fmi_headers()
 
 
-def compile_host(output: Path, windows: bool = False) -> Path:
-    """``tests/c_host/native_host.c`` for Linux (cc) or Windows (zig cc), warnings as errors."""
-    source = ROOT / "tests" / "c_host" / "native_host.c"
+def compile_host(output: Path, windows: bool = False, host: str = "native_host") -> Path:
+    """``tests/c_host/<host>.c`` for Linux (cc) or Windows (zig cc), warnings as errors.
+
+    ``native_host`` is portable; ``fmi_host`` (the Python FMUs' host) is Linux only.
+    """
+    source = ROOT / "tests" / "c_host" / f"{host}.c"
     if windows:
         from components.native.toolchain import zig
         command = [*zig(), "cc", "-target", "x86_64-windows-gnu"]

@@ -122,34 +122,73 @@ def test_linear_loop_predicts_the_reference_simulator():
 
 
 @pytest.mark.slow
-def test_predicted_bound_agrees_with_the_co_simulation_sweep(fmu_dir, tmp_path):
+@pytest.mark.parametrize("outer", ["fuzzy", "mpc"])
+def test_predicted_bound_agrees_with_the_co_simulation_sweep(outer, fmu_dir, tmp_path):
     from scenarios import alpha_sweep
-    predicted = predicted_alpha_min(0.1)
-    centre = math.floor(math.log(predicted) / math.log(alpha_sweep.RATIO))
-    alphas = alpha_sweep.grid(range(centre - 1, centre + 3))
+    predicted = alpha_sweep.predicted_bound(outer)
+    alphas = alpha_sweep.window(predicted, 1, 2)
     summary = alpha_sweep.run_sweep(tmp_path, fmu_dir, alphas, (alpha_sweep.SMALL,), workers=2,
-                                    progress=False)
-    assert summary["predicted_alpha_min"] == pytest.approx(predicted)
-    simulated = summary["simulated_alpha_min"]
-    assert simulated is not None
+                                    progress=False, outers=(outer,))
+    assert set(summary) == {"grid_ratio", "step_size", "stop_time", "small_amplitude",
+                            "large_amplitude", outer}
+    part = summary[outer]
+    assert part["predicted_alpha_min"] == pytest.approx(predicted)
+    simulated = part["simulated_alpha_min"]
+    assert simulated is not None and part["simulated_alpha_min_large_signal"] is None
     assert abs(math.log(simulated / predicted)) <= math.log(alpha_sweep.RATIO) + 1e-9
-    runs = {r["alpha"]: r for r in summary["runs"]}
+    runs = {r["alpha"]: r for r in part["runs"]}
     assert not runs[alphas[0]]["stable"] and runs[alphas[-1]]["stable"]
     folder = tmp_path / "alpha_sweep"
-    assert (folder / "alpha_sweep.png").is_file()
+    assert (folder / part["figure"]).is_file()
+    assert part["figure"] == ("alpha_sweep.png" if outer == "fuzzy" else "alpha_sweep_mpc.png")
     assert all((folder / f"{r['key']}.ssp").is_file() and (folder / f"{r['key']}.csv").is_file()
-               for r in summary["runs"])
+               for r in part["runs"])
 
 
-def test_recommendation_respects_every_bound():
-    table = recommend_alpha()
+@pytest.mark.parametrize("outer, equal", [
+    ("fuzzy", False), ("fuzzy", True),
+    pytest.param("mpc", False, marks=pytest.mark.slow), pytest.param("mpc", True, marks=pytest.mark.slow)])
+def test_recommendation_respects_every_bound(outer, equal):
+    from components.analysis.recommend import OUTER_LOOPS
+    table = recommend_alpha(outer=outer, equal=equal)
     for r in table:
         assert r.alpha >= r.robust_bound and r.alpha >= r.noise_bound
         assert r.alpha >= 1.5 * r.coupled_bound - 1e-9
         assert r.reason
-    assert spectral_radius((table[0].alpha, table[1].alpha)) < 1.0
+    radius = OUTER_LOOPS[outer]
+    assert radius((table[0].alpha, table[1].alpha)) < 1.0
+    if equal:       # on the diagonal the coupled bound is the loop's predicted bound
+        assert table[0].coupled_bound == table[1].coupled_bound
+        shared = max(r.alpha for r in table)
+        assert radius((shared, shared)) < 1.0
+        assert radius((table[0].coupled_bound / 1.01,) * 2) >= 1.0
     text = format_table(table)
     assert "robust" in text and "coupled" in text and "noise" in text
+
+
+def test_sweep_cases_are_keyed_and_built_per_outer_loop(monkeypatch):
+    from components.runtime import fuzzy_pi
+    from components.system import FUZZY_LOOP, MPC_LOOP
+    from scenarios import alpha_sweep
+    gains = {1: (1.0, 2.0, -0.01), 2: (3.0, 4.0, 0.02)}
+    monkeypatch.setattr(fuzzy_pi, "SPAN2_GAINS", gains)
+    cases = {o: alpha_sweep.case(12.0, 0.1, o) for o in alpha_sweep.OUTER_LOOPS}
+    assert [c.key for c in cases.values()] == ["alpha_12_amplitude_0.1", "mpc_alpha_12_amplitude_0.1",
+                                              "fuzzy_span2_alpha_12_amplitude_0.1"]
+    assert cases["mpc"].topology is MPC_LOOP and "mpc" in cases["mpc"].parameters
+    assert cases["fuzzy"].topology is FUZZY_LOOP and cases["fuzzy_span2"].topology is FUZZY_LOOP
+    span2 = cases["fuzzy_span2"].parameters["fuzzy2"]
+    assert (span2["GE"], span2["GCE"], span2["GU"], span2["output_span"], span2["inference"]) == \
+        (3.0, 4.0, 0.02, 2, 0)
+    assert cases["fuzzy"].parameters["fuzzy1"]["GU"] == fuzzy_pi.DEFAULT_GAINS[1][2]
+    assert alpha_sweep.window(14.97, 4, 4) == alpha_sweep.grid(range(8, 17))   # 1.25^12 <= 14.97
+    with pytest.raises(ValueError, match="outer loop must be one of"):
+        alpha_sweep.case(12.0, 0.1, "pid")
+
+
+def test_recommendation_refuses_an_unknown_outer_loop():
+    with pytest.raises(ValueError, match=r"outer must be one of \['fuzzy', 'mpc'\], got 'pid'"):
+        recommend_alpha(outer="pid")
 
 
 # (output_span, inference) -> slopes of the fuzzy surface along its axes at the origin

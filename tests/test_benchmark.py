@@ -19,30 +19,50 @@ def test_benchmark_smoke_writes_every_ratio(fmu_dir, tmp_path):
     saved = json.loads((tmp_path / "benchmark.json").read_text())
     assert set(saved["ratios"]) == {"master_vs_libcosim", "master_vs_reference",
                                     "master_vs_bare_loop", "fuzzy_speedup_vs_skfuzzy",
-                                    "dask_2_vs_1_workers"}
+                                    "dask_2_vs_1_workers", "native_master_vs_python_master",
+                                    "native_master_vs_reference",
+                                    "native_libcosim_vs_python_libcosim",
+                                    "native_master_vs_c_floor",
+                                    "native_idob_call_vs_python_idob_call",
+                                    "monte_carlo_native_vs_python"}
+    assert set(saved["targets"]) == set(saved["ratios"])
     assert all(math.isfinite(v) and v > 0 for v in saved["ratios"].values())
     assert set(saved["met"]) == set(saved["ratios"]) and saved["smoke"] is True
     assert {"master_gauss_seidel", "libcosim", "reference", "bare_loop",
-            "Idob_fmu_per_step", "Idob_core_per_step"} <= set(saved["medians_s"])
+            "Idob_fmu_per_step", "Idob_core_per_step", "native_master_gauss_seidel",
+            "native_libcosim", "c_floor", "native_idob_call_per_step",
+            "monte_carlo_native_samples_per_s"} <= set(saved["medians_s"])
     assert "| master_vs_reference |" in benchmark.table(result)
 
 
-def test_trivial_floor_loop_makes_the_masters_calls(tmp_path):
+@pytest.mark.parametrize("kind", ["python", "c"])
+def test_trivial_floor_loop_makes_the_masters_calls(tmp_path, kind):
     """The bare loop and the master give the same numbers on the trivial FMUs."""
-    from fmpy import extract
-
-    from components.cosim.description import System
     from components.cosim.master import simulate
-    from components.system import CONNECTIONS, INSTANCES
-    trivial = benchmark_floor.build_trivial_fmus(tmp_path / "trivial")
-    system = System({n: trivial / f"{kind}.fmu" for n, kind in INSTANCES.items()},
-                    list(CONNECTIONS))
-    unzipped = {n: extract(str(p), unzipdir=str(tmp_path / "u" / n))
-                for n, p in system.components.items()}
-    bare = benchmark_floor.bare_loop(system, unzipped, 50, 0.1)
+    from components.native.build import build_trivial
+    build = benchmark_floor.build_trivial_fmus if kind == "python" else build_trivial
+    system, unzipped, descriptions = benchmark_floor.floor_system(build(tmp_path / "trivial"),
+                                                                  tmp_path / "u")
+    bare = benchmark_floor.bare_loop(system, unzipped, 50, 0.1, descriptions)
     master = simulate(system, 0.1, 5.0)
     names = [n for n in master.dtype.names]
     assert bare.shape == (51, len(names))
     for j, name in enumerate(names):
         assert list(bare[:, j]) == list(master[name]), name
     assert master["plant.y1"][-1] != 0.0    # values really flow through the loop
+
+
+def test_trivial_c_fmus_have_the_native_fmus_variables(tmp_path, native_dir):
+    """Generated from the same tables: same variables, value references and dependencies."""
+    from fmpy import read_model_description
+
+    from components.native.build import MODELS, build_trivial
+    trivial = build_trivial(tmp_path / "trivial")
+    for name in MODELS:
+        ours, theirs = (read_model_description(str(folder / f"{name}.fmu"))
+                        for folder in (trivial, native_dir))
+        assert [(v.name, v.valueReference, v.causality) for v in ours.modelVariables] == \
+            [(v.name, v.valueReference, v.causality) for v in theirs.modelVariables]
+        assert [[d.name for d in u.dependencies or ()] for u in ours.outputs] == \
+            [[d.name for d in u.dependencies or ()] for u in theirs.outputs]
+        assert ours.guid != theirs.guid

@@ -21,9 +21,9 @@ from fmpy import read_model_description
 
 from components.fmu import native, python_runtime
 from fmi_helpers import Opened
+from native_helpers import compile_host, host_rows
 
 ROOT = Path(__file__).resolve().parents[1]
-HOST_SOURCE = ROOT / "tests" / "c_host" / "fmi_host.c"
 STEPS, H = 30, 1.0
 TOLERANCE = 1e-12
 
@@ -44,12 +44,7 @@ _LETTER = {"Real": "R", "Integer": "I", "Boolean": "B"}
 @pytest.fixture(scope="session")
 def c_host(tmp_path_factory) -> Path:
     """tests/c_host/fmi_host.c, compiled (warnings are errors)."""
-    exe = tmp_path_factory.mktemp("c_host") / "fmi_host"
-    command = [*os.environ.get("CC", "cc").split(), "-O1", "-Wall", "-Wextra", "-Werror",
-               "-I", str(native._fmi_include_dir()), str(HOST_SOURCE), "-o", str(exe)]
-    result = subprocess.run(command, capture_output=True, text=True)
-    assert result.returncode == 0 and not result.stderr, result.stderr
-    return exe
+    return compile_host(tmp_path_factory.mktemp("c_host") / "fmi_host", host="fmi_host")
 
 
 def run_host(c_host, fmu, unzipdir, *args, guid=None, **env):
@@ -70,12 +65,6 @@ def host_arguments(fmu, settings, outputs, mode="single"):
     for name, value in settings.items():
         args += ["-s", f"{_LETTER[var[name].type]}:{var[name].valueReference}={value!r}"]
     return args + ["-o", ",".join(str(var[n].valueReference) for n in outputs)]
-
-
-def host_outputs(stdout: str, instance: str) -> np.ndarray:
-    rows = [line.split()[2:] for line in stdout.splitlines()
-            if line.startswith(f"OUT {instance} ")]
-    return np.array(rows, dtype=float)
 
 
 def fmpy_outputs(fmu, unzipdir, settings, outputs) -> np.ndarray:
@@ -136,7 +125,7 @@ def test_c_host_equals_fmpy(c_host, extracted, reference, name):
     proc = run_host(c_host, fmu, unzipdir, *host_arguments(fmu, *CASES[name]))
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert " 3 logStatusError" not in proc.stdout, proc.stdout
-    assert_close(host_outputs(proc.stdout, "A"), reference[name])
+    assert_close(host_rows(proc.stdout, "A"), reference[name])
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -147,7 +136,7 @@ def test_c_host_reload_keeps_instances(c_host, extracted, reference, name):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "unloaded: yes" in proc.stdout  # the binary really was unmapped in between
     for instance in ("A", "B"):
-        assert_close(host_outputs(proc.stdout, instance), reference[name])
+        assert_close(host_rows(proc.stdout, instance), reference[name])
 
 
 def test_c_host_refuses_freed_unknown_and_null_handles(c_host, extracted):
@@ -217,7 +206,7 @@ def test_c_host_recorded_python_unusable_then_env_var(c_host, extracted, referen
     proc = run_host(c_host, fmu, unzipdir, *host_arguments(fmu, *CASES["Idob"]),
                     IDOBFUZZY_PYTHON=str(good))
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert_close(host_outputs(proc.stdout, "A"), reference["Idob"])
+    assert_close(host_rows(proc.stdout, "A"), reference["Idob"])
 
 
 SIGNAL_PROBE = '''
@@ -260,4 +249,4 @@ def test_c_host_keeps_its_sigint(c_host, tmp_path):
     unzipdir = extract(str(fmu), unzipdir=str(tmp_path / "u"))
     proc = run_host(c_host, fmu, unzipdir, "-n", "2", "-o", "0")
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert host_outputs(proc.stdout, "A").tolist() == [[1, 1.0, 0.0], [2, 2.0, 0.0]]
+    assert host_rows(proc.stdout, "A").tolist() == [[1, 1.0, 0.0], [2, 2.0, 0.0]]

@@ -30,14 +30,14 @@ import sys
 from pathlib import Path
 from components.system import loop_parameters
 from scenarios.api import Scenario, scenario_main
-from scenarios.runner import Case
+from scenarios.runner import Case, Experiment
 
 def build():
     cases = [Case(f"case{k}", f"case {k}", loop_parameters(alpha=(10.0 + 5 * k,) * 2,
              excitation={"d_out1_step_amplitude": 0.1, "d_out1_step_time": 10.0}))
              for k in range(4)]
-    return Scenario("faults", "fault injection", cases, stop_time=400.0,
-                    events={1: 10.0, 2: 10.0})
+    return Scenario("faults", "fault injection", cases,
+                    Experiment(400.0, events={1: 10.0, 2: 10.0}))
 
 sys.exit(scenario_main(build, ["--out", sys.argv[1], "--fmus", sys.argv[2]]))
 """

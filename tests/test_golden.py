@@ -62,15 +62,13 @@ def test_claim_verdicts_and_metrics_are_the_golden_ones(fmu_dir, tmp_path):
         for job in [pool.submit(_run_scenario, n, str(tmp_path), str(fmu_dir))
                     for n in SCENARIOS]:
             job.result()
-    # the bound claim needs the small-signal boundary: the grid around the prediction
-    centre = math.floor(math.log(alpha_sweep.predicted_alpha_min(alpha_sweep.STEP))
-                        / math.log(alpha_sweep.RATIO))
-    alpha_sweep.run_sweep(tmp_path, fmu_dir, alpha_sweep.grid(range(centre - 1, centre + 3)),
-                          amplitudes=(alpha_sweep.SMALL,), progress=False)
+    # the bound claims need the boundaries (the MPC's for both step sizes): the grid
+    # around each prediction
+    loops = ("fuzzy", "mpc")
+    windows = {o: alpha_sweep.window(alpha_sweep.predicted_bound(o), 1, 2) for o in loops}
+    alpha_sweep.run_sweep(tmp_path, fmu_dir, windows, progress=False, outers=loops)
     now = snapshot(tmp_path)
-    sweep_claim = next(k for k in golden["verdicts"] if k.startswith("DESIGN 9"))
-    assert now["verdicts"] == {**golden["verdicts"], sweep_claim: now["verdicts"][sweep_claim]}
-    assert now["verdicts"][sweep_claim] == golden["verdicts"][sweep_claim]
+    assert now["verdicts"] == golden["verdicts"]
     assert set(now["metrics"]) == set(golden["metrics"])
     moved = []
     for case, outputs in golden["metrics"].items():

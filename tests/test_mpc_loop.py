@@ -10,13 +10,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from components.cosim import libcosim
 from components.cosim.description import loop_system
 from components.cosim.ecos import run_ssp
 from components.cosim.master import simulate
 from components.cosim.ssp import Experiment, write_ssp
 from components.reference import simulate as reference
 from components.system import MPC_LOOP, loop_parameters
-from engines import run_libcosim
 
 H, STOP = 0.5, 300.0
 EXCITATION = {"r1_step_amplitude": 0.05, "r1_step_time": 10.0,
@@ -46,9 +46,9 @@ def test_libcosim_and_ecos_equal_the_jacobi_master_on_the_mpc_loop(mpc_system, t
     _, system = mpc_system
     archive = write_ssp(tmp_path / "mpc.ssp", system, Experiment(0.0, STOP, H))
     jacobi = simulate(system, H, STOP, mode="jacobi")
-    cosim = run_libcosim(archive, SIGNALS, int(round(STOP / H)))
-    for j, name in enumerate(SIGNALS):
-        assert np.max(np.abs(cosim[:, j] - jacobi[name][1:])) <= 1e-9, name
+    cosim = libcosim.run_ssp(archive, H, STOP, SIGNALS, isolated=True)
+    for name in SIGNALS:
+        assert np.max(np.abs(cosim[name] - jacobi[name][1:])) <= 1e-9, name
     ecos = run_ssp(archive, H, STOP, ("plant.y1", "plant.y2"), isolated=True)
     for name in ("plant.y1", "plant.y2"):
         assert np.max(np.abs(ecos[name] - jacobi[name])) <= 1e-9, name

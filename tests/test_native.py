@@ -419,3 +419,15 @@ def test_every_scenario_on_the_native_set_equals_the_python_set(fmu_dir, native_
     print(f"{name}: max |native - python| = {worst:.3g}; noise bit for bit: {noise_equal}")
     assert worst <= 1e-10
     assert noise_equal        # glibc's log, sqrt and cos: the same bits in C and Python
+
+
+def test_the_native_set_takes_the_python_mpc_and_says_so(fmu_dir, native_dir):
+    from components.cosim.description import loop_system, set_fallback
+    from components.system import MPC_LOOP
+    assert set_fallback(native_dir) == fmu_dir and set_fallback(fmu_dir) is None
+    with pytest.raises(FileNotFoundError, match="native/MpcPrefilter.fmu"):
+        loop_system(native_dir, None, MPC_LOOP)
+    system = loop_system(native_dir, None, MPC_LOOP, set_fallback(native_dir))
+    assert system.components["mpc"] == fmu_dir / "MpcPrefilter.fmu"
+    assert all(path.parent == native_dir for name, path in system.components.items()
+               if name != "mpc")

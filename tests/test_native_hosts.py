@@ -19,13 +19,13 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
+from components.cosim import libcosim
 from components.cosim.description import loop_system
 from components.cosim.master import simulate
 from components.cosim.ssp import Experiment, write_ssp
 from components.system import FIG6_EXCITATION, loop_parameters
 from fmi_helpers import Opened
 from native_helpers import NATIVE, ROOT, fmi_include, host_rows
-from engines import run_libcosim  # noqa: E402
 
 STEPS, H = 40, 0.37
 #: model -> (values set in initialization mode, Real outputs compared)
@@ -122,12 +122,12 @@ def native_loop(native_dir, tmp_path_factory):
 def test_libcosim_runs_the_native_ssp_like_the_jacobi_master(native_loop):
     pytest.importorskip("libcosimpy")
     _, archive, jacobi = native_loop
-    cosim = run_libcosim(archive, SIGNALS, round(STOP / STEP))
-    errors = {name: float(np.max(np.abs(cosim[:, j] - jacobi[name][1:])))   # observed after
-              for j, name in enumerate(SIGNALS[:2])}                           # each step
+    cosim = libcosim.run_ssp(archive, STEP, STOP, SIGNALS, isolated=True)
+    errors = {name: float(np.max(np.abs(cosim[name] - jacobi[name][1:])))   # observed after
+              for name in SIGNALS[:2]}                                       # each step
     print(f"libcosim: max |libcosim - jacobi master| = {max(errors.values()):.3g}")
     assert max(errors.values()) <= 1e-9, errors
-    assert np.ptp(cosim[:, 0]) > 0.01 and all(np.ptp(cosim[:, j]) > 0 for j in range(len(SIGNALS)))
+    assert np.ptp(cosim[SIGNALS[0]]) > 0.01 and all(np.ptp(cosim[n]) > 0 for n in SIGNALS)
 
 
 def test_ecos_runs_the_native_ssp_like_the_jacobi_master(native_loop):

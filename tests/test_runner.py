@@ -23,15 +23,14 @@ from scenarios.records import RunRecord
 from scenarios.runner import Case, Experiment, classify_stability, run_case
 
 
-def _scenario(name, cases, stop=30.0, **kwargs):
-    return Scenario(name, f"test scenario {name}", cases, stop_time=stop, **kwargs)
+def _scenario(name, cases, stop=30.0, plot=None, **setup):
+    return Scenario(name, f"test scenario {name}", cases, Experiment(stop, **setup), plot=plot)
 
 
 def test_one_case_through_the_three_paths_gives_identical_csvs(fmu_dir, tmp_path):
     case = alpha_sweep.case(15.0, 0.1)
     experiment = alpha_sweep.experiment(60.0)
-    scenario = Scenario("one", "one case", [case], stop_time=60.0, step_size=experiment.step_size,
-                        events=experiment.events)
+    scenario = Scenario("one", "one case", [case], experiment)
     run_scenario(scenario, tmp_path / "scenario", fmu_dir, verbose=False)
     sweep = tmp_path / "sweep"
     run_case_task({"case": case, "experiment": experiment, "folder": str(sweep),
@@ -77,7 +76,7 @@ def test_every_case_failing_still_writes_metrics_and_records_the_plot_error(fmu_
 def test_a_short_stop_time_is_recorded_not_fatal(fmu_dir, tmp_path):
     from scenarios import sinusoidal_input_disturbance as fig6
     scenario = fig6.build()
-    scenario.cases = scenario.cases[-1:]
+    scenario.cases = [c for c in scenario.cases if c.key == "fuzzy"]
     run_scenario(scenario, tmp_path, fmu_dir, stop_time=300.0, verbose=False)
     summary = json.loads((tmp_path / scenario.name / "metrics.json").read_text())
     assert summary["cases"]["fuzzy"]["error"] is None
@@ -100,6 +99,25 @@ def test_a_diverging_run_is_unstable_by_the_one_rule(fmu_dir, tmp_path):
     record, data = run_case(case, experiment, tmp_path, fmu_dir)
     assert not record.stable and record.stability.startswith(("diverged", "not settled"))
     assert classify_stability(data, experiment, "boom") == (False, "failed: boom")
+
+
+def _rows(t, r, y):
+    data = np.zeros(len(t), dtype=[(n, float) for n in ("time", "excitation.r1", "excitation.r2",
+                                                         "plant.y1", "plant.y2")])
+    data["time"], data["excitation.r1"], data["excitation.r2"] = t, r, r
+    data["plant.y1"] = data["plant.y2"] = y
+    return data
+
+
+@pytest.mark.parametrize("response, verdict", [
+    (lambda t: 0.1 * (1 - np.exp(-t / 20)), (True, "stable")),          # settles at the set point
+    (lambda t: 0.1 * (1 - np.exp(-t / 20)) + 0.02 * np.sin(0.2 * t),   # keeps oscillating
+     (False, "not settled: y1 is still outside the 5 % band at the end")),
+])
+def test_a_set_point_step_is_judged_on_its_error_not_on_y(response, verdict):
+    t = np.arange(0.0, 1000.0, 0.1)
+    data = _rows(t, np.full_like(t, 0.1), response(t))
+    assert classify_stability(data, Experiment(1000.0, events={1: 0.0, 2: 0.0})) == verdict
 
 
 @pytest.mark.parametrize("text, message", [

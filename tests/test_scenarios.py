@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import re
+from concurrent.futures import ProcessPoolExecutor
 
 import pytest
 
@@ -17,14 +18,19 @@ def build(name):
     return importlib.import_module(f"scenarios.{name}").build()
 
 
+def _run(name, out, fmu_dir, stop):
+    return run_scenario(build(name), out, fmu_dir, stop_time=stop, verbose=False)
+
+
 @pytest.fixture(scope="module")
 def short_runs(fmu_dir, tmp_path_factory):
     """Every scenario, 300 s, on the FMUs (the Fig. 6 one at full length for its claim)."""
     out = tmp_path_factory.mktemp("results")
-    runs = {}
-    for name in SCENARIOS:
-        stop = None if name == "sinusoidal_input_disturbance" else 300.0
-        runs[name] = run_scenario(build(name), out, fmu_dir, stop_time=stop, verbose=False)
+    with ProcessPoolExecutor(max_workers=2) as pool:     # one interpreter per scenario
+        jobs = {name: pool.submit(_run, name, out, fmu_dir,
+                                  None if name == "sinusoidal_input_disturbance" else 300.0)
+                for name in SCENARIOS}
+        runs = {name: job.result() for name, job in jobs.items()}
     return out, runs
 
 
@@ -72,16 +78,23 @@ def test_figures_are_labelled_with_signals_units_and_schemes(short_runs, name):
     plots.save(figures, short_runs[0] / name)
 
 
-def test_report_holds_the_claim_table_and_the_fig6_ratio(short_runs):
+def test_report_holds_the_claim_table_and_the_headline_of_both_loops(short_runs):
     out, _ = short_runs
     text = report.write_report(out, list(SCENARIOS)).read_text()
-    assert "| source | claim | measured | verdict |" in text
+    assert "| source | scheme | claim | measured | verdict |" in text
     for claim in claims.CLAIMS:
         assert claim.text in text
     rows = [line for line in text.splitlines() if line.startswith("| ") and " | " in line
             and line.rstrip().endswith(("holds |", "not run |", "error |")) or "does not hold" in line]
     assert len(rows) >= len(claims.CLAIMS)
-    match = re.search(r"IDOB-FUZZY \(.*\) reduces the IAE on both outputs against FUZZY: "
-                      r"IAE\(IDOB-FUZZY\)/IAE\(FUZZY\) = (0\.\d+) on y1 and (0\.\d+) on y2", text)
-    assert match, text[:2000]
-    assert all(0.0 < float(r) < 1.0 for r in match.groups())
+    assert {c.scheme for c in claims.CLAIMS} == {"fuzzy", "mpc"}
+    for label, base in (("IDOB-FUZZY", "FUZZY"), ("IDOB-MPC", "MPC")):
+        line = next(line for line in text.splitlines()
+                    if line.startswith(f"- **{label} against {base}**"))
+        assert "for output steps (Fig. 4)" in line and "for input sines (Fig. 6)" in line
+        sines = line.split("for input sines (Fig. 6)")[1]
+        # the Fig. 6 case ran at full length: the Idobs cut the IAE of both loops there
+        match = re.search(rf"helps at every alpha: IAE\({label}\) / IAE\({base}\) = "
+                          r"(\d\.\d\d) / (\d\.\d\d) \(alpha = 15 s\)", sines)
+        assert match, line
+        assert all(0.0 < float(r) < 1.0 for r in match.groups())

@@ -6,12 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from components.cosim import libcosim
 from components.cosim.description import loop_system
 from components.cosim.master import simulate
 from components.cosim.ssp import Experiment, fmpy_parameter_set, write_ssp
 from components.cosim.ssp_read import read_ssp
 from components.system import loop_parameters
-from engines import run_libcosim
 
 SIGNALS = ("plant.y1", "plant.y2", "idob1.u", "idob2.u")
 
@@ -48,12 +48,20 @@ def test_system_structure_is_schema_valid(fig6_archive):
 def test_libcosim_runs_the_same_archive_like_the_jacobi_master(fig6_archive):
     pytest.importorskip("libcosimpy")
     system, path = fig6_archive
-    cosim = run_libcosim(path, SIGNALS, 3000)
+    cosim = libcosim.run_ssp(path, 0.1, 300.0, SIGNALS, isolated=True)
     jacobi = simulate(system, 0.1, 300.0, mode="jacobi")
-    for j, name in enumerate(SIGNALS):
-        # libcosim observes after each step: rows are t = 0.1 ... 300
-        assert np.max(np.abs(cosim[:, j] - jacobi[name][1:])) <= 1e-9, name
-    assert np.ptp(cosim[:, 0]) > 0.01
+    # libcosim observes after each step: rows are t = 0.1 ... 300
+    assert list(cosim["time"]) == list(jacobi["time"][1:])
+    for name in SIGNALS:
+        assert np.max(np.abs(cosim[name] - jacobi[name][1:])) <= 1e-9, name
+    assert np.ptp(cosim[SIGNALS[0]]) > 0.01
+
+
+def test_libcosim_names_a_signal_the_archive_lacks(fig6_archive):
+    pytest.importorskip("libcosimpy")
+    from components.runtime.errors import LibcosimError
+    with pytest.raises(LibcosimError, match="has no variable plant.nothing"):
+        libcosim.run_ssp(fig6_archive[1], 0.1, 1.0, ["plant.nothing"], isolated=True)
 
 
 def test_fmpy_simulate_ssp_lags_the_labels_by_one_step(fig6_archive):

@@ -5,13 +5,17 @@ Three requirements, each giving a lower bound on alpha for loop i:
 - robust stability against the real element (SISO, small gain) with a
   margin: ``||q Delta||_inf <= 1 - margin`` (:mod:`.robustness`);
 - stability of the coupled sampled loop along the ray through the two
-  loops' own bounds, times a safety factor (:mod:`.sampled_loop`);
+  loops' own bounds, times a safety factor: the IDOB-FUZZY loop of
+  :mod:`.sampled_loop` or the IDOB-MPC loop of :mod:`.mpc_loop` (``outer``);
 - a noise gain ``max_w |F_y(jw)|`` (measurement noise to u) no larger than
   ``noise_gain_limit``.
 
 The recommendation is the largest of the three bounds. The fuzzy PI enters
 only through its linearisation at the origin, which is zero for the paper's
-rule base: large signals (steps of 0.1) need more, see the alpha sweep.
+rule base: large signals (steps of 0.1) need more, see the alpha sweep. The
+unconstrained MPC is linear, so its coupled bound holds at any amplitude.
+
+    python -m components.analysis.recommend      # both outer loops' tables
 """
 
 from __future__ import annotations
@@ -22,11 +26,14 @@ import numpy as np
 
 from ..runtime.idob import design_idob
 from ..runtime.plant import NOMINAL, REAL
+from . import mpc_loop, sampled_loop
 from .bisection import boundary
 from .robustness import FREQUENCIES, robust_alpha_min
-from .sampled_loop import spectral_radius
 
-__all__ = ["Recommendation", "recommend_alpha", "format_table"]
+__all__ = ["OUTER_LOOPS", "Recommendation", "recommend_alpha", "format_table"]
+
+#: outer loop -> the spectral radius of its sampled loop, ``f(alpha, step, **kwargs)``
+OUTER_LOOPS = {"fuzzy": sampled_loop.spectral_radius, "mpc": mpc_loop.spectral_radius}
 
 
 @dataclass(frozen=True)
@@ -48,14 +55,28 @@ def noise_gain(nominal, alpha: float, order=None) -> float:
 
 
 def recommend_alpha(step: float = 0.1, plant=REAL, nominal=NOMINAL, margin: float = 0.5,
-                    safety: float = 1.5, noise_gain_limit: float = 5.0) -> list[Recommendation]:
+                    safety: float = 1.5, noise_gain_limit: float = 5.0,
+                    outer: str = "fuzzy", equal: bool = False) -> list[Recommendation]:
     """One :class:`Recommendation` per loop.
 
     First each loop's own bounds (robust stability with ``margin``, noise
-    gain); then the coupled sampled loop is checked along the ray through
-    that pair: its stability boundary on the ray, times ``safety``, is the
-    coupled bound. The recommendation is the largest bound of each loop.
+    gain); then the coupled sampled loop of the ``outer`` loop (a key of
+    :data:`OUTER_LOOPS`: ``"fuzzy"`` or ``"mpc"``) is checked along the ray
+    through that pair: its stability boundary on the ray, times ``safety``,
+    is the coupled bound. The recommendation is the largest bound of each loop.
+    With ``equal`` both loops share one alpha: the coupled loop is checked on
+    the diagonal ``(c, c)`` instead (its bound is then that loop's
+    ``predicted_alpha_min``) and the shared value is the larger of the two
+    recommendations.
+
+    Raises
+    ------
+    ValueError
+        If ``outer`` is not a key of :data:`OUTER_LOOPS`.
     """
+    if outer not in OUTER_LOOPS:
+        raise ValueError(f"outer must be one of {sorted(OUTER_LOOPS)}, got {outer!r}")
+    spectral_radius = OUTER_LOOPS[outer]
     own, robust, noise = {}, {}, {}
     for i in (1, 2):
         g_n, g = nominal[f"g{i}{i}"], plant[f"g{i}{i}"]
@@ -65,14 +86,16 @@ def recommend_alpha(step: float = 0.1, plant=REAL, nominal=NOMINAL, margin: floa
         noise[i] = boundary(noisy, 1e-3, 1e4) if noisy(1e-3) else 0.0
         own[i] = max(robust[i], noise[i], 1e-3)
 
+    ray = {1: 1.0, 2: 1.0} if equal else own
+
     def coupled_unsafe(c):
-        return spectral_radius((c * own[1], c * own[2]), step, plant=plant,
+        return spectral_radius((c * ray[1], c * ray[2]), step, plant=plant,
                                nominal=nominal) >= 1.0
 
     scale = boundary(coupled_unsafe, 1e-3, 1e4) if coupled_unsafe(1e-3) else 0.0
     out = []
     for i in (1, 2):
-        coupled = scale * own[i]
+        coupled = scale * ray[i]
         bounds = {f"robust stability, margin {margin:g}": robust[i],
                   f"coupled loop stability x {safety:g}": safety * coupled,
                   f"noise gain <= {noise_gain_limit:g}": noise[i]}
@@ -96,4 +119,9 @@ def format_table(recommendations) -> str:
 if __name__ == "__main__":
     print(f"SISO robust bounds without margin: "
           f"{[round(robust_alpha_min(NOMINAL[f'g{i}{i}'], plants=[REAL[f'g{i}{i}']]), 3) for i in (1, 2)]}")
-    print(format_table(recommend_alpha()))
+    for name, title in (("fuzzy", "IDOB-FUZZY"), ("mpc", "IDOB-MPC")):
+        print(f"\n{title} (outer = {name!r}), H = 0.1 s")
+        print(format_table(recommend_alpha(outer=name)))
+        shared = recommend_alpha(outer=name, equal=True)
+        print(f"one alpha for both loops (coupled bound on the diagonal "
+              f"{shared[0].coupled_bound:.3g} s): {max(r.alpha for r in shared):.3g} s")

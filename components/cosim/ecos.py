@@ -26,11 +26,8 @@ the Jacobi master's row (read before the inputs are set) does not.
 from __future__ import annotations
 
 import ctypes
-import json
 import os
-import subprocess
 import sys
-import tempfile
 from pathlib import Path
 from typing import Sequence
 
@@ -39,6 +36,7 @@ import numpy as np
 from ..runtime.timing import number_of_steps
 from ..results import structured
 from ..runtime.errors import EcosError
+from .isolated import run_isolated
 from .ssp import PARAMETER_SET
 
 __all__ = ["EcosError", "run_ssp"]
@@ -129,22 +127,8 @@ def run_ssp(ssp_path: str | os.PathLike, step_size: float, stop_time: float,
     if not isolated:
         return _run(str(ssp_path), float(step_size), float(stop_time), signals,
                     float(start_time), parameter_set)
-    root = str(Path(__file__).resolve().parents[2])
-    with tempfile.TemporaryDirectory(prefix="idobfuzzy_ecos_") as tmp:
-        out = Path(tmp) / "results.npy"
-        spec = [str(ssp_path), float(step_size), float(stop_time), signals,
-                float(start_time), parameter_set]
-        code = (f"import sys; sys.path.insert(0, {root!r}); import numpy, json; "
-                f"from components.cosim.ecos import _run; "
-                f"numpy.save({str(out)!r}, _run(*json.loads(sys.argv[1])))")
-        try:
-            # ecos leaves its unzipped archive in the temp folder: make that ours
-            result = subprocess.run([sys.executable, "-c", code, json.dumps(spec)],
-                                    capture_output=True, text=True, timeout=timeout,
-                                    env={**os.environ, "TMPDIR": tmp})
-        except subprocess.TimeoutExpired as error:
-            raise EcosError(f"ecos run of {ssp_path} exceeded {timeout} s") from error
-        if result.returncode != 0 or not out.is_file():
-            raise EcosError(f"ecos process for {ssp_path} exited with status "
-                            f"{result.returncode}:\n{result.stderr[-3000:]}")
-        return np.load(out)
+    # ecos leaves its unzipped archive in the temp folder: make that ours
+    return run_isolated("components.cosim.ecos", "_run",
+                        [str(ssp_path), float(step_size), float(stop_time), signals,
+                         float(start_time), parameter_set], EcosError,
+                        f"ecos run of {ssp_path}", timeout, own_temp=True)

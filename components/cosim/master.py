@@ -9,9 +9,10 @@ is set, as parallel engines such as libcosim do, so a feedthrough output
 reaches its readers one step late. Both initialise by propagating outputs
 in dependency order in initialization mode.
 
-The inner loop makes raw FMI calls on ctypes arrays built once. An FMU
-error stops the run with :class:`MasterError`, which names the instance, the
-time, the FMI call and the FMU's log lines, and keeps the results so far.
+The inner loop makes raw FMI calls on ctypes arrays built once, each bound
+with its arguments (:mod:`.calls`). An FMU error stops the run with
+:class:`MasterError`, which names the instance, the time, the FMI call and
+the FMU's log lines, and keeps the results so far.
 """
 
 from __future__ import annotations
@@ -24,14 +25,16 @@ from typing import Sequence
 
 import numpy as np
 from fmpy import extract, read_model_description
+from fmpy import platform as fmpy_platform
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import fmi2Real, fmi2True, fmi2ValueReference, fmi2Warning
+from fmpy.fmi2 import fmi2Warning
 
 from ..plan import execute
 from ..runtime.errors import MasterError, SimulationError
 from ..runtime.timing import number_of_steps
 from ..schedule import gauss_seidel_schedule
 from ..tempdirs import make_temp
+from .calls import StepCells, step_call, value_arrays, value_call
 from .description import System
 from .session import FmuSession
 
@@ -57,6 +60,12 @@ def _output_dependencies(md) -> dict[str, list[str]]:
             deps[unknown.variable.name] = [v.name for v in unknown.dependencies
                                            if v.causality == "input"]
     return deps
+
+
+def _needed_to_run(member: str) -> bool:
+    """What a host reads of an FMU: the modelDescription, this platform's binaries, resources."""
+    return member == "modelDescription.xml" or member.startswith(
+        (f"binaries/{fmpy_platform}/", "resources/"))
 
 
 class Master:
@@ -97,7 +106,8 @@ class Master:
                 md = read_model_description(str(path))
                 if md.coSimulation is None:
                     raise ValueError(f"{path.name} is not a co-simulation FMU")
-                unzipdir = extract(str(path), unzipdir=str(self._tmp / f"fmu{len(self._unzipped)}"))
+                unzipdir = extract(str(path), unzipdir=str(self._tmp / f"fmu{len(self._unzipped)}"),
+                                   include=_needed_to_run)
                 self._unzipped[path] = (unzipdir, md)
         self._descriptions = {name: self._unzipped[Path(p).resolve()][1]
                               for name, p in system.components.items()}
@@ -165,18 +175,15 @@ class Master:
         slot, reads, writes = {}, [], []
         for n in names:
             outs = list(self._outputs[n])
-            vrs = (fmi2ValueReference * len(outs))(*[instances[n].vr[o] for o in outs])
-            values = (fmi2Real * len(outs))()
+            vrs, values = value_arrays([instances[n].vr[o] for o in outs])
             reads.append((n, vrs, values))
             slot.update({f"{n}.{o}": (values, k) for k, o in enumerate(outs)})
         for action in self.schedule:
             if action.kind == "set":
                 n = action.instance
-                vrs = (fmi2ValueReference * len(action.variables))(
-                    *[instances[n].vr[v] for v in action.variables])
-                values = (fmi2Real * len(action.variables))()
-                writes.append((n, vrs, values, [(k, *slot[src]) for k, src
-                                                in enumerate(action.sources)]))
+                vrs, values = value_arrays([instances[n].vr[v] for v in action.variables])
+                writes.append((n, vrs, values, tuple((k, *slot[src]) for k, src
+                                                     in enumerate(action.sources))))
                 slot.update({f"{n}.{v}": (values, k) for k, v in enumerate(action.variables)})
         record = list(record) if record is not None else [
             f"{n}.{o}" for n in names for o in self._outputs[n]]
@@ -190,8 +197,11 @@ class Master:
             if not v or v.causality != "parameter":
                 raise ValueError(f"parameter change of unknown parameter {target!r}")
         where = {"instance": names[0], "call": "fmi2Instantiate"}
-        calls: dict = {}
-        gauss_seidel = self.mode == "gauss-seidel"
+        # the calls of a communication point, filled once the instances exist:
+        # (call, values, sources, instance, name) in Gauss-Seidel order, in
+        # Jacobi order (every get first), and the doSteps
+        propagation, jacobi, stepping = [], [], []
+        cells = StepCells()
         bar = _Progress(steps, progress)
 
         def initialise():
@@ -199,35 +209,43 @@ class Master:
                 where["instance"] = n
                 _initialise(instances[n], where, start_time, stop_time,
                             self.system.parameters.get(n, {}))
-            # the FMI calls of one communication point, as flat tuples of
-            # FMPy's raw ctypes functions (FMPy's Python wrappers cost ~2 us a call)
-            get_plan = [(instances[n].fmu.dll.fmi2GetReal, instances[n].component, vrs,
-                         len(values), values, (), n, "fmi2GetReal") for n, vrs, values in reads]
-            set_plan = [(instances[n].fmu.dll.fmi2SetReal, instances[n].component, vrs,
-                         len(values), values, sources, n, "fmi2SetReal")
-                        for n, vrs, values, sources in writes]
-            by_instance = {entry[6]: entry for entry in get_plan}
-            sets = iter(set_plan)
-            calls["propagation"] = [by_instance[a.instance] if a.kind == "get" else next(sets)
-                                    for a in self.schedule]
-            calls["jacobi"] = get_plan + set_plan
-            calls["stepping"] = [(instances[n].fmu.dll.fmi2DoStep, instances[n].component, n)
-                                 for n in names]
-            _run_calls(calls["propagation"])
+            dll = {n: instances[n].fmu.dll for n in names}
+            component = {n: instances[n].component for n in names}
+            gets = {n: (value_call(dll[n].fmi2GetReal, component[n], vrs, values), values, (),
+                        n, "fmi2GetReal") for n, vrs, values in reads}
+            sets = [(value_call(dll[n].fmi2SetReal, component[n], vrs, values), values, sources,
+                     n, "fmi2SetReal") for n, vrs, values, sources in writes]
+            in_order = iter(sets)
+            propagation.extend(gets[a.instance] if a.kind == "get" else next(in_order)
+                               for a in self.schedule)
+            jacobi.extend([*gets.values(), *sets])
+            stepping.extend((step_call(dll[n].fmi2DoStep, component[n], cells), n)
+                            for n in names)
+            propagate(0, start_time)
             for n in names:
                 where["instance"], where["call"] = n, "fmi2ExitInitializationMode"
                 instances[n].fmu.exitInitializationMode()
             where["call"] = "propagation"
 
+        # the plan of the points after the first, chosen once for the run
+        later = propagation if self.mode == "gauss-seidel" else jacobi
+
         def propagate(k, t):
-            _run_calls(calls["propagation"] if gauss_seidel or k == 0 else calls["jacobi"])
+            # fill each set array from its sources, then call
+            for call, values, sources, instance, name in later if k else propagation:
+                for j, array, index in sources:
+                    values[j] = array[index]
+                status = call()
+                if status > fmi2Warning:
+                    raise _CallFailed(instance, name, status)
 
         def read(row):
             row[1:] = [array[index] for array, index in record_slots]
 
         def advance(t, h):
-            for do_step, component, n in calls["stepping"]:
-                if do_step(component, t, h, fmi2True) > fmi2Warning:
+            cells.set(t, h)
+            for do_step, n in stepping:
+                if do_step() > fmi2Warning:
                     raise _CallFailed(n, "fmi2DoStep")
 
         def apply_change(target, value):
@@ -255,7 +273,7 @@ class Master:
             return execute(steps, start_time, step_size, record, propagate, read, advance,
                            initialise=initialise, finish=finish, changes=parameter_changes,
                            apply_change=apply_change, failure=failure, where=where,
-                           progress=bar.update)
+                           progress=bar.update if bar.enabled else None)
         finally:
             bar.close()
             for inst in instances.values():
@@ -268,16 +286,6 @@ class _CallFailed(Exception):
     def __init__(self, instance: str, call: str, status: int | None = None):
         super().__init__(f"{instance}: {call}")
         self.instance, self.call, self.status = instance, call, status
-
-
-def _run_calls(plan) -> None:
-    """One pass of FMI calls: fill each set array from its sources, then call."""
-    for call, component, vrs, count, values, sources, instance, name in plan:
-        for k, array, index in sources:
-            values[k] = array[index]
-        status = call(component, vrs, count, values)
-        if status > fmi2Warning:
-            raise _CallFailed(instance, name, status)
 
 
 def _initialise(inst: FmuSession, where: dict, start_time: float, stop_time: float,

@@ -132,8 +132,8 @@ def write_ssp(path: Path, system: System, experiment: Experiment = Experiment(),
     xml = ET.tostring(root, encoding="utf-8", xml_declaration=True)
     with atomic_path(path) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as archive:
         archive.writestr(SSD_NAME, xml)
-        for fmu, source in sources.items():
-            archive.write(fmu, source)
+        for fmu, source in sources.items():   # an FMU is a zip already: stored as it is
+            archive.write(fmu, source, compress_type=zipfile.ZIP_STORED)
     return path
 
 

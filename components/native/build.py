@@ -31,9 +31,10 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from .generate import guid_for, interface_header, model_description
-from .toolchain import TARGETS, compile_target
+from .toolchain import CACHE, TARGETS, compile_target
 
-__all__ = ["MODELS", "SOURCES", "fmi_headers", "stage_sources", "build_native"]
+__all__ = ["MODELS", "TRIVIAL", "SOURCES", "fmi_headers", "stage_sources", "build_native",
+           "build_trivial"]
 
 #: folder of the C sources
 SOURCES = Path(__file__).resolve().parent
@@ -46,6 +47,8 @@ MODELS = {
     "FuzzyPrefilter": (("fuzzy.c",), ()),
     "Idob": (("lti.c", "idob.c"), ("lti.h",)),
 }
+#: the FMI-call floor of the benchmark: every model's interface with the trivial model
+TRIVIAL = {name: (("trivial.c",), ()) for name in MODELS}
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 
 
@@ -70,8 +73,11 @@ def _interface(name: str):
     return COMPONENTS[name]
 
 
-def stage_sources(name: str, folder: Path) -> tuple[list[str], str]:
+def stage_sources(name: str, folder: Path, models: dict = MODELS) -> tuple[list[str], str]:
     """Write the ``sources/`` of one FMU into ``folder``.
+
+    ``models`` maps the model name to its own C files and headers
+    (:data:`MODELS`, or :data:`TRIVIAL` for the benchmark's floor).
 
     Returns
     -------
@@ -80,7 +86,7 @@ def stage_sources(name: str, folder: Path) -> tuple[list[str], str]:
     guid : str
         The FMU's GUID (a hash of its interface and sources).
     """
-    own_c, own_h = MODELS[name]
+    own_c, own_h = models[name]
     c_files = list(COMMON_C + own_c)
     files = {n: (SOURCES / n).read_bytes() for n in c_files + list(COMMON_H + own_h)}
     files.update({n: (fmi_headers() / n).read_bytes() for n in FMI_HEADERS})
@@ -108,7 +114,8 @@ def _write_fmu(final: Path, members: dict[str, bytes]) -> Path:
     return final
 
 
-def build_native(dest: Path, only=None, validate: bool = True, verbose: bool = True) -> list[Path]:
+def build_native(dest: Path, only=None, validate: bool = True, verbose: bool = True,
+                 models: dict = MODELS, platforms=TARGETS, cache: Path | None = CACHE) -> list[Path]:
     """Build the native FMUs into ``dest`` and return their paths.
 
     Parameters
@@ -122,6 +129,13 @@ def build_native(dest: Path, only=None, validate: bool = True, verbose: bool = T
         Run ``fmpy.validation.validate_fmu`` on each FMU.
     verbose : bool
         Print one line per FMU.
+    models : dict
+        Model name -> own C files and headers (:data:`MODELS`); the loop
+        container is built only from these.
+    platforms : sequence of str
+        Platform folders of :data:`~components.native.toolchain.TARGETS` to build.
+    cache : Path or None
+        The compiler cache (None compiles every time).
 
     Raises
     ------
@@ -134,7 +148,7 @@ def build_native(dest: Path, only=None, validate: bool = True, verbose: bool = T
     unknown = sorted(set(only or ()) - set(COMPONENTS))
     if unknown:
         raise ValueError(f"unknown FMUs {unknown}; the native ones are {list(MODELS)}")
-    names = [name for name in (only or MODELS) if name in MODELS]   # blocks without C: skipped
+    names = [name for name in (only or models) if name in models]   # blocks without C: skipped
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     built = []
@@ -143,10 +157,10 @@ def build_native(dest: Path, only=None, validate: bool = True, verbose: bool = T
         staged = {}
         for name in names:       # every binary of every FMU compiles at once
             sources = Path(tmp) / name / "sources"
-            c_files, guid = stage_sources(name, sources)
+            c_files, guid = stage_sources(name, sources, models)
             staged[name] = (sources, c_files, guid, {
-                platform: pool.submit(compile_target, platform, name, sources, c_files)
-                for platform in TARGETS})
+                platform: pool.submit(compile_target, platform, name, sources, c_files, cache)
+                for platform in platforms})
         for name, (sources, c_files, guid, futures) in staged.items():
             members = {"modelDescription.xml": model_description(name, _interface(name), guid,
                                                                  c_files)}
@@ -162,11 +176,23 @@ def build_native(dest: Path, only=None, validate: bool = True, verbose: bool = T
             if problems:
                 raise RuntimeError(f"validate_fmu found problems in {fmu}:\n" + "\n".join(problems))
         if verbose:
-            print(f"built {fmu} (native: {', '.join(TARGETS)}; validate_fmu: no problem)")
-    if all((dest / f"{m}.fmu").is_file() for m in MODELS):   # the loop as one FMU
+            print(f"built {fmu} (native: {', '.join(platforms)}; validate_fmu: no problem)")
+    if models is MODELS and all((dest / f"{m}.fmu").is_file() for m in MODELS):   # the loop
         from .container import build_container
         built.append(build_container(dest, validate=validate, verbose=verbose))
     return built
+
+
+def build_trivial(dest: Path) -> Path:
+    """The benchmark's trivial C FMUs (:data:`TRIVIAL`, linux64 only, not cached) into ``dest``.
+
+    Each has the modelDescription and ``model_interface.h`` of the native FMU
+    of the same name, generated from the same interface table, and the
+    shared FMI layer; its model copies inputs to outputs at each step.
+    """
+    build_native(dest, validate=False, verbose=False, models=TRIVIAL, platforms=("linux64",),
+                 cache=None)
+    return Path(dest)
 
 
 def main(argv=None) -> int:

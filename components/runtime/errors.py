@@ -8,7 +8,8 @@
 - :class:`MasterError`: an FMU call failed in the master (a SimulationError
   naming the instance, call and time, with the FMU's log);
 - :class:`AlgebraicLoopError`: the feedthrough graph has a cycle;
-- :class:`EcosError`: ecos refused an archive or its process died.
+- :class:`EcosError`: ecos refused an archive or its process died;
+- :class:`LibcosimError`: the same for libcosim.
 
 Standard library only: FMUs run this module.
 """
@@ -18,7 +19,7 @@ from __future__ import annotations
 from typing import Sequence
 
 __all__ = ["FmiError", "SimulationError", "SimulationInterrupted", "MasterError",
-           "AlgebraicLoopError", "EcosError"]
+           "AlgebraicLoopError", "EcosError", "LibcosimError"]
 
 
 class FmiError(Exception):
@@ -81,3 +82,7 @@ class AlgebraicLoopError(ValueError):
 
 class EcosError(RuntimeError):
     """ecos refused the archive, failed a call, or its process died."""
+
+
+class LibcosimError(RuntimeError):
+    """libcosim refused an archive, a step failed, or its process failed or died."""

@@ -18,12 +18,16 @@ from .interface import Block, Interface, Parameter, Port, checked_limits
 from .sampling import SampleClock
 from .state import boolean, entries, finite, finite_list
 
-__all__ = ["FuzzyPI", "INTERFACE", "DEFAULT_GAINS"]
+__all__ = ["FuzzyPI", "INTERFACE", "DEFAULT_GAINS", "SPAN2_GAINS"]
 
 
 # -- sampled incremental fuzzy PI -----------------------------------------------
 #: Default gains per loop (GE, GCE, GU); how they were chosen is in the README.
 DEFAULT_GAINS = {1: (5.5, 10.0, -0.028), 2: (8.1, 16.0, 0.009)}
+#: Gains per loop (GE, GCE, GU) for ``output_span = 2``, ``inference = 0`` (with
+#: DEFAULT_GAINS that loop is unstable), from ``python -m scenarios.tune_gains
+#: --output-span 2 --inference 0 --start 5.5 10 -0.0056 8.1 16 0.0018 --max-evaluations 360``.
+SPAN2_GAINS = {1: (10.0, 8.0, -0.0028), 2: (1.3, 20.0, 0.023)}
 
 INTERFACE = Interface(
     name="FuzzyPrefilter",
@@ -144,7 +148,11 @@ class FuzzyPI(Block):
         E = min(max(self.GE * e, -1.0), 1.0)
         DE = min(max(self.GCE * de, -1.0), 1.0)
         du = self.system.infer(E, DE)
-        return min(max(self.u0 + self.GU * du, self.u_min), self.u_max), e
+        u0 = min(max(self.u0 + self.GU * du, self.u_min), self.u_max)
+        if u0 - u0 != 0.0:
+            raise ValueError(f"FuzzyPrefilter: the inputs r = {r}, y = {y} make an output "
+                             f"non-finite (u0 = {u0})")
+        return u0, e
 
     def evaluate_trusted(self, inputs) -> tuple[float]:
         """``(u0,)`` at the current communication point for ``(r, y)``."""

@@ -102,7 +102,11 @@ class ComponentSlave(SavedState, Fmi2Slave):
     # Every get/set goes through one plan per (value references, type): the
     # references and types are checked once, the plan is reused every step.
     def _plan(self, vrs, kind: type) -> tuple:
-        """``(slots, output keys or None, input keys or None)`` of these references."""
+        """``(slots, output keys or None, input keys or None, direct)`` of these references.
+
+        ``direct`` (for input keys): True if every key is a feedthrough
+        input, False if none is, None if some are.
+        """
         key = (vrs if type(vrs) is tuple else tuple(vrs), kind)
         plan = self._plans.get(key)
         if plan is None:
@@ -117,14 +121,18 @@ class ComponentSlave(SavedState, Fmi2Slave):
             found = tuple(slots[vr] for vr in key[0])
             roles = {role for role, _ in found}
             keys = tuple(k for _, k in found)
-            plan = (found, keys if roles == {"output"} else None,
-                    keys if roles == {"input"} else None)
+            inputs = roles == {"input"}
+            through = {k in self._feedthrough for k in keys} if inputs else set()
+            plan = (found, keys if roles == {"output"} else None, keys if inputs else None,
+                    through.pop() if len(through) == 1 else None)
             if len(self._plans) < 256:
                 self._plans[key] = plan
         return plan
 
     def _get(self, vrs, kind: type) -> list:
-        slots, output_keys, _ = self._plan(vrs, kind)
+        # the bridge passes a tuple: its plan, once made, is one lookup
+        plan = self._plans.get((vrs, kind)) if type(vrs) is tuple else None
+        slots, output_keys, _, _ = plan if plan is not None else self._plan(vrs, kind)
         if output_keys is not None:
             outputs = self._outputs if self._outputs is not None else self._current_outputs()
             return [outputs[k] for k in output_keys]
@@ -140,27 +148,29 @@ class ComponentSlave(SavedState, Fmi2Slave):
 
     def _set(self, vrs, values, kind: type) -> None:
         # check every value first, then apply: a refused call changes nothing
-        slots, _, input_keys = self._plan(vrs, kind)
+        plan = self._plans.get((vrs, kind)) if type(vrs) is tuple else None
+        slots, _, input_keys, direct = plan if plan is not None else self._plan(vrs, kind)
         if len(slots) != len(values):
             raise FmiError(f"{len(slots)} value references but {len(values)} values")
         if self._fmi_state == TERMINATED:
             raise FmiError("cannot set values: the FMU is terminated")
         if input_keys is not None:
-            numbers = [float(value) for value in values]
+            numbers = list(map(float, values))
             total = sum(numbers)
             if total - total != 0.0:        # some value is NaN or infinite (or the sum overflows)
                 for vr, number in zip(vrs, numbers):
                     if number - number != 0.0:
                         raise FmiError(f"input {self.vars[vr].name} must be finite, got {number}")
-            self._apply_inputs(zip(input_keys, numbers))
+            self._apply_inputs(input_keys, numbers, direct)
             return
-        inputs, changes = [], {}
+        keys, numbers, changes = [], [], {}
         for vr, (role, key), value in zip(vrs, slots, values):
             if role == "input":
                 number = float(value)
                 if number - number != 0.0:
                     raise FmiError(f"input {self.vars[vr].name} must be finite, got {number}")
-                inputs.append((key, number))
+                keys.append(key)
+                numbers.append(number)
             elif role == "output":
                 raise FmiError(f"{self.vars[vr].name} is an output and cannot be set")
             else:
@@ -174,29 +184,27 @@ class ComponentSlave(SavedState, Fmi2Slave):
                     raise FmiError(str(error)) from None
         if changes:
             self._set_parameters(changes)
-        self._apply_inputs(inputs)
+        if keys:
+            self._apply_inputs(keys, numbers, None)
 
-    def _apply_inputs(self, pairs) -> None:
-        # new inputs; a feedthrough input changes the outputs now, so they are
-        # evaluated and checked before anything is applied
+    def _apply_inputs(self, keys, numbers, direct) -> None:
+        # new inputs (the last value of a key wins); a feedthrough input
+        # changes the outputs now, so they are evaluated and checked before
+        # anything is applied. direct: as in _plan (None: find out)
         inputs = self._inputs
-        changed = [(k, v) for k, v in pairs if v != inputs[k]]
-        if not changed:
+        trial = inputs.copy()
+        for k, v in zip(keys, numbers):
+            trial[k] = v
+        if trial == inputs:
             return
+        if direct is None:
+            direct = any(trial[k] != inputs[k] for k in self._feedthrough)
         block = self._block if self._block is not None else self._buildable_block()
-        feedthrough = self._feedthrough
-        direct = any(k in feedthrough for k, _ in changed)
         if block is not None and direct:
-            trial = inputs.copy()
-            for k, v in changed:
-                trial[k] = v
             self._outputs = self._evaluate(block, trial)
-            self._inputs = trial
-            return
-        for k, v in changed:
-            inputs[k] = v
-        if block is None or direct:
+        elif block is None or direct:
             self._outputs = None
+        self._inputs = trial
 
     def _buildable_block(self):
         # the block once outputs may be read, or None (invalid parameters are
@@ -209,17 +217,15 @@ class ComponentSlave(SavedState, Fmi2Slave):
             return None
 
     def _evaluate(self, block, inputs) -> tuple:
-        """The outputs for ``inputs``, all finite, or ``FmiError`` naming the inputs."""
+        """The outputs for ``inputs``, or ``FmiError`` with the block's message.
+
+        Every block refuses an output that would not be finite, naming the
+        inputs (the one finiteness check of an evaluation).
+        """
         try:
-            outputs = block.evaluate_trusted(inputs)
+            return block.evaluate_trusted(inputs)
         except (ValueError, ArithmeticError) as error:
             raise FmiError(str(error)) from None
-        total = sum(outputs)
-        if total - total != 0.0 and any(v - v != 0.0 for v in outputs):
-            values = ", ".join(f"{p.name} = {v}" for p, v in zip(self.interface.inputs, inputs))
-            raise FmiError(f"the inputs {values or '(none)'} make an output non-finite: "
-                           f"{dict(zip(self.interface.output_names, outputs))}")
-        return outputs
 
     def _set_parameters(self, changes: dict) -> None:
         # after initialisation the block takes all tunable changes of one

@@ -1,0 +1,112 @@
+"""Run an SSP archive in libcosim (``libcosimpy``) and record real signals (DESIGN section 8).
+
+libcosim loads ``SystemStructure.ssd`` with its own SSP parser (components,
+connections, parameter bindings, the ``osp:FixedStepAlgorithm`` step
+written by :func:`components.cosim.ssp.write_ssp`) and steps every instance
+in parallel from a thread pool, then copies the outputs to the connected
+inputs: Jacobi, like ``master.simulate(..., mode="jacobi")``.
+
+Alignment: libcosim's observer holds the values after each step, so row k
+(``k = 1 .. steps``) is read after k steps of one H and labelled
+``t_k = start_time + k*H``; there is no row 0. Without signals the archive
+simply runs to the stop time (what the benchmark times).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Sequence
+
+import numpy as np
+
+from ..results import structured
+from ..runtime.errors import LibcosimError
+from ..runtime.timing import number_of_steps
+from .isolated import run_isolated
+
+__all__ = ["LibcosimError", "run_ssp"]
+
+
+def _import_libcosim():
+    """libcosimpy's execution, observer and logging modules (logging set to errors only)."""
+    try:
+        from libcosimpy import CosimExecution, CosimLogging, CosimObserver
+    except ImportError as error:
+        raise ImportError("running an SSP archive in libcosim needs the 'libcosimpy' "
+                          f"package (pip install libcosimpy): {error}") from error
+    CosimLogging.log_output_level(CosimLogging.CosimLogLevel.ERROR)
+    return CosimExecution.CosimExecution, CosimObserver.CosimObserver
+
+
+def _run(ssp_path: str, step_size: float, stop_time: float, signals: list[str],
+         start_time: float) -> np.ndarray:
+    execution_type, observer_type = _import_libcosim()
+    steps = number_of_steps(start_time, stop_time, step_size)
+    try:
+        execution = execution_type.from_ssp_file(str(ssp_path))
+    except Exception as error:  # noqa: BLE001 - libcosimpy raises bare exceptions
+        raise LibcosimError(f"libcosim cannot load {ssp_path}: {error}") from None
+    data = np.zeros((steps, len(signals) + 1))
+    data[:, 0] = start_time + np.arange(1, steps + 1) * step_size
+    if not signals:
+        if not execution.simulate_until(int(round(stop_time * 1e9))):
+            raise LibcosimError(f"libcosim failed to simulate {ssp_path} to t = {stop_time}")
+        return structured(data, signals)
+    index = {s.name.decode(): s.index for s in execution.slave_infos()}
+    wanted = []
+    for signal in signals:
+        instance, _, variable = signal.partition(".")
+        refs = [v.reference for v in execution.slave_variables(index.get(instance, -1))
+                if v.name.decode() == variable] if instance in index else []
+        if not refs:
+            raise LibcosimError(f"libcosim: {ssp_path} has no variable {signal}")
+        wanted.append((index[instance], refs[0]))
+    observer = observer_type.create_last_value()
+    execution.add_observer(observer)
+    for k in range(steps):
+        if not execution.step(1):
+            raise LibcosimError(f"libcosim failed at step {k + 1} of {ssp_path}")
+        data[k, 1:] = [observer.last_real_values(s, [r])[0] for s, r in wanted]
+    return structured(data, signals)
+
+
+def run_ssp(ssp_path: str | os.PathLike, step_size: float, stop_time: float,
+            signals: Sequence[str] = (), start_time: float = 0.0, isolated: bool = False,
+            timeout: float = 300.0) -> np.ndarray:
+    """Run ``ssp_path`` in libcosim and record ``signals`` after every step.
+
+    Parameters
+    ----------
+    ssp_path : path
+        An SSP archive (e.g. written by :func:`components.cosim.ssp.write_ssp`);
+        libcosim takes its step from the archive, which must be ``step_size``.
+    step_size, stop_time, start_time : float
+        Communication step H and the interval (a whole number of steps).
+    signals : sequence of str
+        ``"instance.variable"`` Real variables; none runs to the stop time.
+    isolated : bool
+        Run libcosim in a fresh Python process, so that a crash of the engine
+        or of an FMU raises :class:`LibcosimError` instead of killing the caller.
+    timeout : float
+        Seconds allowed to the isolated process.
+
+    Returns
+    -------
+    ndarray
+        Structured array, ``time`` first; row k-1 holds the values after
+        step k, at ``t_k = start_time + k*H``.
+
+    Raises
+    ------
+    ImportError
+        If ``libcosimpy`` is missing.
+    LibcosimError
+        If libcosim refuses the archive, a signal does not exist, a step
+        fails, or the isolated process fails or dies.
+    """
+    signals = list(signals)
+    spec = [str(ssp_path), float(step_size), float(stop_time), signals, float(start_time)]
+    if not isolated:
+        return _run(*spec)
+    return run_isolated("components.cosim.libcosim", "_run", spec, LibcosimError,
+                        f"libcosim run of {ssp_path}", timeout)

@@ -1,0 +1,344 @@
+"""Tune the fuzzy PI gains (GE, GCE, GU of both loops) by the README's procedure.
+
+    python -m scenarios.tune_gains --output-span 2 --inference 0 [--start GE1 GCE1 GU1 GE2 GCE2 GU2]
+
+What it minimises: the sum, over four runs of the reference simulator
+(:func:`components.reference.simulate`, no FMUs) on the **nominal** plant
+(:data:`components.runtime.plant.NOMINAL`), of the IAE
+(:func:`components.metrics.iae`) of both loop errors ``r_i - y_i`` (true
+outputs, no noise), each run's cost being
+
+- ``IAE(e1) + IAE(e2)`` if the run is stable;
+- ``UNSTABLE_PENALTY + min(IAE(e1) + IAE(e2), UNSTABLE_PENALTY)`` if it is
+  unstable: an error leaves ``DIVERGENCE_LIMIT`` (ten times the step
+  amplitude), or does not settle (still outside a 5 % band of its peak in the
+  last 5 % of the run, :func:`components.metrics.settling_time`, the
+  criterion of :mod:`scenarios.alpha_sweep`);
+- ``FAILED_RUN_COST`` if the run fails (an exception of the simulator or a
+  non-finite value).
+
+So the objective is always finite. The four runs (H = 0.1 s, 1500 s,
+fuzzy sample time 1 s, ``u0`` unlimited) are FUZZY alone and IDOB-FUZZY at
+alpha = 10 s (both loops), each with
+
+- set-point steps of 0.1 on r1 at t = 0 and on r2 at t = 750 s (as
+  :mod:`scenarios.setpoint_tracking`);
+- step output disturbances of 0.1 on y1 at t = 100 s and on y2 at t = 600 s
+  (as :mod:`scenarios.step_output_disturbance`).
+
+With a shorter ``stop_time`` every event time scales with it (the tests use
+that). All six gains are optimised jointly (the loops are coupled, g21 most,
+and the objective is one sum), by Nelder-Mead (:func:`scipy.optimize.minimize`)
+on ``log |gain|``: magnitudes stay positive and the sign of GU is fixed by the
+loop direction, the sign of the nominal ``g_ii`` gain (loop 1 negative). The
+initial simplex steps each log-gain by ``log 1.5``. The result is rounded to
+two significant digits (:func:`round_significant`, half away from zero) and
+evaluated again.
+"""
+
+from __future__ import annotations
+
+if __name__ == "__main__" and not __package__:
+    raise SystemExit("run it as a module from the project folder:\n"
+                     "    python -m scenarios.tune_gains")
+
+import argparse
+import json
+import math
+import time
+from dataclasses import dataclass
+from decimal import ROUND_HALF_UP, Decimal
+from typing import Mapping, Sequence
+
+import numpy as np
+from scipy.optimize import minimize
+
+from components.metrics import iae, settling_time
+from components.reference import simulate
+from components.runtime.errors import SimulationError
+from components.runtime.fuzzy_pi import DEFAULT_GAINS
+from components.runtime.plant import NOMINAL
+from components.system import loop_parameters
+
+__all__ = ["Experiment", "experiments", "run_cost", "objective", "loop_directions",
+           "round_significant", "round_gains", "tune", "main"]
+
+STEP_SIZE = 0.1
+STOP_TIME = 1500.0
+ALPHA = 10.0
+AMPLITUDE = 0.1
+DIVERGENCE_LIMIT = 10 * AMPLITUDE
+UNSTABLE_PENALTY = 1e4
+FAILED_RUN_COST = 1e5
+INITIAL_LOG_STEP = math.log(1.5)
+#: the scenarios' event times at their 1500-s horizon
+SETPOINT_TIMES = {"r1": 0.0, "r2": 750.0}
+DISTURBANCE_TIMES = {"d_out1": 100.0, "d_out2": 600.0}
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One run of the objective.
+
+    Attributes
+    ----------
+    name : str
+        Label in reports.
+    excitation : mapping
+        Excitation parameters (``r1_step_amplitude`` ...).
+    idob_enabled : bool
+        IDOB-FUZZY (True) or FUZZY alone (False).
+    stop_time : float
+        End of the run in s (it starts at 0).
+    """
+
+    name: str
+    excitation: Mapping[str, float]
+    idob_enabled: bool
+    stop_time: float
+
+
+def experiments(stop_time: float = STOP_TIME) -> tuple[Experiment, ...]:
+    """The four runs of the objective, event times scaled by ``stop_time / 1500``.
+
+    Raises
+    ------
+    ValueError
+        If ``stop_time`` is not a positive finite number of seconds.
+    """
+    if not (math.isfinite(stop_time) and stop_time > 0):
+        raise ValueError(f"stop_time must be a positive finite time in s, got {stop_time}")
+    scale = stop_time / STOP_TIME
+    steps = {"setpoint": SETPOINT_TIMES, "output_disturbance": DISTURBANCE_TIMES}
+    out = []
+    for idob_enabled, scheme in ((False, "fuzzy"), (True, "idob_fuzzy")):
+        for kind, times in steps.items():
+            excitation = {}
+            for signal, event_time in times.items():
+                excitation[f"{signal}_step_amplitude"] = AMPLITUDE
+                excitation[f"{signal}_step_time"] = event_time * scale
+            out.append(Experiment(f"{scheme}_{kind}", excitation, idob_enabled, stop_time))
+    return tuple(out)
+
+
+def loop_directions(nominal=NOMINAL) -> dict[int, float]:
+    """Sign of GU per loop: the sign of the nominal diagonal element's gain."""
+    return {i: math.copysign(1.0, nominal[f"g{i}{i}"].K) for i in (1, 2)}
+
+
+def run_cost(gains: Mapping[int, Sequence[float]], experiment: Experiment, output_span: int = 1,
+             inference: int = 0, alpha: float = ALPHA, step_size: float = STEP_SIZE) -> float:
+    """Cost of one run: its IAE, or the penalty of an unstable or failed run (module docstring).
+
+    Parameters
+    ----------
+    gains : mapping int -> (GE, GCE, GU)
+        Fuzzy gains of loops 1 and 2.
+    experiment : Experiment
+        The run.
+    output_span, inference : int
+        FuzzyPrefilter parameters (DESIGN section 6).
+    alpha : float
+        Idob filter time constant (both loops) when the Idobs are enabled.
+    step_size : float
+        Communication step H in s.
+
+    Returns
+    -------
+    float
+        Always finite.
+    """
+    parameters = loop_parameters(
+        alpha=(alpha, alpha), idob_enabled=experiment.idob_enabled, plant_elements=NOMINAL,
+        gains=gains, excitation=experiment.excitation,
+        fuzzy_extra={"output_span": output_span, "inference": inference})
+    record = ["excitation.r1", "excitation.r2", "plant.y1", "plant.y2"]
+    try:
+        with np.errstate(all="ignore"):
+            run = simulate(parameters, step_size, experiment.stop_time, 0.0, record)
+    except (SimulationError, ValueError, ArithmeticError):
+        return FAILED_RUN_COST
+    errors = [run[f"excitation.r{i}"] - run[f"plant.y{i}"] for i in (1, 2)]
+    if not all(np.all(np.isfinite(e)) for e in errors):
+        return FAILED_RUN_COST
+    total = sum(iae(run["time"], e) for e in errors)
+    diverged = any(np.max(np.abs(e)) > DIVERGENCE_LIMIT for e in errors)
+    unsettled = any(settling_time(run["time"], e) is None for e in errors)
+    if diverged or unsettled or not math.isfinite(total):
+        return UNSTABLE_PENALTY + min(total, UNSTABLE_PENALTY) if math.isfinite(total) \
+            else 2 * UNSTABLE_PENALTY
+    return total
+
+
+def _checked_gains(gains) -> dict[int, tuple[float, float, float]]:
+    if not isinstance(gains, Mapping) or set(gains) != {1, 2}:
+        raise TypeError(f"gains must map loops 1 and 2 to (GE, GCE, GU), got {gains!r}")
+    out = {}
+    for loop, values in gains.items():
+        if len(values) != 3:
+            raise ValueError(f"gains of loop {loop} must be (GE, GCE, GU), got {values!r}")
+        out[loop] = tuple(float(v) for v in values)
+    return out
+
+
+def objective(gains, output_span: int = 1, inference: int = 0, alpha: float = ALPHA,
+              stop_time: float = STOP_TIME, step_size: float = STEP_SIZE,
+              runs: Sequence[Experiment] | None = None) -> float:
+    """The tuning objective: the sum of :func:`run_cost` over the runs.
+
+    Parameters
+    ----------
+    gains : mapping int -> (GE, GCE, GU)
+        Fuzzy gains of loops 1 and 2.
+    output_span, inference : int
+        FuzzyPrefilter parameters.
+    alpha : float
+        Idob filter time constant of the IDOB-FUZZY runs.
+    stop_time : float
+        Horizon of every run; the event times scale with it (:func:`experiments`).
+    step_size : float
+        Communication step H in s.
+    runs : sequence of Experiment, optional
+        Replace :func:`experiments` ``(stop_time)``.
+
+    Returns
+    -------
+    float
+        Finite; a gain set with a non-finite gain costs ``FAILED_RUN_COST`` per run.
+    """
+    gains = _checked_gains(gains)
+    runs = experiments(stop_time) if runs is None else tuple(runs)
+    if not all(math.isfinite(v) for values in gains.values() for v in values):
+        return FAILED_RUN_COST * len(runs)
+    return float(sum(run_cost(gains, run, output_span, inference, alpha, step_size) for run in runs))
+
+
+def round_significant(value: float, digits: int = 2) -> float:
+    """``value`` rounded to ``digits`` significant digits, halves away from zero.
+
+    The decimal shown by ``repr`` is rounded (so 0.125 -> 0.13, 125 -> 130).
+
+    Raises
+    ------
+    TypeError
+        If ``value`` is not a real number or ``digits`` not an int.
+    ValueError
+        If ``value`` is not finite or ``digits < 1``.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise TypeError(f"value must be a real number, got {type(value).__name__}")
+    if isinstance(digits, bool) or not isinstance(digits, int):
+        raise TypeError(f"digits must be an int, got {type(digits).__name__}")
+    if digits < 1:
+        raise ValueError(f"digits must be at least 1, got {digits}")
+    if not math.isfinite(value):
+        raise ValueError(f"cannot round the non-finite value {value}")
+    if value == 0:
+        return 0.0
+    exact = Decimal(repr(float(value)))
+    quantum = Decimal(1).scaleb(exact.adjusted() - digits + 1)
+    rounded = exact.quantize(quantum, rounding=ROUND_HALF_UP)
+    if rounded.adjusted() > exact.adjusted():       # 9.96 -> 10.0: one digit too many
+        rounded = rounded.quantize(quantum.scaleb(1), rounding=ROUND_HALF_UP)
+    return float(rounded)
+
+
+def round_gains(gains, digits: int = 2) -> dict[int, tuple[float, float, float]]:
+    """Every gain of ``gains`` rounded by :func:`round_significant`."""
+    return {loop: tuple(round_significant(v, digits) for v in values)
+            for loop, values in _checked_gains(gains).items()}
+
+
+def _to_gains(log_magnitudes, directions) -> dict[int, tuple[float, float, float]]:
+    m = np.exp(np.clip(np.asarray(log_magnitudes, dtype=float), -700.0, 700.0))
+    return {1: (m[0], m[1], directions[1] * m[2]), 2: (m[3], m[4], directions[2] * m[5])}
+
+
+def tune(start=DEFAULT_GAINS, output_span: int = 1, inference: int = 0, alpha: float = ALPHA,
+         stop_time: float = STOP_TIME, max_evaluations: int = 400, xatol: float = 0.01,
+         fatol: float = 0.01, log=print) -> dict:
+    """Nelder-Mead on the six log-gains from ``start``, then round to two digits.
+
+    Parameters
+    ----------
+    start : mapping int -> (GE, GCE, GU)
+        Initial gains; the signs of their GU are replaced by the loop directions.
+    output_span, inference, alpha, stop_time
+        As in :func:`objective`.
+    max_evaluations : int
+        Bound on objective evaluations.
+    xatol, fatol : float
+        Nelder-Mead tolerances on the log-gains and on the objective.
+    log : callable or None
+        Receives one progress line per new best point.
+
+    Returns
+    -------
+    dict
+        ``start``, ``start_objective``, ``optimum`` (unrounded), ``optimum_objective``,
+        ``gains`` (rounded), ``objective`` (at the rounded gains), ``evaluations``,
+        ``converged``, ``message``, ``seconds``.
+    """
+    start = _checked_gains(start)
+    if any(v == 0 for values in start.values() for v in values):
+        raise ValueError(f"start gains must be non-zero (the search is on log |gain|), got {start}")
+    directions = loop_directions()
+    x0 = np.log([abs(v) for loop in (1, 2) for v in start[loop]])
+    simplex = np.vstack([x0] + [x0 + INITIAL_LOG_STEP * np.eye(6)[k] for k in range(6)])
+    best = {"value": math.inf, "count": 0, "first": None}
+    began = time.perf_counter()
+
+    def cost(x):
+        value = objective(_to_gains(x, directions), output_span, inference, alpha, stop_time)
+        best["count"] += 1
+        if best["first"] is None:
+            best["first"] = value      # Nelder-Mead evaluates x0 first
+        if value < best["value"]:
+            best["value"] = value
+            if log:
+                shown = {k: tuple(float(f"{g:.4g}") for g in v) for k, v in _to_gains(x, directions).items()}
+                log(f"[{best['count']:4d}, {time.perf_counter() - began:6.0f} s] {value:.5g} {shown}")
+        return value
+
+    result = minimize(cost, x0, method="Nelder-Mead", options={
+        "initial_simplex": simplex, "maxfev": max_evaluations, "xatol": xatol, "fatol": fatol})
+    optimum = _to_gains(result.x, directions)
+    gains = round_gains(optimum)
+    return {"start": {k: list(v) for k, v in start.items()}, "start_objective": best["first"],
+            "optimum": {k: [float(g) for g in v] for k, v in optimum.items()},
+            "optimum_objective": float(result.fun),
+            "gains": {k: list(v) for k, v in gains.items()},
+            "objective": objective(gains, output_span, inference, alpha, stop_time),
+            "evaluations": best["count"], "converged": bool(result.success),
+            "message": str(result.message), "seconds": time.perf_counter() - began}
+
+
+def main(argv=None) -> int:
+    """Command line: tune, print the result, optionally write it as JSON."""
+    parser = argparse.ArgumentParser(prog="python -m scenarios.tune_gains",
+                                     description=__doc__.split("\n")[0])
+    parser.add_argument("--output-span", type=int, choices=(1, 2), default=1)
+    parser.add_argument("--inference", type=int, choices=(0, 1), default=0)
+    parser.add_argument("--start", type=float, nargs=6, metavar=("GE1", "GCE1", "GU1", "GE2", "GCE2", "GU2"),
+                        help="initial gains (default: DEFAULT_GAINS)")
+    parser.add_argument("--alpha", type=float, default=ALPHA, help="Idob alpha in s (default 10)")
+    parser.add_argument("--stop-time", type=float, default=STOP_TIME, help="horizon in s (default 1500)")
+    parser.add_argument("--max-evaluations", type=int, default=400)
+    parser.add_argument("--output", help="write the result as JSON to this file")
+    args = parser.parse_args(argv)
+    start = DEFAULT_GAINS if args.start is None else {1: tuple(args.start[:3]), 2: tuple(args.start[3:])}
+    result = tune(start, args.output_span, args.inference, args.alpha, args.stop_time,
+                  args.max_evaluations)
+    print(f"output_span {args.output_span}, inference {args.inference}: "
+          f"{result['evaluations']} evaluations in {result['seconds']:.0f} s, {result['message']}")
+    print(f"start   {result['start']}: objective {result['start_objective']:.5g}")
+    print(f"optimum {result['optimum']}: objective {result['optimum_objective']:.5g}")
+    print(f"rounded {result['gains']}: objective {result['objective']:.5g}")
+    if args.output:
+        with open(args.output, "w", encoding="utf-8") as stream:
+            json.dump(result, stream, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
