@@ -52,3 +52,30 @@ def test_libcosim_and_ecos_equal_the_jacobi_master_on_the_mpc_loop(mpc_system, t
     ecos = run_ssp(archive, H, STOP, ("plant.y1", "plant.y2"), isolated=True)
     for name in ("plant.y1", "plant.y2"):
         assert np.max(np.abs(ecos[name] - jacobi[name])) <= 1e-9, name
+
+
+@pytest.mark.slow
+def test_a_kept_scenario_ssp_of_the_mpc_loop_reruns_to_its_csv(fmu_dir, tmp_path):
+    """The runner's kept ``idob_mpc_alpha23.ssp`` (Fig. 4): the reference simulator on its
+    parameters reproduces the CSV, and libcosim on it equals the Jacobi master (1e-9)."""
+    from components.cosim.ssp_read import read_ssp
+    from components.results import read_csv
+    from scenarios import step_output_disturbance
+    from scenarios.runner import Experiment as RunExperiment
+    from scenarios.runner import run_case
+    case = next(c for c in step_output_disturbance.cases() if c.key == "idob_mpc_alpha23")
+    record, _ = run_case(case, RunExperiment(300.0, events={1: 100.0, 2: 600.0}), tmp_path,
+                         fmu_dir)
+    assert record.error is None
+    kept = read_csv(tmp_path / f"{case.key}.csv")
+    system, experiment = read_ssp(tmp_path / f"{case.key}.ssp", tmp_path / "extracted")
+    assert experiment == Experiment(0.0, 300.0, 0.1)
+    again = reference(system.parameters, experiment.step_size, experiment.stop_time,
+                      topology=MPC_LOOP)
+    for name in kept.dtype.names:
+        assert np.max(np.abs(again[name] - kept[name])) <= 1e-9, name
+    jacobi = simulate(system, experiment.step_size, experiment.stop_time, mode="jacobi")
+    cosim = libcosim.run_ssp(tmp_path / f"{case.key}.ssp", experiment.step_size,
+                             experiment.stop_time, SIGNALS, isolated=True)
+    for name in SIGNALS:
+        assert np.max(np.abs(cosim[name] - jacobi[name][1:])) <= 1e-9, name
