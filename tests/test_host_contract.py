@@ -110,6 +110,20 @@ def test_inputs_that_overflow_an_output_are_refused(open_fmu, model, inputs, nam
     assert o.get(*inputs) == [0.0] * len(inputs)      # nothing was applied
 
 
+def test_a_refused_call_that_sets_a_parameter_and_an_input_changes_neither(open_fmu):
+    o = open_fmu("Idob")
+    o.start(0.0)
+    o.fmu.doStep(0.0, 0.1)
+    names = ["u_max", "y"]                # a tunable parameter, and an input that overflows
+    before = o.get("u_max", "y", "u", "d_hat")
+    assert status_of(lambda: o.fmu.setReal([o.vr[n] for n in names], [0.5, 1.7e308])) \
+        == fmi2Error
+    assert logged(o, "y = 1.7e+308", "non-finite"), o.texts()
+    assert o.get("u_max", "y", "u", "d_hat") == before        # u_max kept its value too
+    o.fmu.doStep(0.1, 0.1)                                   # and the instance still steps
+    assert all(np.isfinite(o.get("u", "d_hat")))
+
+
 def test_plant_step_that_would_overflow_is_refused_naming_the_input(open_fmu):
     o = open_fmu("GrindingCircuit")
     o.start(0.0)
