@@ -14,7 +14,7 @@ from components.atomic import write_text
 from .claims import CLAIM_SCHEMES, verdicts
 from .measurement_noise import UNSTABLE_ALPHA
 from .results_view import format_value, load_results
-from .schemes import SCHEMES
+from .schemes import MPC_RECOMMENDED_ALPHA, SCHEMES
 
 __all__ = ["write_report", "headline", "load_all"]
 
@@ -133,8 +133,15 @@ def _analysis_section(all_metrics: dict) -> list[str]:
         lines += ["", "The paper's fuzzy PI is flat at the origin, so only large signals feel "
                   "its gain; the MPC is linear, so its prediction is exact.", ""] + figures
     for name in CLAIM_SCHEMES:
-        lines += ["", f"Recommended alpha per loop, {SCHEMES[name].label}:", "", "```",
-                  format_table(recommend_alpha(outer=name)), "```", ""]
+        lines += ["", f"Recommended alpha per loop, {SCHEMES[name].label} (each loop on its "
+                  f"own bounds, the coupled loop checked along their ray):", "", "```",
+                  format_table(recommend_alpha(outer=name)), "```", "",
+                  f"One alpha for both loops, {SCHEMES[name].label} (the coupled loop "
+                  f"checked on the diagonal" + ("; the scenarios' case `idob_mpc_alpha"
+                                                f"{MPC_RECOMMENDED_ALPHA:g}` is this value "
+                                                "rounded up" if name == "mpc" else "")
+                  + "):", "", "```",
+                  format_table(recommend_alpha(outer=name, equal=True)), "```", ""]
     if "monte_carlo" in all_metrics:
         mc = all_metrics["monte_carlo"]
         lines += [f"## Monte Carlo ({mc['samples']} plants, parameters x U[{1 - mc['spread']:g}, "
