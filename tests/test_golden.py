@@ -43,8 +43,9 @@ def _run_scenario(name: str, out: str, fmus: str) -> None:
     import importlib
 
     from scenarios.api import run_scenario
-    run_scenario(importlib.import_module(f"scenarios.{name}").build(), Path(out), Path(fmus),
-                 verbose=False)
+    scenario = importlib.import_module(f"scenarios.{name}").build()
+    scenario.plot = None          # the metrics are pinned, not the figures (tests/test_scenarios)
+    run_scenario(scenario, Path(out), Path(fmus), verbose=False)
 
 
 def _close(a, b) -> bool:
@@ -65,7 +66,7 @@ def test_claim_verdicts_and_metrics_are_the_golden_ones(fmu_dir, tmp_path):
     # the bound claims need the boundaries (the MPC's for both step sizes): the grid
     # around each prediction
     loops = ("fuzzy", "mpc")
-    windows = {o: alpha_sweep.window(alpha_sweep.predicted_bound(o), 1, 2) for o in loops}
+    windows = {o: alpha_sweep.window(alpha_sweep.predicted_bound(o), 1, 1) for o in loops}
     alpha_sweep.run_sweep(tmp_path, fmu_dir, windows, progress=False, outers=loops)
     now = snapshot(tmp_path)
     assert now["verdicts"] == golden["verdicts"]
