@@ -30,8 +30,10 @@ def test_two_workers_give_the_per_sample_results_of_one_and_failures_are_kept(fm
     runs = {}
     for workers in (2, 1):
         out = tmp_path / f"w{workers}"
+        # the IDOB-FUZZY loop's two schemes: what is tested is the workers, not the schemes
         monte_carlo.main(["--samples", "8", "--workers", str(workers), "--stop-time", "300",
-                          "--invalid-sample", "3", "--out", str(out), "--fmus", str(fmu_dir)])
+                          "--invalid-sample", "3", "--out", str(out), "--fmus", str(fmu_dir),
+                          "--scheme", "idob_fuzzy", "fuzzy"])
         runs[workers] = json.loads((out / "monte_carlo" / "samples.json").read_text())
         summary = json.loads((out / "monte_carlo" / "metrics.json").read_text())
         assert (out / "monte_carlo" / "monte_carlo_iae.png").is_file()
@@ -43,9 +45,28 @@ def test_two_workers_give_the_per_sample_results_of_one_and_failures_are_kept(fm
     finished = [s for s in runs[2] if not s["error"]]
     assert len(finished) == 7 and all(s["idob_fuzzy"]["IAE_y1"] > 0 for s in finished)
     assert summary["idob_fuzzy"]["samples"] == 8 and summary["idob_fuzzy"]["completed"] == 7
+    assert summary["schemes"] == ["idob_fuzzy", "fuzzy"] and "idob_mpc" not in summary
     assert summary["failed_samples"] == {"3": failed[0]["error"]}
 
 
 def test_readme_says_how_to_use_an_existing_dask_cluster():
     readme = (ROOT / "README.md").read_text()
     assert "--scheduler tcp://" in readme and "dask scheduler" in readme.lower()
+
+
+@pytest.mark.parametrize("scheme, topology, idob, alpha", [
+    ("idob_fuzzy", "fuzzy", True, 20.0), ("fuzzy", "fuzzy", False, 20.0),
+    ("idob_mpc", "mpc", True, 23.0), ("mpc", "mpc", False, 23.0),
+])
+def test_each_scheme_runs_its_loop_on_the_drawn_plant(scheme, topology, idob, alpha):
+    plant = monte_carlo.draw_plant(1, 0, 0.1)
+    case = monte_carlo.case(0, plant, scheme)
+    assert case.topology.name == topology and case.idob is idob
+    assert case.parameters["idob1"]["enabled"] is idob and case.parameters["idob2"]["alpha"] == alpha
+    assert case.parameters["plant"]["g21_K"] == plant["g21"].K
+    assert ("mpc" in case.parameters) is (topology == "mpc")
+
+
+def test_an_unknown_scheme_is_refused_before_anything_runs(tmp_path):
+    with pytest.raises(ValueError, match=r"unknown Monte Carlo schemes \['pid'\]"):
+        monte_carlo.run_monte_carlo(2, out=tmp_path, schemes=("pid",))
