@@ -182,21 +182,15 @@ class ComponentSlave(SavedState, Fmi2Slave):
                     changes[key] = parameter.coerce(value)
                 except (TypeError, ValueError) as error:
                     raise FmiError(str(error)) from None
-        if not (changes and keys):
-            if changes:
+        if changes and keys:       # the inputs are checked against the new parameters
+            def both():
                 self._set_parameters(changes)
-            if keys:
                 self._apply_inputs(keys, numbers, None)
-            return
-        # parameters and inputs in one call: the inputs are checked against the new
-        # parameters, so a refusal there restores the instance as it was
-        saved = self._get_fmu_state()
-        try:
+            return self._all_or_nothing(both)
+        if changes:
             self._set_parameters(changes)
+        if keys:
             self._apply_inputs(keys, numbers, None)
-        except FmiError:
-            self._set_fmu_state(saved)
-            raise
 
     def _apply_inputs(self, keys, numbers, direct) -> None:
         # new inputs (the last value of a key wins); a feedthrough input

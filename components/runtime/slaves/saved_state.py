@@ -64,6 +64,15 @@ class SavedState:
         self._start_time, self._stop_time, self._time = start_time, stop_time, now
         self._inputs, self._outputs = inputs, outputs
 
+    def _all_or_nothing(self, change) -> None:
+        # run change(); if it is refused (FmiError), the instance is restored as it was
+        saved = self._get_fmu_state()
+        try:
+            change()
+        except FmiError:
+            self._set_fmu_state(saved)
+            raise
+
     @staticmethod
     def _fmu_state_to_bytes(state: dict) -> bytes:
         return json.dumps(state, allow_nan=False).encode("utf-8")
