@@ -66,9 +66,7 @@ GRID_EXPONENTS = range(3, 19)          # 1.95 s ... 55.5 s
 STEP, STOP, EVENT = 0.1, 2000.0, 50.0
 SMALL, LARGE = 0.001, 0.1
 #: the outer loops the sweep can run, in the order of the metrics and the figures
-OUTER_LOOPS = ("fuzzy", "mpc", "fuzzy_span2")
-#: outer loop -> title of its figure and label of its cases
-TITLES = {"fuzzy": "IDOB-FUZZY", "mpc": "IDOB-MPC", "fuzzy_span2": "IDOB-FUZZY, output span 2"}
+OUTER_LOOPS = tuple(SCHEMES)
 #: outer loop -> (grid steps below, above) the grid point at or below its prediction;
 #: None: the whole grid GRID_EXPONENTS
 WINDOWS = {"fuzzy": None, "mpc": (4, 4), "fuzzy_span2": (4, 4)}
@@ -95,7 +93,7 @@ def case(alpha: float, amplitude: float, outer: str = "fuzzy") -> Case:
     scheme = SCHEMES[_checked_outer(outer)]
     prefix = "" if outer == "fuzzy" else f"{outer}_"
     return Case(f"{prefix}alpha_{alpha:.4g}_amplitude_{amplitude:g}",
-                f"{TITLES[outer]}, alpha = {alpha:.4g} s, steps of {amplitude:g}",
+                f"{SCHEMES[outer].label}, alpha = {alpha:.4g} s, steps of {amplitude:g}",
                 scheme.parameters(alpha=(alpha, alpha), excitation=excitation),
                 topology=scheme.topology)
 
@@ -159,7 +157,7 @@ def plot(runs: list[dict], predicted: float, folder: Path, outer: str = "fuzzy")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
-    fig.suptitle(f"alpha sweep: real plant, {TITLES[outer]}, step output disturbances")
+    fig.suptitle(f"alpha sweep: real plant, {SCHEMES[outer].label}, step output disturbances")
     panels = [("IAE", "IAE of y1 + y2"), ("settling_time", "settling time (s)"),
               ("total_variation_u", "total variation of u1 + u2")]
     for ax, (key, label) in zip(axes, panels):
