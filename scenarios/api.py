@@ -32,9 +32,11 @@ from typing import Callable
 import numpy as np
 
 from components.atomic import write_text
+from components.results import read_csv
 from components.system import loop_parameters
 from components.tempdirs import make_temp
 
+from .records import RunRecord
 from .runner import Case, Experiment, run_case
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -150,6 +152,22 @@ def _guarded(errors: dict, what: str, function, *args):
         return None
 
 
+def _record_interrupted(records: dict, case: Case | None, folder: Path, why: str) -> None:
+    """List the case the interrupt stopped if its CSV (partial or whole) was written.
+
+    The interrupt may come during the run (the rows so far are written) or
+    after its CSV and before its record: either way every CSV in the
+    folder has its record, which says the case was interrupted.
+    """
+    if case is None:
+        return
+    path = folder / f"{case.key}.csv"
+    if case.key in records or not path.exists():
+        return
+    records[case.key] = RunRecord(case.key, case.label, case.idob, f"interrupted: {why}",
+                                  False, "interrupted", None, len(read_csv(path))).to_json()
+
+
 def run_scenario(scenario: Scenario, out_dir: Path = DEFAULT_RESULTS,
                  fmu_dir: Path = DEFAULT_FMUS, engine: str = "master",
                  stop_time: float | None = None, verbose: bool = True) -> list[CaseResult]:
@@ -170,10 +188,11 @@ def run_scenario(scenario: Scenario, out_dir: Path = DEFAULT_RESULTS,
     summary = {"scenario": scenario.name, "title": scenario.title, "engine": engine,
                "step_size": experiment.step_size, "stop_time": experiment.stop_time,
                "interrupted": False, "cases": {}, "errors": {}}
-    results = []
+    results, current = [], None
     try:
         try:
             for case in scenario.cases:
+                current = case
                 record, data = run_case(case, experiment, folder, fmu_dir)
                 summary["cases"][case.key] = record.to_json()
                 results.append(CaseResult(case, data, record.error))
@@ -182,6 +201,7 @@ def run_scenario(scenario: Scenario, out_dir: Path = DEFAULT_RESULTS,
                     print(f"  {scenario.name}/{case.key}: {status}")
         except KeyboardInterrupt as stop:       # SimulationInterrupted included
             summary["interrupted"] = str(stop) or "interrupted"
+            _record_interrupted(summary["cases"], current, folder, summary["interrupted"])
             raise
         finally:
             if scenario.extra_metrics is not None:

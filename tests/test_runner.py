@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -71,6 +72,35 @@ def test_every_case_failing_still_writes_metrics_and_records_the_plot_error(fmu_
     assert all(not c["stable"] and c["stability"].startswith("failed") for c in
                summary["cases"].values())
     assert summary["errors"]["figures"].startswith("StopIteration")
+
+
+@pytest.mark.parametrize("rows_written", [301, 7])
+def test_an_interrupt_after_a_csv_is_written_still_lists_that_case(fmu_dir, tmp_path,
+                                                                   monkeypatch, rows_written):
+    """Every CSV of an interrupted run has its record: here the interrupt comes
+    after the second case wrote its (whole or partial) CSV, before run_case returned."""
+    import scenarios.api as api
+    real_run_case = api.run_case
+
+    def interrupted_second(case, experiment, folder, fmus):
+        if case.key == "first":
+            return real_run_case(case, experiment, folder, fmus)
+        record, data = real_run_case(case, experiment, folder, fmus)
+        write_csv(Path(folder) / f"{case.key}.csv", data[:rows_written])
+        raise KeyboardInterrupt("signal 2")
+
+    monkeypatch.setattr(api, "run_case", interrupted_second)
+    cases = [Case(k, k, loop_parameters()) for k in ("first", "second", "third")]
+    with pytest.raises(KeyboardInterrupt):
+        run_scenario(_scenario("cut", cases), tmp_path, fmu_dir, verbose=False)
+    summary = json.loads((tmp_path / "cut" / "metrics.json").read_text())
+    assert summary["interrupted"] == "signal 2"
+    assert set(summary["cases"]) == {p.stem for p in (tmp_path / "cut").glob("*.csv")} \
+        == {"first", "second"}
+    second = summary["cases"]["second"]
+    assert second["rows"] == rows_written and second["error"] == "interrupted: signal 2"
+    assert not second["stable"] and second["metrics"] is None
+    assert summary["cases"]["first"]["error"] is None
 
 
 def test_a_short_stop_time_is_recorded_not_fatal(fmu_dir, tmp_path):
