@@ -35,9 +35,12 @@ from .api import DEFAULT_FMUS, DEFAULT_RESULTS, ensure_fmus
 from .benchmark_cases import dask_case, fig6_case, floor_case, fuzzy_case, per_block_case
 from .benchmark_native import idob_call_case, monte_carlo_case
 
-#: ratio -> (target, numerator, denominator): medians of runs that took turns
+#: ratio -> (target or None, numerator, denominator): medians of runs that took turns.
+#: "libcosim" runs an archive without numWorkerThreads (libcosim's default worker
+#: pool), "libcosim_serial" the archive the scenarios write (numWorkerThreads = 0).
 RATIOS = {
     "master_vs_libcosim": (("<=", 0.3), "master_gauss_seidel", "libcosim"),
+    "master_vs_libcosim_serial": (None, "master_gauss_seidel", "libcosim_serial"),
     "master_vs_reference": (("<=", 1.5), "master_gauss_seidel", "reference"),
     "master_vs_bare_loop": (("<=", 1.2), "master_trivial", "bare_loop"),
     "fuzzy_speedup_vs_skfuzzy": ((">=", 300.0), "skfuzzy_per_inference",
@@ -47,14 +50,17 @@ RATIOS = {
     "native_master_vs_python_master": (("<=", 0.2), "native_master_gauss_seidel",
                                        "master_gauss_seidel"),
     "native_master_vs_reference": (("<=", 0.25), "native_master_gauss_seidel", "reference"),
-    "native_libcosim_vs_python_libcosim": (("<=", 0.1), "native_libcosim", "libcosim"),
+    "native_libcosim_vs_python_libcosim": (("<=", 0.1), "native_libcosim_serial",
+                                           "libcosim_serial"),
+    "native_libcosim_vs_python_libcosim_pool": (None, "native_libcosim", "libcosim"),
+    "native_libcosim_serial_vs_pool": (None, "native_libcosim_serial", "native_libcosim"),
     "native_master_vs_c_floor": (("<=", 1.5), "native_master_gauss_seidel", "c_floor"),
     "native_idob_call_vs_python_idob_call": (("<=", 0.1), "native_idob_call_per_step",
                                              "python_idob_call_per_step"),
     "monte_carlo_native_vs_python": ((">=", 4.0), "monte_carlo_native_samples_per_s",
                                      "monte_carlo_python_samples_per_s"),
 }
-TARGETS = {name: target for name, (target, _, _) in RATIOS.items()}
+TARGETS = {name: target for name, (target, _, _) in RATIOS.items() if target is not None}
 
 
 def run(out_dir: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, repeat: int = 5,
@@ -73,7 +79,10 @@ def run(out_dir: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, repeat: int 
     with tempfile.TemporaryDirectory(prefix="idobfuzzy_bench_") as tmp:
         work = Path(tmp)
         for case in (lambda: fig6_case(fmus, native, size["fig6_stop"], repeat, work),
-                     lambda: floor_case(size["floor_stop"], repeat, work),
+                     # a 0.25 s run whose spread here is as wide as its target's
+                     # margin: three times the rounds
+                     lambda: floor_case(size["floor_stop"], 3 * repeat if not smoke else 1,
+                                        work),
                      lambda: fuzzy_case(size["fuzzy_inferences"], repeat),
                      lambda: per_block_case(fmus, size["block_steps"], repeat, work),
                      lambda: idob_call_case(fmus, native, size["idob_steps"], repeat, work),
@@ -101,12 +110,15 @@ def table(result: dict) -> str:
     m = result["medians_s"]
     lines = ["| ratio | measured | target | met |", "|---|---|---|---|"]
     for key, value in result["ratios"].items():
-        lines.append(f"| {key} | {value:.3g} | {result['targets'][key]} | "
-                     f"{'yes' if result['met'][key] else 'no'} |")
+        if key in result["targets"]:
+            lines.append(f"| {key} | {value:.3g} | {result['targets'][key]} | "
+                         f"{'yes' if result['met'][key] else 'no'} |")
+        else:
+            lines.append(f"| {key} | {value:.3g} | (none: diagnostic) | |")
     lines += ["", "| case | median |", "|---|---|"]
     for key in ("master_gauss_seidel", "native_master_gauss_seidel", "master_jacobi",
-                "libcosim", "native_libcosim", "reference", "c_floor", "master_trivial",
-                "bare_loop"):
+                "libcosim", "native_libcosim", "libcosim_serial", "native_libcosim_serial",
+                "reference", "c_floor", "master_trivial", "bare_loop"):
         lines.append(f"| {key} | {m[key]:.3f} s |")
     lines.append(f"| Idob set/doStep/get, Python / native | "
                  f"{m['python_idob_call_per_step'] * 1e6:.2f} us / "

@@ -2,8 +2,9 @@
 
 1. Fig. 6 (six instances, H = 0.1 s): this master in Gauss-Seidel mode on the
    Python and on the native FMUs, in Jacobi mode, libcosim on the same
-   ``.ssp`` of each FMU set, the reference simulator, and the C call floor
-   (the bare loop on trivial C FMUs with the native FMUs' variables).
+   ``.ssp`` of each FMU set (with libcosim's default worker pool, and
+   serial as the scenarios write it), the reference simulator, and the C
+   call floor (the bare loop on trivial C FMUs with the native FMUs' variables).
 2. The Python FMI-call floor: trivial Python FMUs run by this master and by
    the hand-inlined bare loop (:mod:`scenarios.benchmark_floor`).
 3. One fuzzy inference: the project's engine against scikit-fuzzy.
@@ -25,7 +26,7 @@ import numpy as np
 from components.cosim import libcosim
 from components.cosim.description import loop_system
 from components.cosim.master import Master
-from components.cosim.ssp import Experiment, write_ssp
+from components.cosim.ssp import LIBCOSIM_SERIAL, Experiment, write_ssp
 from components.native.build import build_trivial
 from components.reference import BLOCKS
 from components.reference import simulate as reference_simulate
@@ -43,9 +44,12 @@ def fig6_case(fmus: Path, native: Path, stop: float, repeat: int, work: Path) ->
     """The Fig. 6 loop (default parameters) in every engine, on both FMU sets, and its C floor."""
     parameters = loop_parameters(excitation=FIG6_EXCITATION)
     system, native_system = loop_system(fmus, parameters), loop_system(native, parameters)
-    experiment = Experiment(0.0, stop, 0.1)
-    ssp = write_ssp(work / "fig6.ssp", system, experiment)
-    native_ssp = write_ssp(work / "fig6_native.ssp", native_system, experiment)
+    # each FMU set as libcosim runs it by default (a worker pool) and as the scenarios
+    # write it (numWorkerThreads = 0: stepped in libcosim's calling thread)
+    archives = {f"{label}{suffix}": write_ssp(work / f"fig6_{label}{suffix}.ssp", chosen,
+                                              Experiment(0.0, stop, 0.1, threads))
+                for label, chosen in (("libcosim", system), ("native_libcosim", native_system))
+                for suffix, threads in (("", None), ("_serial", LIBCOSIM_SERIAL))}
     floor, unzipped, descriptions = floor_system(build_trivial(work / "trivial_c"),
                                                  work / "trivial_c_unzipped")
     steps = int(round(stop / 0.1))
@@ -58,8 +62,8 @@ def fig6_case(fmus: Path, native: Path, stop: float, repeat: int, work: Path) ->
             "reference": lambda: reference_simulate(parameters, 0.1, stop),
             "c_floor": lambda: bare_loop(floor, unzipped, steps, 0.1, descriptions),
             "master_jacobi": lambda: jacobi.simulate(0.1, stop, progress=False),
-            "libcosim": lambda: libcosim.run_ssp(ssp, 0.1, stop),
-            "native_libcosim": lambda: libcosim.run_ssp(native_ssp, 0.1, stop),
+            **{key: (lambda path=path: libcosim.run_ssp(path, 0.1, stop))
+               for key, path in archives.items()},
         }, repeat)
 
 

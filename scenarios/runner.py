@@ -23,8 +23,8 @@ import numpy as np
 from components import metrics
 from components.cosim.description import loop_system, set_fallback
 from components.cosim.master import simulate as master_simulate
+from components.cosim.ssp import LIBCOSIM_SERIAL, write_ssp
 from components.cosim.ssp import Experiment as SspExperiment
-from components.cosim.ssp import write_ssp
 from components.reference import simulate as reference_simulate
 from components.results import structured, write_csv
 from components.runtime.errors import SimulationError, SimulationInterrupted
@@ -152,7 +152,8 @@ def _simulate(case: Case, experiment: Experiment, fmus: Path, folder: Path) -> n
                                   experiment.start_time, experiment.record, case.topology)
     system = loop_system(fmus, case.parameters, case.topology, set_fallback(fmus))
     write_ssp(folder / f"{case.key}.ssp", system,
-              SspExperiment(experiment.start_time, experiment.stop_time, experiment.step_size))
+              SspExperiment(experiment.start_time, experiment.stop_time, experiment.step_size,
+                            LIBCOSIM_SERIAL))
     return master_simulate(system, experiment.step_size, experiment.stop_time,
                            experiment.start_time, experiment.record)
 

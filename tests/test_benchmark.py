@@ -22,17 +22,24 @@ def test_benchmark_smoke_writes_every_ratio(fmu_dir, tmp_path):
                                     "dask_2_vs_1_workers", "native_master_vs_python_master",
                                     "native_master_vs_reference",
                                     "native_libcosim_vs_python_libcosim",
+                                    "master_vs_libcosim_serial",
+                                    "native_libcosim_vs_python_libcosim_pool",
+                                    "native_libcosim_serial_vs_pool",
                                     "native_master_vs_c_floor",
                                     "native_idob_call_vs_python_idob_call",
                                     "monte_carlo_native_vs_python"}
-    assert set(saved["targets"]) == set(saved["ratios"])
+    diagnostics = {"master_vs_libcosim_serial", "native_libcosim_vs_python_libcosim_pool",
+                   "native_libcosim_serial_vs_pool"}
+    assert set(saved["targets"]) == set(saved["ratios"]) - diagnostics
     assert all(math.isfinite(v) and v > 0 for v in saved["ratios"].values())
-    assert set(saved["met"]) == set(saved["ratios"]) and saved["smoke"] is True
+    assert set(saved["met"]) == set(saved["targets"]) and saved["smoke"] is True
     assert {"master_gauss_seidel", "libcosim", "reference", "bare_loop",
             "Idob_fmu_per_step", "Idob_core_per_step", "native_master_gauss_seidel",
-            "native_libcosim", "c_floor", "native_idob_call_per_step",
+            "native_libcosim", "libcosim_serial", "native_libcosim_serial", "c_floor",
+            "native_idob_call_per_step",
             "monte_carlo_native_samples_per_s"} <= set(saved["medians_s"])
     assert "| master_vs_reference |" in benchmark.table(result)
+    assert "| native_libcosim_serial_vs_pool |" in benchmark.table(result)
 
 
 @pytest.mark.parametrize("kind", ["python", "c"])

@@ -15,6 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from components.cosim.ssp import LIBCOSIM_SERIAL
+from components.cosim.ssp import Experiment as SspExperiment
+from components.cosim.ssp_read import read_ssp
 from components.results import read_csv, write_csv
 from components.system import loop_parameters
 from scenarios import alpha_sweep, monte_carlo, report
@@ -46,6 +49,9 @@ def test_one_case_through_the_three_paths_gives_identical_csvs(fmu_dir, tmp_path
              (tmp_path / "scenario" / "one", sweep, mc)]
     assert texts[0] == texts[1] == texts[2]
     assert len(read_csv(sweep / f"{case.key}.csv")) == 601
+    # the kept archive: libcosim steps its instances in the calling thread
+    _, kept = read_ssp(tmp_path / "scenario" / "one" / f"{case.key}.ssp", tmp_path / "kept")
+    assert kept == SspExperiment(0.0, 60.0, 0.1, LIBCOSIM_SERIAL)
 
 
 def test_a_parameter_typo_is_recorded_and_the_other_cases_run(fmu_dir, tmp_path):

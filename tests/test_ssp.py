@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import zipfile
 
 import numpy as np
 import pytest
@@ -9,7 +10,7 @@ import pytest
 from components.cosim import libcosim
 from components.cosim.description import loop_system
 from components.cosim.master import simulate
-from components.cosim.ssp import Experiment, fmpy_parameter_set, write_ssp
+from components.cosim.ssp import LIBCOSIM_SERIAL, Experiment, fmpy_parameter_set, write_ssp
 from components.cosim.ssp_read import read_ssp
 from components.system import loop_parameters
 
@@ -55,6 +56,29 @@ def test_libcosim_runs_the_same_archive_like_the_jacobi_master(fig6_archive):
     for name in SIGNALS:
         assert np.max(np.abs(cosim[name] - jacobi[name][1:])) <= 1e-9, name
     assert np.ptp(cosim[SIGNALS[0]]) > 0.01
+
+
+def test_a_serial_archive_round_trips_and_libcosim_gives_the_pool_s_numbers(fig6_archive,
+                                                                            tmp_path):
+    """numWorkerThreads = 0 (what the scenarios write) is read back and changes no number."""
+    pytest.importorskip("libcosimpy")
+    system, pooled = fig6_archive
+    serial = write_ssp(tmp_path / "serial.ssp", system,
+                       Experiment(0.0, 300.0, 0.1, LIBCOSIM_SERIAL))
+    assert read_ssp(serial, tmp_path / "back")[1] == Experiment(0.0, 300.0, 0.1, 0)
+    from fmpy.ssp.ssd import read_ssd
+    read_ssd(str(serial), validate=True)        # the OSP attribute keeps the archive valid
+    with zipfile.ZipFile(serial) as archive:
+        assert b'numWorkerThreads="0"' in archive.read("SystemStructure.ssd")
+    runs = [libcosim.run_ssp(path, 0.1, 60.0, SIGNALS, isolated=True)
+            for path in (pooled, serial)]
+    assert all(np.array_equal(runs[0][n], runs[1][n]) for n in SIGNALS)
+
+
+@pytest.mark.parametrize("threads", [-1, 1.5, True, "2"])
+def test_an_experiment_refuses_a_worker_thread_count_that_is_not_a_count(threads):
+    with pytest.raises(ValueError, match="worker_threads must be None or an int >= 0"):
+        Experiment(0.0, 1.0, 0.1, threads)
 
 
 def test_libcosim_names_a_signal_the_archive_lacks(fig6_archive):
@@ -117,6 +141,8 @@ def _first_alpha(text: str, replacement: str) -> str:
      "connector 'u9' is not a variable"),
     (lambda t: t.replace('startTime="0.0"', 'startTime="soon"'),
      "DefaultExperiment startTime = 'soon' is not a number"),
+    (lambda t: t.replace('baseStepSize="0.1"', 'baseStepSize="0.1" numWorkerThreads="-1"'),
+     "FixedStepAlgorithm numWorkerThreads = '-1' is not a whole number >= 0"),
 ])
 def test_read_ssp_refuses_a_bad_archive_naming_the_element(fig6_archive, tmp_path, edit,
                                                            message):

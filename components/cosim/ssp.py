@@ -11,8 +11,16 @@ treat each name as a set to select, so per-instance names would bind only
 one instance. The reader accepts any name. The connections are
 ``ssd:Connection`` elements. ``ssd:DefaultExperiment`` carries the start
 and stop time and, as the OSP annotation libcosim reads, the fixed step
-(``osp:FixedStepAlgorithm baseStepSize``). The prefixes ``ssd ssc ssv osp``
-are written literally because libcosim's parser matches them as text.
+(``osp:FixedStepAlgorithm baseStepSize``) and, when given, libcosim's
+``numWorkerThreads``. The prefixes ``ssd ssc ssv osp`` are written
+literally because libcosim's parser matches them as text.
+
+Worker threads: without ``numWorkerThreads`` libcosim steps the instances
+from a pool of (hardware threads - 1) workers, synchronised at every step;
+``0`` steps them one after the other in the calling thread. The scenarios
+write :data:`LIBCOSIM_SERIAL`: this loop's six instances cost a few
+microseconds a step (native) or hold one interpreter lock (Python), so the
+pool only adds its synchronisation (measured in ``scenarios.benchmark``).
 """
 
 from __future__ import annotations
@@ -27,7 +35,7 @@ from fmpy import read_model_description
 from ..atomic import atomic_path
 from .description import System
 
-__all__ = ["Experiment", "PARAMETER_SET", "write_ssp", "fmpy_parameter_set"]
+__all__ = ["Experiment", "LIBCOSIM_SERIAL", "PARAMETER_SET", "write_ssp", "fmpy_parameter_set"]
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -41,15 +49,34 @@ for _prefix, _uri in NS.items():
 SSD_NAME = "SystemStructure.ssd"
 #: the one ParameterSet name of every component's binding (DESIGN 8)
 PARAMETER_SET = "parameters"
+#: ``numWorkerThreads`` of an archive whose instances libcosim steps in its calling thread
+LIBCOSIM_SERIAL = 0
 
 
 @dataclass(frozen=True)
 class Experiment:
-    """The run an archive describes."""
+    """The run an archive describes.
+
+    Attributes
+    ----------
+    start_time, stop_time, step_size : float
+        The interval and the fixed communication step (``None``: not written).
+    worker_threads : int or None
+        libcosim's ``numWorkerThreads`` (written with the step): ``None``
+        leaves libcosim's default pool, :data:`LIBCOSIM_SERIAL` (0) steps
+        every instance in libcosim's calling thread.
+    """
 
     start_time: float = 0.0
     stop_time: float | None = None
     step_size: float | None = None
+    worker_threads: int | None = None
+
+    def __post_init__(self):
+        threads = self.worker_threads
+        if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int)
+                                    or threads < 0):
+            raise ValueError(f"worker_threads must be None or an int >= 0, got {threads!r}")
 
 
 def _q(prefix: str, tag: str) -> str:
@@ -126,8 +153,10 @@ def write_ssp(path: Path, system: System, experiment: Experiment = Experiment(),
         annotation = ET.SubElement(annotations, _q("ssc", "Annotation"),
                                    {"type": "com.opensimulationplatform"})
         algorithm = ET.SubElement(annotation, _q("osp", "Algorithm"))
-        ET.SubElement(algorithm, _q("osp", "FixedStepAlgorithm"),
-                      {"baseStepSize": repr(float(experiment.step_size))})
+        fixed_step = {"baseStepSize": repr(float(experiment.step_size))}
+        if experiment.worker_threads is not None:
+            fixed_step["numWorkerThreads"] = str(experiment.worker_threads)
+        ET.SubElement(algorithm, _q("osp", "FixedStepAlgorithm"), fixed_step)
     ET.indent(root)
     xml = ET.tostring(root, encoding="utf-8", xml_declaration=True)
     with atomic_path(path) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as archive:

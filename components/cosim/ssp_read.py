@@ -152,6 +152,12 @@ def _number(text, where: str) -> float:
         raise ValueError(f"{where} = {text!r} is not a number") from None
 
 
+def _count(text: str, where: str) -> int:
+    if not text.isdigit():
+        raise ValueError(f"{where} = {text!r} is not a whole number >= 0")
+    return int(text)
+
+
 def read_ssp(path: Path, directory: Path,
              max_bytes: int = MAX_TOTAL_BYTES) -> tuple[System, Experiment]:
     """Read an SSP archive; its members are extracted into ``directory``.
@@ -213,11 +219,14 @@ def read_ssp(path: Path, directory: Path,
         step = default.find("ssd:Annotations/ssc:Annotation/osp:Algorithm/"
                             "osp:FixedStepAlgorithm", NS)
         stop = default.get("stopTime")
+        threads = None if step is None else step.get("numWorkerThreads")
         experiment = Experiment(
             _number(default.get("startTime", 0.0), f"{path}: DefaultExperiment startTime"),
             None if stop is None else _number(stop, f"{path}: DefaultExperiment stopTime"),
             None if step is None else _number(step.get("baseStepSize"),
-                                              f"{path}: FixedStepAlgorithm baseStepSize"))
+                                              f"{path}: FixedStepAlgorithm baseStepSize"),
+            None if threads is None else _count(threads,
+                                                f"{path}: FixedStepAlgorithm numWorkerThreads"))
     try:
         return System(components, connections, parameters), experiment
     except ValueError as error:
