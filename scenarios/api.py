@@ -168,6 +168,28 @@ def _record_interrupted(records: dict, case: Case | None, folder: Path, why: str
                                   False, "interrupted", None, len(read_csv(path))).to_json()
 
 
+def _summarise(scenario: Scenario, results: list, folder: Path,
+               summary: dict) -> KeyboardInterrupt | None:
+    """Add the scenario's own metrics and its figures (not after an interrupt) to ``summary``.
+
+    An interrupt that comes here is returned, not raised, so that the cases
+    run so far are still published (marked interrupted, without figures).
+    """
+    try:
+        if scenario.extra_metrics is not None:
+            summary["scenario_metrics"] = _guarded(
+                summary["errors"], "scenario_metrics", scenario.extra_metrics, scenario,
+                results) or {}
+        if scenario.plot is not None and not summary["interrupted"]:
+            figures = _guarded(summary["errors"], "figures", scenario.plot, scenario,
+                               results, folder) or []
+            summary["figures"] = [Path(p).name for p in figures]
+    except KeyboardInterrupt as stop:
+        summary["interrupted"] = summary["interrupted"] or str(stop) or "interrupted"
+        return stop
+    return None
+
+
 def run_scenario(scenario: Scenario, out_dir: Path = DEFAULT_RESULTS,
                  fmu_dir: Path = DEFAULT_FMUS, engine: str = "master",
                  stop_time: float | None = None, verbose: bool = True) -> list[CaseResult]:
@@ -204,16 +226,11 @@ def run_scenario(scenario: Scenario, out_dir: Path = DEFAULT_RESULTS,
             _record_interrupted(summary["cases"], current, folder, summary["interrupted"])
             raise
         finally:
-            if scenario.extra_metrics is not None:
-                summary["scenario_metrics"] = _guarded(
-                    summary["errors"], "scenario_metrics", scenario.extra_metrics, scenario,
-                    results) or {}
-            if scenario.plot is not None and not summary["interrupted"]:
-                figures = _guarded(summary["errors"], "figures", scenario.plot, scenario,
-                                   results, folder) or []
-                summary["figures"] = [Path(p).name for p in figures]
+            late_stop = _summarise(scenario, results, folder, summary)
             write_text(folder / "metrics.json", json.dumps(summary, indent=2, allow_nan=False))
             publish(folder, out_dir, scenario.name)
+            if late_stop is not None:
+                raise late_stop
     except BaseException:
         shutil.rmtree(folder, ignore_errors=True)    # only if it was not published
         raise

@@ -14,7 +14,7 @@ from components.cosim import libcosim
 from components.cosim.description import loop_system
 from components.cosim.ecos import run_ssp
 from components.cosim.master import simulate
-from components.cosim.ssp import Experiment, write_ssp
+from components.cosim.ssp import LIBCOSIM_SERIAL, Experiment, write_ssp
 from components.reference import simulate as reference
 from components.system import MPC_LOOP, loop_parameters
 
@@ -69,7 +69,7 @@ def test_a_kept_scenario_ssp_of_the_mpc_loop_reruns_to_its_csv(fmu_dir, tmp_path
     assert record.error is None
     kept = read_csv(tmp_path / f"{case.key}.csv")
     system, experiment = read_ssp(tmp_path / f"{case.key}.ssp", tmp_path / "extracted")
-    assert experiment == Experiment(0.0, 300.0, 0.1)
+    assert experiment == Experiment(0.0, 300.0, 0.1, LIBCOSIM_SERIAL)
     again = reference(system.parameters, experiment.step_size, experiment.stop_time,
                       topology=MPC_LOOP)
     for name in kept.dtype.names:

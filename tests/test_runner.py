@@ -109,6 +109,21 @@ def test_an_interrupt_after_a_csv_is_written_still_lists_that_case(fmu_dir, tmp_
     assert summary["cases"]["first"]["error"] is None
 
 
+def test_an_interrupt_while_plotting_still_publishes_every_case(fmu_dir, tmp_path):
+    """Ctrl-C after the last case, during the figures: the cases are kept, marked interrupted."""
+    def interrupted_plot(scenario, results, folder):
+        raise KeyboardInterrupt("signal 2")
+
+    cases = [Case(k, k, loop_parameters()) for k in ("first", "second")]
+    with pytest.raises(KeyboardInterrupt):
+        run_scenario(_scenario("late", cases, plot=interrupted_plot), tmp_path, fmu_dir,
+                     verbose=False)
+    summary = json.loads((tmp_path / "late" / "metrics.json").read_text())
+    assert summary["interrupted"] == "signal 2" and "figures" not in summary
+    assert set(summary["cases"]) == {"first", "second"}
+    assert all(len(read_csv(tmp_path / "late" / f"{k}.csv")) == 301 for k in summary["cases"])
+
+
 def test_a_short_stop_time_is_recorded_not_fatal(fmu_dir, tmp_path):
     from scenarios import sinusoidal_input_disturbance as fig6
     scenario = fig6.build()
