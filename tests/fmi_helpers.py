@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import fmpy
+import numpy as np
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
@@ -40,6 +41,25 @@ class Opened(FmuSession):
     def start(self, start_time: float = 0.0, parameters=None):
         """The session's start: set up, parameters, initialise."""
         super().start(start_time, None, parameters)
+
+
+def fmpy_outputs(fmu_path: Path, unzipdir: Path, settings: dict, outputs, steps: int,
+                 step: float) -> np.ndarray:
+    """One FMU run through FMPy: start values ``settings``, then ``steps`` steps of ``step``.
+
+    Returns rows of (k, t_k, outputs after step k), k = 1 .. steps: what the C
+    test hosts print.
+    """
+    o = Opened(fmu_path, unzipdir, name="fmpy")
+    try:
+        o.start(0.0, settings)
+        rows = []
+        for k in range(steps):
+            o.fmu.doStep(k * step, step)
+            rows.append([k + 1, (k + 1) * step, *o.get(*outputs)])
+        return np.array(rows)
+    finally:
+        o.close()
 
 
 def check_state_round_trip(open_fmu, name: str, inputs_of_k, step: float, parameters=None,

@@ -20,7 +20,7 @@ import pytest
 from fmpy import read_model_description
 
 from components.fmu import native, python_runtime
-from fmi_helpers import Opened
+from fmi_helpers import fmpy_outputs
 from native_helpers import compile_host, host_rows
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -67,23 +67,9 @@ def host_arguments(fmu, settings, outputs, mode="single"):
     return args + ["-o", ",".join(str(var[n].valueReference) for n in outputs)]
 
 
-def fmpy_outputs(fmu, unzipdir, settings, outputs) -> np.ndarray:
-    """The same run through FMPy (time and outputs after each step)."""
-    o = Opened(fmu, unzipdir, name="fmpy")
-    try:
-        o.start(0.0, settings)
-        rows = []
-        for k in range(STEPS):
-            o.fmu.doStep(k * H, H)
-            rows.append([k + 1, (k + 1) * H, *o.get(*outputs)])
-        return np.array(rows)
-    finally:
-        o.close()
-
-
 @pytest.fixture(scope="session")
 def reference(extracted):
-    return {name: fmpy_outputs(*extracted[name], *CASES[name]) for name in CASES}
+    return {name: fmpy_outputs(*extracted[name], *CASES[name], STEPS, H) for name in CASES}
 
 
 def assert_close(actual, expected):

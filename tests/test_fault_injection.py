@@ -35,7 +35,7 @@ from scenarios.runner import Case, Experiment
 def build():
     cases = [Case(f"case{k}", f"case {k}", loop_parameters(alpha=(10.0 + 5 * k,) * 2,
              excitation={"d_out1_step_amplitude": 0.1, "d_out1_step_time": 10.0}))
-             for k in range(4)]
+             for k in range(int(sys.argv[3]))]
     return Scenario("faults", "fault injection", cases,
                     Experiment(400.0, events={1: 10.0, 2: 10.0}))
 
@@ -43,10 +43,10 @@ sys.exit(scenario_main(build, ["--out", sys.argv[1], "--fmus", sys.argv[2]]))
 """
 
 
-def _start(out: Path, fmus: Path, tmp: Path) -> subprocess.Popen:
+def _start(out: Path, fmus: Path, tmp: Path, cases: int = 4) -> subprocess.Popen:
     env = {**os.environ, "TMPDIR": str(tmp), "PYTHONPATH": str(ROOT)}
-    return subprocess.Popen([sys.executable, "-c", SCRIPT, str(out), str(fmus)], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen([sys.executable, "-c", SCRIPT, str(out), str(fmus), str(cases)],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 def _check_whole(out: Path) -> set[str]:
@@ -101,17 +101,22 @@ def test_sigkill_at_random_moments_leaves_whole_files_and_one_run(fmu_dir, tmp_p
 def test_sigint_stops_the_run_keeps_completed_cases_and_no_temp_folder(fmu_dir, tmp_path):
     out, tmp = tmp_path / "results", tmp_path / "tmp"
     tmp.mkdir()
-    process = _start(out, fmu_dir, tmp)
-    deadline = time.monotonic() + 60
+    process = _start(out, fmu_dir, tmp, cases=8)    # six cases left to interrupt
+    started, deadline = time.monotonic(), time.monotonic() + 60
     while not list(out.glob(".faults.run-*/case1.csv")) and time.monotonic() < deadline:
-        time.sleep(0.05)
+        assert process.poll() is None, f"the run ended before case1 was seen: " \
+            f"{process.communicate()}"
+        time.sleep(0.02)
+    assert time.monotonic() < deadline, "case1 was not written within 60 s"
+    assert process.poll() is None, "the run ended before the interrupt"
+    seen = time.monotonic() - started
     process.send_signal(signal.SIGINT)
-    _, stderr = process.communicate(timeout=60)
-    assert process.returncode == 130, stderr
+    stdout, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, (f"case1 seen after {seen:.2f} s", stdout, stderr)
     assert "interrupted" in stderr
     summary = json.loads((out / "faults" / "metrics.json").read_text())
     assert summary["interrupted"]
     done = _check_whole(out)
-    assert {"case0", "case1"} <= done and len(done) < 4
+    assert {"case0", "case1"} <= done and len(done) < 8
     assert not [p for p in out.iterdir() if p.name.startswith(".faults.")]
     assert not list(tmp.glob("idobfuzzy_master_*"))

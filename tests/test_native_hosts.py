@@ -24,7 +24,7 @@ from components.cosim.description import loop_system
 from components.cosim.master import simulate
 from components.cosim.ssp import Experiment, write_ssp
 from components.system import FIG6_EXCITATION, loop_parameters
-from fmi_helpers import Opened
+from fmi_helpers import fmpy_outputs
 from native_helpers import NATIVE, ROOT, fmi_include, host_rows
 
 STEPS, H = 40, 0.37
@@ -64,26 +64,10 @@ def _host(fmi_host, fmu, unzipdir, settings, outputs, mode="single", guid=None):
                           capture_output=True, text=True, timeout=60)
 
 
-def _fmpy(fmu, unzipdir, settings, outputs):
-    o = Opened(fmu, unzipdir, "fmpy")
-    try:
-        o.fmu.setupExperiment(startTime=0.0)
-        o.fmu.enterInitializationMode()
-        o.set(**settings)
-        o.fmu.exitInitializationMode()
-        rows = []
-        for k in range(STEPS):
-            o.fmu.doStep(k * H, H)
-            rows.append([k + 1, (k + 1) * H, *o.get(*outputs)])
-        return np.array(rows)
-    finally:
-        o.close()
-
-
 @pytest.mark.parametrize("name", NATIVE)
 def test_c_host_with_an_empty_environment_and_a_reload(fmi_host, native, name):
     fmu, unzipdir = native[name]
-    expected = _fmpy(fmu, unzipdir, *HOST_CASES[name])
+    expected = fmpy_outputs(fmu, unzipdir, *HOST_CASES[name], STEPS, H)
     single = _host(fmi_host, fmu, unzipdir, *HOST_CASES[name])
     assert single.returncode == 0, single.stdout + single.stderr
     assert np.array_equal(host_rows(single.stdout), expected)
