@@ -46,13 +46,13 @@ if __name__ == "__main__" and not __package__:
 import argparse
 import json
 import math
-import shutil
 from pathlib import Path
 
 from components.analysis import mpc_loop
 from components.analysis.sampled_loop import predicted_alpha_min
 from components.atomic import atomic_path, write_text
 from components.runtime import fuzzy_pi
+from components.tempdirs import remove_folder
 
 from .api import (DEFAULT_FMUS, DEFAULT_RESULTS, FMU_SETS, ensure_fmus, fmu_folder,
                   fresh_folder, publish)
@@ -252,7 +252,7 @@ def run_sweep(out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, alphas=Non
         write_text(folder / "metrics.json", json.dumps(summary, indent=2, allow_nan=False))
         publish(folder, out, NAME)
     finally:
-        shutil.rmtree(folder, ignore_errors=True)   # only if it was not published
+        remove_folder(folder)   # only if it was not published
     return summary
 
 

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import signal
 import sys
 from dataclasses import dataclass, field, replace
@@ -34,7 +33,7 @@ import numpy as np
 from components.atomic import write_text
 from components.results import read_csv
 from components.system import loop_parameters
-from components.tempdirs import make_temp
+from components.tempdirs import make_temp, remove_folder
 
 from .records import RunRecord
 from .runner import Case, Experiment, run_case
@@ -140,7 +139,7 @@ def publish(folder: Path, out_dir: Path, name: str) -> Path:
         target.rename(old / name)
     folder.rename(target)
     if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+        remove_folder(old)
     return target
 
 
@@ -232,7 +231,7 @@ def run_scenario(scenario: Scenario, out_dir: Path = DEFAULT_RESULTS,
             if late_stop is not None:
                 raise late_stop
     except BaseException:
-        shutil.rmtree(folder, ignore_errors=True)    # only if it was not published
+        remove_folder(folder)    # only if it was not published
         raise
     return results
 

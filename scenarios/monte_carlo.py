@@ -29,7 +29,6 @@ if __name__ == "__main__" and not __package__:
 import argparse
 import csv
 import json
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -38,6 +37,7 @@ import numpy as np
 from components.atomic import atomic_path, write_text
 from components.runtime.idob import DEFAULT_ALPHA
 from components.runtime.plant import ELEMENTS, NOMINAL, ElementParameters
+from components.tempdirs import remove_folder
 
 from .api import (DEFAULT_FMUS, DEFAULT_RESULTS, FMU_SETS, ensure_fmus, fmu_folder,
                   fresh_folder, publish)
@@ -202,7 +202,7 @@ def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
         write_text(folder / "metrics.json", json.dumps(summary, indent=2, allow_nan=False))
         publish(folder, out, NAME)
     finally:
-        shutil.rmtree(folder, ignore_errors=True)   # only if it was not published
+        remove_folder(folder)   # only if it was not published
     return summary
 
 

@@ -4,7 +4,7 @@ After SIGKILL at any moment every CSV, SSP and JSON under the results folder
 is complete or absent, and the scenario folder holds exactly one run (the
 previous one or the new one). After SIGINT the run stops with
 "interrupted", the completed cases' files stay, and no temporary folder is
-left behind.
+left behind: after a case is seen, and at seeded random moments.
 """
 
 from __future__ import annotations
@@ -120,3 +120,25 @@ def test_sigint_stops_the_run_keeps_completed_cases_and_no_temp_folder(fmu_dir, 
     assert {"case0", "case1"} <= done and len(done) < 8
     assert not [p for p in out.iterdir() if p.name.startswith(".faults.")]
     assert not list(tmp.glob("idobfuzzy_master_*"))
+
+
+@pytest.mark.slow
+def test_sigint_at_random_moments_leaves_whole_files_and_no_temp_folder(fmu_dir, tmp_path):
+    """Ctrl-C anywhere: before the run (Python dies of the signal), in it (130), or after."""
+    out, tmp = tmp_path / "results", tmp_path / "tmp"
+    tmp.mkdir()
+    outcomes = []
+    for delay in np.random.default_rng(2027).uniform(0.2, 3.5, size=6):
+        process = _start(out, fmu_dir, tmp)
+        time.sleep(float(delay))
+        process.send_signal(signal.SIGINT)
+        stdout, stderr = process.communicate(timeout=60)
+        outcomes.append(process.returncode)
+        assert process.returncode in (0, 130, -signal.SIGINT), (delay, stdout, stderr)
+        cases = _check_whole(out)      # every file whole, every CSV listed
+        if process.returncode == 130:
+            assert json.loads((out / "faults" / "metrics.json").read_text())["interrupted"]
+        assert not [p for p in out.iterdir() if p.name.startswith(".faults.")] \
+            if out.exists() else True, delay
+        assert not list(tmp.glob("idobfuzzy_master_*")), (delay, cases)
+    assert 130 in outcomes, outcomes       # at least one interrupt came during a run

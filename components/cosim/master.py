@@ -17,7 +17,6 @@ the FMU's log lines, and keeps the results so far.
 
 from __future__ import annotations
 
-import shutil
 import sys
 import time as clock
 from pathlib import Path
@@ -33,7 +32,7 @@ from ..plan import execute
 from ..runtime.errors import MasterError, SimulationError
 from ..runtime.timing import number_of_steps
 from ..schedule import gauss_seidel_schedule
-from ..tempdirs import make_temp
+from ..tempdirs import make_temp, remove_folder
 from .calls import StepCells, step_call, value_arrays, value_call
 from .description import System
 from .session import FmuSession
@@ -91,8 +90,9 @@ class Master:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         self.system, self.mode, self.logging_on = system, mode, logging_on
-        self._tmp = make_temp(TEMP_PREFIX)
+        self._tmp = None
         try:
+            self._tmp = make_temp(TEMP_PREFIX)
             self._load(system)
         except BaseException:
             self.close()
@@ -127,8 +127,9 @@ class Master:
 
     # -- context manager -----------------------------------------------------
     def close(self) -> None:
-        """Remove the extracted FMUs."""
-        shutil.rmtree(self._tmp, ignore_errors=True)
+        """Remove the extracted FMUs (wholly, even if Ctrl-C comes meanwhile)."""
+        if self._tmp is not None:
+            remove_folder(self._tmp)
 
     def __enter__(self):
         return self
