@@ -6,6 +6,7 @@ import os
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -55,4 +56,28 @@ def test_an_interrupt_during_the_removal_is_raised_after_the_folder_is_gone(tmp_
 
 def test_removing_a_missing_folder_does_nothing(tmp_path):
     remove_folder(tmp_path / "never made")
+    assert list(tmp_path.iterdir()) == []
+
+
+CHILD = """
+import os, sys
+from pathlib import Path
+from components.tempdirs import make_temp
+folder = make_temp("left_", Path(sys.argv[1]))
+(folder / "file").write_text("x")
+pid = os.fork()
+if pid == 0:
+    sys.exit(0)          # the forked child exits through atexit: the parent's folder stays
+os.waitpid(pid, 0)
+print("after the fork:", folder.exists(), flush=True)
+raise KeyboardInterrupt  # nothing removes it: the exit does
+"""
+
+
+def test_a_folder_an_interrupt_left_behind_is_removed_at_exit_not_by_a_forked_child(tmp_path):
+    root = Path(__file__).resolve().parents[1]
+    done = subprocess.run([sys.executable, "-c", CHILD, str(tmp_path)], capture_output=True,
+                          text=True, env={**os.environ, "PYTHONPATH": str(root)}, timeout=60)
+    assert "KeyboardInterrupt" in done.stderr
+    assert "after the fork: True" in done.stdout, done.stdout + done.stderr
     assert list(tmp_path.iterdir()) == []

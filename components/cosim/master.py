@@ -92,7 +92,7 @@ class Master:
         self.system, self.mode, self.logging_on = system, mode, logging_on
         self._tmp = None
         try:
-            self._tmp = make_temp(TEMP_PREFIX)
+            self._tmp = make_temp(TEMP_PREFIX)   # removed at exit if an interrupt beats close()
             self._load(system)
         except BaseException:
             self.close()
