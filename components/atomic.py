@@ -2,18 +2,21 @@
 
 Every file goes to a temporary name in its own folder (``.<name>.<random>.tmp``),
 is flushed to disk and then renamed over its final name, so a run killed at
-any moment leaves the previous file or the new one, never part of one.
-Standard library only.
+any moment leaves the previous file or the new one, never part of one. The
+temporary name is chosen before the file is created, so Ctrl-C at any
+moment leaves no temporary file either. :func:`atomic_zip` writes a ZIP
+archive that way. Standard library only.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
+import secrets
+import zipfile
 from pathlib import Path
 
-__all__ = ["atomic_path", "write_text", "write_bytes"]
+__all__ = ["atomic_path", "atomic_zip", "write_text", "write_bytes"]
 
 
 @contextlib.contextmanager
@@ -26,16 +29,38 @@ def atomic_path(path):
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    tmp = Path(name)
+    tmp = path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp"
     try:
+        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
         yield tmp
         with open(tmp, "rb+") as handle:
             os.fsync(handle.fileno())
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def atomic_zip(path, compression: int = zipfile.ZIP_DEFLATED):
+    """Yield a :class:`zipfile.ZipFile` open for writing ``path`` atomically.
+
+    If the block raises, ``path`` is untouched and the block's exception
+    propagates as it was: an interrupt inside ``zipfile`` can leave a member
+    open for writing, and closing the archive then raises a ``ValueError``
+    that would replace a ``KeyboardInterrupt``; the half-written archive is
+    dropped instead.
+    """
+    with atomic_path(path) as tmp, open(tmp, "wb") as handle:
+        archive = zipfile.ZipFile(handle, "w", compression)
+        try:
+            yield archive
+        except BaseException:
+            try:
+                archive.close()
+            except ValueError:     # a member still open: drop the archive, keep the error
+                archive.fp = None  # (the file itself is closed by the with)
+            raise
+        archive.close()
 
 
 def write_bytes(path, data: bytes) -> Path:

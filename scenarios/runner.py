@@ -27,7 +27,8 @@ from components.cosim.ssp import LIBCOSIM_SERIAL, write_ssp
 from components.cosim.ssp import Experiment as SspExperiment
 from components.reference import simulate as reference_simulate
 from components.results import structured, write_csv
-from components.runtime.errors import SimulationError, SimulationInterrupted
+from components.runtime.errors import (SimulationError, SimulationInterrupted,
+                                       interrupt_behind)
 from components.system import FUZZY_LOOP, Topology
 
 from .records import OutputMetrics, RunRecord, finite_or_none
@@ -171,6 +172,11 @@ def run_case(case: Case, experiment: Experiment, folder: Path, fmus: Path) -> tu
     SimulationInterrupted
         On Ctrl-C (or SystemExit inside an FMU), after the rows so far are
         written to the CSV.
+    KeyboardInterrupt
+        When a failure came from a clean-up that Ctrl-C interrupted
+        (:func:`~components.runtime.errors.interrupt_behind`), after the
+        CSV is written: the interrupt stops the run, it is never recorded
+        as the case's failure.
     ValueError
         For an unknown engine (before running).
     """
@@ -184,11 +190,15 @@ def run_case(case: Case, experiment: Experiment, folder: Path, fmus: Path) -> tu
     except SimulationInterrupted as stop:
         write_csv(folder / f"{case.key}.csv", stop.results)
         raise
-    except SimulationError as failure:
-        data, error = failure.results, str(failure)
     except Exception as failure:  # noqa: BLE001 - any failure is recorded against its case
-        data = structured(np.zeros((0, 1)), [])
-        error = f"{type(failure).__name__}: {failure}"
+        data = failure.results if isinstance(failure, SimulationError) else \
+            structured(np.zeros((0, 1)), [])
+        stop = interrupt_behind(failure)
+        if stop is not None:       # an interrupt that a clean-up error replaced: stop
+            write_csv(folder / f"{case.key}.csv", data)
+            raise stop from failure
+        error = str(failure) if isinstance(failure, SimulationError) else \
+            f"{type(failure).__name__}: {failure}"
     write_csv(folder / f"{case.key}.csv", data)
     reasons: dict = {}
     record_metrics = None

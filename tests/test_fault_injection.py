@@ -136,8 +136,10 @@ def test_sigint_at_random_moments_leaves_whole_files_and_no_temp_folder(fmu_dir,
         outcomes.append(process.returncode)
         assert process.returncode in (0, 130, -signal.SIGINT), (delay, stdout, stderr)
         cases = _check_whole(out)      # every file whole, every CSV listed
-        if process.returncode == 130:
-            assert json.loads((out / "faults" / "metrics.json").read_text())["interrupted"]
+        if process.returncode == 130 and cases:
+            # marked interrupted, unless the interrupt came after the complete run was published
+            summary = json.loads((out / "faults" / "metrics.json").read_text())
+            assert summary["interrupted"] or cases == {f"case{k}" for k in range(4)}, delay
         assert not [p for p in out.iterdir() if p.name.startswith(".faults.")] \
             if out.exists() else True, delay
         assert not list(tmp.glob("idobfuzzy_master_*")), (delay, cases)

@@ -124,6 +124,42 @@ def test_an_interrupt_while_plotting_still_publishes_every_case(fmu_dir, tmp_pat
     assert all(len(read_csv(tmp_path / "late" / f"{k}.csv")) == 301 for k in summary["cases"])
 
 
+def _raised(outer, cause=None, context=None):
+    error = outer
+    error.__cause__, error.__context__ = cause, context
+    return error
+
+
+@pytest.mark.parametrize("error, found", [
+    (ValueError("plain"), False),
+    (_raised(ValueError("zip"), context=KeyboardInterrupt("signal 2")), True),
+    (_raised(RuntimeError("master"), cause=_raised(ValueError("zip"),
+                                                   context=KeyboardInterrupt("signal 2"))), True),
+    (_raised(RuntimeError("master"), cause=ValueError("no interrupt")), False),
+])
+def test_interrupt_behind_follows_causes_and_contexts(error, found):
+    from components.runtime.errors import interrupt_behind
+    behind = interrupt_behind(error)
+    assert (behind is not None) == found and (not found or str(behind) == "signal 2")
+
+
+def test_an_error_that_replaced_an_interrupt_stops_the_run(fmu_dir, tmp_path, monkeypatch):
+    """e.g. zipfile's ValueError when Ctrl-C came while the case's .ssp was written."""
+    import scenarios.runner as runner
+
+    def replaced(case, experiment, fmus, folder):
+        try:
+            raise KeyboardInterrupt("signal 2")
+        except KeyboardInterrupt:
+            raise ValueError("Can't close the ZIP file while there is an open writing handle")
+
+    monkeypatch.setattr(runner, "_simulate", replaced)
+    case = Case("cut", "cut", loop_parameters())
+    with pytest.raises(KeyboardInterrupt, match="signal 2"):
+        run_case(case, Experiment(30.0), tmp_path, fmu_dir)
+    assert len(read_csv(tmp_path / "cut.csv")) == 0
+
+
 def test_a_short_stop_time_is_recorded_not_fatal(fmu_dir, tmp_path):
     from scenarios import sinusoidal_input_disturbance as fig6
     scenario = fig6.build()

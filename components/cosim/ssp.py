@@ -32,7 +32,7 @@ from xml.etree import ElementTree as ET
 
 from fmpy import read_model_description
 
-from ..atomic import atomic_path
+from ..atomic import atomic_zip
 from .description import System
 
 __all__ = ["Experiment", "LIBCOSIM_SERIAL", "PARAMETER_SET", "write_ssp", "fmpy_parameter_set"]
@@ -159,7 +159,7 @@ def write_ssp(path: Path, system: System, experiment: Experiment = Experiment(),
         ET.SubElement(algorithm, _q("osp", "FixedStepAlgorithm"), fixed_step)
     ET.indent(root)
     xml = ET.tostring(root, encoding="utf-8", xml_declaration=True)
-    with atomic_path(path) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as archive:
+    with atomic_zip(path) as archive:
         archive.writestr(SSD_NAME, xml)
         for fmu, source in sources.items():   # an FMU is a zip already: stored as it is
             archive.write(fmu, source, compress_type=zipfile.ZIP_STORED)

@@ -11,6 +11,9 @@
 - :class:`EcosError`: ecos refused an archive or its process died;
 - :class:`LibcosimError`: the same for libcosim.
 
+:func:`interrupt_behind` finds a ``KeyboardInterrupt`` that another
+exception replaced (a library's clean-up failing while Ctrl-C unwound it).
+
 Standard library only: FMUs run this module.
 """
 
@@ -19,7 +22,7 @@ from __future__ import annotations
 from typing import Sequence
 
 __all__ = ["FmiError", "SimulationError", "SimulationInterrupted", "MasterError",
-           "AlgebraicLoopError", "EcosError", "LibcosimError"]
+           "AlgebraicLoopError", "EcosError", "LibcosimError", "interrupt_behind"]
 
 
 class FmiError(Exception):
@@ -86,3 +89,19 @@ class EcosError(RuntimeError):
 
 class LibcosimError(RuntimeError):
     """libcosim refused an archive, a step failed, or its process failed or died."""
+
+
+def interrupt_behind(error: BaseException) -> KeyboardInterrupt | None:
+    """The ``KeyboardInterrupt`` among ``error``'s causes and contexts, if any.
+
+    An exception raised while an interrupt unwound the stack (e.g. a
+    ``ValueError`` from ``zipfile`` closing a half-written archive) replaces
+    the interrupt; a caller that records failures must stop on it instead.
+    """
+    seen = set()
+    while error is not None and id(error) not in seen:
+        if isinstance(error, KeyboardInterrupt):
+            return error
+        seen.add(id(error))
+        error = error.__cause__ or error.__context__
+    return None
