@@ -71,14 +71,8 @@ class MpcLoopModel(SampledLoop):
 
     Parameters
     ----------
-    alpha : (float, float)
-        Idob filter time constants of loops 1 and 2.
-    step : float
-        Communication step H (the Idobs sample at every point).
-    plant, nominal : mapping
-        Real elements (the plant) and the nominal ones the Idobs use.
-    order : int, optional
-        Idob filter order (default: relative degree).
+    alpha, step, plant, nominal, order
+        As :class:`~components.analysis.inner_loop.SampledLoop`.
     idob_enabled : bool
         False: MPC alone (``u = u0``, the Idobs keep estimating).
     design : MpcDesign, optional

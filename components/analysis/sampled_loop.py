@@ -55,14 +55,8 @@ class LoopModel(SampledLoop):
 
     Parameters
     ----------
-    alpha : (float, float)
-        Idob filter time constants of loops 1 and 2.
-    step : float
-        Communication step H (the Idobs sample at every point).
-    plant, nominal : mapping
-        Real and nominal elements (``g11 ... g22``).
-    order : int, optional
-        Idob filter order (default: relative degree).
+    alpha, step, plant, nominal, order
+        As :class:`~components.analysis.inner_loop.SampledLoop`.
     gains : mapping, optional
         Fuzzy gains per loop ``(GE, GCE, GU)``; default the project's.
     fuzzy_sample_time : float
