@@ -32,6 +32,7 @@ import numpy as np
 
 from components.atomic import write_text
 from components.results import read_csv
+from components.runtime.errors import interrupt_behind
 from components.system import loop_parameters
 from components.tempdirs import make_temp, remove_folder
 
@@ -147,6 +148,9 @@ def _guarded(errors: dict, what: str, function, *args):
     try:
         return function(*args)
     except Exception as error:  # noqa: BLE001 - recorded; the results so far are kept
+        stop = interrupt_behind(error)
+        if stop is not None:       # an interrupt that a clean-up error replaced: stop
+            raise stop from error
         errors[what] = f"{type(error).__name__}: {error}"
         return None
 

@@ -109,10 +109,17 @@ def test_an_interrupt_after_a_csv_is_written_still_lists_that_case(fmu_dir, tmp_
     assert summary["cases"]["first"]["error"] is None
 
 
-def test_an_interrupt_while_plotting_still_publishes_every_case(fmu_dir, tmp_path):
-    """Ctrl-C after the last case, during the figures: the cases are kept, marked interrupted."""
+@pytest.mark.parametrize("replaced", [False, True])
+def test_an_interrupt_while_plotting_still_publishes_every_case(fmu_dir, tmp_path, replaced):
+    """Ctrl-C after the last case, during the figures: the cases are kept, marked interrupted.
+    Also when a clean-up error replaced the interrupt (it is never a figure error)."""
     def interrupted_plot(scenario, results, folder):
-        raise KeyboardInterrupt("signal 2")
+        try:
+            raise KeyboardInterrupt("signal 2")
+        except KeyboardInterrupt:
+            if replaced:
+                raise ValueError("Can't close the ZIP file")
+            raise
 
     cases = [Case(k, k, loop_parameters()) for k in ("first", "second")]
     with pytest.raises(KeyboardInterrupt):
@@ -120,6 +127,7 @@ def test_an_interrupt_while_plotting_still_publishes_every_case(fmu_dir, tmp_pat
                      verbose=False)
     summary = json.loads((tmp_path / "late" / "metrics.json").read_text())
     assert summary["interrupted"] == "signal 2" and "figures" not in summary
+    assert summary["errors"] == {}                 # never recorded as a figure error
     assert set(summary["cases"]) == {"first", "second"}
     assert all(len(read_csv(tmp_path / "late" / f"{k}.csv")) == 301 for k in summary["cases"])
 
