@@ -7,7 +7,13 @@ library once and forks one child per sequence; the child runs two instances
 A and B: every call goes to A, and to B only if A accepted it (fmi2OK or
 fmi2Warning). It checks, after DESIGN sections 2 and 11:
 
-- no crash (signal or abnormal exit) and no hang (killed after ``timeout``);
+- no crash (signal or abnormal exit) and no hang (a call with no answer after
+  ``timeout`` seconds, 60 by default: generous, so that the verdict never
+  depends on the speed or the load of the machine);
+- no call spends more work than the bound of its FMU
+  (:func:`components.runtime.work.call_bound`), read from the binary's
+  ``idobfuzzy_work`` before and after every call: a count, not a clock; the
+  slowest call and the most work of one call are reported;
 - no call returns fmi2Fatal, no call the validity model knows to be invalid
   returns fmi2OK (wrong state for the call, non-finite Real, unknown or
   wrongly typed value reference, setting an output or a fixed parameter after
@@ -21,7 +27,8 @@ fmi2Warning). It checks, after DESIGN sections 2 and 11:
   bit (A's FMU state handles map to B's).
 
 Where the model cannot know (a parameter value that may realise into
-something invalid, a perturbed state), either answer is accepted. A failure
+something invalid, a perturbed state, a finite write to a feedthrough input
+once an earlier value or a parameter is extreme), either answer is accepted. A failure
 carries seed, model, index and the concrete call list, shrunk to a minimal
 list that fails the same way. Usage::
 
@@ -48,11 +55,15 @@ import tempfile
 import time
 import traceback
 import warnings
-from ctypes import byref, c_double, c_int, c_size_t, c_uint, c_void_p, create_string_buffer
+from ctypes import (byref, c_double, c_int, c_size_t, c_uint, c_ulonglong, c_void_p,
+                    create_string_buffer)
 from pathlib import Path
 
 import numpy as np
 from numpy.random import default_rng   # imported lazily by numpy: once, before any fork
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from components.runtime.work import call_bound  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ["GrindingCircuit", "Idob", "FuzzyPrefilter", "Excitation", "MpcPrefilter"]
@@ -176,6 +187,8 @@ class Run:
     def __init__(self, server, fd):
         from fmi_helpers import make_callbacks
         self.f, self.fd, self.rows, self.msg = server.lib._functions, fd, server.rows, {}
+        self.work, self.bound = server.work, call_bound(server.model)
+        self.feedthrough = server.feedthrough
         self.by_vr = {r[1]: r for r in self.rows}
         self.of = {c: [r for r in self.rows if r[3] == c] for c in ("input", "output", "parameter")}
         self.nvr, groups = max(self.by_vr) + 1, {}
@@ -213,16 +226,17 @@ class Run:
             verdict, reason = self.judge(op)
             self.emit(c=op, v=verdict, r=reason)
             self.msg.pop("A", None)
-            sa, ra = self.call(0, op, data)
+            (sa, ra), seconds, work = self.timed(0, op, data)
             if sa > WARNING:
-                self.emit(s=sa, m=self.msg.get("A"))
+                self.emit(s=sa, m=self.msg.get("A"), d=seconds, w=work)
             else:
-                os.write(self.fd, b'{"s": %d, "m": null}\n' % sa)
-            fail = self.check(op, verdict, sa, ra)
+                os.write(self.fd, b'{"s": %d, "m": null, "d": %r, "w": %d}\n'
+                         % (sa, seconds, work))
+            fail = self.check(op, verdict, sa, ra) or self.within_bound(work)
             if fail is None and sa <= WARNING:
-                sb, rb = self.call(1, op, data)
+                (sb, rb), _, work_b = self.timed(1, op, data)
                 self.seen = {}      # B changed: observe it afresh
-                fail = self.twin(op, sa, ra, sb, rb)
+                fail = self.twin(op, sa, ra, sb, rb) or self.within_bound(work_b)
                 if fail is None:
                     self.apply(op, ra, rb)
             if fail is None:
@@ -232,6 +246,19 @@ class Run:
         self.emit(end=True)
 
     # -- FMI calls -----------------------------------------------------------------
+    def timed(self, side, op, data=None):
+        """``call`` with its wall time (reported only) and its work units (checked)."""
+        c = self.c[side]
+        before, start = self.work(c), time.perf_counter()
+        result = self.call(side, op, data)
+        seconds, after = time.perf_counter() - start, self.work(c)
+        return result, seconds, after - before if after >= before else after   # fmi2Reset
+
+    def within_bound(self, work):
+        if work > self.bound:
+            return {"kind": "work", "detail": f"{work} work units in one call, more than the "
+                                              f"bound {self.bound} of this FMU"}
+
     def call(self, side, op, data=None):
         """Status of ``op`` on instance ``side`` (0 = A, 1 = B) and what it returned."""
         f, c, name = self.f, self.c[side], op[0]
@@ -337,6 +364,8 @@ class Run:
                 return "invalid", "Integer parameter out of bounds"
             if (r[3] == "parameter" and (v != r[5] or t == "B" and v not in (0, 1))) or abs(v) > 1e300:
                 verdict = "unsure"
+            if r[3] == "input" and r[0] in self.feedthrough and (m.dirty or m.taint):
+                verdict = "unsure"   # the outputs of every input held now may overflow
         return verdict, ""
 
     def apply(self, op, ra, rb):
@@ -567,7 +596,7 @@ class Run:
 class Server:
     """Fork server: loads the FMU library once, forks one child per sequence."""
 
-    def __init__(self, model, unzipdir, seed=1, timeout=5.0):
+    def __init__(self, model, unzipdir, seed=1, timeout=60.0):
         from components.cosim.session import FmuSession
         warnings.simplefilter("ignore")   # numpy warnings of the FMUs' Python
         self.model, self.unzipdir, self.seed, self.timeout = model, str(unzipdir), seed, timeout
@@ -575,6 +604,12 @@ class Server:
         # instantiating imports the FMU's Python once, before any fork
         self.session = FmuSession(self.unzipdir, self.md, "warm")  # keeps its callbacks alive
         self.lib = self.session.fmu
+        self.work = self.lib.dll.idobfuzzy_work       # work units of an instance (issue 22)
+        self.work.restype, self.work.argtypes = c_ulonglong, [c_void_p]
+        inputs = [v.name for v in self.md.modelVariables if v.causality == "input"]
+        self.feedthrough = {d.name for o in self.md.outputs   # no list: all inputs (FMI 2)
+                            for d in (o.dependencies if o.dependencies is not None else [])} \
+            | {n for o in self.md.outputs if o.dependencies is None for n in inputs}
         for _ in range(10):   # runs its lazy imports and specialises the bytecode once
             warm = self.run_one(ops=WARMUP, fork=False)
             if warm["fail"] and warm["fail"]["kind"] == "harness":   # FMU bugs: left to the runs
@@ -605,10 +640,9 @@ class Server:
             if fork:
                 os._exit(code)
         os.close(wfd)
-        chunks, deadline, hung = [], time.monotonic() + self.timeout, False
-        while True:
-            left = deadline - time.monotonic()
-            if left <= 0 or not select.select([rfd], [], [], left)[0]:
+        chunks, hung = [], False
+        while True:           # every call reports before and after: a silence is one call
+            if not select.select([rfd], [], [], self.timeout)[0]:
                 os.kill(pid, signal.SIGKILL)
                 hung = True
                 break
@@ -627,14 +661,15 @@ class Server:
             if "c" in rec and not rec.get("skip"):
                 res["log"].append({"op": rec["c"], "v": rec["v"], "r": rec["r"]})
             elif "s" in rec:
-                res["log"][-1].update(s=rec["s"], m=rec["m"])
+                res["log"][-1].update(s=rec["s"], m=rec["m"], d=rec.get("d", 0.0),
+                                      w=rec.get("w", 0))
             res["fail"] = rec.get("fail", res["fail"])
             if "error" in rec:
                 res["fail"] = {"kind": "harness", "detail": rec["error"]}
             res["end"] = res["end"] or "end" in rec
         if res["fail"] is None and not res["end"]:
             res["fail"] = {"kind": "hang" if hung else "crash", "detail": (
-                f"no answer in {self.timeout} s" if hung else
+                f"a call gave no answer in {self.timeout} s" if hung else
                 f"signal {signal.Signals(os.WTERMSIG(status)).name}" if os.WIFSIGNALED(status)
                 else f"exit status {os.WEXITSTATUS(status)}")}
         if res["fail"] and res["log"]:
@@ -643,6 +678,11 @@ class Server:
             res["fail"].update(call=len(res["log"]) - 1, op=last["op"], message=last.get("m"),
                                reason="in B's call or the twin check" if late else last["r"])
         res["ops"] = [e["op"] for e in res["log"]]
+        timed = [(e["d"], k) for k, e in enumerate(res["log"]) if "d" in e]
+        seconds, k = max(timed) if timed else (0.0, None)
+        res["slowest"] = {"seconds": seconds, "index": index, "call": k,
+                          "op": res["log"][k]["op"][1] if k is not None else None}
+        res["work"] = max((e["w"] for e in res["log"] if "w" in e), default=0)
         res["calls"] = sum("s" in e for e in res["log"])
         res["refused"] = sum(e.get("s", 0) > WARNING for e in res["log"])
         res["refused_valid"] = [e["op"][1] for e in res["log"]
@@ -672,15 +712,18 @@ def key_of(res):
     return f and " | ".join(x for x in (f["kind"], (f.get("op") or ["-"])[0], f.get("reason")) if x)
 
 
-def work(model, unzipdir, seed, indices, timeout=5.0, shrink=20.0):
+def work(model, unzipdir, seed, indices, timeout=60.0, shrink=20.0):
     """Run the sequences ``indices`` in one fork server; the summary as a dict."""
     server, t0 = Server(model, unzipdir, seed, timeout), time.monotonic()
     out = {"model": model, "seed": seed, "sequences": 0, "calls": 0, "refused": 0,
-           "refused_valid": {}, "classes": {}}
+           "refused_valid": {}, "classes": {}, "slowest": {"seconds": 0.0}, "work": 0,
+           "bound": call_bound(model)}
     for index in indices:
         res = server.run_one(index=index)
         for k in ("calls", "refused"):
             out[k] += res[k]
+        out["work"] = max(out["work"], res["work"])
+        out["slowest"] = max(out["slowest"], res["slowest"], key=lambda d: d["seconds"])
         out["sequences"] += 1
         for label in res["refused_valid"]:
             out["refused_valid"][label] = out["refused_valid"].get(label, 0) + 1
@@ -697,7 +740,7 @@ def work(model, unzipdir, seed, indices, timeout=5.0, shrink=20.0):
     return out
 
 
-def fuzz(model, unzipdir, seed=1, sequences=500, jobs=2, timeout=5.0, shrink=20.0):
+def fuzz(model, unzipdir, seed=1, sequences=500, jobs=2, timeout=60.0, shrink=20.0):
     """``sequences`` sequences split over ``jobs`` fork-server processes; merged summary."""
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     with tempfile.TemporaryDirectory(prefix="fmi_fuzz_") as tmp:
@@ -719,6 +762,8 @@ def fuzz(model, unzipdir, seed=1, sequences=500, jobs=2, timeout=5.0, shrink=20.
     for key in ("sequences", "calls", "refused"):
         out[key] = sum(p[key] for p in parts)
     out["seconds"] = max(p["seconds"] for p in parts)
+    out["work"] = max(p["work"] for p in parts)
+    out["slowest"] = max((p["slowest"] for p in parts), key=lambda d: d["seconds"])
     for p in parts:
         for label, k in p["refused_valid"].items():
             out["refused_valid"][label] = out["refused_valid"].get(label, 0) + k
@@ -737,7 +782,10 @@ def report(out):
     lines = [f"{out['model']} (seed {out['seed']}): {out['sequences']} sequences, "
              f"{out['calls']} calls, {out['refused']} refused, {out['failures']} failing "
              f"sequences in {len(out['classes'])} classes, {out['seconds']:.1f} s",
-             f"  refused although valid to the model: {out['refused_valid'] or 'none'}"]
+             f"  refused although valid to the model: {out['refused_valid'] or 'none'}",
+             f"  slowest call: {out['slowest']['seconds']:.3f} s ({out['slowest'].get('op')}, "
+             f"sequence {out['slowest'].get('index')}, call {out['slowest'].get('call')}); most "
+             f"work in one call: {out['work']} units (bound {out['bound']})"]
     for key, cls in sorted(out["classes"].items()):
         f = cls["first"]
         lines.append(f"  [{cls['count']}x] {key}: {f.get('detail', '')}\n    first: sequence "
@@ -756,7 +804,8 @@ def main(argv=None):
     ap.add_argument("--sequences", type=int, default=500)
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--offset", type=int, default=0, help=argparse.SUPPRESS)
-    ap.add_argument("--timeout", type=float, default=5.0, help="seconds per sequence")
+    ap.add_argument("--timeout", type=float, default=60.0,
+                    help="seconds one call may take before it counts as a hang")
     ap.add_argument("--shrink", type=float, default=30.0,
                     help="seconds per worker to shrink the failing call lists")
     ap.add_argument("--replay", type=int, help="print sequence REPLAY call by call")

@@ -24,6 +24,9 @@ FMI2_CS = {
     "fmi2GetRealOutputDerivatives", "fmi2DoStep", "fmi2CancelStep", "fmi2GetStatus",
     "fmi2GetRealStatus", "fmi2GetIntegerStatus", "fmi2GetBooleanStatus", "fmi2GetStringStatus",
 }
+#: what every FMU binary of the project exports: the FMI functions and the work counter
+#: ``idobfuzzy_work`` (components/runtime/work.py) that the tests read
+EXPORTS = FMI2_CS | {"idobfuzzy_work"}
 
 
 def fmi_include() -> Path:

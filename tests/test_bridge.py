@@ -198,12 +198,14 @@ def test_install_bridge_ships_loader_bridge_and_runtime(tmp_path, bridge_library
         loader.write_bytes(z.read("binaries/linux64/Toy.so"))
     assert Path(recorded["libpython"]).is_file()
     assert recorded["version"] == f"{sys.version_info.major}.{sys.version_info.minor}"
-    # the loader has no Python symbol at all and exports the FMI functions only
+    # the loader has no Python symbol at all and exports the FMI functions and the
+    # work counter only
     undefined = _symbols(loader, "--undefined-only")
     assert undefined and not [s for s in undefined if s.startswith(("Py", "_Py"))]
     exported = _symbols(loader, "--defined-only")
     assert exported == _symbols(bridge_library, "--defined-only")
-    assert all(name.startswith("fmi2") for name in exported)
+    assert all(name.startswith("fmi2") for name in exported - {"idobfuzzy_work"})
+    assert "idobfuzzy_work" in exported
     assert {"fmi2Instantiate", "fmi2DoStep", "fmi2GetStringStatus"} <= exported
 
 

@@ -391,7 +391,7 @@ def test_fmu_refused_do_step_changes_nothing(open_fmu):
     ("block.u0", [0.0], "mpc.u0 must have 2 entries"),
     ("block.limits", [1.0, 0.0, 1.0], "u_min must be <= u_max"),
     ("block.clock", KeyError, "has no entry 'clock'"),
-    ("parameters.Nc", 2**31 - 1, "Nc must be in [1, 500]"),
+    ("parameters.Nc", 2**31 - 1, "Nc must be in [1, 100]"),
     ("parameters.Np", 60.0, "parameter Np is a int"),
 ])
 def test_fmu_corrupted_state_is_refused_naming_the_entry(open_fmu, path, value, named):

@@ -29,7 +29,7 @@ from components.cosim.description import loop_system
 from components.cosim.master import simulate
 from components.system import COMPONENTS, FIG6_EXCITATION, loop_parameters
 from fmi_helpers import Opened, check_state_round_trip, status_of
-from native_helpers import FMI2_CS, NATIVE
+from native_helpers import EXPORTS, NATIVE
 from test_fmus import CORE_CASES, ERROR_CASES, random_inputs, run_fmu
 
 TOLERANCE = 1e-10
@@ -101,7 +101,7 @@ def test_linux_binary_needs_only_libc_and_libm_and_exports_fmi2(native, name):
         fields = line.split()
         if len(fields) >= 8 and fields[4] == "GLOBAL" and fields[6] != "UND":
             exported.add(fields[7].split("@")[0])
-    assert exported == FMI2_CS, exported ^ FMI2_CS
+    assert exported == EXPORTS, exported ^ EXPORTS
 
 
 @pytest.mark.parametrize("name", NATIVE)

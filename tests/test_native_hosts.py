@@ -133,7 +133,7 @@ def test_ecos_runs_the_native_ssp_like_the_jacobi_master(native_loop):
 def test_random_call_sequences_on_the_native_fmus(native, request, name):
     from fmi_fuzz import fuzz, report
     sequences = request.config.getoption("--fuzz-sequences")
-    out = fuzz(name, native[name][1], seed=2, sequences=sequences, jobs=2, timeout=5.0,
+    out = fuzz(name, native[name][1], seed=2, sequences=sequences, jobs=2, timeout=60.0,
                shrink=10.0)
     print(report(out))
     assert out["sequences"] == sequences

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from native_helpers import FMI2_CS, NATIVE, compile_host, host_rows
+from native_helpers import EXPORTS, NATIVE, compile_host, host_rows
 
 #: DLLs a native FMU may import: the Windows kernel and the C runtime
 ALLOWED_DLL_PREFIXES = ("kernel32.dll", "msvcrt.dll", "ucrtbase.dll", "api-ms-win-crt-")
@@ -35,7 +35,7 @@ def test_win64_dll_exports_fmi2_and_imports_only_the_c_runtime(native, name):
     pe = pefile.PE(str(native[name][1] / "binaries" / "win64" / f"{name}.dll"))
     assert pe.FILE_HEADER.Machine == 0x8664 and pe.is_dll()
     exported = {s.name.decode() for s in pe.DIRECTORY_ENTRY_EXPORT.symbols if s.name}
-    assert exported == FMI2_CS, exported ^ FMI2_CS
+    assert exported == EXPORTS, exported ^ EXPORTS
     imported = {entry.dll.decode().lower() for entry in pe.DIRECTORY_ENTRY_IMPORT}
     assert imported and all(d.startswith(ALLOWED_DLL_PREFIXES) for d in imported), imported
 
@@ -126,7 +126,7 @@ def test_darwin64_is_universal_exports_fmi2_and_needs_only_libsystem(native, nam
         assert info["filetype"] == 6                                 # MH_DYLIB
         # dlsym finds what the export trie holds: the FMI functions (C names start with _)
         # and the two symbols every dylib has (its header, the DSO handle)
-        assert info["trie"] == {"_" + f for f in FMI2_CS} | LINKER_SYMBOLS, arch
+        assert info["trie"] == {"_" + f for f in EXPORTS} | LINKER_SYMBOLS, arch
         assert info["exported"] == info["trie"]
         assert info["dylibs"] == ["/usr/lib/libSystem.B.dylib"], info["dylibs"]
         assert info["undefined"] and info["ordinals"] == {1}         # all from libSystem

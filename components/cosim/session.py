@@ -12,6 +12,7 @@ name before any call.
 
 from __future__ import annotations
 
+import ctypes
 from typing import Mapping
 
 import fmpy
@@ -167,6 +168,18 @@ class FmuSession:
     def get(self, *names) -> list[float]:
         """Real variables by name."""
         return self.fmu.getReal([self.vr[n] for n in names])
+
+    def work(self) -> int | None:
+        """The work units the instance has spent (:mod:`components.runtime.work`).
+
+        Read from the binary's ``idobfuzzy_work``, which every FMU of this
+        project exports; None for an FMU without it.
+        """
+        function = getattr(self.fmu.dll, "idobfuzzy_work", None)
+        if function is None:
+            return None
+        function.restype, function.argtypes = ctypes.c_ulonglong, [ctypes.c_void_p]
+        return int(function(self.component))
 
     def close(self) -> None:
         """``fmi2FreeInstance`` (once; errors while freeing are ignored)."""

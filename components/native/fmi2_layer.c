@@ -53,6 +53,7 @@ typedef struct {
     double start_time, stop_time, time;
     double inputs[ROOM(N_INPUTS)], params[ROOM(N_PARAMETERS)], outputs[ROOM(N_OUTPUTS)];
     ModelBlock *block;
+    unsigned long long work; /* since fmi2Instantiate or fmi2Reset: idobfuzzy_work */
 } Instance;
 
 typedef struct {
@@ -114,6 +115,13 @@ static Instance *instance(fmi2Component c)
     return m && m->magic == MAGIC ? m : NULL;
 }
 
+/* `rc` of a model call that worked on `e`: its work units go to the instance's total. */
+static int counted(Instance *m, const Err *e, int rc)
+{
+    m->work += e->work;
+    return rc;
+}
+
 #define ENTER(c)                              \
     Instance *m = instance(c);                \
     if (!m) return fmi2Error
@@ -172,8 +180,11 @@ static ModelBlock *checked_block(Instance *m, Err *err)
 static ModelBlock *buildable_block(Instance *m)
 {
     Err ignored;
+    ERR_INIT(ignored);
     if (m->state != INITIALIZATION && m->state != STEP_COMPLETE) return NULL;
-    return checked_block(m, &ignored);
+    ModelBlock *b = checked_block(m, &ignored);
+    m->work += ignored.work;
+    return b;
 }
 
 /* The outputs for `in`, all finite, or -1 naming the inputs. */
@@ -215,7 +226,8 @@ static fmi2Status get_values(Instance *m, const fmi2ValueReference *vr, size_t n
     for (size_t i = 0; i < n; i++)
         if (IS_OUTPUT(vr[i])) {
             Err err;
-            if (current_outputs(m, &err)) return refused(m, &err);
+            ERR_INIT(err);
+            if (counted(m, &err, current_outputs(m, &err))) return refused(m, &err);
             break;
         }
     for (size_t i = 0; i < n; i++) {
@@ -252,8 +264,9 @@ static fmi2Status apply_inputs(Instance *m, const int *index, const double *valu
     ModelBlock *b = m->block ? m->block : buildable_block(m);
     if (b && feedthrough) {
         Err err;
+        ERR_INIT(err);
         double out[ROOM(N_OUTPUTS)];
-        if (evaluate(b, trial, out, &err)) return refused(m, &err);
+        if (counted(m, &err, evaluate(b, trial, out, &err))) return refused(m, &err);
         memcpy(m->outputs, out, sizeof out);
         m->outputs_valid = 1;
     } else if (!b || feedthrough) {
@@ -309,8 +322,9 @@ static fmi2Status set_values(Instance *m, const fmi2ValueReference *vr, size_t n
     }
     if (status == fmi2OK && any) {
         Err err;
+        ERR_INIT(err);
         if (m->state == STEP_COMPLETE &&
-            (!checked_block(m, &err) || model_tune(m->block, params, &err))) {
+            counted(m, &err, !checked_block(m, &err) || model_tune(m->block, params, &err))) {
             int names[ROOM(N_PARAMETERS)], count = 0;
             for (int k = 0; k < N_PARAMETERS; k++)
                 if (touched[k]) names[count++] = k;
@@ -483,6 +497,14 @@ static fmi2Status store(const Instance *m, fmi2FMUstate *handle, unsigned char *
 
 /* -- common functions ------------------------------------------------------------ */
 
+/* Not FMI: the work units the instance's bounded loops spent since fmi2Instantiate
+ * or fmi2Reset (components/runtime/work.py), for tests; 0 for an unknown handle. */
+FMI2_Export unsigned long long idobfuzzy_work(fmi2Component c)
+{
+    const Instance *m = instance(c);
+    return m ? m->work : 0;
+}
+
 FMI2_Export const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 
 FMI2_Export const char *fmi2GetVersion(void) { return fmi2Version; }
@@ -494,6 +516,7 @@ static void defaults(Instance *m)
     m->state = INSTANTIATED;
     m->start_time = m->time = m->stop_time = 0.0;
     m->has_stop = m->outputs_valid = 0;
+    m->work = 0;
     for (int k = 0; k < N_INPUTS; k++) m->inputs[k] = 0.0;
     for (int k = 0; k < N_PARAMETERS; k++) m->params[k] = PARAMS[k].start;
 }
@@ -592,8 +615,10 @@ FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
     ENTER(c);
     Err err;
+    ERR_INIT(err);
     if (require(m, "fmi2ExitInitializationMode", INITIALIZATION, INITIALIZATION)) return fmi2Error;
-    if (current_outputs(m, &err)) return refused(m, &err); /* a valid block, finite outputs */
+    if (counted(m, &err, current_outputs(m, &err))) /* a valid block, finite outputs */
+        return refused(m, &err);
     m->state = STEP_COMPLETE;
     return fmi2OK;
 }
@@ -700,8 +725,10 @@ FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
     ENTER(c);
     SavedState *s = saved(FMUstate);
     Err err;
+    ERR_INIT(err);
     if (!s) return refuse(m, "fmi2SetFMUstate: invalid or freed FMU state");
-    if (restore(m, s->data, s->size, &err)) return refuse(m, "invalid FMU state: %s", err.text);
+    if (counted(m, &err, restore(m, s->data, s->size, &err)))
+        return refuse(m, "invalid FMU state: %s", err.text);
     return fmi2OK;
 }
 
@@ -748,9 +775,10 @@ FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte s
 {
     ENTER(c);
     Err err;
+    ERR_INIT(err);
     if (!FMUstate || (!serializedState && size > 0))
         return refuse(m, "fmi2DeSerializeFMUstate: NULL argument");
-    if (restore(NULL, (const unsigned char *)serializedState, size, &err))
+    if (counted(m, &err, restore(NULL, (const unsigned char *)serializedState, size, &err)))
         return refuse(m, "cannot deserialise the FMU state: %s", err.text);
     unsigned char *copy = (unsigned char *)malloc(size);
     if (!copy) return refuse(m, "fmi2DeSerializeFMUstate: out of memory");
@@ -818,7 +846,8 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
     if (!isfin(t_next))
         return refuse(m, "the step from %s by %s ends at a non-finite time", R(t), R(h));
     Err err;
-    if (!checked_block(m, &err) || model_step(m->block, t, h, m->inputs, &err))
+    ERR_INIT(err);
+    if (counted(m, &err, !checked_block(m, &err) || model_step(m->block, t, h, m->inputs, &err)))
         return refused(m, &err);
     m->time = t_next;
     m->outputs_valid = 0;

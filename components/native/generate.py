@@ -17,6 +17,7 @@ import hashlib
 import uuid
 from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
+from ..runtime import work
 from ..runtime.interface import Interface
 from ..runtime.slaves.model_structure import add_model_structure
 
@@ -51,10 +52,19 @@ def guid_for(name: str, interface: Interface, sources: dict[str, bytes]) -> str:
     str
         ``"{xxxxxxxx-xxxx-5xxx-xxxx-xxxxxxxxxxxx}"``.
     """
-    digest = hashlib.sha256(name.encode() + repr(interface).encode())
+    digest = hashlib.sha256(name.encode() + repr(interface).encode() + work_lines().encode())
     for file_name in sorted(sources):
         digest.update(file_name.encode() + b"\0" + sources[file_name] + b"\0")
     return "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=5)) + "}"
+
+
+def work_lines() -> str:
+    """The work bounds and costs of :mod:`components.runtime.work` as C macros."""
+    lines = ["/* work bounds and costs: components/runtime/work.py (issue 22) */",
+             f"#define WORK_MAX_PENDING {work.MAX_PENDING}",
+             f"#define WORK_MAX_SQUARINGS {work.MAX_SQUARINGS}"]
+    lines += [f"#define WORK_COST_{kind.upper()} {cost}ULL" for kind, cost in work.COST.items()]
+    return "\n".join(lines) + "\n"
 
 
 def _c_number(value) -> str:
@@ -84,7 +94,7 @@ def interface_header(name: str, interface: Interface, guid: str) -> str:
              f'#define MODEL_IDENTIFIER "{name}"', f'#define MODEL_GUID "{guid}"',
              f"#define N_INPUTS {len(interface.inputs)}",
              f"#define N_OUTPUTS {len(interface.outputs)}",
-             f"#define N_PARAMETERS {len(interface.parameters)}", ""]
+             f"#define N_PARAMETERS {len(interface.parameters)}", "", work_lines()]
     feedthrough = {d for port in interface.outputs for d in port.depends_on}
     for prefix, items in (("IN", interface.inputs), ("OUT", interface.outputs),
                           ("P", interface.parameters)):

@@ -5,6 +5,7 @@
 #include "lti.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -162,7 +163,8 @@ static void pade(const double *a, int m, int which, int squarings, double *out)
     for (int s = 0; s < squarings; s++) matmul(out, out, m, out);
 }
 
-int lti_expm(const double *a, int m, double *out)
+int lti_expm(const double *a, int m, double *out, double *norm_out,
+             unsigned long long *work_out)
 {
     double norm = 0.0;
     for (int j = 0; j < m; j++) {
@@ -170,14 +172,18 @@ int lti_expm(const double *a, int m, double *out)
         for (int i = 0; i < m; i++) s += fabs(a[i * m + j]);
         if (s > norm || j == 0) norm = s;
     }
+    if (norm_out) *norm_out = norm;
     if (!isfin(norm)) return -1;
     for (int k = 0; k < 4; k++)
         if (norm <= THETA[k]) {
+            if (work_out) *work_out += WORK_COST_EXPM;
             pade(a, m, k, 0, out);
             return 0;
         }
     double e = ceil(log2(norm / THETA13));
     int squarings = e > 0.0 ? (int)e : 0;
+    if (squarings > LTI_MAX_SQUARINGS) return squarings;
+    if (work_out) *work_out += WORK_COST_EXPM + WORK_COST_SQUARING * (unsigned long long)squarings;
     double scaled[M_MAX * M_MAX];
     for (int i = 0; i < m * m; i++) scaled[i] = a[i] / ldexp(1.0, squarings);
     pade(scaled, m, 4, squarings, out);
@@ -208,10 +214,19 @@ static const double *transition(Lti *b, double tau, Err *err)
             scaled[i * m + j] = aug * key;
             finite_scaled &= isfin(scaled[i * m + j]);
         }
+    double norm;
+    int status = finite_scaled ? lti_expm(scaled, m, exp, &norm, &err->work) : 0;
     if (!finite_scaled) {
         memcpy(exp, scaled, sizeof scaled);
-    } else if (lti_expm(scaled, m, exp) != 0) {
+    } else if (status == -1) {
         err_set(err, "expm: the matrix norm overflows");
+        return NULL;
+    } else if (status > 0) {
+        char text[32];
+        snprintf(text, sizeof text, "%.3g", norm);
+        err_set(err, "over %s s: the matrix exponential needs %d squarings (1-norm %s), more "
+                     "than the limit of %d (a step this long for time constants this short)",
+                R(tau), status, text, LTI_MAX_SQUARINGS);
         return NULL;
     }
     for (int i = 0; i < m * m; i++)
@@ -320,14 +335,13 @@ static int propagate(Lti *b, double *x, double v, double tau, Err *err)
     return 0;
 }
 
-/* Room for one more queued switch (growing is not an observable change). */
+/* Room for one more queued switch, up to LTI_MAX_PENDING (growing is not an
+ * observable change; a full queue is refused by the caller). */
 static int reserve(Lti *b, Err *err)
 {
-    if (b->count < b->cap) return 0;
-    if (b->cap >= LTI_MAX_PENDING)
-        return err_set(err, "more than %u delayed input switches are pending",
-                       (unsigned)LTI_MAX_PENDING);
+    if (b->count < b->cap || b->cap >= LTI_MAX_PENDING) return 0;
     size_t cap = b->cap ? 2 * b->cap : 16;
+    if (cap > LTI_MAX_PENDING) cap = LTI_MAX_PENDING;
     Switch *grown = (Switch *)malloc(cap * sizeof *grown);
     if (!grown) return err_set(err, "out of memory");
     for (size_t k = 0; k < b->count; k++) grown[k] = *pending_at(b, k);
@@ -357,17 +371,28 @@ int lti_stepped(Lti *b, double u, double t_from, double t_to, LtiStep *s, Err *e
     double t = t_from;
     memcpy(s->x, b->x, sizeof s->x);
     size_t queued = b->count, total = queued + (size_t)s->appended, used = 0;
+    unsigned long long intervals = 0;
     while (used < total) {
         const Switch *sw = used < queued ? pending_at(b, used) : &s->append;
         if (sw->time >= t_to - tol) break;
         if (sw->time > t + tol) {
             if (propagate(b, s->x, v, sw->time - t, err)) return -1;
             t = sw->time;
+            intervals++;
         }
         v = sw->value;
         used++;
     }
-    if (t_to - t > tol && propagate(b, s->x, v, t_to - t, err)) return -1;
+    if (t_to - t > tol) {
+        if (propagate(b, s->x, v, t_to - t, err)) return -1;
+        intervals++;
+    }
+    err->work += WORK_COST_INTERVAL * intervals;
+    if (s->appended && total - used > LTI_MAX_PENDING)
+        return err_set(err, "the input %s at t = %s would be delayed switch number %d in the "
+                            "queue of this block (limit %d: the delay %s s spans too many input "
+                            "changes; use a longer step)", R(u), R(t_from), LTI_MAX_PENDING + 1,
+                       LTI_MAX_PENDING, R(b->delay));
     while (used < total) {
         const Switch *sw = used < queued ? pending_at(b, used) : &s->append;
         if (sw->time > t_to + tol) break;
@@ -387,12 +412,15 @@ int lti_stepped(Lti *b, double u, double t_from, double t_to, LtiStep *s, Err *e
 
 void lti_commit(Lti *b, const LtiStep *s)
 {
-    if (s->appended) { /* room was reserved by lti_stepped */
+    /* the crossed switches leave first: a full queue has room for the new one then
+     * (lti_stepped refused a step that would leave more than LTI_MAX_PENDING) */
+    size_t queued = b->count, popped = s->used < queued ? s->used : queued;
+    b->head = b->cap ? (b->head + popped) % b->cap : 0;
+    b->count -= popped;
+    if (s->appended && s->used <= queued) { /* not crossed yet; room reserved by lti_stepped */
         b->pending[(b->head + b->count) % b->cap] = s->append;
         b->count++;
     }
-    b->head = b->cap ? (b->head + s->used) % b->cap : 0;
-    b->count -= s->used;
     memcpy(b->x, s->x, sizeof b->x);
     b->v = s->v;
     b->last_input = s->last_input;

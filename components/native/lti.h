@@ -9,12 +9,16 @@
 #ifndef IDOBFUZZY_LTI_H
 #define IDOBFUZZY_LTI_H
 
+#include "model_interface.h"
 #include "support.h"
 
 #define LTI_MAX_STATES 10 /* Idob F_y: order 8 plus the zero factor */
 #define LTI_MAX_COEFFS (LTI_MAX_STATES + 1)
 #define LTI_CACHE 16
-#define LTI_MAX_PENDING (1u << 20) /* queued delayed switches; more is refused */
+/* work bounds (components/runtime/work.py): queued delayed switches, squarings
+ * of one matrix exponential; more is refused */
+#define LTI_MAX_PENDING WORK_MAX_PENDING
+#define LTI_MAX_SQUARINGS WORK_MAX_SQUARINGS
 
 /* Polynomials, highest power first, as numpy's poly1d: leading zeros dropped
  * (the zero polynomial is [0]); the length is returned. */
@@ -24,8 +28,11 @@ int poly_mul(const double *a, int na, const double *b, int nb, double *out);
 
 /* exp(a) of an m x m row-major matrix (m <= LTI_MAX_STATES + 1), scaling
  * and squaring with Pade approximants (Higham 2005), as lti.py's expm.
- * 0 on success, -1 if the 1-norm of `a` overflows. */
-int lti_expm(const double *a, int m, double *out);
+ * 0 on success, -1 if the 1-norm of `a` overflows, else the number of
+ * squarings needed beyond LTI_MAX_SQUARINGS (refused; *norm_out holds the
+ * norm).  *work_out (if not NULL) gets the work units spent. */
+int lti_expm(const double *a, int m, double *out, double *norm_out,
+             unsigned long long *work_out);
 
 typedef struct {
     double time, value;

@@ -13,10 +13,16 @@
 
 #define ERR_SIZE 1024
 
-/* The message of a refused call. */
+/* The context of one model call: the message of a refusal, and the work units
+ * the call's bounded loops spent (components/runtime/work.py; WORK_COST_* of
+ * the generated model_interface.h). */
 typedef struct {
+    unsigned long long work;
     char text[ERR_SIZE];
 } Err;
+
+/* A fresh context, without clearing the whole message buffer on every call. */
+#define ERR_INIT(e) ((e).work = 0, (e).text[0] = '\0')
 
 /* Write the message (printf format); returns -1 so that `return err_set(...)` refuses. */
 int err_set(Err *err, const char *fmt, ...);

@@ -35,13 +35,19 @@ _PADE_COEFFS = {
 }
 
 
-def expm(matrix: np.ndarray) -> np.ndarray:
+def expm(matrix: np.ndarray, max_squarings: int | None = None, work=None) -> np.ndarray:
     """Matrix exponential by scaling and squaring with Pade approximants.
 
     Parameters
     ----------
     matrix : ndarray, shape (n, n)
         A real square matrix.
+    max_squarings : int, optional
+        Refuse a matrix whose 1-norm needs more squarings (the work bound of
+        an FMU call, :data:`components.runtime.work.MAX_SQUARINGS`); no limit
+        by default (at most 1021 for a finite norm).
+    work : WorkMeter, optional
+        Counts one exponential and its squarings.
 
     Returns
     -------
@@ -53,7 +59,8 @@ def expm(matrix: np.ndarray) -> np.ndarray:
     Raises
     ------
     ValueError
-        If ``matrix`` is not square or not finite.
+        If ``matrix`` is not square or not finite, or needs more than
+        ``max_squarings`` squarings.
     """
     a = np.asarray(matrix, dtype=float)
     if a.ndim != 2 or a.shape[0] != a.shape[1]:
@@ -70,8 +77,16 @@ def expm(matrix: np.ndarray) -> np.ndarray:
     identity = np.eye(n)
     for degree in (3, 5, 7, 9):
         if norm <= _PADE_THETA[degree]:
+            if work is not None:
+                work.add("expm")
             return _pade_solve(a, identity, degree, 0)
     squarings = max(0, int(math.ceil(math.log2(norm / _PADE_THETA[13]))))
+    if max_squarings is not None and squarings > max_squarings:
+        raise ValueError(f"the matrix exponential needs {squarings} squarings (1-norm "
+                         f"{norm:.3g}), more than the limit of {max_squarings}")
+    if work is not None:
+        work.add("expm")
+        work.add("squaring", squarings)
     return _pade_solve(a / 2.0**squarings, identity, 13, squarings)
 
 

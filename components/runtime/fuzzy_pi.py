@@ -107,8 +107,8 @@ class FuzzyPI(Block):
         self.reset()
 
     @classmethod
-    def from_parameters(cls, values=None, t_start: float = 0.0) -> "FuzzyPI":
-        """Build from the parameters of :data:`INTERFACE`."""
+    def from_parameters(cls, values=None, t_start: float = 0.0, work=None) -> "FuzzyPI":
+        """Build from the parameters of :data:`INTERFACE` (no bounded loop: ``work`` unused)."""
         p = INTERFACE.resolve(values)
         return cls(p["GE"], p["GCE"], p["GU"], p["sample_time"], p["u_min"],
                    p["u_max"], p["u_start"], t_start, output_span=p["output_span"],

@@ -98,27 +98,29 @@ class Idob(Block):
         Saturation of ``u``.
     t_start : float
         Time of the first sample instant.
+    work : WorkMeter, optional
+        Where both filters count their work (:mod:`.work`).
     """
 
     interface = INTERFACE
 
     def __init__(self, design: IdobDesign, sample_time: float = 0.0,
                  enabled: bool = True, u_min: float = -1e10,
-                 u_max: float = 1e10, t_start: float = 0.0):
-        self.design = design
+                 u_max: float = 1e10, t_start: float = 0.0, work=None):
+        self.design, self.work = design, work
         self.clock = SampleClock(sample_time, t_start)
         self.set_limits(u_min, u_max)
         self.enabled = bool(enabled)
         self.f_y = _filter(design, "F_y = q/g_n", ("alpha", "K", "zero", "T1", "T2"),
-                           design.fy_num, design.fy_den, 0.0)
+                           design.fy_num, design.fy_den, 0.0, work)
         self.model = _filter(design, "the nominal model g_n", ("K", "zero", "T1", "T2", "delay"),
-                             *design.nominal_num_den(), design.delay)
+                             *design.nominal_num_den(), design.delay, work)
         self.t_start = float(t_start)
         self.time = self.t_start
         self.held = (0.0, 0.0)
 
     @classmethod
-    def from_parameters(cls, values=None, t_start: float = 0.0) -> "Idob":
+    def from_parameters(cls, values=None, t_start: float = 0.0, work=None) -> "Idob":
         """Build from the parameters of :data:`INTERFACE`."""
         p = INTERFACE.resolve(values)
         order = p["order"] if p["order"] != 0 else None
@@ -128,7 +130,7 @@ class Idob(Block):
         design = design_idob(p["K"], p["zero"], p["T1"], p["T2"], p["delay"],
                              p["alpha"], order)
         return cls(design, p["sample_time"], p["enabled"], p["u_min"],
-                   p["u_max"], t_start)
+                   p["u_max"], t_start, work)
 
     def retune(self, values: dict) -> None:
         """Change ``enabled``, ``u_min``, ``u_max`` between steps (checked first)."""
@@ -212,7 +214,7 @@ class Idob(Block):
         state = entries(state, ("f_y", "model", "clock", "held", "time", "enabled",
                                 "u_min", "u_max"), "idob")
         fresh = Idob(self.design, self.clock.sample_time, self.enabled, self.u_min,
-                     self.u_max, self.t_start)
+                     self.u_max, self.t_start, self.work)
         fresh.f_y.from_state(state["f_y"], "idob.f_y")
         fresh.model.from_state(state["model"], "idob.model")
         fresh.clock.from_state(state["clock"], "idob.clock")
@@ -226,10 +228,11 @@ class Idob(Block):
         self.u_min, self.u_max = fresh.u_min, fresh.u_max
 
 
-def _filter(design: IdobDesign, what: str, parameters, num, den, delay) -> DelayedLTI:
+def _filter(design: IdobDesign, what: str, parameters, num, den, delay,
+            work=None) -> DelayedLTI:
     """An exact filter of the design; ``ValueError`` names the parameters it comes from."""
     try:
-        return DelayedLTI(num, den, delay)
+        return DelayedLTI(num, den, delay, work)
     except ValueError as error:
         values = ", ".join(f"{name} = {getattr(design, name)}" for name in parameters)
         raise ValueError(f"{what} from {values}: {error}") from None

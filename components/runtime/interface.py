@@ -9,8 +9,10 @@ blocks by the same dependencies. Standard library only.
 Every runtime block follows one protocol, which the FMU adapters and the
 reference simulator rely on:
 
-- ``Block.from_parameters(values)`` builds it from parameter values
-  (defaults for the rest); invalid values raise ``ValueError``;
+- ``Block.from_parameters(values, t_start, work)`` builds it from parameter
+  values (defaults for the rest); invalid values raise ``ValueError``; the
+  block's bounded loops count their work on the
+  :class:`~components.runtime.work.WorkMeter` ``work`` (issue 22);
 - ``evaluate(inputs)`` returns the outputs (interface order) at the current
   communication point for the inputs (interface order), without
   committing anything, so it may be called any number of times;

@@ -15,6 +15,13 @@ intervals which differ only by floating-point noise share one entry. The
 end time of every step is the caller's, so the rounding never accumulates
 into the time axis.
 
+Work bound (:mod:`.work`): the queue holds at most ``MAX_PENDING`` delayed
+switches (an input write or step that would queue one more is refused), and
+a matrix exponential needing more than ``MAX_SQUARINGS`` squarings is
+refused, so one step crosses at most ``MAX_PENDING + 1`` switches with at
+most one bounded exponential each. The block counts its intervals and
+exponentials on its :class:`~.work.WorkMeter`.
+
 Only the standard library and numpy are used: FMUs run this module.
 """
 
@@ -28,6 +35,7 @@ import numpy as np
 from .expm import expm
 from .realisation import realise, strip_leading_zeros
 from .state import entries, finite, finite_list
+from .work import COST, MAX_PENDING, MAX_SQUARINGS, WorkMeter
 
 __all__ = [
     "expm",
@@ -62,6 +70,8 @@ class DelayedLTI:
         Proper rational part, highest power first.
     delay : float, optional
         Input delay in seconds (>= 0).
+    work : WorkMeter, optional
+        Where the block counts its work (its own meter by default).
 
     Raises
     ------
@@ -81,7 +91,8 @@ class DelayedLTI:
     (delayed) input.
     """
 
-    def __init__(self, num, den, delay: float = 0.0):
+    def __init__(self, num, den, delay: float = 0.0, work: WorkMeter | None = None):
+        self.work = WorkMeter() if work is None else work
         delay = float(delay)
         if not math.isfinite(delay) or delay < 0.0:
             raise ValueError(f"delay must be finite and >= 0, got {delay}")
@@ -132,8 +143,9 @@ class DelayedLTI:
         x = np.array(finite_list(state["x"], f"{where}.x", self.n_states))
         v = finite(state["v"], f"{where}.v")
         last_input = finite(state["last_input"], f"{where}.last_input")
-        if not isinstance(state["pending"], list):
-            raise ValueError(f"state {where}.pending must be a list")
+        if not isinstance(state["pending"], list) or len(state["pending"]) > MAX_PENDING:
+            raise ValueError(f"state {where}.pending must be a list of at most "
+                             f"{MAX_PENDING} switches")
         pending = deque(tuple(finite_list(entry, f"{where}.pending[{k}]", 2))
                         for k, entry in enumerate(state["pending"]))
         times = [s for s, _ in pending]
@@ -153,11 +165,20 @@ class DelayedLTI:
         u = _finite_input(u)
         if u == self.last_input:
             return
+        if self.delay != 0.0:
+            self._check_room(u, t)
         self.last_input = u
         if self.delay == 0.0:
             self.v = u
         else:
             self.pending.append((t + self.delay, u))
+
+    def _check_room(self, u: float, t: float) -> None:
+        if len(self.pending) >= MAX_PENDING:   # stepped: the queue after the step is full
+            raise ValueError(f"the input {u} at t = {t} would be delayed switch number "
+                             f"{MAX_PENDING + 1} in the queue of this block (limit "
+                             f"{MAX_PENDING}: the delay {self.delay} s spans too many "
+                             f"input changes; use a longer step)")
 
     def output(self) -> float:
         """``y = C x + D v`` at the current time."""
@@ -229,7 +250,7 @@ class DelayedLTI:
         pending = self.pending
         queued = len(pending)
         total = queued + (appended is not None)
-        used = 0
+        used = intervals = 0
         while used < total:
             switch_time, value = pending[used] if used < queued else appended
             if switch_time >= t_to - tol:
@@ -237,10 +258,15 @@ class DelayedLTI:
             if switch_time > t + tol:
                 x = self._propagated(x, v, switch_time - t)
                 t = switch_time
+                intervals += 1
             v = value
             used += 1
         if t_to - t > tol:
             x = self._propagated(x, v, t_to - t)
+            intervals += 1
+        self.work.units += _INTERVAL * intervals
+        if appended is not None and total - used > MAX_PENDING:
+            self._check_room(appended[1], t_from)
         while used < total:
             switch_time, value = pending[used] if used < queued else appended
             if switch_time > t_to + tol:
@@ -267,7 +293,12 @@ class DelayedLTI:
             if entry is None:
                 with np.errstate(over="ignore", invalid="ignore"):
                     scaled = self._augmented * key
-                    exp = expm(scaled) if np.all(np.isfinite(scaled)) else scaled
+                    try:
+                        exp = expm(scaled, MAX_SQUARINGS, self.work) \
+                            if np.all(np.isfinite(scaled)) else scaled
+                    except ValueError as error:
+                        raise ValueError(f"over {tau} s: {error} (a step this long for "
+                                         f"time constants this short)") from None
                 if not np.all(np.isfinite(exp)):
                     raise ValueError(f"the matrix exponential over {tau} s is not finite")
                 if len(self._cache) >= 256:
@@ -279,6 +310,9 @@ class DelayedLTI:
                 self._seen.clear()
             self._seen[tau] = entry
         return entry
+
+
+_INTERVAL = COST["interval"]
 
 
 def _finite_input(u) -> float:

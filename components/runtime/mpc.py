@@ -46,13 +46,15 @@ import math
 import numpy as np
 
 from .interface import Block, Interface, Parameter, Port, checked_limits
-from .mpc_design import (_FIELDS, _QP_INFINITY, MAX_HORIZON, MAX_SETTLE, NO_LIMIT,
+from .mpc_design import (_FIELDS, _QP_INFINITY, MAX_CONTROL_HORIZON, MAX_HORIZON, MAX_SETTLE,
+                         NO_LIMIT,
                          SETTLE_TOLERANCE, MpcDesign, design_mpc, dynamic_matrix, mpc_gain,
                          settling_samples, step_response)
 from .plant import ELEMENTS, NOMINAL, ElementParameters
 from .plant import INTERFACE as PLANT_INTERFACE
 from .sampling import SampleClock
 from .state import entries, finite, finite_list
+from .work import MAX_QP_ITERATIONS, WorkMeter
 
 __all__ = ["SETTLE_TOLERANCE", "MAX_HORIZON", "MAX_SETTLE", "NO_LIMIT", "settling_samples",
            "step_response", "dynamic_matrix", "mpc_gain", "MpcDesign", "design_mpc", "Mpc",
@@ -61,7 +63,8 @@ __all__ = ["SETTLE_TOLERANCE", "MAX_HORIZON", "MAX_SETTLE", "NO_LIMIT", "settlin
 _PARAMETERS = (
     Parameter("sample_time", 5.0, "sample time T in s (> 0: the model is sampled with it)"),
     Parameter("Np", 60, "prediction horizon in samples", minimum=1, maximum=MAX_HORIZON),
-    Parameter("Nc", 20, "control horizon in samples (<= Np)", minimum=1, maximum=MAX_HORIZON),
+    Parameter("Nc", 20, "control horizon in samples (<= Np)", minimum=1,
+              maximum=MAX_CONTROL_HORIZON),
     Parameter("wy1", 2.0, "weight of the y1 prediction error (WY)"),
     Parameter("wy2", 2.0, "weight of the y2 prediction error (WY)"),
     Parameter("wu1", 4.0, "weight of the u01 moves (WU)"),
@@ -97,13 +100,16 @@ class Mpc(Block):
         Limits (tunable); magnitudes >= 1e10 are none.
     t_start : float
         Time of sample instant 0.
+    work : WorkMeter, optional
+        Counts the multiply-adds of the past moves and the QP iterations (:mod:`.work`).
     """
 
     interface = INTERFACE
 
     def __init__(self, design: MpcDesign, u_min: float = -NO_LIMIT, u_max: float = NO_LIMIT,
-                 du_max: float = NO_LIMIT, t_start: float = 0.0):
+                 du_max: float = NO_LIMIT, t_start: float = 0.0, work: WorkMeter | None = None):
         self.design = design
+        self.work = WorkMeter() if work is None else work
         self.t_start = float(t_start)
         self.clock = SampleClock(design.sample_time, t_start)
         self._limits = _checked(u_min, u_max, du_max)
@@ -111,14 +117,14 @@ class Mpc(Block):
         self.reset()
 
     @classmethod
-    def from_parameters(cls, values=None, t_start: float = 0.0) -> "Mpc":
+    def from_parameters(cls, values=None, t_start: float = 0.0, work=None) -> "Mpc":
         """Build from the parameters of :data:`INTERFACE`."""
         p = INTERFACE.resolve(values)
         elements = {name: ElementParameters(*(p[f"{name}_{f}"] for f in _FIELDS))
                     for name in ELEMENTS}
         design = design_mpc(elements, p["sample_time"], p["Np"], p["Nc"],
-                            (p["wy1"], p["wy2"]), (p["wu1"], p["wu2"]))
-        return cls(design, p["u_min"], p["u_max"], p["du_max"], t_start)
+                            (p["wy1"], p["wy2"]), (p["wu1"], p["wu2"]), work)
+        return cls(design, p["u_min"], p["u_max"], p["du_max"], t_start, work)
 
     def retune(self, values: dict) -> None:
         """Change ``u_min u_max du_max`` (the weights and the model are fixed)."""
@@ -140,6 +146,7 @@ class Mpc(Block):
     def _error(self, r, y) -> np.ndarray:
         """``R - Y0`` (2Np): set point minus the prediction without future moves."""
         past, S1 = self.past_moves(), self._S1
+        self.work.add("multiply_add", 4 * len(past) * self.design.Np)
         with np.errstate(over="ignore", invalid="ignore"):
             sums = np.array([[np.correlate(S1[a, b], past[:, b], "valid") for b in (0, 1)]
                              for a in (0, 1)]).sum(axis=1)  # [a, j] = sum_l S_a.(j+l) du(k-l)
@@ -158,10 +165,16 @@ class Mpc(Block):
         if solver is None:
             return np.linalg.solve(d.H, -f).reshape(d.Nc, 2)
         lower, upper, rows, row_lower, row_upper = self._bounds()
-        x, _, flag, _ = solver.solve(d.H.copy(), f, rows, np.concatenate((upper, row_upper)),
-                                     np.concatenate((lower, row_lower)), primal_tol=1e-12)
+        x, _, flag, info = solver.solve(d.H.copy(), f, rows, np.concatenate((upper, row_upper)),
+                                        np.concatenate((lower, row_lower)), primal_tol=1e-12,
+                                        iter_limit=MAX_QP_ITERATIONS)
+        n = len(f)
+        self.work.add("multiply_add", n * n * n)                 # daqp's factorisation
+        self.work.add("qp_iteration", info["iterations"] * n * n)
         if flag != 1 or not np.all(np.isfinite(x)):
-            raise ValueError(f"the QP solver daqp failed (exitflag {flag})")
+            reason = (f": no solution within {MAX_QP_ITERATIONS} iterations (the work bound)"
+                      if info["iterations"] >= MAX_QP_ITERATIONS else "")
+            raise ValueError(f"the QP solver daqp failed (exitflag {flag}){reason}")
         return np.asarray(x, float).reshape(d.Nc, 2)
 
     def _bounds(self) -> tuple:

@@ -5,6 +5,13 @@ from a sample instant (each element's delay need not be a multiple of T),
 kept until every element has settled to 1e-12 of its gain; the dynamic
 matrix and the unconstrained first-move gain follow DESIGN 6b. The runtime
 block is :mod:`components.runtime.mpc`. Standard library and numpy only.
+
+Work bound (:mod:`.work`): the settling horizon ``N`` is found from an
+analytic bound before anything is stepped and refused beyond
+``MAX_SETTLE`` samples; the responses up to ``Np`` come first, so a problem
+whose ``A'WY A + WU`` is not finite is refused before the long tail is
+computed; each response is the exact primitive up to the delayed step, then
+the held recursion ``x <- Phi x + Gamma`` in chunks of about sqrt(N) samples.
 """
 
 from __future__ import annotations
@@ -16,18 +23,15 @@ import numpy as np
 
 from .lti import DelayedLTI
 from .plant import ELEMENTS, NOMINAL, ElementParameters, element_transfer_function
+from .work import MAX_CONTROL_HORIZON, MAX_HORIZON, MAX_SETTLE, WorkMeter
 
-__all__ = ["SETTLE_TOLERANCE", "MAX_HORIZON", "MAX_SETTLE", "NO_LIMIT", "settling_samples",
-           "step_response", "dynamic_matrix", "mpc_gain", "MpcDesign", "design_mpc"]
+__all__ = ["SETTLE_TOLERANCE", "MAX_HORIZON", "MAX_CONTROL_HORIZON", "MAX_SETTLE", "NO_LIMIT",
+           "settling_samples", "step_response", "dynamic_matrix", "mpc_gain", "MpcDesign", "design_mpc"]
 
 #: relative distance from the gain at which an element counts as settled
 SETTLE_TOLERANCE = 1e-12
-#: bound of Np and Nc: 500 samples (2500 s at T = 5, four times the slowest settling
-#: time); the dense problem stays <= 1000 x 1000: built in about 0.4 s, and a QP with
-#: limits at Nc = 500 takes up to about 2 s a sample (0.2 ms at the seed's Nc = 20)
-MAX_HORIZON = 500
-#: bound of the settling horizon N in samples, so that no model can hang a call
-MAX_SETTLE = 20000
+# MAX_HORIZON (Np <= 500 samples: 2500 s at T = 5, four times the slowest settling time),
+# MAX_CONTROL_HORIZON (Nc <= 100) and MAX_SETTLE (20000 samples) live in .work
 #: limits at or beyond this magnitude are no limits (FMI start values are finite)
 NO_LIMIT = 1e10
 _FIELDS = ("K", "zero", "T1", "T2", "delay")
@@ -60,22 +64,67 @@ def settling_samples(p: ElementParameters, sample_time: float,
         tau = hi * lag
     samples = (p.delay + tau) / sample_time
     if not samples < MAX_SETTLE:
-        raise ValueError(f"the model settles only after {p.delay + tau:.6g} s, more than "
-                         f"{MAX_SETTLE} samples of sample_time = {sample_time}")
+        raise ValueError(f"the model settles only after {p.delay + tau:.6g} s: it needs a "
+                         f"step-response horizon of more than {MAX_SETTLE} samples at "
+                         f"sample_time = {sample_time} s (limit {MAX_SETTLE})")
     return math.floor(samples) + 1
 
 
-def step_response(p: ElementParameters, sample_time: float, count: int) -> np.ndarray:
-    """``s(l T)``, ``l = 0..count``: unit step at ``t = 0``, held, exact (DelayedLTI)."""
+def step_response(p: ElementParameters, sample_time: float, count: int,
+                  work: WorkMeter | None = None) -> np.ndarray:
+    """``s(l T)``, ``l = 0..count``: unit step at ``t = 0``, held, exact.
+
+    The delayed LTI primitive steps until the delayed step has acted (the
+    samples before it are exactly zero); from there the input is held, and
+    ``x(l+1) = Phi x(l) + Gamma`` (the primitive's own ``Phi, Gamma`` over
+    ``T``) runs in about ``sqrt(count)`` chunks of as many samples. ``count`` is bounded by the caller
+    (``settle + Np``); ``work`` counts the samples.
+
+    Raises
+    ------
+    ValueError
+        If the element realises into non-finite numbers or a sample is not finite.
+    """
     num, den, delay = element_transfer_function(p)
-    block = DelayedLTI(num, den, delay)
+    block = DelayedLTI(num, den, delay, work)
     block.set_input(1.0, 0.0)
-    out = np.empty(count + 1)
+    out = np.zeros(count + 1)
     out[0] = block.output()
-    for step in range(1, count + 1):
+    step = max(1, math.floor(delay / sample_time) - 1)   # every sample before is 0
+    while step <= count and block.pending:
         block.advance((step - 1) * sample_time, step * sample_time)
         out[step] = block.output()
+        step += 1
+    if step <= count:
+        out[step:] = _held(block, sample_time, block.x, count - step + 1)
+    if work is not None:
+        work.add("response_sample", count)
+    if not np.all(np.isfinite(out)):
+        raise ValueError(f"the step response is not finite (it overflows after "
+                         f"{int(np.argmin(np.isfinite(out)))} samples)")
     return out
+
+
+def _held(block: DelayedLTI, sample_time: float, x0: np.ndarray, steps: int) -> np.ndarray:
+    """The outputs after 1..``steps`` more samples of the held input ``block.v``."""
+    v, n = block.v, block.n_states
+    if n == 0:
+        return np.full(steps, block.D * v)
+    phi, gamma = block._transition(sample_time)
+    chunk = math.isqrt(steps - 1) + 1          # about sqrt(steps) chunks of sqrt(steps)
+    powers, offsets = np.empty((chunk, n, n)), np.empty((chunk, n))
+    power, offset = np.eye(n), np.zeros(n)
+    with np.errstate(over="ignore", invalid="ignore"):
+        for j in range(chunk):          # Phi^(j+1) and the state after j+1 samples from 0
+            power, offset = phi @ power, phi @ offset + gamma * v
+            powers[j], offsets[j] = power, offset
+        states = np.empty((steps, n))
+        x = x0
+        for k in range(0, steps, chunk):
+            m = min(chunk, steps - k)
+            states[k:k + m] = powers[:m] @ x + offsets[:m]
+            x = states[k + m - 1]
+        return states @ block.C + block.D * v
 
 
 def dynamic_matrix(S: np.ndarray, Np: int, Nc: int) -> np.ndarray:
@@ -147,8 +196,12 @@ class MpcDesign:
 
 
 def design_mpc(elements=None, sample_time: float = 5.0, Np: int = 60, Nc: int = 20,
-               wy=(2.0, 2.0), wu=(4.0, 4.0)) -> MpcDesign:
+               wy=(2.0, 2.0), wu=(4.0, 4.0), work: WorkMeter | None = None) -> MpcDesign:
     """Validate the parameters and build the model, horizon and gain.
+
+    The settling horizon is bounded before anything is stepped, and the
+    responses up to ``Np`` (all the dynamic matrix needs) are checked before
+    the past-move tail is computed; ``work`` counts the samples.
 
     Raises
     ------
@@ -162,10 +215,9 @@ def design_mpc(elements=None, sample_time: float = 5.0, Np: int = 60, Nc: int = 
     if not (math.isfinite(sample_time) and sample_time > 0.0):
         raise ValueError(f"sample_time must be finite and > 0 (the model's sampling "
                          f"period), got {sample_time}")
-    for name, value in (("Np", Np), ("Nc", Nc)):
-        if isinstance(value, bool) or not isinstance(value, int) \
-                or not 1 <= value <= MAX_HORIZON:
-            raise ValueError(f"{name} must be an integer in [1, {MAX_HORIZON}], got {value!r}")
+    for name, value, limit in (("Np", Np, MAX_HORIZON), ("Nc", Nc, MAX_CONTROL_HORIZON)):
+        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= limit:
+            raise ValueError(f"{name} must be an integer in [1, {limit}], got {value!r}")
     if Nc > Np:
         raise ValueError(f"Nc = {Nc} must be <= Np = {Np}")
     for name, value in zip(("wy1", "wy2", "wu1", "wu2"), tuple(wy) + tuple(wu)):
@@ -178,22 +230,29 @@ def design_mpc(elements=None, sample_time: float = 5.0, Np: int = 60, Nc: int = 
             settle = max(settle, settling_samples(elements[name], sample_time))
         except ValueError as error:
             raise ValueError(f"{name}: {error}") from None
-    S = np.empty((settle + Np + 1, 2, 2))
-    for i in range(2):
-        for j in range(2):
-            name, p = f"g{i + 1}{j + 1}", elements[f"g{i + 1}{j + 1}"]
-            try:
-                S[:, i, j] = step_response(p, sample_time, settle + Np)
-            except ValueError as error:
-                values = ", ".join(f"{name}_{f} = {getattr(p, f)}" for f in _FIELDS)
-                raise ValueError(f"{values}: {error}") from None
-    A = dynamic_matrix(S, Np, Nc)
+    head = _responses(elements, sample_time, Np, work)   # S(0..Np): the dynamic matrix
+    A = dynamic_matrix(head, Np, Nc)
     try:
         H, weighted, gain = mpc_gain(A, wy, wu)
     except ValueError as error:
         if "non-finite" not in str(error):
             raise
-        largest = ELEMENTS[int(np.argmax(np.max(np.abs(S), axis=0)))]
+        largest = ELEMENTS[int(np.argmax(np.max(np.abs(head), axis=0)))]
         raise ValueError(f"{error} (the largest step response is {largest}'s)") from None
+    S = _responses(elements, sample_time, settle + Np, work)
     return MpcDesign(float(sample_time), Np, Nc, tuple(map(float, wy)), tuple(map(float, wu)),
                      elements, settle, S, A, H, weighted, gain)
+
+
+def _responses(elements: dict, sample_time: float, count: int, work) -> np.ndarray:
+    """``S(l)``, ``l = 0..count`` (shape ``(count + 1, 2, 2)``); ``ValueError`` names the element."""
+    S = np.empty((count + 1, 2, 2))
+    for i in range(2):
+        for j in range(2):
+            name, p = f"g{i + 1}{j + 1}", elements[f"g{i + 1}{j + 1}"]
+            try:
+                S[:, i, j] = step_response(p, sample_time, count, work)
+            except ValueError as error:
+                values = ", ".join(f"{name}_{f} = {getattr(p, f)}" for f in _FIELDS)
+                raise ValueError(f"{values}: {error}") from None
+    return S

@@ -138,11 +138,14 @@ class GrindingCircuit(Block):
     ----------
     elements : mapping of str to ElementParameters, optional
         ``g11 g12 g21 g22``; the real plant by default.
+    work : WorkMeter, optional
+        Where the elements count their work (:mod:`.work`).
     """
 
     interface = INTERFACE
 
-    def __init__(self, elements=None):
+    def __init__(self, elements=None, work=None):
+        self.work = work
         elements = dict(REAL if elements is None else elements)
         missing = set(ELEMENTS) - set(elements)
         if missing:
@@ -152,16 +155,17 @@ class GrindingCircuit(Block):
             p = elements[name]
             p.validate(name)
             self.elements[name] = p
-        self._blocks = [[_element_block(f"g{i}{j}", elements[f"g{i}{j}"])
+        self._blocks = [[_element_block(f"g{i}{j}", elements[f"g{i}{j}"], work)
                          for j in (1, 2)] for i in (1, 2)]
 
     @classmethod
-    def from_parameters(cls, values=None, t_start: float = 0.0) -> "GrindingCircuit":
+    def from_parameters(cls, values=None, t_start: float = 0.0,
+                        work=None) -> "GrindingCircuit":
         """Build from FMU-style parameters ``g11_K ... g22_delay``."""
         p = INTERFACE.resolve(values)
         return cls({name: ElementParameters(
             *(p[f"{name}_{f}"] for f in ("K", "zero", "T1", "T2", "delay")))
-            for name in ELEMENTS})
+            for name in ELEMENTS}, work)
 
     def reset(self) -> None:
         for row in self._blocks:
@@ -223,8 +227,8 @@ class GrindingCircuit(Block):
     def from_state(self, state: dict) -> None:
         """Restore :meth:`to_state`; ``ValueError`` names a bad entry (nothing changes)."""
         state = entries(state, ELEMENTS, "plant")
-        fresh = [[_element_block(f"g{i}{j}", self.elements[f"g{i}{j}"]) for j in (1, 2)]
-                 for i in (1, 2)]
+        fresh = [[_element_block(f"g{i}{j}", self.elements[f"g{i}{j}"], self.work)
+                  for j in (1, 2)] for i in (1, 2)]
         for i in range(2):
             for j in range(2):
                 name = f"g{i + 1}{j + 1}"
@@ -232,10 +236,10 @@ class GrindingCircuit(Block):
         self._blocks = fresh
 
 
-def _element_block(name: str, p: ElementParameters) -> DelayedLTI:
+def _element_block(name: str, p: ElementParameters, work=None) -> DelayedLTI:
     """The exact block of one element; ``ValueError`` names its parameters."""
     try:
-        return DelayedLTI(*_num_den(p), p.delay)
+        return DelayedLTI(*_num_den(p), p.delay, work)
     except ValueError as error:
         raise ValueError(f"{name}_K = {p.K}, {name}_zero = {p.zero}, {name}_T1 = {p.T1}, "
                          f"{name}_T2 = {p.T2}, {name}_delay = {p.delay}: {error}") from None

@@ -141,7 +141,8 @@ class Excitation(Block):
         self.time = self.t_start
 
     @classmethod
-    def from_parameters(cls, values=None, t_start: float = 0.0) -> "Excitation":
+    def from_parameters(cls, values=None, t_start: float = 0.0, work=None) -> "Excitation":
+        """Build from the parameters of :data:`INTERFACE` (no bounded loop: ``work`` unused)."""
         return cls(values, t_start)
 
     def update(self, values: dict) -> None:

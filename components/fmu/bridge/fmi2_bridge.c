@@ -1287,6 +1287,29 @@ FMI2_Export void fmi2FreeInstance(fmi2Component c)
     PyGILState_Release(gil);
 }
 
+/* The work units the instance's bounded loops have spent since fmi2Instantiate
+ * or fmi2Reset (components/runtime/work.py, issue 22): its slave's
+ * work.units; 0 for an unknown handle.  Not FMI: tests read it to check that
+ * every call stays within its work bound. */
+FMI2_Export unsigned long long idobfuzzy_work(fmi2Component c)
+{
+    if (!c || !__atomic_load_n(&g_py_ready, __ATOMIC_ACQUIRE)) return 0;
+    PyGILState_STATE gil = PyGILState_Ensure();
+    unsigned long long units = 0;
+    Bridge *b = lookup_instance(c);
+    PyObject *work = b && b->inst ? PyObject_GetAttrString(b->inst, "work") : NULL;
+    PyObject *count = work ? PyObject_GetAttrString(work, "units") : NULL;
+    if (count) units = PyLong_AsUnsignedLongLong(count);
+    if (PyErr_Occurred()) {
+        PyErr_Clear();
+        units = 0;
+    }
+    Py_XDECREF(count);
+    Py_XDECREF(work);
+    PyGILState_Release(gil);
+    return units;
+}
+
 /* ------------------------------------------------------------------------ */
 /* Common functions                                                         */
 /* ------------------------------------------------------------------------ */

@@ -123,9 +123,12 @@
     X(GetStringStatus, fmi2Status, (fmi2Component c, const fmi2StatusKind k, fmi2String *v),  \
       (c, k, v))
 
+typedef unsigned long long WorkTYPE(fmi2Component c);
+
 typedef struct {
     fmi2InstantiateTYPE *Instantiate;
     fmi2FreeInstanceTYPE *FreeInstance;
+    WorkTYPE *Work;
 #define MEMBER(name, ret, params, args) fmi2##name##TYPE *name;
     FMI2_FUNCTIONS(MEMBER)
 #undef MEMBER
@@ -166,6 +169,11 @@ static int resolve(void *handle, char *err, size_t errlen)
     }
     GET(Instantiate)
     GET(FreeInstance)
+    *(void **)&t.Work = dlsym(handle, "idobfuzzy_work");
+    if (!t.Work) {
+        snprintf(err, errlen, "the bridge " IDOBFUZZY_BRIDGE_FILE " lacks idobfuzzy_work");
+        return -1;
+    }
 #define GET_X(name, ret, params, args) GET(name)
     FMI2_FUNCTIONS(GET_X)
 #undef GET_X
@@ -301,6 +309,13 @@ FMI2_Export void fmi2FreeInstance(fmi2Component c)
 {
     const Table *t = table();
     if (t) t->FreeInstance(c);
+}
+
+/* Not FMI: the work units of the instance (the bridge's idobfuzzy_work), for tests. */
+FMI2_Export unsigned long long idobfuzzy_work(fmi2Component c)
+{
+    const Table *t = table();
+    return t ? t->Work(c) : 0;
 }
 
 FMI2_Export const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }

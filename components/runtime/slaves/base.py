@@ -33,6 +33,7 @@ from pythonfmu import Fmi2Slave
 from ..errors import FmiError
 from ..interface import Interface
 from ..timing import is_close, time_tolerance
+from ..work import WorkMeter
 from .model_structure import add_model_structure, interface_variables
 from .saved_state import (INITIALIZATION, INSTANTIATED, STEP_COMPLETE, TERMINATED,
                           SavedState)
@@ -65,6 +66,7 @@ class ComponentSlave(SavedState, Fmi2Slave):
         self._inputs = [0.0] * len(itf.inputs)
         self._outputs: tuple | None = None
         self._block = None
+        self.work = WorkMeter()   # of the bounded loops: the bridge's idobfuzzy_work reads it
         self._fmi_state = INSTANTIATED
         self._start_time = 0.0
         self._stop_time: float | None = None
@@ -249,7 +251,7 @@ class ComponentSlave(SavedState, Fmi2Slave):
         if self._block is None:
             try:
                 self._block = self.block_type.from_parameters(self._parameters,
-                                                              self._start_time)
+                                                              self._start_time, self.work)
             except (TypeError, ValueError) as error:
                 raise FmiError(f"invalid parameters: {error}") from None
         return self._block
