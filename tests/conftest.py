@@ -2,14 +2,21 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
+import fcntl
+import os
+import pickle
 from pathlib import Path
 
-import numpy as np
-import pytest
+# a pytest worker per core (pyproject: -n auto): BLAS threads on top of it only spin
+# against each other (a 3 s test took 22 s of CPU); set before numpy starts them, and
+# inherited by every process a test starts
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
 
-from components.runtime.plant import NOMINAL, REAL, ElementParameters
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from components.runtime.plant import NOMINAL, REAL, ElementParameters  # noqa: E402
 
 
 def sopdt_step(p: ElementParameters, t) -> np.ndarray:
@@ -67,13 +74,41 @@ def pytest_addoption(parser):
 
 
 @pytest.fixture(scope="session")
-def fmu_dir(tmp_path_factory) -> Path:
-    """The four FMUs, built once per session by build_fmus.py in a fresh interpreter."""
-    dest = tmp_path_factory.mktemp("fmus")
-    result = subprocess.run([sys.executable, str(ROOT / "build_fmus.py"), "--dest", str(dest)],
-                            capture_output=True, text=True, cwd=ROOT)
-    assert result.returncode == 0, result.stdout + result.stderr
-    return dest
+def shared_root(tmp_path_factory, worker_id) -> Path:
+    """A folder that every pytest-xdist worker of this run shares (the base temp otherwise)."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if worker_id != "master" else base
+
+
+def once_per_run(root: Path, name: str, make):
+    """``make(folder)`` once per test run, by whichever worker asks first; its result for all.
+
+    ``folder`` (``root/name``) holds what ``make`` writes; the result is pickled
+    beside it, under a file lock that the other workers wait on.
+    """
+    with open(root / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        done = root / f"{name}.pickle"
+        if not done.is_file():
+            folder = root / name
+            folder.mkdir(exist_ok=True)
+            part = root / f".{name}.{os.getpid()}.pickle"
+            part.write_bytes(pickle.dumps(make(folder)))
+            part.replace(done)
+        return pickle.loads(done.read_bytes())
+
+
+@pytest.fixture(scope="session")
+def fmu_dir() -> Path:
+    """The FMUs of the sources as they are, built once by build_fmus.py and shared.
+
+    Every pytest worker (``-n``) and every later run whose build inputs are
+    unchanged reuses one build (:func:`shared_build.built_fmus`: a folder
+    under ``build/test-fmus/`` named by the hash of every input, made under a
+    file lock, its files read-only).
+    """
+    from shared_build import built_fmus
+    return built_fmus()
 
 
 @pytest.fixture(scope="session")

@@ -3,7 +3,8 @@
 Sequence ``i`` of model ``m`` (20-60 calls) comes from
 ``numpy.random.default_rng([seed, MODELS.index(m), i])`` and mixes valid and
 invalid calls. A fork server (a worker process without threads) loads the FMU
-library once and forks one child per sequence; the child runs two instances
+library once and forks one child per batch of sequences (a failure after the
+first of a batch is checked again alone); each sequence runs two instances
 A and B: every call goes to A, and to B only if A accepted it (fmi2OK or
 fmi2Warning). It checks, after DESIGN sections 2 and 11:
 
@@ -207,7 +208,9 @@ class Run:
         os.write(self.fd, (json.dumps(record) + "\n").encode())
 
     def run(self, rng=None, ops=None):
-        """Generate (``rng``) or replay (``ops``) one sequence, reporting through ``fd``."""
+        """Generate (``rng``) or replay (``ops``) one sequence, reporting through ``fd``.
+
+        Returns True if it failed (the failure is reported)."""
         self.m, self.slots, self.plan, self.nslot, self.seen = Model(), {}, [], 0, {}
         n = len(ops) if ops is not None else int(rng.integers(20, 61))
         if ops is None and rng.random() < 0.75:
@@ -242,8 +245,10 @@ class Run:
             if fail is None:
                 fail = self.compare(full=sa > WARNING or i % 8 == 7 or i == n - 1)
             if fail:
-                return self.emit(fail=fail)
+                self.emit(fail=fail)
+                return True
         self.emit(end=True)
+        return False
 
     # -- FMI calls -----------------------------------------------------------------
     def timed(self, side, op, data=None):
@@ -620,7 +625,16 @@ class Server:
             raise RuntimeError(f"the fork server runs {threads} threads; it may not fork")
 
     def run_one(self, index=None, ops=None, fork=True):
-        """Sequence ``index`` (or the call list ``ops``) in a child: its result record."""
+        """Sequence ``index`` (or the call list ``ops``) in a child of its own: its result."""
+        return self.run_batch([index], ops, fork)[0]
+
+    def run_batch(self, indices, ops=None, fork=True):
+        """Sequences ``indices`` one after the other in one child: the results of those run.
+
+        Each sequence has its own instances A and B, freed when it ends. The batch
+        stops after a failing sequence; a crash or a hang (a call silent for
+        ``timeout`` seconds) is charged to the sequence running then.
+        """
         rfd, wfd = os.pipe()
         pid = os.fork() if fork else None
         if not pid:
@@ -628,12 +642,15 @@ class Server:
             if fork:
                 gc.disable()
             try:
-                rng = None if ops else default_rng([self.seed, MODELS.index(self.model), index])
-                run = Run(self, wfd)
-                run.run(rng, ops)
-                if not fork:
+                for index in indices:
+                    os.write(wfd, (json.dumps({"seq": index}) + "\n").encode())
+                    rng = None if ops else default_rng([self.seed, MODELS.index(self.model), index])
+                    run = Run(self, wfd)
+                    failed = run.run(rng, ops)
                     for c in run.c:
                         self.lib._functions["fmi2FreeInstance"](c)
+                    if failed:
+                        break
             except BaseException:
                 code = 3
                 os.write(wfd, (json.dumps({"error": traceback.format_exc()}) + "\n").encode())
@@ -652,12 +669,24 @@ class Server:
             chunks.append(chunk)
         os.close(rfd)
         status = os.waitpid(pid, 0)[1] if fork else 0
-        res = {"index": index, "log": [], "fail": None, "end": False}
+        runs = []
         for line in b"".join(chunks).decode(errors="replace").splitlines():
             try:
                 rec = json.loads(line)
             except ValueError:
                 continue
+            if "seq" in rec:
+                runs.append((rec["seq"], []))
+            elif runs:
+                runs[-1][1].append(rec)
+        if not runs:      # the child died before its first sequence
+            runs = [(indices[0], [])]
+        return [self._result(index, records, hung, status) for index, records in runs]
+
+    def _result(self, index, records, hung, status):
+        """The result record of one sequence from what its child reported."""
+        res = {"index": index, "log": [], "fail": None, "end": False}
+        for rec in records:
             if "c" in rec and not rec.get("skip"):
                 res["log"].append({"op": rec["c"], "v": rec["v"], "r": rec["r"]})
             elif "s" in rec:
@@ -712,26 +741,49 @@ def key_of(res):
     return f and " | ".join(x for x in (f["kind"], (f.get("op") or ["-"])[0], f.get("reason")) if x)
 
 
+#: sequences one child runs one after the other (a fork costs about 4 ms here)
+BATCH = 25
+
+
 def work(model, unzipdir, seed, indices, timeout=60.0, shrink=20.0):
-    """Run the sequences ``indices`` in one fork server; the summary as a dict."""
+    """Run the sequences ``indices`` in one fork server; the summary as a dict.
+
+    The sequences run in batches of :data:`BATCH` per child. A sequence that
+    fails after others in its child is run again alone: if it passes then,
+    the failure is reported as ``interference`` (a sequence's result depends
+    on the sequences before it in the process).
+    """
     server, t0 = Server(model, unzipdir, seed, timeout), time.monotonic()
     out = {"model": model, "seed": seed, "sequences": 0, "calls": 0, "refused": 0,
            "refused_valid": {}, "classes": {}, "slowest": {"seconds": 0.0}, "work": 0,
            "bound": call_bound(model)}
-    for index in indices:
-        res = server.run_one(index=index)
-        for k in ("calls", "refused"):
-            out[k] += res[k]
-        out["work"] = max(out["work"], res["work"])
-        out["slowest"] = max(out["slowest"], res["slowest"], key=lambda d: d["seconds"])
-        out["sequences"] += 1
-        for label in res["refused_valid"]:
-            out["refused_valid"][label] = out["refused_valid"].get(label, 0) + 1
-        key = key_of(res)
-        if key:
-            cls = out["classes"].setdefault(key, {"count": 0, "first": dict(
-                res["fail"], index=index, ops=res["ops"])})
-            cls["count"] += 1
+    pending = list(indices)
+    while pending:
+        batch = server.run_batch(pending[:BATCH])
+        pending = pending[len(batch):]
+        for position, res in enumerate(batch):
+            index = res["index"]
+            if res["fail"] and position > 0:
+                alone = server.run_one(index=index)
+                if not alone["fail"]:
+                    res["fail"] = dict(res["fail"], kind="interference", detail=(
+                        f"fails only after sequences {batch[0]['index']} to "
+                        f"{batch[position - 1]['index']} in the same process, not alone: "
+                        f"{res['fail'].get('detail', '')}"))
+                else:
+                    res = alone
+            for k in ("calls", "refused"):
+                out[k] += res[k]
+            out["work"] = max(out["work"], res["work"])
+            out["slowest"] = max(out["slowest"], res["slowest"], key=lambda d: d["seconds"])
+            out["sequences"] += 1
+            for label in res["refused_valid"]:
+                out["refused_valid"][label] = out["refused_valid"].get(label, 0) + 1
+            key = key_of(res)
+            if key:
+                cls = out["classes"].setdefault(key, {"count": 0, "first": dict(
+                    res["fail"], index=index, ops=res["ops"])})
+                cls["count"] += 1
     for key, cls in out["classes"].items():   # ``shrink`` seconds in all, shared by the classes
         ops = cls["first"]["ops"]
         budget = shrink / len(out["classes"])

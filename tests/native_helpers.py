@@ -40,13 +40,17 @@ def compile_host(output: Path, windows: bool = False, host: str = "native_host")
     ``native_host`` is portable; ``fmi_host`` (the Python FMUs' host) is Linux only.
     """
     source = ROOT / "tests" / "c_host" / f"{host}.c"
-    if windows:
-        from components.native.toolchain import zig
-        command = [*zig(), "cc", "-target", "x86_64-windows-gnu"]
-    else:
-        command = [*os.environ.get("CC", "cc").split(), "-D_DEFAULT_SOURCE"]
-    command += ["-std=c99", "-O1", "-Wall", "-Wextra", "-Werror", "-I", str(fmi_include()),
-                str(source), "-o", str(output)] + ([] if windows else ["-ldl"])
+    flags = ["-std=c99", "-O1", "-Wall", "-Wextra", "-Werror", "-I", str(fmi_include())]
+    if windows:          # the binaries' own way: UCRT import libraries and win_crt.c
+        from components.native.toolchain import run_steps, windows_steps
+        try:
+            run_steps(windows_steps([str(source)], flags, [], executable=True), output.parent,
+                      output)
+        except RuntimeError as error:
+            raise AssertionError(str(error)) from None
+        return output
+    command = [*os.environ.get("CC", "cc").split(), "-D_DEFAULT_SOURCE", *flags, str(source),
+               "-o", str(output), "-ldl"]
     result = subprocess.run(command, capture_output=True, text=True, cwd=output.parent)
     assert result.returncode == 0 and not result.stderr, result.stderr
     return output

@@ -123,11 +123,13 @@ def test_linear_loop_predicts_the_reference_simulator():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("outer", ["fuzzy", "mpc"])
-def test_predicted_bound_agrees_with_the_co_simulation_sweep(outer, fmu_dir, tmp_path):
+def test_predicted_bound_agrees_with_the_co_simulation_sweep(outer, native_dir, tmp_path):
+    """The sweep on the native set (the Python MpcPrefilter in the IDOB-MPC loop): what is
+    compared is the analysis and the co-simulation, which the FMU sets share to 1e-10."""
     from scenarios import alpha_sweep
     predicted = alpha_sweep.predicted_bound(outer)
     alphas = alpha_sweep.window(predicted, 1, 2)
-    summary = alpha_sweep.run_sweep(tmp_path, fmu_dir, alphas, (alpha_sweep.SMALL,), workers=2,
+    summary = alpha_sweep.run_sweep(tmp_path, native_dir, alphas, (alpha_sweep.SMALL,), workers=2,
                                     progress=False, outers=(outer,))
     assert set(summary) == {"grid_ratio", "step_size", "stop_time", "small_amplitude",
                             "large_amplitude", outer}

@@ -5,6 +5,11 @@ is complete or absent, and the scenario folder holds exactly one run (the
 previous one or the new one). After SIGINT the run stops with
 "interrupted", the completed cases' files stay, and no temporary folder is
 left behind: after a case is seen, and at seeded random moments.
+
+The runs take the native FMUs: what is tested is the files, and a native run
+spends more of its time writing them. The random moments are spread over
+the measured length of a complete run (start-up included), so they land in
+every phase of it whatever the speed of the machine.
 """
 
 from __future__ import annotations
@@ -71,16 +76,24 @@ def _check_whole(out: Path) -> set[str]:
     return files
 
 
+def _complete_run(out: Path, fmus: Path, tmp: Path) -> float:
+    """A complete run into ``out``: its length in seconds."""
+    started = time.monotonic()
+    process = _start(out, fmus, tmp)
+    assert process.wait(timeout=120) == 0, process.stderr.read()
+    assert _check_whole(out) == {f"case{k}" for k in range(4)}
+    return time.monotonic() - started
+
+
 @pytest.mark.slow
-def test_sigkill_at_random_moments_leaves_whole_files_and_one_run(fmu_dir, tmp_path):
+def test_sigkill_at_random_moments_leaves_whole_files_and_one_run(native_dir, tmp_path):
+    fmu_dir = native_dir
     out, tmp = tmp_path / "results", tmp_path / "tmp"
     tmp.mkdir()
-    first = _start(out, fmu_dir, tmp)
-    assert first.wait(timeout=120) == 0, first.stderr.read()
-    assert _check_whole(out) == {f"case{k}" for k in range(4)}
+    length = _complete_run(out, fmu_dir, tmp)
     reference = (out / "faults" / "case2.csv").read_bytes()
     rng = np.random.default_rng(2026)
-    for delay in rng.uniform(0.3, 4.0, size=10):
+    for delay in rng.uniform(0.1, 1.1, size=10) * length:
         process = _start(out, fmu_dir, tmp)
         time.sleep(float(delay))
         process.send_signal(signal.SIGKILL)
@@ -123,12 +136,14 @@ def test_sigint_stops_the_run_keeps_completed_cases_and_no_temp_folder(fmu_dir, 
 
 
 @pytest.mark.slow
-def test_sigint_at_random_moments_leaves_whole_files_and_no_temp_folder(fmu_dir, tmp_path):
+def test_sigint_at_random_moments_leaves_whole_files_and_no_temp_folder(native_dir, tmp_path):
     """Ctrl-C anywhere: before the run (Python dies of the signal), in it (130), or after."""
+    fmu_dir = native_dir
     out, tmp = tmp_path / "results", tmp_path / "tmp"
     tmp.mkdir()
+    length = _complete_run(tmp_path / "timing", fmu_dir, tmp)
     outcomes = []
-    for delay in np.random.default_rng(2027).uniform(0.2, 3.5, size=6):
+    for delay in np.random.default_rng(2027).uniform(0.1, 1.0, size=6) * length:
         process = _start(out, fmu_dir, tmp)
         time.sleep(float(delay))
         process.send_signal(signal.SIGINT)

@@ -419,3 +419,28 @@ def test_last_successful_time_follows_a_restored_state(open_fmu):
     o.fmu.setFMUstate(state)
     o.fmu.fmi2GetRealStatus(o.fmu.component, 2, ctypes.byref(value))
     assert value.value == pytest.approx(2.1)
+
+
+FRESH_PARAMETERS = {"GrindingCircuit": {"g11_delay": 3.3}, "Idob": {"alpha": 7.0, "delay": 2.5},
+                    "FuzzyPrefilter": {"GU": -0.2, "sample_time": 0.5},
+                    "Excitation": {"r1_step_amplitude": 1.0, "n1_noise_std": 0.1},
+                    "MpcPrefilter": {"Np": 30, "Nc": 5, "du_max": 0.5}}
+
+
+@pytest.mark.parametrize("name", sorted(FRESH_PARAMETERS))
+def test_fresh_is_the_block_built_again_from_its_parameters(name):
+    """``fresh()`` shares a used block's design: what it then does is what a new block does."""
+    from components.system import BLOCK_TYPES
+    parameters, block_type = FRESH_PARAMETERS[name], BLOCK_TYPES[name]
+    used = block_type.from_parameters(parameters, 1.5)
+    inputs_of_k = random_inputs(name, 3, 40)
+    for k in range(40):
+        used.do_step(1.5 + k * 0.3, 0.3, list(inputs_of_k(k)))
+    fresh, new = used.fresh(), block_type.from_parameters(parameters, 1.5)
+    assert fresh.to_state() == new.to_state()
+    for k in range(60):
+        inputs = list(inputs_of_k(k % 40))
+        assert fresh.evaluate(inputs) == new.evaluate(inputs)
+        fresh.do_step(1.5 + k * 0.3, 0.3, inputs)
+        new.do_step(1.5 + k * 0.3, 0.3, inputs)
+    assert fresh.to_state() == new.to_state()

@@ -1,9 +1,14 @@
 """Golden test: every claim verdict of the report, and the metrics behind them, pinned.
 
 ``tests/golden/report.json`` holds the verdict of every claim and the metrics
-of every case of the four paper scenarios, from a full-length run. A change
-that flips a verdict or moves a metric by more than 1e-9 (relative) fails
-here and shows up in review; regenerate on purpose with
+of every case of the four paper scenarios, from a full-length run of
+``run_all`` on the Python FMUs (the report's). A change that flips a verdict
+or moves a metric by more than 1e-9 (relative) fails here and shows up in
+review. The test reruns it on the native set (the C blocks, with the Python
+MpcPrefilter for the IDOB-MPC loop), three times faster: the native set
+equals the Python set on every signal of every scenario's first 150 s
+(``tests/test_native.py``), and reproduces the golden metrics of the
+full-length runs to 5e-13. Regenerate on purpose with
 
     python tests/test_golden.py --write results
 
@@ -55,19 +60,19 @@ def _close(a, b) -> bool:
 
 
 @pytest.mark.slow
-def test_claim_verdicts_and_metrics_are_the_golden_ones(fmu_dir, tmp_path):
+def test_claim_verdicts_and_metrics_are_the_golden_ones(native_dir, tmp_path):
     from scenarios import alpha_sweep
     from scenarios.run_all import SCENARIOS
     golden = json.loads(GOLDEN.read_text())
     with ProcessPoolExecutor(max_workers=2) as pool:
-        for job in [pool.submit(_run_scenario, n, str(tmp_path), str(fmu_dir))
+        for job in [pool.submit(_run_scenario, n, str(tmp_path), str(native_dir))
                     for n in SCENARIOS]:
             job.result()
     # the bound claims need the boundaries (the MPC's for both step sizes): the grid
     # around each prediction
     loops = ("fuzzy", "mpc")
     windows = {o: alpha_sweep.window(alpha_sweep.predicted_bound(o), 1, 1) for o in loops}
-    alpha_sweep.run_sweep(tmp_path, fmu_dir, windows, progress=False, outers=loops)
+    alpha_sweep.run_sweep(tmp_path, native_dir, windows, progress=False, outers=loops)
     now = snapshot(tmp_path)
     assert now["verdicts"] == golden["verdicts"]
     assert set(now["metrics"]) == set(golden["metrics"])

@@ -26,13 +26,15 @@ def test_plant_draws_are_seeded_per_sample():
 
 
 @pytest.mark.slow
-def test_two_workers_give_the_per_sample_results_of_one_and_failures_are_kept(fmu_dir, tmp_path):
+def test_two_workers_give_the_per_sample_results_of_one_and_failures_are_kept(native_dir,
+                                                                            tmp_path):
+    """On the native set: what is tested is the workers and the failure record, not the FMUs."""
     runs = {}
     for workers in (2, 1):
         out = tmp_path / f"w{workers}"
         # the IDOB-FUZZY loop's two schemes: what is tested is the workers, not the schemes
         monte_carlo.main(["--samples", "8", "--workers", str(workers), "--stop-time", "300",
-                          "--invalid-sample", "3", "--out", str(out), "--fmus", str(fmu_dir),
+                          "--invalid-sample", "3", "--out", str(out), "--fmus", str(native_dir),
                           "--scheme", "idob_fuzzy", "fuzzy"])
         runs[workers] = json.loads((out / "monte_carlo" / "samples.json").read_text())
         summary = json.loads((out / "monte_carlo" / "metrics.json").read_text())

@@ -8,6 +8,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import pytest
 
+from conftest import once_per_run
 from scenarios import claims, plots, report
 from scenarios.api import run_scenario
 from scenarios.run_all import SCENARIOS
@@ -22,16 +23,21 @@ def _run(name, out, fmu_dir, stop):
     return run_scenario(build(name), out, fmu_dir, stop_time=stop, verbose=False)
 
 
-@pytest.fixture(scope="module")
-def short_runs(fmu_dir, tmp_path_factory):
-    """Every scenario, 300 s, on the FMUs (the Fig. 6 one at full length for its claim)."""
-    out = tmp_path_factory.mktemp("results")
+def _short_runs(fmu_dir, out):
     with ProcessPoolExecutor(max_workers=2) as pool:     # one interpreter per scenario
         jobs = {name: pool.submit(_run, name, out, fmu_dir,
                                   None if name == "sinusoidal_input_disturbance" else 300.0)
                 for name in SCENARIOS}
-        runs = {name: job.result() for name, job in jobs.items()}
-    return out, runs
+        return out, {name: job.result() for name, job in jobs.items()}
+
+
+@pytest.fixture(scope="module")
+def short_runs(native_dir, shared_root):
+    """Every scenario, 300 s (the Fig. 6 one at full length for its claim), on the native
+    set (the Python MpcPrefilter in the IDOB-MPC loop; tests/test_native.py shows both sets
+    equal): what is tested is the scenario scripts, their files, figures and report. Run
+    once for all the workers of the test run."""
+    return once_per_run(shared_root, "short_runs", lambda out: _short_runs(native_dir, out))
 
 
 @pytest.mark.parametrize("name", SCENARIOS)

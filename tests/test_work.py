@@ -142,3 +142,17 @@ def test_the_largest_mpc_problem_with_limits_stays_within_its_bound(open_fmu):
     assert sample >= 100 * n * n * COST["qp_iteration"]  # the QP's iterations were counted
     status, step = _counted(o, o.fmu.doStep, 0.0, 5.0)   # the sample evaluated at the write
     assert status == 0 and step < sample
+
+
+def test_a_refused_design_is_not_computed_again_for_the_same_parameters(open_fmu):
+    o = open_fmu("MpcPrefilter")
+    o.fmu.setupExperiment(startTime=0.0)
+    o.set_one("g11_zero", 1e308)
+    o.fmu.enterInitializationMode()
+    first, work = _counted(o, o.fmu.exitInitializationMode)
+    again, again_work = _counted(o, o.fmu.getReal, [o.vr["u01"]])
+    assert first == again == 3 and work > 0 and again_work == 0
+    assert o.texts()[-1] == o.texts()[-2]                      # the same reason, named
+    o.set_one("g11_zero", -2.2)                                # new parameters: designed
+    status, work = _counted(o, o.fmu.exitInitializationMode)
+    assert status == 0 and work > 0

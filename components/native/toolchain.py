@@ -4,7 +4,11 @@ One C source set, four targets:
 
 - ``linux64``: the system's ``cc`` (or ``$CC``), links only libc and libm;
 - ``win64``: ``zig cc -target x86_64-windows-gnu`` (the ``ziglang`` wheel), imports
-  only KERNEL32 and the Universal C runtime (``api-ms-win-crt-*``);
+  only KERNEL32 and the Universal C runtime (``api-ms-win-crt-*``): the objects are
+  linked with ``-nostdlib`` against the UCRT import libraries and ``win_crt.c`` (the
+  entry point, the printf family over UCRT's ``__stdio_common_*``, the stack probe),
+  not against mingw's static runtime, which zig would spend two minutes building on a
+  new machine (a binary now takes two seconds from a cold cache);
 - ``darwin64``: ``zig cc -target x86_64-macos`` and ``-target aarch64-macos``, joined
   here into one universal (fat) Mach-O file, as the Reference FMUs ship it: FMI 2.0
   has only the one platform folder ``darwin64`` for both architectures, and
@@ -12,8 +16,7 @@ One C source set, four targets:
 
 Each binary is cached under ``build/native-cache/`` by a SHA-256 of the target,
 the compiler command and version and every source file's name and bytes, so a
-second build (the test fixture, the main job) costs nothing; the first Windows
-build takes about 90 s while zig builds its C runtime (kept in ``~/.cache/zig``).
+second build (the test fixture, the main job) costs nothing.
 Standard library only.
 """
 
@@ -30,7 +33,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-__all__ = ["TARGETS", "CACHE", "STRICT_FLAGS", "compile_target", "fat_macho", "zig"]
+__all__ = ["TARGETS", "CACHE", "STRICT_FLAGS", "WIN_CRT", "compile_target", "fat_macho", "zig",
+           "windows_steps"]
 
 ROOT = Path(__file__).resolve().parents[2]
 #: where compiled binaries are kept, by hash (``build/`` is not committed)
@@ -44,6 +48,11 @@ TARGETS = {
     "win64": (".dll", ("x86_64-windows-gnu",)),
     "darwin64": (".dylib", ("x86_64-macos", "aarch64-macos")),
 }
+
+#: what a win64 binary links instead of mingw's static runtime (not an FMU source)
+WIN_CRT = Path(__file__).resolve().with_name("win_crt.c")
+_UCRT = ["runtime", "math", "stdio", "heap", "convert", "string", "utility", "private"]
+WINDOWS_LIBRARIES = [f"-lapi-ms-win-crt-{part}-l1-1-0" for part in _UCRT] + ["-lkernel32"]
 
 _CPU = {"x86_64-macos": (0x01000007, 3, 12), "aarch64-macos": (0x0100000C, 0, 14)}
 
@@ -64,27 +73,55 @@ def _version(command: tuple[str, ...]) -> str:
     return out.splitlines()[0] if out else ""
 
 
-def _command(zig_target: str | None, identifier: str, sources: list[str]) -> list[str]:
-    """Compiler command for one architecture, run in the folder of ``sources``."""
+def windows_steps(sources: list[str], flags: list[str], link: list[str],
+                  executable: bool = False) -> list[list[str]]:
+    """The commands that build a win64 binary from ``sources`` (and :data:`WIN_CRT`).
+
+    Each C file (``win_crt.c`` must lie beside them) is compiled with ``flags``;
+    the objects are linked with ``link`` (e.g. ``-shared``) and ``-nostdlib``
+    against :data:`WINDOWS_LIBRARIES`. The last command still needs ``-o``.
+    """
+    compile_ = [*zig(), "cc", "-target", "x86_64-windows-gnu", *flags]
+    crt = ["-DWIN_CRT_EXE"] if executable else []
+    entry = ["-Wl,--entry,mainCRTStartup", "-Wl,--subsystem,console"] if executable else []
+    objects = [f"{Path(c).stem}.obj" for c in sources] + ["win_crt.obj"]
+    steps = [[*compile_, "-c", c, "-o", o] for c, o in zip(sources, objects)]
+    steps.append([*compile_, *crt, "-c", WIN_CRT.name, "-o", objects[-1]])
+    return steps + [[*zig(), "cc", "-target", "x86_64-windows-gnu", *link, *entry, "-nostdlib",
+                     *objects, *WINDOWS_LIBRARIES]]
+
+
+def _steps(zig_target: str | None, identifier: str, sources: list[str]) -> list[list[str]]:
+    """The compiler commands for one architecture, run in the folder of ``sources``."""
+    if zig_target and zig_target.endswith("windows-gnu"):
+        return windows_steps(sources, [*STRICT_FLAGS, "-O2", "-I."], ["-shared"])
     common = [*STRICT_FLAGS, "-O2", "-shared", "-I.", *sources]
     if zig_target is None:
         cc = shlex.split(os.environ.get("CC", "cc"))
-        return [*cc, *common, "-fPIC", "-fvisibility=hidden", "-Wl,-z,defs", "-lm"]
-    command = [*zig(), "cc", "-target", zig_target, *common]
-    if zig_target.endswith("macos"):
-        command += ["-fvisibility=hidden", f"-Wl,-install_name,@rpath/{identifier}.dylib"]
-    return command
+        return [[*cc, *common, "-fPIC", "-fvisibility=hidden", "-Wl,-z,defs", "-lm"]]
+    return [[*zig(), "cc", "-target", zig_target, *common, "-fvisibility=hidden",
+             f"-Wl,-install_name,@rpath/{identifier}.dylib"]]
 
 
-def _compile(command: list[str], folder: Path, output: Path) -> bytes:
-    """Run ``command -o output`` in ``folder``; the binary's bytes."""
-    full = [*command, "-o", str(output)]
+def run_steps(steps: list[list[str]], folder: Path, output: Path) -> bytes:
+    """Run ``steps`` in ``folder``, the last with ``-o output``; the binary's bytes.
+
+    Raises
+    ------
+    RuntimeError
+        If a command fails or writes anything to stderr (a warning).
+    """
     env = dict(os.environ, ZIG_GLOBAL_CACHE_DIR=os.environ.get(
         "ZIG_GLOBAL_CACHE_DIR", str(Path.home() / ".cache" / "zig")))
-    result = subprocess.run(full, cwd=folder, capture_output=True, text=True, env=env)
-    if result.returncode != 0 or result.stderr.strip():
-        raise RuntimeError(f"compiling {output.name} failed (exit code {result.returncode}):\n"
-                           f"{shlex.join(full)}\n{result.stderr[-4000:]}")
+    if any(WIN_CRT.name in step for step in steps):
+        shutil.copy2(WIN_CRT, folder / WIN_CRT.name)
+    for k, step in enumerate(steps):
+        full = step + (["-o", str(output)] if k == len(steps) - 1 else [])
+        result = subprocess.run(full, cwd=folder, capture_output=True, text=True, env=env)
+        if result.returncode != 0 or result.stderr.strip():
+            raise RuntimeError(f"compiling {output.name} failed (exit code "
+                               f"{result.returncode}):\n{shlex.join(full)}\n"
+                               f"{result.stderr[-4000:]}")
     return output.read_bytes()
 
 
@@ -116,10 +153,10 @@ def compile_target(platform: str, identifier: str, folder: Path, sources: list[s
         If a compiler is missing, fails or warns.
     """
     suffix, zig_targets = TARGETS[platform]
-    commands = [_command(t, identifier, sources) for t in (zig_targets or (None,))]
-    compiler = tuple(zig()) if zig_targets else tuple(commands[0][:1])
+    commands = [_steps(t, identifier, sources) for t in (zig_targets or (None,))]
+    compiler = tuple(zig()) if zig_targets else tuple(commands[0][0][:1])
     key = hashlib.sha256(repr((platform, commands, _version(compiler))).encode())
-    for path in sorted(folder.iterdir()):
+    for path in sorted(folder.iterdir()) + [WIN_CRT]:
         key.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     cached = cache / f"{identifier}-{platform}-{key.hexdigest()[:24]}{suffix}" if cache else None
     if cached is not None and cached.is_file():
@@ -127,7 +164,7 @@ def compile_target(platform: str, identifier: str, folder: Path, sources: list[s
     with tempfile.TemporaryDirectory(prefix="native_build_") as tmp:
         work = Path(tmp) / "sources"
         shutil.copytree(folder, work)
-        slices = [(t, _compile(c, work, Path(tmp) / f"{identifier}-{t or platform}{suffix}"))
+        slices = [(t, run_steps(c, work, Path(tmp) / f"{identifier}-{t or platform}{suffix}"))
                   for t, c in zip(zig_targets or (None,), commands)]
     data = slices[0][1] if len(slices) == 1 else fat_macho(slices)
     if cached is not None:

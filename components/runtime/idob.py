@@ -148,6 +148,15 @@ class Idob(Block):
         self.time = self.t_start
         self.held = (0.0, 0.0)
 
+    def fresh(self) -> "Idob":
+        """The observer in its initial state, sharing both filters' realisations."""
+        new = object.__new__(Idob)
+        new.__dict__.update(self.__dict__)
+        new.f_y, new.model = self.f_y.fresh(), self.model.fresh()
+        new.clock = SampleClock(self.clock.sample_time, self.t_start)
+        new.time, new.held = self.t_start, (0.0, 0.0)
+        return new
+
     def evaluate_trusted(self, inputs) -> tuple[float, float]:
         """``(u, d_hat)`` at the current communication point.
 
@@ -213,8 +222,7 @@ class Idob(Block):
         """Restore :meth:`to_state`; ``ValueError`` names a bad entry (nothing changes)."""
         state = entries(state, ("f_y", "model", "clock", "held", "time", "enabled",
                                 "u_min", "u_max"), "idob")
-        fresh = Idob(self.design, self.clock.sample_time, self.enabled, self.u_min,
-                     self.u_max, self.t_start, self.work)
+        fresh = self.fresh()
         fresh.f_y.from_state(state["f_y"], "idob.f_y")
         fresh.model.from_state(state["model"], "idob.model")
         fresh.clock.from_state(state["clock"], "idob.clock")

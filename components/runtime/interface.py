@@ -27,11 +27,14 @@ reference simulator rely on:
 - ``tune(values)`` changes tunable parameters between steps (the table's
   ``tunable`` flag decides which; all of one call or none);
 - ``reset()``, ``to_state()`` (plain Python values, a deep copy) and
-  ``from_state(state)`` (validated; nothing changes if it is refused).
+  ``from_state(state)`` (validated; nothing changes if it is refused);
+  ``fresh()``, a block of the same parameters in its initial state, which
+  shares the design instead of computing it again.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 from typing import Mapping
@@ -312,3 +315,13 @@ class Block:
     def retune(self, values: dict) -> None:
         """Apply checked tunable ``values`` (blocks with tunable parameters override it)."""
         raise ValueError(f"{self.interface.name} has no tunable parameters")
+
+    def fresh(self) -> "Block":
+        """A block of the same parameters in its initial state (what ``reset`` gives).
+
+        Blocks whose design is costly (delayed LTI realisations, the DMC problem)
+        override it to share that design instead of copying or redoing it.
+        """
+        new = copy.deepcopy(self)
+        new.reset()
+        return new

@@ -116,6 +116,18 @@ class DelayedLTI:
             self._transition(1.0)       # refuses a non-finite exponential now
         self.reset()
 
+    def fresh(self) -> "DelayedLTI":
+        """A relaxed block of the same function and work meter, without realising it again.
+
+        The realisation and the matrix exponentials are shared: they are pure
+        functions of the transfer function (and the interval length).
+        """
+        new = object.__new__(DelayedLTI)
+        new.__dict__.update({k: v for k, v in self.__dict__.items()
+                             if k not in ("x", "v", "last_input", "pending")})
+        new.reset()
+        return new
+
     # -- state -------------------------------------------------------------
     def reset(self) -> None:
         """Return to the relaxed state (zero state, zero input, no queue)."""

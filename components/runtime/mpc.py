@@ -139,6 +139,10 @@ class Mpc(Block):
         self._ring = np.zeros((self.design.settle, 2))
         self._head = 0
 
+    def fresh(self) -> "Mpc":
+        """The controller in its initial state, sharing the design."""
+        return Mpc(self.design, *self._limits[:3], self.t_start, self.work)
+
     def past_moves(self) -> np.ndarray:
         """``du(k-1), du(k-2) ... du(k-N)`` (rows), the realised moves ``u0(k) - u0(k-1)``."""
         return self._ring[(self._head - np.arange(len(self._ring))) % len(self._ring)]

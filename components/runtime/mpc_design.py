@@ -8,10 +8,9 @@ block is :mod:`components.runtime.mpc`. Standard library and numpy only.
 
 Work bound (:mod:`.work`): the settling horizon ``N`` is found from an
 analytic bound before anything is stepped and refused beyond
-``MAX_SETTLE`` samples; the responses up to ``Np`` come first, so a problem
-whose ``A'WY A + WU`` is not finite is refused before the long tail is
-computed; each response is the exact primitive up to the delayed step, then
-the held recursion ``x <- Phi x + Gamma`` in chunks of about sqrt(N) samples.
+``MAX_SETTLE`` samples; each response is the exact primitive up to the
+delayed step, then the held recursion ``x <- Phi x + Gamma`` in chunks of
+about sqrt(N) samples.
 """
 
 from __future__ import annotations
@@ -199,9 +198,9 @@ def design_mpc(elements=None, sample_time: float = 5.0, Np: int = 60, Nc: int = 
                wy=(2.0, 2.0), wu=(4.0, 4.0), work: WorkMeter | None = None) -> MpcDesign:
     """Validate the parameters and build the model, horizon and gain.
 
-    The settling horizon is bounded before anything is stepped, and the
-    responses up to ``Np`` (all the dynamic matrix needs) are checked before
-    the past-move tail is computed; ``work`` counts the samples.
+    The settling horizon is bounded before anything is stepped (at most
+    ``4 (MAX_SETTLE + MAX_HORIZON + 1)`` samples, 16 ms of work); ``work``
+    counts the samples.
 
     Raises
     ------
@@ -230,16 +229,15 @@ def design_mpc(elements=None, sample_time: float = 5.0, Np: int = 60, Nc: int = 
             settle = max(settle, settling_samples(elements[name], sample_time))
         except ValueError as error:
             raise ValueError(f"{name}: {error}") from None
-    head = _responses(elements, sample_time, Np, work)   # S(0..Np): the dynamic matrix
-    A = dynamic_matrix(head, Np, Nc)
+    S = _responses(elements, sample_time, settle + Np, work)
+    A = dynamic_matrix(S, Np, Nc)
     try:
         H, weighted, gain = mpc_gain(A, wy, wu)
     except ValueError as error:
         if "non-finite" not in str(error):
             raise
-        largest = ELEMENTS[int(np.argmax(np.max(np.abs(head), axis=0)))]
+        largest = ELEMENTS[int(np.argmax(np.max(np.abs(S[:Np + 1]), axis=0)))]
         raise ValueError(f"{error} (the largest step response is {largest}'s)") from None
-    S = _responses(elements, sample_time, settle + Np, work)
     return MpcDesign(float(sample_time), Np, Nc, tuple(map(float, wy)), tuple(map(float, wu)),
                      elements, settle, S, A, H, weighted, gain)
 

@@ -172,6 +172,13 @@ class GrindingCircuit(Block):
             for block in row:
                 block.reset()
 
+    def fresh(self) -> "GrindingCircuit":
+        """The plant relaxed, sharing the four realisations."""
+        new = object.__new__(GrindingCircuit)
+        new.work, new.elements = self.work, self.elements
+        new._blocks = [[block.fresh() for block in row] for row in self._blocks]
+        return new
+
     def evaluate_trusted(self, inputs) -> tuple[float, float, float, float]:
         """``(y1, y2, y1_meas, y2_meas)`` at the current time.
 
@@ -227,8 +234,7 @@ class GrindingCircuit(Block):
     def from_state(self, state: dict) -> None:
         """Restore :meth:`to_state`; ``ValueError`` names a bad entry (nothing changes)."""
         state = entries(state, ELEMENTS, "plant")
-        fresh = [[_element_block(f"g{i}{j}", self.elements[f"g{i}{j}"], self.work)
-                  for j in (1, 2)] for i in (1, 2)]
+        fresh = [[block.fresh() for block in row] for row in self._blocks]
         for i in range(2):
             for j in range(2):
                 name = f"g{i + 1}{j + 1}"

@@ -66,6 +66,7 @@ class ComponentSlave(SavedState, Fmi2Slave):
         self._inputs = [0.0] * len(itf.inputs)
         self._outputs: tuple | None = None
         self._block = None
+        self._made = None         # (parameters, start time) of the last block made: it, or why not
         self.work = WorkMeter()   # of the bounded loops: the bridge's idobfuzzy_work reads it
         self._fmi_state = INSTANTIATED
         self._start_time = 0.0
@@ -248,12 +249,22 @@ class ComponentSlave(SavedState, Fmi2Slave):
         self._outputs = None
 
     def _checked_block(self):
+        # the block of the current parameters; the last block made, or refused, is kept
+        # with its parameters (it is a pure function of them): asking again for the same
+        # parameters costs a fresh() copy of its design, or nothing
         if self._block is None:
+            key = (tuple(self._parameters.values()), self._start_time)
+            made = self._made[1] if self._made is not None and self._made[0] == key else None
+            if isinstance(made, str):
+                raise FmiError(made)
             try:
-                self._block = self.block_type.from_parameters(self._parameters,
-                                                              self._start_time, self.work)
+                self._block = made.fresh() if made is not None else \
+                    self.block_type.from_parameters(self._parameters, self._start_time,
+                                                    self.work)
             except (TypeError, ValueError) as error:
-                raise FmiError(f"invalid parameters: {error}") from None
+                self._made = (key, f"invalid parameters: {error}")
+                raise FmiError(self._made[1]) from None
+            self._made = (key, self._block)
         return self._block
 
     def _current_outputs(self) -> tuple:

@@ -53,7 +53,10 @@ class SavedState:
             inputs = finite_list(state["inputs"], "inputs", len(self._inputs))
             block = None
             if state["block"] is not None:
-                block = self.block_type.from_parameters(parameters, start_time, self.work)
+                same = self._block is not None and parameters == self._parameters \
+                    and start_time == self._start_time
+                block = self._block.fresh() if same else \
+                    self.block_type.from_parameters(parameters, start_time, self.work)
                 block.from_state(copy.deepcopy(state["block"]))
             elif fmi_state == STEP_COMPLETE:
                 raise ValueError(f"a state in {fmi_state} needs the block's state")
