@@ -5,7 +5,15 @@ from __future__ import annotations
 import fcntl
 import os
 import pickle
+import sys
 from pathlib import Path
+
+# the test processes keep the project's bytecode (__pycache__, not committed): with
+# PYTHONDONTWRITEBYTECODE set, as some environments do, every process a test starts
+# (xdist workers, fuzz and Dask workers, scenario runs) compiled the project again,
+# about 2 s each
+sys.dont_write_bytecode = False
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
 
 # a pytest worker per core (pyproject: -n auto): BLAS threads on top of it only spin
 # against each other (a 3 s test took 22 s of CPU); set before numpy starts them, and

@@ -156,3 +156,15 @@ def test_a_refused_design_is_not_computed_again_for_the_same_parameters(open_fmu
     o.set_one("g11_zero", -2.2)                                # new parameters: designed
     status, work = _counted(o, o.fmu.exitInitializationMode)
     assert status == 0 and work > 0
+
+
+def test_the_docs_table_states_the_bounds_of_the_code():
+    from pathlib import Path
+
+    from components.runtime import work
+    text = (Path(__file__).resolve().parents[1] / "docs" / "work-bounds.md").read_text()
+    for name in [n for n in work.__all__ if n.startswith("MAX_")]:
+        assert f"`{name}` = {getattr(work, name):,}".replace(",", " ") in text, name
+    for model in ("GrindingCircuit", "Idob", "MpcPrefilter"):
+        mantissa, exponent = f"{call_bound(model):.2g}".split("e+")
+        assert f"| {model} | {mantissa}e{int(exponent)} units" in text, model
