@@ -9,7 +9,8 @@ One C source set, four targets:
   entry point, the printf family over UCRT's ``__stdio_common_*``, the stack probe),
   not against mingw's static runtime, which zig would spend two minutes building on a
   new machine (a binary now takes two seconds from a cold cache);
-- ``darwin64``: ``zig cc -target x86_64-macos`` and ``-target aarch64-macos``, joined
+- ``darwin64``: ``zig cc -target x86_64-macos`` and ``-target aarch64-macos`` (linked
+  against libSystem alone, which carries the compiler's runtime functions), joined
   here into one universal (fat) Mach-O file, as the Reference FMUs ship it: FMI 2.0
   has only the one platform folder ``darwin64`` for both architectures, and
   ``dlopen`` picks the slice of the running machine (zig has no ``lipo``).
@@ -91,16 +92,29 @@ def windows_steps(sources: list[str], flags: list[str], link: list[str],
                      *objects, *WINDOWS_LIBRARIES]]
 
 
+def _macos_steps(zig_target: str, identifier: str, sources: list[str]) -> list[list[str]]:
+    """Objects, then a link against libSystem alone (``-nostdlib -lSystem``).
+
+    libSystem carries the compiler's runtime functions on macOS, so zig need not
+    build its own compiler-rt for the target (8 s a target on a new machine).
+    """
+    compile_ = [*zig(), "cc", "-target", zig_target, *STRICT_FLAGS, "-O2", "-I.",
+                "-fvisibility=hidden"]
+    objects = [f"{Path(c).stem}.o" for c in sources]
+    return [[*compile_, "-c", c, "-o", o] for c, o in zip(sources, objects)] + [
+        [*zig(), "cc", "-target", zig_target, "-shared", "-nostdlib", *objects, "-lSystem",
+         f"-Wl,-install_name,@rpath/{identifier}.dylib"]]
+
+
 def _steps(zig_target: str | None, identifier: str, sources: list[str]) -> list[list[str]]:
     """The compiler commands for one architecture, run in the folder of ``sources``."""
     if zig_target and zig_target.endswith("windows-gnu"):
         return windows_steps(sources, [*STRICT_FLAGS, "-O2", "-I."], ["-shared"])
-    common = [*STRICT_FLAGS, "-O2", "-shared", "-I.", *sources]
-    if zig_target is None:
-        cc = shlex.split(os.environ.get("CC", "cc"))
-        return [[*cc, *common, "-fPIC", "-fvisibility=hidden", "-Wl,-z,defs", "-lm"]]
-    return [[*zig(), "cc", "-target", zig_target, *common, "-fvisibility=hidden",
-             f"-Wl,-install_name,@rpath/{identifier}.dylib"]]
+    if zig_target:
+        return _macos_steps(zig_target, identifier, sources)
+    cc = shlex.split(os.environ.get("CC", "cc"))
+    return [[*cc, *STRICT_FLAGS, "-O2", "-shared", "-I.", *sources, "-fPIC",
+             "-fvisibility=hidden", "-Wl,-z,defs", "-lm"]]
 
 
 def run_steps(steps: list[list[str]], folder: Path, output: Path) -> bytes:
