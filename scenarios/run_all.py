@@ -20,18 +20,19 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from . import alpha_sweep, fuzzy_surfaces, monte_carlo
 from .api import (DEFAULT_FMUS, DEFAULT_RESULTS, FMU_SETS, ensure_fmus, fmu_folder,
                   run_scenario, stop_on_sigterm)
-from .claims import verdicts
-from .report import headline, load_all, write_report
+from .paper import fuzzy_surfaces
+from .paper.claims import verdicts
+from .paper.report import headline, load_all, write_report
+from .studies import alpha_sweep, monte_carlo
 
 SCENARIOS = ("step_output_disturbance", "sinusoidal_input_disturbance", "setpoint_tracking",
              "measurement_noise")
 
 
 def _run(name: str, out: Path, fmus: Path, stop_time) -> tuple[str, list[str]]:
-    module = importlib.import_module(f"scenarios.{name}")
+    module = importlib.import_module(f"scenarios.paper.{name}")
     results = run_scenario(module.build(), out, fmus, stop_time=stop_time, verbose=False)
     return name, [f"{r.case.key}: " + ("ok" if not r.error else "failed: " +
                                        r.error.splitlines()[0]) for r in results]

@@ -126,7 +126,7 @@ def test_linear_loop_predicts_the_reference_simulator():
 def test_predicted_bound_agrees_with_the_co_simulation_sweep(outer, native_dir, tmp_path):
     """The sweep on the native set (the Python MpcPrefilter in the IDOB-MPC loop): what is
     compared is the analysis and the co-simulation, which the FMU sets share to 1e-10."""
-    from scenarios import alpha_sweep
+    from scenarios.studies import alpha_sweep
     predicted = alpha_sweep.predicted_bound(outer)
     alphas = alpha_sweep.window(predicted, 1, 2)
     summary = alpha_sweep.run_sweep(tmp_path, native_dir, alphas, (alpha_sweep.SMALL,), workers=2,
@@ -171,7 +171,7 @@ def test_recommendation_respects_every_bound(outer, equal):
 def test_sweep_cases_are_keyed_and_built_per_outer_loop(monkeypatch):
     from components.runtime import fuzzy_pi
     from components.system import FUZZY_LOOP, MPC_LOOP
-    from scenarios import alpha_sweep
+    from scenarios.studies import alpha_sweep
     gains = {1: (1.0, 2.0, -0.01), 2: (3.0, 4.0, 0.02)}
     monkeypatch.setattr(fuzzy_pi, "SPAN2_GAINS", gains)
     cases = {o: alpha_sweep.case(12.0, 0.1, o) for o in alpha_sweep.OUTER_LOOPS}

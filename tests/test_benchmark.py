@@ -10,7 +10,7 @@ import pytest
 import json
 import math
 
-from scenarios import benchmark, benchmark_floor
+from scenarios.bench import benchmark, floor
 
 
 @pytest.mark.slow
@@ -47,10 +47,10 @@ def test_trivial_floor_loop_makes_the_masters_calls(tmp_path, kind):
     """The bare loop and the master give the same numbers on the trivial FMUs."""
     from components.cosim.master import simulate
     from components.native.build import build_trivial
-    build = benchmark_floor.build_trivial_fmus if kind == "python" else build_trivial
-    system, unzipped, descriptions = benchmark_floor.floor_system(build(tmp_path / "trivial"),
+    build = floor.build_trivial_fmus if kind == "python" else build_trivial
+    system, unzipped, descriptions = floor.floor_system(build(tmp_path / "trivial"),
                                                                   tmp_path / "u")
-    bare = benchmark_floor.bare_loop(system, unzipped, 50, 0.1, descriptions)
+    bare = floor.bare_loop(system, unzipped, 50, 0.1, descriptions)
     master = simulate(system, 0.1, 5.0)
     names = [n for n in master.dtype.names]
     assert bare.shape == (51, len(names))

@@ -416,7 +416,7 @@ def test_fuzzy_pi_mode_is_fixed_after_initialisation(name):
 
 
 def test_surface_figures_are_written_for_every_mode(tmp_path):
-    from scenarios import fuzzy_surfaces
+    from scenarios.paper import fuzzy_surfaces
     assert fuzzy_surfaces.main(["--out", str(tmp_path), "--points", "11"]) == 0
     folder = tmp_path / "fuzzy_surfaces"
     names = sorted(p.name for p in folder.iterdir())

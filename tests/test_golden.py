@@ -31,8 +31,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def snapshot(results: Path) -> dict:
     """Verdicts and case metrics of the results in ``results`` (paper scenarios, sweep)."""
-    from scenarios.claims import verdicts
-    from scenarios.report import load_all
+    from scenarios.paper.claims import verdicts
+    from scenarios.paper.report import load_all
     from scenarios.run_all import SCENARIOS
     loaded = load_all(results, list(SCENARIOS))
     out = {"verdicts": {f"{c.source} | {c.text}": holds for c, _, holds in verdicts(loaded)},
@@ -48,7 +48,7 @@ def _run_scenario(name: str, out: str, fmus: str) -> None:
     import importlib
 
     from scenarios.api import run_scenario
-    scenario = importlib.import_module(f"scenarios.{name}").build()
+    scenario = importlib.import_module(f"scenarios.paper.{name}").build()
     scenario.plot = None          # the metrics are pinned, not the figures (tests/test_scenarios)
     run_scenario(scenario, Path(out), Path(fmus), verbose=False)
 
@@ -61,7 +61,7 @@ def _close(a, b) -> bool:
 
 @pytest.mark.slow
 def test_claim_verdicts_and_metrics_are_the_golden_ones(native_dir, tmp_path):
-    from scenarios import alpha_sweep
+    from scenarios.studies import alpha_sweep
     from scenarios.run_all import SCENARIOS
     golden = json.loads(GOLDEN.read_text())
     with ProcessPoolExecutor(max_workers=2) as pool:

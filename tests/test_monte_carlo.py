@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 
 
-from scenarios import monte_carlo
+from scenarios.studies import monte_carlo
 
 ROOT = Path(__file__).resolve().parents[1]
 

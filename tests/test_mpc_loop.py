@@ -60,7 +60,7 @@ def test_a_kept_scenario_ssp_of_the_mpc_loop_reruns_to_its_csv(fmu_dir, tmp_path
     parameters reproduces the CSV, and libcosim on it equals the Jacobi master (1e-9)."""
     from components.cosim.ssp_read import read_ssp
     from components.results import read_csv
-    from scenarios import step_output_disturbance
+    from scenarios.paper import step_output_disturbance
     from scenarios.runner import Experiment as RunExperiment
     from scenarios.runner import run_case
     case = next(c for c in step_output_disturbance.cases() if c.key == "idob_mpc_alpha23")

@@ -408,7 +408,7 @@ def test_every_scenario_on_the_native_set_equals_the_python_set(fmu_dir, native_
     from components.results import read_csv
     from scenarios.api import run_scenario
     for fmu_set, folder in (("python", fmu_dir), ("native", native_dir)):
-        scenario = importlib.import_module(f"scenarios.{name}").build()
+        scenario = importlib.import_module(f"scenarios.paper.{name}").build()
         scenario.plot = None      # the CSVs are compared, not the figures
         run_scenario(scenario, tmp_path / fmu_set, folder, stop_time=150.0, verbose=False)
     worst, noise_equal = 0.0, True

@@ -20,7 +20,8 @@ from components.cosim.ssp import Experiment as SspExperiment
 from components.cosim.ssp_read import read_ssp
 from components.results import read_csv, write_csv
 from components.system import loop_parameters
-from scenarios import alpha_sweep, monte_carlo, report
+from scenarios.paper import report
+from scenarios.studies import alpha_sweep, monte_carlo
 from scenarios.api import Scenario, run_scenario
 from scenarios.parallel import run_case_task
 from scenarios.records import RunRecord
@@ -67,7 +68,7 @@ def test_a_parameter_typo_is_recorded_and_the_other_cases_run(fmu_dir, tmp_path)
 
 
 def test_every_case_failing_still_writes_metrics_and_records_the_plot_error(fmu_dir, tmp_path):
-    from scenarios import sinusoidal_input_disturbance as fig6
+    from scenarios.paper import sinusoidal_input_disturbance as fig6
     bad = loop_parameters(alpha=(-1.0, -1.0))
     cases = [Case("a", "a", bad), Case("b", "b", bad)]
     results = run_scenario(_scenario("failing", cases, plot=fig6.plot), tmp_path, fmu_dir,
@@ -169,7 +170,7 @@ def test_an_error_that_replaced_an_interrupt_stops_the_run(fmu_dir, tmp_path, mo
 
 
 def test_a_short_stop_time_is_recorded_not_fatal(fmu_dir, tmp_path):
-    from scenarios import sinusoidal_input_disturbance as fig6
+    from scenarios.paper import sinusoidal_input_disturbance as fig6
     scenario = fig6.build()
     scenario.cases = [c for c in scenario.cases if c.key == "fuzzy"]
     run_scenario(scenario, tmp_path, fmu_dir, stop_time=300.0, verbose=False)
@@ -243,7 +244,7 @@ def test_the_report_names_a_file_it_cannot_read(tmp_path):
 
 
 def test_a_claim_whose_case_is_missing_is_an_error_naming_it(fmu_dir, tmp_path):
-    from scenarios import claims, step_output_disturbance
+    from scenarios.paper import claims, step_output_disturbance
     scenario = step_output_disturbance.build()
     scenario.cases = [c for c in scenario.cases if c.key != "idob_fuzzy_alpha40"]
     run_scenario(scenario, tmp_path, fmu_dir, stop_time=120.0, verbose=False)

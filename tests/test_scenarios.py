@@ -9,14 +9,15 @@ from concurrent.futures import ProcessPoolExecutor
 import pytest
 
 from conftest import once_per_run
-from scenarios import claims, plots, report
+from scenarios import plots
+from scenarios.paper import claims, report
 from scenarios.api import run_scenario
 from scenarios.run_all import SCENARIOS
 
 
 def build(name):
     import importlib
-    return importlib.import_module(f"scenarios.{name}").build()
+    return importlib.import_module(f"scenarios.paper.{name}").build()
 
 
 def _run(name, out, fmu_dir, stop):

@@ -40,7 +40,7 @@ def test_idob_keys_keep_the_schemes_apart():
 
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_every_paper_scenario_runs_both_outer_loops_and_the_span2_variant(name):
-    cases = {c.key: c for c in importlib.import_module(f"scenarios.{name}").build().cases}
+    cases = {c.key: c for c in importlib.import_module(f"scenarios.paper.{name}").build().cases}
     alpha = schemes.MPC_RECOMMENDED_ALPHA
     for key in ("mpc", "idob_mpc_alpha15", "idob_mpc_alpha40", f"idob_mpc_alpha{alpha:g}",
                 "fuzzy_span2", "idob_fuzzy_span2_alpha20"):

@@ -1,4 +1,4 @@
-"""The gain-tuning procedure (scenarios.tune_gains) and the span-2 gains it gave."""
+"""The gain-tuning procedure (scenarios.studies.tune_gains) and the span-2 gains it gave."""
 
 from __future__ import annotations
 
@@ -10,8 +10,9 @@ import pytest
 from components.analysis.sampled_loop import spectral_radius
 from components.runtime.errors import SimulationError
 from components.runtime.fuzzy_pi import DEFAULT_GAINS, SPAN2_GAINS
-from scenarios import setpoint_tracking, step_output_disturbance, tune_gains
-from scenarios.tune_gains import (FAILED_RUN_COST, UNSTABLE_PENALTY, experiments, loop_directions,
+from scenarios.paper import setpoint_tracking, step_output_disturbance
+from scenarios.studies import tune_gains
+from scenarios.studies.tune_gains import (FAILED_RUN_COST, UNSTABLE_PENALTY, experiments, loop_directions,
                                   objective, round_gains, round_significant, run_cost)
 
 SHORT = 300.0   # s: a short horizon keeps the penalty tests fast
@@ -29,7 +30,7 @@ def test_objective_is_finite_and_lower_at_the_span2_gains():
 
 @pytest.mark.slow
 def test_full_length_objective_at_the_span2_gains_is_the_tuned_value():
-    # the value `python -m scenarios.tune_gains --output-span 2` printed for the rounded gains
+    # the value `python -m scenarios.studies.tune_gains --output-span 2` printed for the rounded gains
     assert objective(SPAN2_GAINS, output_span=2) == pytest.approx(95.81, abs=0.01)
 
 

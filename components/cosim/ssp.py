@@ -20,7 +20,7 @@ from a pool of (hardware threads - 1) workers, synchronised at every step;
 ``0`` steps them one after the other in the calling thread. The scenarios
 write :data:`LIBCOSIM_SERIAL`: this loop's six instances cost a few
 microseconds a step (native) or hold one interpreter lock (Python), so the
-pool only adds its synchronisation (measured in ``scenarios.benchmark``).
+pool only adds its synchronisation (measured in ``scenarios.bench.benchmark``).
 """
 
 from __future__ import annotations

@@ -25,7 +25,7 @@ __all__ = ["FuzzyPI", "INTERFACE", "DEFAULT_GAINS", "SPAN2_GAINS"]
 #: Default gains per loop (GE, GCE, GU); how they were chosen is in the README.
 DEFAULT_GAINS = {1: (5.5, 10.0, -0.028), 2: (8.1, 16.0, 0.009)}
 #: Gains per loop (GE, GCE, GU) for ``output_span = 2``, ``inference = 0`` (with
-#: DEFAULT_GAINS that loop is unstable), from ``python -m scenarios.tune_gains
+#: DEFAULT_GAINS that loop is unstable), from ``python -m scenarios.studies.tune_gains
 #: --output-span 2 --inference 0 --start 5.5 10 -0.0056 8.1 16 0.0018 --max-evaluations 360``.
 SPAN2_GAINS = {1: (10.0, 8.0, -0.0028), 2: (1.3, 20.0, 0.023)}
 

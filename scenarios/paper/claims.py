@@ -19,8 +19,8 @@ from typing import Callable
 
 from .claim_reasons import REASONS
 from .measurement_noise import UNSTABLE_ALPHA
-from .results_view import ScenarioResults, format_value
-from .schemes import SCHEMES, Scheme
+from ..results_view import ScenarioResults, format_value
+from ..schemes import SCHEMES, Scheme
 from .setpoint_tracking import REMARK3_CASES
 
 __all__ = ["Claim", "CLAIMS", "verdicts"]

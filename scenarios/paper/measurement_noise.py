@@ -12,13 +12,13 @@ from __future__ import annotations
 
 if __name__ == "__main__" and not __package__:
     raise SystemExit("run it as a module from the project folder:\n"
-                     "    python -m scenarios.measurement_noise")
+                     "    python -m scenarios.paper.measurement_noise")
 
 import numpy as np
 
-from . import plots
-from .api import Case, Experiment, Scenario, scenario_main
-from .schemes import SCHEMES, paper_cases, scheme_cases
+from .. import plots
+from ..api import Case, Experiment, Scenario, scenario_main
+from ..schemes import SCHEMES, paper_cases, scheme_cases
 from .step_output_disturbance import STATIC_GAIN
 
 NOISE = {"n1_noise_std": 0.005, "n2_noise_std": 0.02,

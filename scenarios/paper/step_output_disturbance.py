@@ -12,15 +12,15 @@ from __future__ import annotations
 
 if __name__ == "__main__" and not __package__:
     raise SystemExit("run it as a module from the project folder:\n"
-                     "    python -m scenarios.step_output_disturbance")
+                     "    python -m scenarios.paper.step_output_disturbance")
 
 import numpy as np
 
 from components.runtime.plant import REAL
 
-from . import plots
-from .api import Case, Experiment, Scenario, scenario_main
-from .schemes import paper_cases
+from .. import plots
+from ..api import Case, Experiment, Scenario, scenario_main
+from ..schemes import paper_cases
 
 EXCITATION = {"d_out1_step_amplitude": 0.1, "d_out1_step_time": 100.0,
               "d_out2_step_amplitude": 0.1, "d_out2_step_time": 600.0}

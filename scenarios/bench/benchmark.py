@@ -1,7 +1,7 @@
 """Benchmarks: the co-simulation's cost against what a user would use instead, side by side.
 
-Every case (:mod:`scenarios.benchmark_cases`, :mod:`scenarios.benchmark_native`;
-timing in :mod:`scenarios.benchmark_timing`) runs several times in this one
+Every case (:mod:`scenarios.bench.cases`, :mod:`scenarios.bench.native`;
+timing in :mod:`scenarios.bench.timing`) runs several times in this one
 process (one warm-up round first, not counted) and reports the median; the
 runs that a ratio compares take turns, so the ratio compares runs made
 seconds apart on the same machine, never timings from another run.
@@ -11,14 +11,14 @@ prints a table. ``--smoke`` runs everything once, briefly (for CI). The
 native FMUs are those in ``<fmus>/native``; the trivial C FMUs of the call
 floor are built into a temporary folder.
 
-    python -m scenarios.benchmark [--repeat 5] [--smoke] [--out results]
+    python -m scenarios.bench.benchmark [--repeat 5] [--smoke] [--out results]
 """
 
 from __future__ import annotations
 
 if __name__ == "__main__" and not __package__:
     raise SystemExit("run it as a module from the project folder:\n"
-                     "    python -m scenarios.benchmark")
+                     "    python -m scenarios.bench.benchmark")
 
 import argparse
 import json
@@ -31,9 +31,9 @@ from pathlib import Path
 from components.atomic import write_text
 from components.system import COMPONENTS
 
-from .api import DEFAULT_FMUS, DEFAULT_RESULTS, ensure_fmus
-from .benchmark_cases import dask_case, fig6_case, floor_case, fuzzy_case, per_block_case
-from .benchmark_native import idob_call_case, monte_carlo_case
+from ..api import DEFAULT_FMUS, DEFAULT_RESULTS, ensure_fmus
+from .cases import dask_case, fig6_case, floor_case, fuzzy_case, per_block_case
+from .native import idob_call_case, monte_carlo_case
 
 #: ratio -> (target or None, numerator, denominator): medians of runs that took turns.
 #: "libcosim" runs an archive without numWorkerThreads (libcosim's default worker

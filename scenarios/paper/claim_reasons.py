@@ -3,7 +3,7 @@
 Each text was written from an analysis of the runs (the CSVs, the design
 analysis, the sweep); the report shows it only when the claim's check on
 the current measurements fails. Keys: the claim ids of
-:data:`scenarios.claims._TABLE`, per scheme (``"fuzzy"``, ``"mpc"``).
+:data:`scenarios.paper.claims._TABLE`, per scheme (``"fuzzy"``, ``"mpc"``).
 """
 
 from __future__ import annotations

@@ -33,7 +33,7 @@ the predicted bound). Case keys carry the outer loop (``alpha_...`` for
 fuzzy, ``mpc_alpha_...``, ``fuzzy_span2_alpha_...``); every run leaves its
 CSV and ``.ssp``.
 
-    python -m scenarios.alpha_sweep [--outer fuzzy mpc fuzzy_span2] [--workers 2 |
+    python -m scenarios.studies.alpha_sweep [--outer fuzzy mpc fuzzy_span2] [--workers 2 |
                                      --scheduler tcp://host:8786] --out /tmp/sweep
 """
 
@@ -41,7 +41,7 @@ from __future__ import annotations
 
 if __name__ == "__main__" and not __package__:
     raise SystemExit("run it as a module from the project folder:\n"
-                     "    python -m scenarios.alpha_sweep")
+                     "    python -m scenarios.studies.alpha_sweep")
 
 import argparse
 import json
@@ -54,11 +54,11 @@ from components.atomic import atomic_path, write_text
 from components.runtime import fuzzy_pi
 from components.tempdirs import remove_folder
 
-from .api import (DEFAULT_FMUS, DEFAULT_RESULTS, FMU_SETS, ensure_fmus, fmu_folder,
+from ..api import (DEFAULT_FMUS, DEFAULT_RESULTS, FMU_SETS, ensure_fmus, fmu_folder,
                   fresh_folder, publish)
-from .parallel import run_case_task, run_tasks
-from .runner import Case, Experiment
-from .schemes import SCHEMES
+from ..parallel import run_case_task, run_tasks
+from ..runner import Case, Experiment
+from ..schemes import SCHEMES
 
 NAME = "alpha_sweep"
 RATIO = 1.25

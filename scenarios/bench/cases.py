@@ -1,4 +1,4 @@
-"""The benchmark cases, each timed side by side in turns (see :mod:`scenarios.benchmark`).
+"""The benchmark cases, each timed side by side in turns (see :mod:`scenarios.bench.benchmark`).
 
 1. Fig. 6 (six instances, H = 0.1 s): this master in Gauss-Seidel mode on the
    Python and on the native FMUs, in Jacobi mode, libcosim on the same
@@ -6,13 +6,13 @@
    serial as the scenarios write it), the reference simulator, and the C
    call floor (the bare loop on trivial C FMUs with the native FMUs' variables).
 2. The Python FMI-call floor: trivial Python FMUs run by this master and by
-   the hand-inlined bare loop (:mod:`scenarios.benchmark_floor`).
+   the hand-inlined bare loop (:mod:`scenarios.bench.floor`).
 3. One fuzzy inference: the project's engine against scikit-fuzzy.
 4. One ``doStep`` (inputs set, outputs read) of each FMU and of its core block.
 5. Monte Carlo samples on Dask with 1 and 2 workers.
 
 The native-against-Python cases of one block and of the Monte Carlo study
-are in :mod:`scenarios.benchmark_native`.
+are in :mod:`scenarios.bench.native`.
 """
 
 from __future__ import annotations
@@ -33,8 +33,8 @@ from components.reference import simulate as reference_simulate
 from components.runtime.fuzzy_rules import PI_RULES, PI_SYSTEM, PI_TERMS
 from components.system import COMPONENTS, FIG6_EXCITATION, loop_parameters
 
-from .benchmark_floor import bare_loop, build_trivial_fmus, floor_system
-from .benchmark_timing import call_loop, extracted, interleaved, median_time
+from .floor import bare_loop, build_trivial_fmus, floor_system
+from .timing import call_loop, extracted, interleaved, median_time
 
 __all__ = ["fig6_case", "floor_case", "fuzzy_case", "per_block_case", "dask_case"]
 
@@ -141,8 +141,8 @@ def per_block_case(fmus: Path, steps: int, repeat: int, work: Path) -> dict:
 def dask_case(fmus: Path, samples: int, stop: float, repeat: int, work: Path) -> dict:
     from dask.distributed import Client, LocalCluster
 
-    from . import monte_carlo
-    from .parallel import run_case_task, run_tasks
+    from ..studies import monte_carlo
+    from ..parallel import run_case_task, run_tasks
     out = {}
     for workers in (1, 2):
         with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,

@@ -13,16 +13,16 @@ from __future__ import annotations
 
 if __name__ == "__main__" and not __package__:
     raise SystemExit("run it as a module from the project folder:\n"
-                     "    python -m scenarios.setpoint_tracking")
+                     "    python -m scenarios.paper.setpoint_tracking")
 
 import numpy as np
 
 from components.runtime.plant import NOMINAL
 from components.system import MPC_LOOP
 
-from . import plots
-from .api import Case, Experiment, Scenario, loop_parameters, scenario_main
-from .schemes import MPC_RECOMMENDED_ALPHA, SCHEMES, scheme_cases, scheme_of
+from .. import plots
+from ..api import Case, Experiment, Scenario, loop_parameters, scenario_main
+from ..schemes import MPC_RECOMMENDED_ALPHA, SCHEMES, scheme_cases, scheme_of
 
 EXCITATION = {"r1_step_amplitude": 0.1, "r1_step_time": 0.0,
               "r2_step_amplitude": 0.1, "r2_step_time": 750.0}

@@ -10,15 +10,15 @@ from __future__ import annotations
 
 if __name__ == "__main__" and not __package__:
     raise SystemExit("run it as a module from the project folder:\n"
-                     "    python -m scenarios.sinusoidal_input_disturbance")
+                     "    python -m scenarios.paper.sinusoidal_input_disturbance")
 
 import numpy as np
 
 from components.system import FIG6_EXCITATION
 
-from . import plots
-from .api import Case, Experiment, Scenario, scenario_main
-from .schemes import paper_cases
+from .. import plots
+from ..api import Case, Experiment, Scenario, scenario_main
+from ..schemes import paper_cases
 
 EXCITATION = FIG6_EXCITATION
 

@@ -6,7 +6,7 @@ One figure per combination of ``output_span`` (1, 2) and ``inference``
 written atomically to ``results/fuzzy_surfaces/<mode>.png`` (mode names from
 :func:`~components.runtime.fuzzy_rules.mode_name`, e.g. ``span2_product-sum``).
 
-Run ``python -m scenarios.fuzzy_surfaces [--out results] [--points 41]``.
+Run ``python -m scenarios.paper.fuzzy_surfaces [--out results] [--points 41]``.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from components.atomic import atomic_path  # noqa: E402
 from components.runtime.fuzzy_engine import INFERENCES  # noqa: E402
 from components.runtime.fuzzy_rules import PI_SYSTEMS, mode_name, pi_system  # noqa: E402
 
-from .api import DEFAULT_RESULTS  # noqa: E402
+from ..api import DEFAULT_RESULTS  # noqa: E402
 
 __all__ = ["MODES", "surface", "draw", "write_all", "main"]
 

@@ -1,6 +1,6 @@
 """``results/REPORT.md``: metric tables, figures, and the paper's claims against our measurements.
 
-The claims and their checks live in :mod:`scenarios.claims`; this module
+The claims and their checks live in :mod:`scenarios.paper.claims`; this module
 reads every ``metrics.json`` (naming any file it cannot read), evaluates the
 claims and writes the report atomically.
 """
@@ -13,8 +13,8 @@ from components.atomic import write_text
 
 from .claims import CLAIM_SCHEMES, verdicts
 from .measurement_noise import UNSTABLE_ALPHA
-from .results_view import format_value, load_results
-from .schemes import MPC_RECOMMENDED_ALPHA, SCHEMES
+from ..results_view import format_value, load_results
+from ..schemes import MPC_RECOMMENDED_ALPHA, SCHEMES
 
 __all__ = ["write_report", "headline", "load_all"]
 
@@ -103,7 +103,7 @@ def _analysis_section(all_metrics: dict) -> list[str]:
     from components.runtime.idob import DEFAULT_ALPHA, design_idob
     from components.runtime.plant import NOMINAL, REAL
 
-    from .monte_carlo import SCHEMES as MC_SCHEMES
+    from ..studies.monte_carlo import SCHEMES as MC_SCHEMES
     lines = ["## Design analysis (components/analysis)", ""]
     bounds = [robust_alpha_min(NOMINAL[f"g{i}{i}"], plants=[REAL[f"g{i}{i}"]]) for i in (1, 2)]
     lines.append(f"SISO robust stability against the real element (||q Delta|| < 1): alpha > "

@@ -1,13 +1,13 @@
-"""The benchmark cases of the native FMUs against the Python ones (see :mod:`scenarios.benchmark`).
+"""The benchmark cases of the native FMUs against the Python ones (see :mod:`scenarios.bench.benchmark`).
 
 6. One Idob instance: set inputs, doStep, get outputs, native against Python,
    the two loops taking turns (only the calls are timed).
-7. The Monte Carlo study (:func:`scenarios.monte_carlo.run_monte_carlo`) on
+7. The Monte Carlo study (:func:`scenarios.studies.monte_carlo.run_monte_carlo`) on
    each FMU set, the two studies taking turns on one running Dask cluster
    (so that no study pays the cluster's start).
 
 The Fig. 6 loop on both sets, libcosim on both and the C call floor are in
-:func:`scenarios.benchmark_cases.fig6_case`.
+:func:`scenarios.bench.cases.fig6_case`.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import numpy as np
 
 from components.system import COMPONENTS
 
-from .benchmark_timing import call_loop, extracted, interleaved
+from .timing import call_loop, extracted, interleaved
 
 __all__ = ["idob_call_case", "monte_carlo_case"]
 
@@ -43,7 +43,7 @@ def monte_carlo_case(fmus: Path, native: Path, samples: int, stop: float, repeat
     """Samples per second of the Monte Carlo study on each FMU set (two Dask workers)."""
     from dask.distributed import LocalCluster
 
-    from .monte_carlo import run_monte_carlo
+    from ..studies.monte_carlo import run_monte_carlo
     out = {}
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster:

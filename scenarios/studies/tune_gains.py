@@ -1,6 +1,6 @@
 """Tune the fuzzy PI gains (GE, GCE, GU of both loops) by the README's procedure.
 
-    python -m scenarios.tune_gains --output-span 2 --inference 0 [--start GE1 GCE1 GU1 GE2 GCE2 GU2]
+    python -m scenarios.studies.tune_gains --output-span 2 --inference 0 [--start GE1 GCE1 GU1 GE2 GCE2 GU2]
 
 What it minimises: the sum, over four runs of the reference simulator
 (:func:`components.reference.simulate`, no FMUs) on the **nominal** plant
@@ -13,7 +13,7 @@ outputs, no noise), each run's cost being
   unstable: an error leaves ``DIVERGENCE_LIMIT`` (ten times the step
   amplitude), or does not settle (still outside a 5 % band of its peak in the
   last 5 % of the run, :func:`components.metrics.settling_time`, the
-  criterion of :mod:`scenarios.alpha_sweep`);
+  criterion of :mod:`scenarios.studies.alpha_sweep`);
 - ``FAILED_RUN_COST`` if the run fails (an exception of the simulator or a
   non-finite value).
 
@@ -22,9 +22,9 @@ fuzzy sample time 1 s, ``u0`` unlimited) are FUZZY alone and IDOB-FUZZY at
 alpha = 10 s (both loops), each with
 
 - set-point steps of 0.1 on r1 at t = 0 and on r2 at t = 750 s (as
-  :mod:`scenarios.setpoint_tracking`);
+  :mod:`scenarios.paper.setpoint_tracking`);
 - step output disturbances of 0.1 on y1 at t = 100 s and on y2 at t = 600 s
-  (as :mod:`scenarios.step_output_disturbance`).
+  (as :mod:`scenarios.paper.step_output_disturbance`).
 
 With a shorter ``stop_time`` every event time scales with it (the tests use
 that). All six gains are optimised jointly (the loops are coupled, g21 most,
@@ -40,7 +40,7 @@ from __future__ import annotations
 
 if __name__ == "__main__" and not __package__:
     raise SystemExit("run it as a module from the project folder:\n"
-                     "    python -m scenarios.tune_gains")
+                     "    python -m scenarios.studies.tune_gains")
 
 import argparse
 import json
@@ -315,7 +315,7 @@ def tune(start=DEFAULT_GAINS, output_span: int = 1, inference: int = 0, alpha: f
 
 def main(argv=None) -> int:
     """Command line: tune, print the result, optionally write it as JSON."""
-    parser = argparse.ArgumentParser(prog="python -m scenarios.tune_gains",
+    parser = argparse.ArgumentParser(prog="python -m scenarios.studies.tune_gains",
                                      description=__doc__.split("\n")[0])
     parser.add_argument("--output-span", type=int, choices=(1, 2), default=1)
     parser.add_argument("--inference", type=int, choices=(0, 1), default=0)

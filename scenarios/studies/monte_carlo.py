@@ -16,7 +16,7 @@ Writes ``results/monte_carlo/``: ``samples.csv`` (one row per sample and
 scheme), ``metrics.json`` (fractions of stable runs, IAE distributions) and
 ``monte_carlo_iae.png`` (histograms).
 
-    python -m scenarios.monte_carlo [--samples 16] [--spread 0.1] [--seed 1]
+    python -m scenarios.studies.monte_carlo [--samples 16] [--spread 0.1] [--seed 1]
                                     [--workers 2 | --scheduler tcp://host:8786]
 """
 
@@ -24,7 +24,7 @@ from __future__ import annotations
 
 if __name__ == "__main__" and not __package__:
     raise SystemExit("run it as a module from the project folder:\n"
-                     "    python -m scenarios.monte_carlo")
+                     "    python -m scenarios.studies.monte_carlo")
 
 import argparse
 import csv
@@ -39,13 +39,13 @@ from components.runtime.idob import DEFAULT_ALPHA
 from components.runtime.plant import ELEMENTS, NOMINAL, ElementParameters
 from components.tempdirs import remove_folder
 
-from .api import (DEFAULT_FMUS, DEFAULT_RESULTS, FMU_SETS, ensure_fmus, fmu_folder,
+from ..api import (DEFAULT_FMUS, DEFAULT_RESULTS, FMU_SETS, ensure_fmus, fmu_folder,
                   fresh_folder, publish)
-from .parallel import run_case_task, run_tasks
-from .runner import Case, Experiment
-from .schemes import MPC_RECOMMENDED_ALPHA
-from .schemes import SCHEMES as OUTER_LOOPS
-from .sinusoidal_input_disturbance import EXCITATION
+from ..parallel import run_case_task, run_tasks
+from ..runner import Case, Experiment
+from ..schemes import MPC_RECOMMENDED_ALPHA
+from ..schemes import SCHEMES as OUTER_LOOPS
+from ..paper.sinusoidal_input_disturbance import EXCITATION
 
 NAME = "monte_carlo"
 FIELDS = ("K", "zero", "T1", "T2", "delay")

@@ -1,4 +1,4 @@
-"""How the benchmark cases time their runs (see :mod:`scenarios.benchmark`).
+"""How the benchmark cases time their runs (see :mod:`scenarios.bench.benchmark`).
 
 :func:`interleaved` takes the compared runs in turns, :func:`median_time`
 repeats one run, and :func:`call_loop` times the FMI calls of one FMU

@@ -1,0 +1,1 @@
+"""The paper's four scenarios (section IV), its claims and the report."""
