@@ -23,7 +23,6 @@ Usage::
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import importlib
 import shutil
@@ -151,17 +150,19 @@ def _validate(fmu: Path) -> None:
                            f"{result.stdout}{result.stderr}")
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv=None, prog: str = "python build_fmus.py") -> int:
+    from components.commands import Parser, quiet
+    parser = Parser(prog, __doc__.splitlines()[0], f"{prog} --only Idob --dest /tmp/fmus")
     parser.add_argument("--dest", type=Path, default=ROOT / "fmus",
                         help="output folder (default: fmus/)")
     parser.add_argument("--only", nargs="+", choices=list(MODELS),
                         help="build only these FMUs")
     args = parser.parse_args(argv)
+    quiet(args.verbose)
     try:
         build(args.dest, args.only)
     except (RuntimeError, ValueError) as error:
-        print(f"build_fmus: {error}", file=sys.stderr)
+        print(f"{prog}: {error}", file=sys.stderr)
         return 1
     return 0
 

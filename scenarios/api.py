@@ -20,7 +20,6 @@ the other cases still run.
 
 from __future__ import annotations
 
-import argparse
 import json
 import signal
 import sys
@@ -45,6 +44,7 @@ DEFAULT_RESULTS = ROOT / "results"
 
 __all__ = ["Case", "Experiment", "Scenario", "CaseResult", "run_scenario", "scenario_main",
            "loop_parameters", "ensure_fmus", "fresh_folder", "publish", "FMU_SETS",
+           "add_fmu_options",
            "fmu_folder"]
 
 
@@ -92,6 +92,19 @@ class CaseResult:
 FMU_SETS = ("python", "native")
 
 
+def add_fmu_options(parser, dask: bool = False) -> None:
+    """``--fmus`` and ``--fmu-set`` on a command's parser (with ``dask``: ``--workers``,
+    ``--scheduler``), as every job of the project names them."""
+    parser.add_argument("--fmus", type=Path, default=DEFAULT_FMUS,
+                        help="FMU folder (default fmus/, built when missing)")
+    parser.add_argument("--fmu-set", choices=FMU_SETS, default="python",
+                        help="the pythonfmu FMUs (default, the design card) or the native C ones")
+    if dask:
+        parser.add_argument("--workers", type=int, default=2, help="local Dask worker processes")
+        parser.add_argument("--scheduler", default=None,
+                            help="address of a running Dask scheduler (tcp://host:8786)")
+
+
 def fmu_folder(fmus: Path, fmu_set: str = "python") -> Path:
     """The folder of ``fmu_set`` under the FMU folder ``fmus``."""
     if fmu_set not in FMU_SETS:
@@ -100,11 +113,13 @@ def fmu_folder(fmus: Path, fmu_set: str = "python") -> Path:
 
 
 def ensure_fmus(fmu_dir: Path = DEFAULT_FMUS) -> Path:
-    """Build the FMUs with ``build_fmus.py`` unless every model of that set is there.
+    """The FMU folder, checked: every model of its set is there (built into ``fmus/`` if not).
 
     ``fmu_dir`` is a Python set's folder or its ``native/`` subfolder; both
     sets are built together, and the native set also needs the Python one
-    (:func:`components.cosim.description.set_fallback`: MpcPrefilter).
+    (:func:`components.cosim.description.set_fallback`: MpcPrefilter). Only
+    the default folder is built when FMUs are missing: another folder is most
+    likely a typo, and ``FileNotFoundError`` says how to build it.
     """
     sys.path.insert(0, str(ROOT))
     try:
@@ -119,7 +134,13 @@ def ensure_fmus(fmu_dir: Path = DEFAULT_FMUS) -> Path:
     wanted = [base / f"{n}.fmu" for n in build_fmus.MODELS]
     if native:
         wanted += [fmu_dir / f"{n}.fmu" for n in NATIVE_MODELS]
-    if not all(path.is_file() for path in wanted):
+    missing = [path.name for path in wanted if not path.is_file()]
+    if missing and base.resolve() != DEFAULT_FMUS.resolve():
+        raise FileNotFoundError(
+            f"no FMUs in {base} ({', '.join(missing)} missing): build them with "
+            f"`idobfuzzy build --dest {base}`, or leave out --fmus to use {DEFAULT_FMUS}, "
+            f"built when missing")
+    if missing:
         build_fmus.build(base)
     return fmu_dir
 
@@ -195,8 +216,12 @@ def _summarise(scenario: Scenario, results: list, folder: Path,
 
 def run_scenario(scenario: Scenario, out_dir: Path = DEFAULT_RESULTS,
                  fmu_dir: Path = DEFAULT_FMUS, engine: str = "master",
-                 stop_time: float | None = None, verbose: bool = True) -> list[CaseResult]:
+                 stop_time: float | None = None, verbose: bool = True,
+                 progress=None) -> list[CaseResult]:
     """Run every case, write CSV, SSP, metrics.json and figures into ``out_dir/<name>``.
+
+    ``progress`` (a :class:`components.commands.Progress`) hears of each
+    finished case; otherwise ``verbose`` prints a failed case's first line.
 
     Raises
     ------
@@ -221,9 +246,11 @@ def run_scenario(scenario: Scenario, out_dir: Path = DEFAULT_RESULTS,
                 record, data = run_case(case, experiment, folder, fmu_dir)
                 summary["cases"][case.key] = record.to_json()
                 results.append(CaseResult(case, data, record.error))
-                if verbose:
-                    status = "failed: " + record.error.splitlines()[0] if record.error else "ok"
-                    print(f"  {scenario.name}/{case.key}: {status}")
+                if progress is not None:
+                    progress.done(case.key)
+                if verbose and record.error:
+                    print(f"  {scenario.name}/{case.key}: failed: "
+                          f"{record.error.splitlines()[0]}")
         except KeyboardInterrupt as stop:       # SimulationInterrupted included
             summary["interrupted"] = str(stop) or "interrupted"
             _record_interrupted(summary["cases"], current, folder, summary["interrupted"])
@@ -247,23 +274,25 @@ def stop_on_sigterm() -> None:
     signal.signal(signal.SIGTERM, interrupt)
 
 
-def scenario_main(build: Callable[[], Scenario], argv=None) -> int:
-    """Command line of one scenario script."""
+def scenario_main(build: Callable[[], Scenario], argv=None, prog: str | None = None) -> int:
+    """Command line of one scenario script (``idobfuzzy scenario NAME``)."""
+    from components.commands import Parser, Progress, quiet
     scenario = build()
-    parser = argparse.ArgumentParser(description=scenario.title)
+    prog = prog or f"python -m scenarios.paper.{scenario.name}"
+    parser = Parser(prog, scenario.title, f"{prog} --fmu-set native --stop-time 300")
     parser.add_argument("--out", type=Path, default=DEFAULT_RESULTS, help="results folder")
-    parser.add_argument("--fmus", type=Path, default=DEFAULT_FMUS, help="FMU folder")
-    parser.add_argument("--fmu-set", choices=FMU_SETS, default="python",
-                        help="the pythonfmu FMUs (default) or the native C ones")
+    add_fmu_options(parser)
     parser.add_argument("--engine", choices=("master", "reference"), default="master")
     parser.add_argument("--stop-time", type=float, default=None,
                         help=f"shorter run (default {scenario.setup.stop_time} s)")
     args = parser.parse_args(argv)
+    quiet(args.verbose)
     stop_on_sigterm()
     print(f"{scenario.name}: {scenario.title}")
     try:
-        results = run_scenario(scenario, args.out, fmu_folder(args.fmus, args.fmu_set),
-                               args.engine, args.stop_time)
+        with Progress(len(scenario.cases), scenario.name) as progress:
+            results = run_scenario(scenario, args.out, fmu_folder(args.fmus, args.fmu_set),
+                                   args.engine, args.stop_time, progress=progress)
     except KeyboardInterrupt as stop:
         print(f"{scenario.name}: {str(stop) or 'interrupted'}; the completed cases are in "
               f"{Path(args.out) / scenario.name}", file=sys.stderr)

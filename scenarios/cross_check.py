@@ -26,7 +26,6 @@ if __name__ == "__main__" and not __package__:
     raise SystemExit("run it as a module from the project folder:\n"
                      "    python -m scenarios.cross_check")
 
-import argparse
 import shutil
 import sys
 import tomllib
@@ -35,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from components.atomic import atomic_path, write_text
+from components.commands import Parser, quiet
 
 from .api import DEFAULT_FMUS, DEFAULT_RESULTS, ROOT
 
@@ -212,23 +212,24 @@ def import_check(out: Path, verbose: bool = True) -> dict[str, bool]:
     return outcome
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv=None, prog: str = "python -m scenarios.cross_check") -> int:
+    parser = Parser(prog, __doc__.splitlines()[0], f"{prog} --out results/cross-check")
     parser.add_argument("--out", type=Path, default=DEFAULT_RESULTS / "cross-check")
     parser.add_argument("--fmus", type=Path, default=DEFAULT_FMUS / "native",
                         help="folder of the native FMUs (default fmus/native)")
     parser.add_argument("--check", action="store_true",
                         help="only re-run the import check on an existing package")
     args = parser.parse_args(argv)
+    quiet(args.verbose)
     try:
         if not args.check:
             export(args.fmus, args.out)
         outcome = import_check(args.out)
     except (FileNotFoundError, ValueError) as error:
-        print(f"cross_check: {error}", file=sys.stderr)
+        print(f"{prog}: {error}", file=sys.stderr)
         return 1
     if not outcome:
-        print(f"cross_check: no exported FMU under {args.out}", file=sys.stderr)
+        print(f"{prog}: no exported FMU under {args.out}", file=sys.stderr)
         return 1
     return 0 if all(outcome.values()) else 1
 

@@ -8,11 +8,18 @@ workers.
 
 from __future__ import annotations
 
-import sys
+import logging
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Callable, Sequence
 
 __all__ = ["run_tasks", "run_case_task"]
+
+
+def _name(item: dict) -> str:
+    """What a finished task's progress line calls it: its case's key, if it has one."""
+    case = item.get("case")
+    return getattr(case, "key", "") or str(item.get("index", ""))
 
 
 def run_case_task(item: dict) -> dict:
@@ -42,20 +49,22 @@ def run_tasks(function: Callable[[dict], dict], items: Sequence[dict], workers: 
     scheduler : str, optional
         Address of a running Dask scheduler, e.g. ``tcp://10.0.0.5:8786``.
     progress : bool, optional
-        Progress on stderr; by default only on a terminal.
+        Progress on stderr (:class:`components.commands.Progress`: a bar on a
+        terminal, a line per finished task otherwise); on by default.
     client : distributed.Client, optional
         An open client to use (and leave open), e.g. to time throughput
         without the cluster's start-up.
     """
     from dask.distributed import Client, LocalCluster, as_completed
 
-    show = sys.stderr.isatty() if progress is None else progress
+    from components.commands import Progress
     cluster, owned = None, client is None
     if client is not None:
         pass
-    elif scheduler is None:
+    elif scheduler is None:       # its workers' log lines only from errors up (-v: quiet())
         cluster = LocalCluster(n_workers=max(1, int(workers)), threads_per_worker=1,
-                               processes=True, dashboard_address=None)
+                               processes=True, dashboard_address=None,
+                               silence_logs=logging.getLogger("distributed").getEffectiveLevel())
         client = Client(cluster)
     else:
         client = Client(scheduler)
@@ -63,17 +72,15 @@ def run_tasks(function: Callable[[dict], dict], items: Sequence[dict], workers: 
         futures = client.map(function, list(items), pure=False)
         index = {future.key: k for k, future in enumerate(futures)}
         results: list[dict | None] = [None] * len(futures)
-        for done, future in enumerate(as_completed(futures), start=1):
-            k = index[future.key]
-            try:
-                results[k] = future.result()
-            except Exception as error:  # noqa: BLE001 - a dead worker, recorded per item
-                results[k] = {**items[k], "error": f"{type(error).__name__}: {error}"}
-            if show:
-                sys.stderr.write(f"\r{label}: {done}/{len(futures)}")
-                sys.stderr.flush()
-        if show:
-            sys.stderr.write("\n")
+        with Progress(len(futures), label) if progress is not False else nullcontext() as shown:
+            for future in as_completed(futures):
+                k = index[future.key]
+                try:
+                    results[k] = future.result()
+                except Exception as error:  # noqa: BLE001 - a dead worker, recorded per item
+                    results[k] = {**items[k], "error": f"{type(error).__name__}: {error}"}
+                if shown is not None:
+                    shown.done(_name(items[k]))
         return results
     finally:
         if owned:

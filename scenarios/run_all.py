@@ -14,14 +14,15 @@ if __name__ == "__main__" and not __package__:
     raise SystemExit("run it as a module from the project folder:\n"
                      "    python -m scenarios.run_all")
 
-import argparse
 import importlib
 import sys
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-from .api import (DEFAULT_FMUS, DEFAULT_RESULTS, FMU_SETS, ensure_fmus, fmu_folder,
-                  run_scenario, stop_on_sigterm)
+from components.commands import Parser, Progress, quiet
+
+from .api import (DEFAULT_RESULTS, add_fmu_options, ensure_fmus, fmu_folder, run_scenario,
+                  stop_on_sigterm)
 from .paper import fuzzy_surfaces
 from .paper.claims import verdicts
 from .paper.report import headline, load_all, write_report
@@ -38,22 +39,19 @@ def _run(name: str, out: Path, fmus: Path, stop_time) -> tuple[str, list[str]]:
                                        r.error.splitlines()[0]) for r in results]
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv=None, prog: str = "python -m scenarios.run_all") -> int:
+    parser = Parser(prog, __doc__.splitlines()[0],
+                    f"{prog} --fmu-set native --samples 4   # the same job on the C FMUs")
     parser.add_argument("--out", type=Path, default=DEFAULT_RESULTS)
-    parser.add_argument("--fmus", type=Path, default=DEFAULT_FMUS)
-    parser.add_argument("--fmu-set", choices=FMU_SETS, default="python",
-                        help="the pythonfmu FMUs (default, the design card) or the native C ones")
-    parser.add_argument("--workers", type=int, default=2)
+    add_fmu_options(parser, dask=True)
     parser.add_argument("--stop-time", type=float, default=None,
                         help="shorter runs for a quick look (the report then says so)")
     parser.add_argument("--only", nargs="+", choices=SCENARIOS, default=list(SCENARIOS))
     parser.add_argument("--samples", type=int, default=16, help="Monte Carlo plants")
-    parser.add_argument("--scheduler", default=None,
-                        help="a running Dask scheduler for the sweeps (tcp://host:8786)")
     parser.add_argument("--no-sweeps", action="store_true",
                         help="skip the alpha sweep and the Monte Carlo study")
     args = parser.parse_args(argv)
+    quiet(args.verbose)
     stop_on_sigterm()
     try:
         return _main(args)
@@ -66,23 +64,23 @@ def main(argv=None) -> int:
 def _main(args) -> int:
     args.fmus = ensure_fmus(fmu_folder(args.fmus, args.fmu_set))
     failed = False
-    with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
+    with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool, \
+            Progress(len(args.only), "scenarios") as progress:
         jobs = [pool.submit(_run, name, args.out, args.fmus, args.stop_time) for name in args.only]
-        for job in jobs:
+        for job in as_completed(jobs):
             name, lines = job.result()
-            print(name)
+            progress.done(name)
             for line in lines:
-                print(f"  {line}")
                 failed |= "failed" in line
+                if "failed" in line:
+                    print(f"{name}/{line}")
     if not args.no_sweeps:
         sweep = alpha_sweep.run_sweep(args.out, args.fmus, workers=args.workers,
                                       scheduler=args.scheduler)
         for outer in alpha_sweep.OUTER_LOOPS:
             if outer in sweep:
                 loop = sweep[outer]
-                print(f"alpha_sweep {outer}: predicted alpha_min {loop['predicted_alpha_min']:.3g} "
-                      f"s, simulated {loop['simulated_alpha_min']} s (small steps), "
-                      f"{loop['simulated_alpha_min_large_signal']} s (steps of 0.1)")
+                print(f"alpha_sweep {outer}: " + alpha_sweep.bound_line(loop))
         study = monte_carlo.run_monte_carlo(args.samples, out=args.out, fmus=args.fmus,
                                             workers=args.workers, scheduler=args.scheduler)
         for scheme in study["schemes"]:

@@ -201,41 +201,8 @@ def test_libcosim_runs_each_fmu_like_fmpy(fmu_dir, open_fmu, name):
     values = LIBCOSIM_CASES[name]
     H, steps = 0.1, 50
     itf = COMPONENTS[name]
-    script = textwrap.dedent(f"""
-        import json, sys
-        from libcosimpy.CosimEnums import CosimVariableType
-        from libcosimpy.CosimExecution import CosimExecution
-        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-        from libcosimpy.CosimObserver import CosimObserver
-        from libcosimpy.CosimSlave import CosimLocalSlave
-        log_output_level(CosimLogLevel.ERROR)
-        ex = CosimExecution.from_step_size({int(H * 1e9)})
-        i = ex.add_local_slave(CosimLocalSlave(fmu_path={str(fmu_dir / (name + '.fmu'))!r},
-                                               instance_name="x"))
-        refs = {{v.name.decode(): (v.reference, v.type) for v in ex.slave_variables(i)}}
-        for name, value in json.loads(sys.argv[1]).items():
-            ref, kind = refs[name]
-            kind = CosimVariableType(kind)
-            if kind == CosimVariableType.REAL:
-                ex.real_initial_value(i, ref, float(value))
-            elif kind == CosimVariableType.INTEGER:
-                ex.integer_initial_value(i, ref, int(value))
-            else:
-                ex.boolean_initial_value(i, ref, bool(value))
-        observer = CosimObserver.create_last_value()
-        ex.add_observer(observer)
-        outputs = [refs[n][0] for n in {list(itf.output_names)!r}]
-        rows = []
-        for _ in range({steps}):
-            ex.step(1)
-            rows.append(observer.last_real_values(i, outputs))
-        print(json.dumps(rows))
-    """)
-    import json
-    result = subprocess.run([sys.executable, "-c", script, json.dumps(values)],
-                            capture_output=True, text=True, timeout=120)
-    assert result.returncode == 0, result.stderr[-3000:]
-    cosim = np.array(json.loads(result.stdout.strip().splitlines()[-1]))
+    from components.cosim.libcosim import run_fmu
+    cosim = run_fmu(fmu_dir / f"{name}.fmu", values, itf.output_names, H, steps)
     o = open_fmu(name)
     parameters = {k: v for k, v in values.items() if k not in itf.input_names}
     o.start(0.0, parameters)

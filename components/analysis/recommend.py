@@ -116,12 +116,26 @@ def format_table(recommendations) -> str:
     return "\n".join(lines)
 
 
-if __name__ == "__main__":
-    print(f"SISO robust bounds without margin: "
-          f"{[round(robust_alpha_min(NOMINAL[f'g{i}{i}'], plants=[REAL[f'g{i}{i}']]), 3) for i in (1, 2)]}")
-    for name, title in (("fuzzy", "IDOB-FUZZY"), ("mpc", "IDOB-MPC")):
+def main(argv=None, prog: str = "python -m components.analysis.recommend") -> int:
+    """Print the recommended alpha of both loops under both outer loops."""
+    from components.commands import Parser, quiet
+    parser = Parser(prog, "the recommended Idob alpha of each loop, with its reason",
+                    f"{prog} --outer mpc")
+    parser.add_argument("--outer", nargs="+", choices=("fuzzy", "mpc"), default=["fuzzy", "mpc"],
+                        help="the outer loops (default both)")
+    args = parser.parse_args(argv)
+    quiet(args.verbose)
+    bounds = [robust_alpha_min(NOMINAL[f"g{i}{i}"], plants=[REAL[f"g{i}{i}"]]) for i in (1, 2)]
+    print("SISO robust bounds without margin: " + ", ".join(f"{b:.3g} s" for b in bounds))
+    for name in args.outer:
+        title = {"fuzzy": "IDOB-FUZZY", "mpc": "IDOB-MPC"}[name]
         print(f"\n{title} (outer = {name!r}), H = 0.1 s")
         print(format_table(recommend_alpha(outer=name)))
         shared = recommend_alpha(outer=name, equal=True)
         print(f"one alpha for both loops (coupled bound on the diagonal "
               f"{shared[0].coupled_bound:.3g} s): {max(r.alpha for r in shared):.3g} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -9,7 +9,8 @@ inputs: Jacobi, like ``master.simulate(..., mode="jacobi")``.
 Alignment: libcosim's observer holds the values after each step, so row k
 (``k = 1 .. steps``) is read after k steps of one H and labelled
 ``t_k = start_time + k*H``; there is no row 0. Without signals the archive
-simply runs to the stop time (what the benchmark times).
+simply runs to the stop time (what the benchmark times). :func:`run_fmu`
+runs one FMU alone with initial values, the same way (the FMU tests).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from ..runtime.errors import LibcosimError
 from ..runtime.timing import number_of_steps
 from .isolated import run_isolated
 
-__all__ = ["LibcosimError", "run_ssp"]
+__all__ = ["LibcosimError", "run_ssp", "run_fmu"]
 
 
 def _import_libcosim():
@@ -110,3 +111,58 @@ def run_ssp(ssp_path: str | os.PathLike, step_size: float, stop_time: float,
         return _run(*spec)
     return run_isolated("components.cosim.libcosim", "_run", spec, LibcosimError,
                         f"libcosim run of {ssp_path}", timeout)
+
+
+def _run_fmu(fmu_path: str, values: dict, outputs: list[str], step_size: float,
+             steps: int) -> np.ndarray:
+    _import_libcosim()                    # logging to errors only, a clear ImportError
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+    execution = CosimExecution.from_step_size(int(round(step_size * 1e9)))
+    slave = execution.add_local_slave(CosimLocalSlave(fmu_path=fmu_path, instance_name="x"))
+    refs = {v.name.decode(): (v.reference, CosimVariableType(v.type))
+            for v in execution.slave_variables(slave)}
+    missing = [n for n in list(values) + list(outputs) if n not in refs]
+    if missing:
+        raise LibcosimError(f"libcosim: {fmu_path} has no variable {missing[0]}")
+    setters = {CosimVariableType.REAL: (execution.real_initial_value, float),
+               CosimVariableType.INTEGER: (execution.integer_initial_value, int),
+               CosimVariableType.BOOLEAN: (execution.boolean_initial_value, bool)}
+    for name, value in values.items():
+        ref, kind = refs[name]
+        setter, convert = setters[kind]
+        setter(slave, ref, convert(value))
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    wanted = [refs[n][0] for n in outputs]
+    rows = np.zeros((steps, len(outputs)))
+    for k in range(steps):
+        if not execution.step(1):
+            raise LibcosimError(f"libcosim failed at step {k + 1} of {fmu_path}")
+        rows[k] = observer.last_real_values(slave, wanted)
+    return rows
+
+
+def run_fmu(fmu_path: str | os.PathLike, values: dict, outputs: Sequence[str],
+            step_size: float, steps: int, isolated: bool = True,
+            timeout: float = 120.0) -> np.ndarray:
+    """Run one FMU alone in libcosim: ``values`` as initial values, ``outputs`` after each step.
+
+    Returns
+    -------
+    ndarray, shape (steps, len(outputs))
+        Row k-1 holds the outputs after step k.
+
+    Raises
+    ------
+    LibcosimError
+        If a name is no variable of the FMU, a step fails, or (``isolated``)
+        the fresh process fails or dies.
+    """
+    spec = [str(fmu_path), dict(values), list(outputs), float(step_size), int(steps)]
+    if not isolated:
+        return _run_fmu(*spec)
+    return run_isolated("components.cosim.libcosim", "_run_fmu", spec, LibcosimError,
+                        f"libcosim run of {fmu_path}", timeout)

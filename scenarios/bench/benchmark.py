@@ -20,7 +20,6 @@ if __name__ == "__main__" and not __package__:
     raise SystemExit("run it as a module from the project folder:\n"
                      "    python -m scenarios.bench.benchmark")
 
-import argparse
 import json
 import os
 import platform
@@ -29,6 +28,7 @@ import tempfile
 from pathlib import Path
 
 from components.atomic import write_text
+from components.commands import Parser, quiet
 from components.system import COMPONENTS
 
 from ..api import DEFAULT_FMUS, DEFAULT_RESULTS, ensure_fmus
@@ -138,13 +138,15 @@ def table(result: dict) -> str:
     return "\n".join(lines)
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description="co-simulation benchmarks, side by side")
+def main(argv=None, prog: str = "python -m scenarios.bench.benchmark") -> int:
+    parser = Parser(prog, "co-simulation benchmarks, side by side",
+                    f"{prog} --smoke   # every case once, briefly")
     parser.add_argument("--out", type=Path, default=DEFAULT_RESULTS)
     parser.add_argument("--fmus", type=Path, default=DEFAULT_FMUS)
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--smoke", action="store_true", help="one short repetition (CI)")
     args = parser.parse_args(argv)
+    quiet(args.verbose)
     result = run(args.out, args.fmus, args.repeat, args.smoke)
     print(table(result))
     print(f"wrote {Path(args.out) / 'benchmark.json'}")

@@ -11,7 +11,6 @@ Run ``python -m scenarios.paper.fuzzy_surfaces [--out results] [--points 41]``.
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import matplotlib
@@ -22,6 +21,7 @@ import numpy as np  # noqa: E402
 
 from components.analysis.sampled_loop import fuzzy_gradient  # noqa: E402
 from components.atomic import atomic_path  # noqa: E402
+from components.commands import Parser, quiet  # noqa: E402
 from components.runtime.fuzzy_engine import INFERENCES  # noqa: E402
 from components.runtime.fuzzy_rules import PI_SYSTEMS, mode_name, pi_system  # noqa: E402
 
@@ -81,11 +81,12 @@ def write_all(out: Path = DEFAULT_RESULTS, points: int = 41) -> list[Path]:
             for span, inference in MODES]
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description="control surfaces of the fuzzy PI modes")
+def main(argv=None, prog: str = "python -m scenarios.paper.fuzzy_surfaces") -> int:
+    parser = Parser(prog, "control surfaces of the fuzzy PI modes", f"{prog} --points 81")
     parser.add_argument("--out", type=Path, default=DEFAULT_RESULTS, help="results folder")
     parser.add_argument("--points", type=int, default=41, help="grid points per axis")
     args = parser.parse_args(argv)
+    quiet(args.verbose)
     for path in write_all(args.out, args.points):
         print(path)
     return 0

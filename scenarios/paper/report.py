@@ -16,7 +16,7 @@ from .measurement_noise import UNSTABLE_ALPHA
 from ..results_view import format_value, load_results
 from ..schemes import MPC_RECOMMENDED_ALPHA, SCHEMES
 
-__all__ = ["write_report", "headline", "load_all"]
+__all__ = ["write_report", "headline", "load_all", "main"]
 
 
 def _fmt(value) -> str:
@@ -209,3 +209,23 @@ def write_report(results: Path, scenarios: list[str]) -> Path:
             lines.append(f"![{figure}]({name}/{figure})")
         lines.append("")
     return write_text(results / "REPORT.md", "\n".join(lines))
+
+
+def main(argv=None, prog: str = "python -m scenarios.paper.report") -> int:
+    """Write ``REPORT.md`` again from the runs already in a results folder."""
+    from components.commands import Parser, quiet
+    from ..run_all import SCENARIOS
+    parser = Parser(prog, "write REPORT.md from the runs in a results folder",
+                    f"{prog} --out results")
+    parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[2] / "results",
+                        help="the results folder (default results/)")
+    args = parser.parse_args(argv)
+    quiet(args.verbose)
+    if not args.out.is_dir():
+        raise FileNotFoundError(f"no results in {args.out}: run `idobfuzzy run` first")
+    print(f"wrote {write_report(args.out, list(SCENARIOS))}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

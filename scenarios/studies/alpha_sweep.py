@@ -43,7 +43,6 @@ if __name__ == "__main__" and not __package__:
     raise SystemExit("run it as a module from the project folder:\n"
                      "    python -m scenarios.studies.alpha_sweep")
 
-import argparse
 import json
 import math
 from pathlib import Path
@@ -51,10 +50,11 @@ from pathlib import Path
 from components.analysis import mpc_loop
 from components.analysis.sampled_loop import predicted_alpha_min
 from components.atomic import atomic_path, write_text
+from components.commands import Parser, quiet
 from components.runtime import fuzzy_pi
 from components.tempdirs import remove_folder
 
-from ..api import (DEFAULT_FMUS, DEFAULT_RESULTS, FMU_SETS, ensure_fmus, fmu_folder,
+from ..api import (DEFAULT_FMUS, DEFAULT_RESULTS, add_fmu_options, ensure_fmus, fmu_folder,
                   fresh_folder, publish)
 from ..parallel import run_case_task, run_tasks
 from ..runner import Case, Experiment
@@ -256,22 +256,28 @@ def run_sweep(out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, alphas=Non
     return summary
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description="alpha sweep against the predicted bound")
+def bound_line(part: dict) -> str:
+    """The predicted and simulated bounds of one outer loop's sweep, as printed."""
+    def shown(value):
+        return "none in the grid" if value is None else f"{value:.3g} s"
+    return (f"predicted alpha_min {part['predicted_alpha_min']:.3g} s, simulated "
+            f"{shown(part['simulated_alpha_min'])} (small steps), "
+            f"{shown(part['simulated_alpha_min_large_signal'])} (steps of {LARGE:g})")
+
+
+def main(argv=None, prog: str = "python -m scenarios.studies.alpha_sweep") -> int:
+    parser = Parser(prog, "alpha sweep against the predicted bound",
+                    f"{prog} --outer fuzzy mpc --span 2 --fmu-set native")
     parser.add_argument("--out", type=Path, default=DEFAULT_RESULTS)
-    parser.add_argument("--fmus", type=Path, default=DEFAULT_FMUS)
-    parser.add_argument("--fmu-set", choices=FMU_SETS, default="python",
-                        help="the pythonfmu FMUs (default) or the native C ones")
+    add_fmu_options(parser, dask=True)
     parser.add_argument("--outer", nargs="+", choices=OUTER_LOOPS, default=["fuzzy"],
                         help="outer loops to sweep (default: fuzzy)")
-    parser.add_argument("--workers", type=int, default=2, help="local Dask worker processes")
-    parser.add_argument("--scheduler", default=None,
-                        help="address of a running Dask scheduler (tcp://host:8786)")
     parser.add_argument("--span", type=int, default=None,
                         help="only this many grid steps either side of each prediction")
     parser.add_argument("--small-only", action="store_true",
                         help="skip the large-signal (0.1) runs")
     args = parser.parse_args(argv)
+    quiet(args.verbose)
     alphas = None
     if args.span is not None:
         alphas = {o: window(predicted_bound(o), args.span - 1, args.span) for o in args.outer}
@@ -279,10 +285,7 @@ def main(argv=None) -> int:
     summary = run_sweep(args.out, fmu_folder(args.fmus, args.fmu_set), alphas, amplitudes,
                         args.workers, args.scheduler, outers=args.outer)
     for o in args.outer:
-        part = summary[o]
-        print(f"{o}: predicted alpha_min {part['predicted_alpha_min']:.3g} s, simulated "
-              f"{part['simulated_alpha_min']} s (small steps), "
-              f"{part['simulated_alpha_min_large_signal']} s (steps of {LARGE:g})")
+        print(f"{o}: {bound_line(summary[o])}")
     return 0
 
 

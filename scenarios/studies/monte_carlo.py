@@ -26,7 +26,6 @@ if __name__ == "__main__" and not __package__:
     raise SystemExit("run it as a module from the project folder:\n"
                      "    python -m scenarios.studies.monte_carlo")
 
-import argparse
 import csv
 import json
 from dataclasses import dataclass
@@ -35,11 +34,12 @@ from pathlib import Path
 import numpy as np
 
 from components.atomic import atomic_path, write_text
+from components.commands import Parser, quiet
 from components.runtime.idob import DEFAULT_ALPHA
 from components.runtime.plant import ELEMENTS, NOMINAL, ElementParameters
 from components.tempdirs import remove_folder
 
-from ..api import (DEFAULT_FMUS, DEFAULT_RESULTS, FMU_SETS, ensure_fmus, fmu_folder,
+from ..api import (DEFAULT_FMUS, DEFAULT_RESULTS, add_fmu_options, ensure_fmus, fmu_folder,
                   fresh_folder, publish)
 from ..parallel import run_case_task, run_tasks
 from ..runner import Case, Experiment
@@ -206,34 +206,31 @@ def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
     return summary
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description="Monte Carlo robustness study on Dask")
+def main(argv=None, prog: str = "python -m scenarios.studies.monte_carlo") -> int:
+    parser = Parser(prog, "Monte Carlo robustness study on Dask",
+                    f"{prog} --samples 4 --fmu-set native")
     parser.add_argument("--samples", type=int, default=16)
     parser.add_argument("--spread", type=float, default=0.1,
                         help="p: factors uniform in [1 - p, 1 + p]")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--out", type=Path, default=DEFAULT_RESULTS)
-    parser.add_argument("--fmus", type=Path, default=DEFAULT_FMUS)
-    parser.add_argument("--fmu-set", choices=FMU_SETS, default="python",
-                        help="the pythonfmu FMUs (default) or the native C ones")
-    parser.add_argument("--workers", type=int, default=2, help="local Dask worker processes")
-    parser.add_argument("--scheduler", default=None,
-                        help="address of a running Dask scheduler (tcp://host:8786)")
+    add_fmu_options(parser, dask=True)
     parser.add_argument("--stop-time", type=float, default=1500.0)
     parser.add_argument("--scheme", nargs="+", choices=tuple(SCHEMES), default=list(SCHEMES),
                         help="the schemes to run (default all)")
     parser.add_argument("--invalid-sample", type=int, action="append", default=[],
                         help="give this sample an invalid Idob design (tests the failure path)")
     args = parser.parse_args(argv)
+    quiet(args.verbose)
     summary = run_monte_carlo(args.samples, args.spread, args.seed, args.out,
                               fmu_folder(args.fmus, args.fmu_set),
                               args.workers, args.scheduler, args.stop_time, args.invalid_sample,
                               schemes=tuple(args.scheme))
     for scheme in summary["schemes"]:
         s = summary[scheme]
+        medians = [f"{s[k]['median']:.3g}" if s[k] else "none" for k in ("IAE_y1", "IAE_y2")]
         print(f"{scheme}: {s['stable']}/{s['samples']} stable; median IAE "
-              f"{s['IAE_y1'] and round(s['IAE_y1']['median'], 3)} (y1), "
-              f"{s['IAE_y2'] and round(s['IAE_y2']['median'], 3)} (y2)")
+              f"{medians[0]} (y1), {medians[1]} (y2)")
     for index, reason in summary["failed_samples"].items():
         print(f"sample {index} failed: {reason}")
     return 0

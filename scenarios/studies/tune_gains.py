@@ -42,7 +42,6 @@ if __name__ == "__main__" and not __package__:
     raise SystemExit("run it as a module from the project folder:\n"
                      "    python -m scenarios.studies.tune_gains")
 
-import argparse
 import json
 import math
 import time
@@ -53,6 +52,7 @@ from typing import Mapping, Sequence
 import numpy as np
 from scipy.optimize import minimize
 
+from components.commands import Parser, quiet
 from components.metrics import iae, settling_time
 from components.reference import simulate
 from components.runtime.errors import SimulationError
@@ -313,10 +313,10 @@ def tune(start=DEFAULT_GAINS, output_span: int = 1, inference: int = 0, alpha: f
             "message": str(result.message), "seconds": time.perf_counter() - began}
 
 
-def main(argv=None) -> int:
+def main(argv=None, prog: str = "python -m scenarios.studies.tune_gains") -> int:
     """Command line: tune, print the result, optionally write it as JSON."""
-    parser = argparse.ArgumentParser(prog="python -m scenarios.studies.tune_gains",
-                                     description=__doc__.split("\n")[0])
+    parser = Parser(prog, __doc__.split("\n")[0],
+                    f"{prog} --output-span 2 --inference 0 --output span2.json")
     parser.add_argument("--output-span", type=int, choices=(1, 2), default=1)
     parser.add_argument("--inference", type=int, choices=(0, 1), default=0)
     parser.add_argument("--start", type=float, nargs=6, metavar=("GE1", "GCE1", "GU1", "GE2", "GCE2", "GU2"),
@@ -326,14 +326,17 @@ def main(argv=None) -> int:
     parser.add_argument("--max-evaluations", type=int, default=400)
     parser.add_argument("--output", help="write the result as JSON to this file")
     args = parser.parse_args(argv)
+    quiet(args.verbose)
     start = DEFAULT_GAINS if args.start is None else {1: tuple(args.start[:3]), 2: tuple(args.start[3:])}
     result = tune(start, args.output_span, args.inference, args.alpha, args.stop_time,
                   args.max_evaluations)
+    def shown(gains):
+        return "; ".join(f"loop {k}: " + ", ".join(f"{g:.4g}" for g in v) for k, v in gains.items())
     print(f"output_span {args.output_span}, inference {args.inference}: "
           f"{result['evaluations']} evaluations in {result['seconds']:.0f} s, {result['message']}")
-    print(f"start   {result['start']}: objective {result['start_objective']:.5g}")
-    print(f"optimum {result['optimum']}: objective {result['optimum_objective']:.5g}")
-    print(f"rounded {result['gains']}: objective {result['objective']:.5g}")
+    print(f"start   {shown(result['start'])}: objective {result['start_objective']:.5g}")
+    print(f"optimum {shown(result['optimum'])}: objective {result['optimum_objective']:.5g}")
+    print(f"rounded {shown(result['gains'])}: objective {result['objective']:.5g}")
     if args.output:
         with open(args.output, "w", encoding="utf-8") as stream:
             json.dump(result, stream, indent=2)
