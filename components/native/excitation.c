@@ -151,4 +151,8 @@ int model_tune(ModelBlock *b, const double *p, Err *err)
 
 void model_save(const ModelBlock *b, Writer *w) { w_real(w, b->time); }
 
-int model_load(ModelBlock *b, Reader *r) { return r_real(r, &b->time, "excitation.time"); }
+int model_load(ModelBlock *b, Reader *r, double time)
+{
+    (void)time;
+    return r_real(r, &b->time, "excitation.time");
+}

@@ -5,10 +5,22 @@
  *
  * An instance holds no pointer into this library (only heap data and the
  * host's callbacks), so it survives a dlclose/dlopen of the binary between
- * instances; nothing is global, so instances may run on different threads.
+ * instances.  Handles are checked against registries (see "handles" below):
+ * a NULL, freed or unknown instance or FMU state is refused with fmi2Error
+ * and a log message, without reading the memory a freed handle pointed to.
+ * The instance registry is locked, so instances may run on different threads
+ * (one thread per instance at a time, as FMI requires).
  */
+#ifdef _WIN32
+#define WIN32_LEAN_AND_MEAN
+#define NOMINMAX
+#include <windows.h>
+#else
+#include <pthread.h>
+#endif
 #include <math.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -20,8 +32,7 @@
 
 #define N_VARIABLES (N_INPUTS + N_OUTPUTS + N_PARAMETERS)
 #define ROOM(n) ((n) > 0 ? (n) : 1)
-#define MAGIC 0x1D0BF022u
-#define STATE_MAGIC 0x5A7EF022u
+#define MAGIC 0x1D0BF0221D0BF022ULL
 #define IS_INPUT(vr) is_input(vr)
 #define IS_OUTPUT(vr) is_output(vr)
 
@@ -44,8 +55,18 @@ enum { INSTANTIATED, INITIALIZATION, STEP_COMPLETE, TERMINATED };
 static const char *const STATE_NAMES[] = {"instantiated", "initializationMode", "stepComplete",
                                           "terminated"};
 
+/* One FMU state of an instance: its serialized bytes; the host holds `token`. */
 typedef struct {
-    unsigned magic;
+    unsigned long long token;
+    size_t size;
+    unsigned char *data;
+} SavedState;
+
+typedef struct {
+    /* the seal: what a reloaded copy of this binary checks before it adopts an
+     * instance that an earlier copy made (handles, below); cleared when freed */
+    unsigned long long magic, seal;
+    const void *self;
     char *name;
     fmi2CallbackLogger logger;
     fmi2ComponentEnvironment env;
@@ -54,13 +75,12 @@ typedef struct {
     double inputs[ROOM(N_INPUTS)], params[ROOM(N_PARAMETERS)], outputs[ROOM(N_OUTPUTS)];
     ModelBlock *block;
     unsigned long long work; /* since fmi2Instantiate or fmi2Reset: idobfuzzy_work */
+    /* the instance's live FMU states, owned by it: freed by fmi2FreeFMUstate or at
+     * the latest by fmi2FreeInstance; handles are state_key + 1, + 2, ... */
+    SavedState *states;
+    size_t nstates, cap_states;
+    unsigned long long state_key, state_serial;
 } Instance;
-
-typedef struct {
-    unsigned magic;
-    size_t size;
-    unsigned char *data;
-} SavedState;
 
 /* through variables: N_INPUTS may be 0, and `vr < 0` would warn (-Wtype-limits) */
 static int is_input(fmi2ValueReference vr)
@@ -109,10 +129,194 @@ static fmi2Status refused(const Instance *m, const Err *e)
     return fmi2Error;
 }
 
-static Instance *instance(fmi2Component c)
+/* -- handles ------------------------------------------------------------------------
+ *
+ * Which instances are live: a registry in this library's static memory (the
+ * handles of the live instances, and a record of every handle this copy of the
+ * binary freed, with the logger and name it had), under one lock.  A call with
+ * a live handle goes on; with a freed one it is refused through the freed
+ * instance's own logger; with NULL or an unknown handle through the latest live
+ * instance's logger (if any).  None of these reads the handle's memory.
+ *
+ * The registry cannot survive the host unloading the binary (dlclose,
+ * FreeLibrary): its static memory is unmapped (on GNU toolchains a destructor
+ * frees its arrays then), while the host's instances live on in the heap and
+ * are called through the reloaded copy (ecos does this between instances;
+ * DESIGN 11).  So a handle that this copy never made nor freed can only be an
+ * instance of an earlier copy, and that one case is checked by reading the
+ * instance's seal (MAGIC, its own address, and a hash of both), as the layer
+ * before the registry did; a sealed instance is adopted into this copy's
+ * registry.  The seal is cleared before an instance's memory is freed.  The
+ * limits, all after a reload: a handle freed by an earlier copy, or a garbage
+ * pointer, is read (a freed one is refused unless its memory was reused with
+ * a copy of a seal; AddressSanitizer reports that read; a pointer to unmapped
+ * memory crashes the host, as it would without the registry).  Without a
+ * reload no freed memory is ever read.  A new instance that the allocator puts
+ * at a freed instance's address is that instance: the stale handle equals its
+ * handle (as for any pointer handle).
+ *
+ * FMU states need no global: each instance owns the list of its live states,
+ * and the handle the host holds is a token (state_key + serial), not an
+ * address, so it never repeats within an instance whatever the allocator
+ * does; state_key is a 64-bit hash of the instance's address and a count, so
+ * another instance's state (or one of a freed instance) is refused unless two
+ * keys fall within a few states of each other (a chance of the order of 2^-50).
+ */
+#ifdef _WIN32
+static SRWLOCK g_lock = SRWLOCK_INIT;
+static void lock(void) { AcquireSRWLockExclusive(&g_lock); }
+static void unlock(void) { ReleaseSRWLockExclusive(&g_lock); }
+#else
+static pthread_mutex_t g_lock = PTHREAD_MUTEX_INITIALIZER;
+static void lock(void) { pthread_mutex_lock(&g_lock); }
+static void unlock(void) { pthread_mutex_unlock(&g_lock); }
+#endif
+
+typedef struct {
+    const void *handle;
+    fmi2CallbackLogger logger;
+    fmi2ComponentEnvironment env;
+    char name[64];
+} Freed;
+
+static struct {
+    Instance **live; /* in the order made (or adopted): the last is the latest */
+    size_t nlive, cap_live;
+    Freed *freed;
+    size_t nfreed, cap_freed;
+    unsigned long long made;
+} g_reg;
+
+#if defined(__GNUC__) && !defined(_WIN32)
+__attribute__((destructor)) static void unloaded(void)
 {
-    Instance *m = (Instance *)c;
-    return m && m->magic == MAGIC ? m : NULL;
+    free(g_reg.live);
+    free(g_reg.freed);
+    memset(&g_reg, 0, sizeof g_reg);
+}
+#endif
+
+static unsigned long long mix64(unsigned long long v) /* SplitMix64's finaliser */
+{
+    v += 0x9E3779B97F4A7C15ULL;
+    v = (v ^ (v >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    v = (v ^ (v >> 27)) * 0x94D049BB133111EBULL;
+    return v ^ (v >> 31);
+}
+
+static unsigned long long seal_of(const Instance *m)
+{
+    return mix64(MAGIC ^ (unsigned long long)(uintptr_t)m);
+}
+
+/* Room for `need` items of `size` bytes in *array (capacity *cap); 0 or -1. */
+static int grow(void **array, size_t *cap, size_t need, size_t size)
+{
+    if (need <= *cap) return 0;
+    size_t n = *cap ? 2 * *cap : 8;
+    while (n < need) n *= 2;
+    void *grown = realloc(*array, n * size);
+    if (!grown) return -1;
+    *array = grown;
+    *cap = n;
+    return 0;
+}
+
+static size_t find_live(const void *c)
+{
+    size_t k = 0;
+    while (k < g_reg.nlive && g_reg.live[k] != c) k++;
+    return k;
+}
+
+static size_t find_freed(const void *c)
+{
+    size_t k = 0;
+    while (k < g_reg.nfreed && g_reg.freed[k].handle != c) k++;
+    return k;
+}
+
+/* Put m into the registry (under the lock): 0, or -1 out of memory. */
+static int enlist(Instance *m)
+{
+    size_t k = find_freed(m);
+    if (k < g_reg.nfreed) g_reg.freed[k] = g_reg.freed[--g_reg.nfreed]; /* reused address */
+    if (grow((void **)&g_reg.live, &g_reg.cap_live, g_reg.nlive + 1, sizeof *g_reg.live))
+        return -1;
+    g_reg.live[g_reg.nlive++] = m;
+    return 0;
+}
+
+/* The registry forgets m and records it as freed (under the lock). */
+static void delist(Instance *m)
+{
+    size_t k = find_live(m);
+    if (k == g_reg.nlive) return;
+    memmove(g_reg.live + k, g_reg.live + k + 1, (g_reg.nlive - k - 1) * sizeof *g_reg.live);
+    g_reg.nlive--;
+    if (grow((void **)&g_reg.freed, &g_reg.cap_freed, g_reg.nfreed + 1, sizeof *g_reg.freed))
+        return; /* out of memory: the handle is unknown from now on, never live */
+    Freed *f = &g_reg.freed[g_reg.nfreed++];
+    f->handle = m;
+    f->logger = m->logger;
+    f->env = m->env;
+    snprintf(f->name, sizeof f->name, "%s", m->name);
+}
+
+/* The live instance of handle c, or NULL; `call` names the refused call in the log. */
+static Instance *instance(fmi2Component c, const char *call)
+{
+    Freed who = {NULL, NULL, NULL, ""};
+    Instance *m = NULL;
+    int freed = 0;
+    lock();
+    if (c && find_live(c) < g_reg.nlive) {
+        m = (Instance *)c;
+    } else if (c && find_freed(c) < g_reg.nfreed) {
+        who = g_reg.freed[find_freed(c)];
+        freed = 1;
+    } else if (c) { /* an instance of an earlier copy of this binary, or garbage */
+        const Instance *seen = (const Instance *)c;
+        if (seen->magic == MAGIC && seen->self == c && seen->seal == seal_of(seen) &&
+            enlist((Instance *)c) == 0)
+            m = (Instance *)c;
+    }
+    if (!m && !freed && g_reg.nlive) {
+        const Instance *latest = g_reg.live[g_reg.nlive - 1];
+        who.logger = latest->logger;
+        who.env = latest->env;
+        snprintf(who.name, sizeof who.name, "%s", latest->name);
+    }
+    unlock();
+    if (m || !call) return m;
+    char text[ERR_SIZE];
+    if (freed)
+        snprintf(text, sizeof text, "%s: instance '%s' (%p) was already freed by "
+                 "fmi2FreeInstance; the call is refused", call, who.name, c);
+    else if (!c)
+        snprintf(text, sizeof text, "%s: NULL component; the call is refused", call);
+    else
+        snprintf(text, sizeof text, "%s: unknown component %p (not an instance of this FMU, or "
+                 "freed before the binary was reloaded); the call is refused", call, c);
+    say(who.logger, who.env, who.name, fmi2Error, text);
+    return NULL;
+}
+
+/* The live state of m with handle s, or NULL. */
+static SavedState *saved(const Instance *m, fmi2FMUstate s)
+{
+    unsigned long long token = (unsigned long long)(uintptr_t)s;
+    for (size_t k = 0; s && k < m->nstates; k++)
+        if (m->states[k].token == token) return &m->states[k];
+    return NULL;
+}
+
+static void free_states(Instance *m)
+{
+    for (size_t k = 0; k < m->nstates; k++) free(m->states[k].data);
+    free(m->states);
+    m->states = NULL;
+    m->nstates = m->cap_states = 0;
 }
 
 /* `rc` of a model call that worked on `e`: its work units go to the instance's total. */
@@ -122,8 +326,8 @@ static int counted(Instance *m, const Err *e, int rc)
     return rc;
 }
 
-#define ENTER(c)                              \
-    Instance *m = instance(c);                \
+#define ENTER(c, call)                        \
+    Instance *m = instance(c, call);          \
     if (!m) return fmi2Error
 
 static fmi2Status require(const Instance *m, const char *call, int a, int b)
@@ -217,11 +421,35 @@ static int current_outputs(Instance *m, Err *err)
     return 0;
 }
 
+/* Value i of a host array of fmi2Real, fmi2Integer or fmi2Boolean (type R, I, B), as a
+ * double; and the other way. */
+static double value_in(char type, const void *values, size_t i)
+{
+    if (type == 'R') return ((const fmi2Real *)values)[i];
+    if (type == 'I') return (double)((const fmi2Integer *)values)[i];
+    return ((const fmi2Boolean *)values)[i] != fmi2False ? 1.0 : 0.0;
+}
+
+static void value_out(char type, void *values, size_t i, double v)
+{
+    if (type == 'R') ((fmi2Real *)values)[i] = v;
+    else if (type == 'I') ((fmi2Integer *)values)[i] = (fmi2Integer)v;
+    else ((fmi2Boolean *)values)[i] = v != 0.0 ? fmi2True : fmi2False;
+}
+
 static fmi2Status get_values(Instance *m, const fmi2ValueReference *vr, size_t n, char type,
                              void *values, const char *call)
 {
     if (n > 0 && (!vr || !values)) return refuse(m, "%s: NULL array argument", call);
     if (n == 0) return fmi2OK;
+    if (type == 'R' && m->outputs_valid) { /* the master's every step: outputs only */
+        size_t i = 0;
+        while (i < n && IS_OUTPUT(vr[i])) i++;
+        if (i == n) {
+            for (i = 0; i < n; i++) ((fmi2Real *)values)[i] = m->outputs[vr[i] - N_INPUTS];
+            return fmi2OK;
+        }
+    }
     if (check_references(m, vr, n, type) != fmi2OK) return fmi2Error;
     for (size_t i = 0; i < n; i++)
         if (IS_OUTPUT(vr[i])) {
@@ -232,12 +460,9 @@ static fmi2Status get_values(Instance *m, const fmi2ValueReference *vr, size_t n
         }
     for (size_t i = 0; i < n; i++) {
         fmi2ValueReference r = vr[i];
-        double v = IS_INPUT(r) ? m->inputs[r]
-                   : IS_OUTPUT(r) ? m->outputs[r - N_INPUTS]
-                                              : m->params[r - N_INPUTS - N_OUTPUTS];
-        if (type == 'R') ((fmi2Real *)values)[i] = v;
-        else if (type == 'I') ((fmi2Integer *)values)[i] = (fmi2Integer)v;
-        else ((fmi2Boolean *)values)[i] = v != 0.0 ? fmi2True : fmi2False;
+        value_out(type, values, i, IS_INPUT(r) ? m->inputs[r]
+                                   : IS_OUTPUT(r) ? m->outputs[r - N_INPUTS]
+                                                  : m->params[r - N_INPUTS - N_OUTPUTS]);
     }
     return fmi2OK;
 }
@@ -293,9 +518,7 @@ static fmi2Status set_values(Instance *m, const fmi2ValueReference *vr, size_t n
     if (!index || !value) status = refuse(m, "%s: out of memory", call);
     for (size_t i = 0; i < n && status == fmi2OK; i++) {
         fmi2ValueReference r = vr[i];
-        double v = type == 'R' ? ((const fmi2Real *)values)[i]
-                   : type == 'I' ? (double)((const fmi2Integer *)values)[i]
-                                 : (((const fmi2Boolean *)values)[i] != fmi2False ? 1.0 : 0.0);
+        double v = value_in(type, values, i);
         if (IS_INPUT(r)) {
             if (!isfin(v)) status = refuse(m, "input %s must be finite, got %s", name_of(r), R(v));
             index[ninputs] = (int)r;
@@ -387,8 +610,8 @@ static int serialize(const Instance *m, Writer *w)
     return failed || w->failed ? -1 : 0;
 }
 
-/* Check serialized bytes item by item and, if `into`, restore them into it (then
- * also the outputs of the restored inputs must be finite, as base.py checks). */
+/* Check serialized bytes item by item (the outputs of the restored inputs must be
+ * finite too, as base.py checks) and, if `into`, restore them into it. */
 static int restore(Instance *into, const unsigned char *data, size_t size, Err *err)
 {
     size_t guid_len = strlen(MODEL_GUID), head = 8 + 8 + 8 + guid_len + 8;
@@ -415,6 +638,9 @@ static int restore(Instance *into, const unsigned char *data, size_t size, Err *
     long long state, v;
     int has_stop, has_block;
     double start, stop, now, inputs[ROOM(N_INPUTS)], params[ROOM(N_PARAMETERS)];
+    double outputs[ROOM(N_OUTPUTS)];
+    memset(inputs, 0, sizeof inputs); /* the dummy slot of a block without inputs too */
+    memset(outputs, 0, sizeof outputs);
     if (r_int(&r, INSTANTIATED, TERMINATED, &state, "fmi_state") ||
         r_real(&r, &start, "start_time") || r_bool(&r, &has_stop, "has_stop") ||
         r_real(&r, &stop, "stop_time") || r_real(&r, &now, "time"))
@@ -441,9 +667,8 @@ static int restore(Instance *into, const unsigned char *data, size_t size, Err *
     if (!has_block && state == STEP_COMPLETE)
         return err_set(err, "a state in %s needs the block's state", STATE_NAMES[state]);
     ModelBlock *block = has_block ? model_new(params, start, err) : NULL;
-    double outputs[ROOM(N_OUTPUTS)];
-    if (has_block && (!block || model_load(block, &r) ||
-                      (into && evaluate(block, inputs, outputs, err)))) {
+    if (has_block &&
+        (!block || model_load(block, &r, now) || evaluate(block, inputs, outputs, err))) {
         model_free(block);
         return -1;
     }
@@ -470,24 +695,21 @@ static int restore(Instance *into, const unsigned char *data, size_t size, Err *
     return 0;
 }
 
-static SavedState *saved(fmi2FMUstate s)
+/* The state of handle *handle (a live state of m, overwritten) or a new one; `data`
+ * (malloc'd) is its content, and is freed if the call is refused. */
+static fmi2Status store(Instance *m, fmi2FMUstate *handle, unsigned char *data, size_t size)
 {
-    SavedState *p = (SavedState *)s;
-    return p && p->magic == STATE_MAGIC ? p : NULL;
-}
-
-/* Put `data` into *handle (reused if it is a state, else a new one). */
-static fmi2Status store(const Instance *m, fmi2FMUstate *handle, unsigned char *data, size_t size)
-{
-    SavedState *s = saved(*handle);
+    SavedState *s = saved(m, *handle);
     if (!s) {
-        s = (SavedState *)calloc(1, sizeof *s);
-        if (!s) {
+        if (grow((void **)&m->states, &m->cap_states, m->nstates + 1, sizeof *m->states)) {
             free(data);
             return refuse(m, "out of memory for an FMU state");
         }
-        s->magic = STATE_MAGIC;
-        *handle = s;
+        s = &m->states[m->nstates++];
+        do s->token = m->state_key + ++m->state_serial;
+        while (s->token == 0);
+        s->data = NULL;
+        *handle = (fmi2FMUstate)(uintptr_t)s->token;
     }
     free(s->data);
     s->data = data;
@@ -495,13 +717,31 @@ static fmi2Status store(const Instance *m, fmi2FMUstate *handle, unsigned char *
     return fmi2OK;
 }
 
+/* fmi2OK if *handle is NULL (a new state) or a live state of m (overwritten). */
+static fmi2Status reusable(const Instance *m, const fmi2FMUstate *handle, const char *call)
+{
+    if (!handle) return refuse(m, "%s: NULL FMUstate pointer", call);
+    if (*handle && !saved(m, *handle))
+        return refuse(m, "%s: *FMUstate %p is not a live FMU state of this instance (NULL asks "
+                         "for a new one)", call, *handle);
+    return fmi2OK;
+}
+
+/* The live state s of m, else a refusal of `call` that says why. */
+#define LIVE_STATE(s, handle, call)                                                          \
+    SavedState *s = saved(m, handle);                                                        \
+    if (!s)                                                                                  \
+        return handle ? refuse(m, "%s: FMU state %p is not a live state of this instance "  \
+                                  "(freed, or never given by it)", call, handle)             \
+                      : refuse(m, "%s: NULL FMU state", call)
+
 /* -- common functions ------------------------------------------------------------ */
 
 /* Not FMI: the work units the instance's bounded loops spent since fmi2Instantiate
  * or fmi2Reset (components/runtime/work.py), for tests; 0 for an unknown handle. */
 FMI2_Export unsigned long long idobfuzzy_work(fmi2Component c)
 {
-    const Instance *m = instance(c);
+    const Instance *m = instance(c, NULL);
     return m ? m->work : 0;
 }
 
@@ -546,36 +786,52 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     Instance *m = (Instance *)calloc(1, sizeof *m);
     size_t len = strlen(name);
     char *copy = (char *)malloc(len + 1);
-    if (!m || !copy) {
+    int listed = 0;
+    if (m && copy) {
+        memcpy(copy, name, len + 1);
+        m->name = copy;
+        m->logger = logger;
+        m->env = env;
+        m->logging_on = loggingOn != fmi2False;
+        m->magic = MAGIC;
+        m->self = m;
+        m->seal = seal_of(m);
+        defaults(m);
+        lock();
+        m->state_key = mix64((unsigned long long)(uintptr_t)m ^
+                             mix64(++g_reg.made ^ (unsigned long long)(uintptr_t)&g_reg));
+        listed = enlist(m) == 0;
+        unlock();
+    }
+    if (!listed) {
         free(m);
         free(copy);
         say(logger, env, name, fmi2Error, "fmi2Instantiate: out of memory");
         return NULL;
     }
-    memcpy(copy, name, len + 1);
-    m->magic = MAGIC;
-    m->name = copy;
-    m->logger = logger;
-    m->env = env;
-    m->logging_on = loggingOn != fmi2False;
-    defaults(m);
     return m;
 }
 
 FMI2_Export void fmi2FreeInstance(fmi2Component c)
 {
-    Instance *m = instance(c);
+    if (!c) return;
+    Instance *m = instance(c, "fmi2FreeInstance");
     if (!m) return;
+    lock();
+    delist(m);
+    unlock();
+    free_states(m);
     model_free(m->block);
     free(m->name);
-    m->magic = 0;
+    m->magic = m->seal = 0; /* no later copy of the binary adopts it */
+    m->self = NULL;
     free(m);
 }
 
 FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t n,
                                            const fmi2String categories[])
 {
-    ENTER(c);
+    ENTER(c, "fmi2SetDebugLogging");
     (void)n;
     (void)categories;
     m->logging_on = loggingOn != fmi2False;
@@ -586,7 +842,7 @@ FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranc
                                            fmi2Real tolerance, fmi2Real startTime,
                                            fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
-    ENTER(c);
+    ENTER(c, "fmi2SetupExperiment");
     (void)toleranceDefined;
     (void)tolerance;
     if (require(m, "fmi2SetupExperiment", INSTANTIATED, INSTANTIATED)) return fmi2Error;
@@ -605,7 +861,7 @@ FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranc
 
 FMI2_Export fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 {
-    ENTER(c);
+    ENTER(c, "fmi2EnterInitializationMode");
     if (require(m, "fmi2EnterInitializationMode", INSTANTIATED, INSTANTIATED)) return fmi2Error;
     m->state = INITIALIZATION;
     return fmi2OK;
@@ -613,7 +869,7 @@ FMI2_Export fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 
 FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
-    ENTER(c);
+    ENTER(c, "fmi2ExitInitializationMode");
     Err err;
     ERR_INIT(err);
     if (require(m, "fmi2ExitInitializationMode", INITIALIZATION, INITIALIZATION)) return fmi2Error;
@@ -625,93 +881,69 @@ FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 
 FMI2_Export fmi2Status fmi2Terminate(fmi2Component c)
 {
-    ENTER(c);
+    ENTER(c, "fmi2Terminate");
     if (require(m, "fmi2Terminate", STEP_COMPLETE, INITIALIZATION)) return fmi2Error;
     m->state = TERMINATED;
     return fmi2OK;
 }
 
+/* Back to fmi2Instantiate's state; the FMU states stay (the host may still set them)
+ * until fmi2FreeFMUstate or fmi2FreeInstance. */
 FMI2_Export fmi2Status fmi2Reset(fmi2Component c)
 {
-    ENTER(c);
+    ENTER(c, "fmi2Reset");
     defaults(m);
     return fmi2OK;
 }
 
 /* -- getting and setting values ------------------------------------------------------- */
 
-FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                   fmi2Real value[])
-{
-    ENTER(c);
-    if (nvr && vr && value && m->outputs_valid) { /* the master's every step: outputs only */
-        size_t i = 0;
-        while (i < nvr && IS_OUTPUT(vr[i])) i++;
-        if (i == nvr) {
-            for (i = 0; i < nvr; i++) value[i] = m->outputs[vr[i] - N_INPUTS];
-            return fmi2OK;
-        }
+/* fmi2Get<Type> and fmi2Set<Type> of the Real, Integer and Boolean variables */
+#define VALUE_FUNCTIONS(Type, letter)                                                      \
+    FMI2_Export fmi2Status fmi2Get##Type(fmi2Component c, const fmi2ValueReference vr[],   \
+                                         size_t nvr, fmi2##Type value[])                   \
+    {                                                                                      \
+        ENTER(c, "fmi2Get" #Type);                                                         \
+        return get_values(m, vr, nvr, letter, value, "fmi2Get" #Type);                     \
+    }                                                                                      \
+    FMI2_Export fmi2Status fmi2Set##Type(fmi2Component c, const fmi2ValueReference vr[],   \
+                                         size_t nvr, const fmi2##Type value[])             \
+    {                                                                                      \
+        ENTER(c, "fmi2Set" #Type);                                                         \
+        return set_values(m, vr, nvr, letter, value, "fmi2Set" #Type);                     \
     }
-    return get_values(m, vr, nvr, 'R', value, "fmi2GetReal");
-}
 
-FMI2_Export fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[],
-                                      size_t nvr, fmi2Integer value[])
-{
-    ENTER(c);
-    return get_values(m, vr, nvr, 'I', value, "fmi2GetInteger");
-}
+VALUE_FUNCTIONS(Real, 'R')
+VALUE_FUNCTIONS(Integer, 'I')
+VALUE_FUNCTIONS(Boolean, 'B')
 
-FMI2_Export fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[],
-                                      size_t nvr, fmi2Boolean value[])
+/* no String variables: only the arguments and the references are checked */
+static fmi2Status strings(fmi2Component c, const fmi2ValueReference *vr, size_t nvr,
+                          const void *value, const char *call)
 {
-    ENTER(c);
-    return get_values(m, vr, nvr, 'B', value, "fmi2GetBoolean");
+    ENTER(c, call);
+    if (nvr > 0 && (!vr || !value)) return refuse(m, "%s: NULL array argument", call);
+    return nvr ? check_references(m, vr, nvr, 'S') : fmi2OK;
 }
 
 FMI2_Export fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[],
                                      size_t nvr, fmi2String value[])
 {
-    ENTER(c);
-    if (nvr > 0 && (!vr || !value)) return refuse(m, "fmi2GetString: NULL array argument");
-    return nvr ? check_references(m, vr, nvr, 'S') : fmi2OK; /* no String variables */
-}
-
-FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                   const fmi2Real value[])
-{
-    ENTER(c);
-    return set_values(m, vr, nvr, 'R', value, "fmi2SetReal");
-}
-
-FMI2_Export fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[],
-                                      size_t nvr, const fmi2Integer value[])
-{
-    ENTER(c);
-    return set_values(m, vr, nvr, 'I', value, "fmi2SetInteger");
-}
-
-FMI2_Export fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[],
-                                      size_t nvr, const fmi2Boolean value[])
-{
-    ENTER(c);
-    return set_values(m, vr, nvr, 'B', value, "fmi2SetBoolean");
+    return strings(c, vr, nvr, value, "fmi2GetString");
 }
 
 FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[],
                                      size_t nvr, const fmi2String value[])
 {
-    ENTER(c);
-    if (nvr > 0 && (!vr || !value)) return refuse(m, "fmi2SetString: NULL array argument");
-    return nvr ? check_references(m, vr, nvr, 'S') : fmi2OK;
+    return strings(c, vr, nvr, value, "fmi2SetString");
 }
 
 /* -- FMU state functions ----------------------------------------------------------------- */
 
 FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
-    ENTER(c);
-    if (!FMUstate) return refuse(m, "fmi2GetFMUstate: NULL FMUstate pointer");
+    ENTER(c, "fmi2GetFMUstate");
+    if (reusable(m, FMUstate, "fmi2GetFMUstate")) return fmi2Error;
     Writer w = {NULL, 0, 0, 0};
     if (serialize(m, &w)) {
         free(w.data);
@@ -722,11 +954,10 @@ FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 
 FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
 {
-    ENTER(c);
-    SavedState *s = saved(FMUstate);
+    ENTER(c, "fmi2SetFMUstate");
+    LIVE_STATE(s, FMUstate, "fmi2SetFMUstate");
     Err err;
     ERR_INIT(err);
-    if (!s) return refuse(m, "fmi2SetFMUstate: invalid or freed FMU state");
     if (counted(m, &err, restore(m, s->data, s->size, &err)))
         return refuse(m, "invalid FMU state: %s", err.text);
     return fmi2OK;
@@ -734,13 +965,11 @@ FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
 
 FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
-    ENTER(c);
+    ENTER(c, "fmi2FreeFMUstate");
     if (!FMUstate || !*FMUstate) return fmi2OK;
-    SavedState *s = saved(*FMUstate);
-    if (!s) return refuse(m, "fmi2FreeFMUstate: invalid or already freed FMU state");
-    s->magic = 0;
+    LIVE_STATE(s, *FMUstate, "fmi2FreeFMUstate");
     free(s->data);
-    free(s);
+    *s = m->states[--m->nstates];
     *FMUstate = NULL;
     return fmi2OK;
 }
@@ -748,10 +977,9 @@ FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate,
                                                   size_t *size)
 {
-    ENTER(c);
-    SavedState *s = saved(FMUstate);
-    if (!s || !size)
-        return refuse(m, "fmi2SerializedFMUstateSize: invalid FMU state or size pointer");
+    ENTER(c, "fmi2SerializedFMUstateSize");
+    LIVE_STATE(s, FMUstate, "fmi2SerializedFMUstateSize");
+    if (!size) return refuse(m, "fmi2SerializedFMUstateSize: NULL size pointer");
     *size = s->size;
     return fmi2OK;
 }
@@ -759,10 +987,10 @@ FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate 
 FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
                                              fmi2Byte serializedState[], size_t size)
 {
-    ENTER(c);
-    SavedState *s = saved(FMUstate);
-    if (!s || (!serializedState && size > 0))
-        return refuse(m, "fmi2SerializeFMUstate: invalid FMU state or buffer");
+    ENTER(c, "fmi2SerializeFMUstate");
+    LIVE_STATE(s, FMUstate, "fmi2SerializeFMUstate");
+    if (!serializedState && size > 0)
+        return refuse(m, "fmi2SerializeFMUstate: NULL buffer");
     if (size < s->size)
         return refuse(m, "fmi2SerializeFMUstate: buffer of %lu bytes too small (%lu needed)",
                       (unsigned long)size, (unsigned long)s->size);
@@ -773,14 +1001,14 @@ FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUst
 FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[],
                                                size_t size, fmi2FMUstate *FMUstate)
 {
-    ENTER(c);
+    ENTER(c, "fmi2DeSerializeFMUstate");
     Err err;
     ERR_INIT(err);
-    if (!FMUstate || (!serializedState && size > 0))
-        return refuse(m, "fmi2DeSerializeFMUstate: NULL argument");
+    if (reusable(m, FMUstate, "fmi2DeSerializeFMUstate")) return fmi2Error;
+    if (!serializedState && size > 0) return refuse(m, "fmi2DeSerializeFMUstate: NULL argument");
     if (counted(m, &err, restore(NULL, (const unsigned char *)serializedState, size, &err)))
         return refuse(m, "cannot deserialise the FMU state: %s", err.text);
-    unsigned char *copy = (unsigned char *)malloc(size);
+    unsigned char *copy = (unsigned char *)malloc(size); /* size >= 24: restore checked it */
     if (!copy) return refuse(m, "fmi2DeSerializeFMUstate: out of memory");
     memcpy(copy, serializedState, size);
     return store(m, FMUstate, copy, size);
@@ -789,7 +1017,7 @@ FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte s
 /* -- unsupported ---------------------------------------------------------------------- */
 
 #define UNSUPPORTED(call)                                            \
-    ENTER(c);                                                        \
+    ENTER(c, call);                                                  \
     return refuse(m, call " is not supported by this FMU")
 
 FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c,
@@ -828,7 +1056,7 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
                                   fmi2Real communicationStepSize,
                                   fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
-    ENTER(c);
+    ENTER(c, "fmi2DoStep");
     (void)noSetFMUStatePriorToCurrentPoint;
     double t = currentCommunicationPoint, h = communicationStepSize;
     if (m->state != STEP_COMPLETE &&
@@ -856,7 +1084,7 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
 
 FMI2_Export fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
 {
-    ENTER(c);
+    ENTER(c, "fmi2GetStatus");
     (void)value;
     char text[200];
     snprintf(text, sizeof text, "fmi2GetStatus: status kind %d is not available (fmi2DoStep "
@@ -875,7 +1103,7 @@ static fmi2Status unavailable(const Instance *m, const char *call, int kind)
 
 FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
 {
-    ENTER(c);
+    ENTER(c, "fmi2GetRealStatus");
     if (s == fmi2LastSuccessfulTime && value) {
         *value = m->time;
         return fmi2OK;
@@ -886,7 +1114,7 @@ FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s
 FMI2_Export fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s,
                                             fmi2Integer *value)
 {
-    ENTER(c);
+    ENTER(c, "fmi2GetIntegerStatus");
     (void)value;
     return unavailable(m, "fmi2GetIntegerStatus", (int)s);
 }
@@ -894,7 +1122,7 @@ FMI2_Export fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKin
 FMI2_Export fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s,
                                             fmi2Boolean *value)
 {
-    ENTER(c);
+    ENTER(c, "fmi2GetBooleanStatus");
     if (s == fmi2Terminated && value) { /* a step is never discarded */
         *value = fmi2False;
         return fmi2OK;
@@ -905,7 +1133,7 @@ FMI2_Export fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKin
 FMI2_Export fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s,
                                            fmi2String *value)
 {
-    ENTER(c);
+    ENTER(c, "fmi2GetStringStatus");
     (void)value;
     return unavailable(m, "fmi2GetStringStatus", (int)s);
 }

@@ -284,8 +284,9 @@ void model_save(const ModelBlock *b, Writer *w)
     clock_save(&b->clock, w);
 }
 
-int model_load(ModelBlock *b, Reader *r)
+int model_load(ModelBlock *b, Reader *r, double time)
 {
+    (void)time;
     return r_real(r, &b->u0, "fuzzy.u0") || r_real(r, &b->e_prev, "fuzzy.e_prev") ||
                    r_bool(r, &b->sampled, "fuzzy.sampled") || r_real(r, &b->time, "fuzzy.time") ||
                    clock_load(&b->clock, r, "fuzzy.clock")

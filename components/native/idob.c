@@ -185,9 +185,10 @@ void model_save(const ModelBlock *b, Writer *w)
     w_real(w, b->time);
 }
 
-int model_load(ModelBlock *b, Reader *r)
+int model_load(ModelBlock *b, Reader *r, double time)
 {
-    return lti_load(&b->f_y, r, "idob.f_y") || lti_load(&b->model, r, "idob.model") ||
+    return lti_load(&b->f_y, r, "idob.f_y", time) ||
+                   lti_load(&b->model, r, "idob.model", time) ||
                    clock_load(&b->clock, r, "idob.clock") ||
                    r_real(r, &b->held[0], "idob.held[0]") ||
                    r_real(r, &b->held[1], "idob.held[1]") || r_real(r, &b->time, "idob.time")

@@ -438,7 +438,7 @@ void lti_save(const Lti *b, Writer *w)
     }
 }
 
-int lti_load(Lti *b, Reader *r, const char *where)
+int lti_load(Lti *b, Reader *r, const char *where, double time)
 {
     for (int k = 0; k < b->n; k++)
         if (r_real(r, &b->x[k], "%s.x[%d]", where, k)) return -1;
@@ -454,8 +454,19 @@ int lti_load(Lti *b, Reader *r, const char *where)
             return -1;
         if (b->count && sw.time < pending_at(b, b->count - 1)->time)
             return err_set(r->err, "state %s.pending: switch times must not decrease", where);
+        if (!(sw.time > time && sw.time <= time + b->delay))
+            return err_set(r->err, "state %s.pending[%lld][0] = %s is outside (time, time + "
+                                   "delay] = (%s, %s]", where, k, R(sw.time), R(time),
+                           R(time + b->delay));
         b->pending[(b->head + b->count) % b->cap] = sw;
         b->count++;
     }
+    if (b->count && b->last_input != pending_at(b, b->count - 1)->value)
+        return err_set(r->err, "state %s.last_input = %s must be the last pending switch's "
+                               "value %s", where, R(b->last_input),
+                       R(pending_at(b, b->count - 1)->value));
+    if (!b->count && b->last_input != b->v)
+        return err_set(r->err, "state %s.last_input = %s must be v = %s (no switch is pending)",
+                       where, R(b->last_input), R(b->v));
     return 0;
 }

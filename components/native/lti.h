@@ -70,7 +70,12 @@ double lti_peek_output(const Lti *b, double u);
 int lti_stepped(Lti *b, double u, double t_from, double t_to, LtiStep *out, Err *err);
 void lti_commit(Lti *b, const LtiStep *s);
 void lti_save(const Lti *b, Writer *w);
-/* Restore into a freshly realised block; `where` names it in messages. */
-int lti_load(Lti *b, Reader *r, const char *where);
+/* Restore into a freshly realised block at the FMU's time `time`; `where` names it
+ * in messages.  Besides the items themselves it checks what stepping relies on:
+ * at most LTI_MAX_PENDING switches, their times non-decreasing and within
+ * (time, time + delay] (a switch is queued delay after an input change and
+ * crossed by the step that reaches it), and last_input the value of the last
+ * input change (the last pending switch, else v). */
+int lti_load(Lti *b, Reader *r, const char *where, double time);
 
 #endif

@@ -28,7 +28,9 @@ int model_step(ModelBlock *b, double t, double h, const double *in, Err *err);
 /* Take the new values of the tunable parameters in `p` (all or none). */
 int model_tune(ModelBlock *b, const double *p, Err *err);
 void model_save(const ModelBlock *b, Writer *w);
-/* Restore a saved state into a block fresh from model_new. */
-int model_load(ModelBlock *b, Reader *r);
+/* Restore a saved state into a block fresh from model_new; `time` is the FMU's time
+ * in the same state.  Every invariant that stepping relies on is checked, so a
+ * state that loads steps, saves and loads again. */
+int model_load(ModelBlock *b, Reader *r, double time);
 
 #endif

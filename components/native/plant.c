@@ -134,9 +134,9 @@ void model_save(const ModelBlock *b, Writer *w)
     for (int e = 0; e < 4; e++) lti_save(&b->g[e], w);
 }
 
-int model_load(ModelBlock *b, Reader *r)
+int model_load(ModelBlock *b, Reader *r, double time)
 {
     for (int e = 0; e < 4; e++)
-        if (lti_load(&b->g[e], r, NAMES[e])) return -1;
+        if (lti_load(&b->g[e], r, NAMES[e], time)) return -1;
     return 0;
 }

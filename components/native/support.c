@@ -248,7 +248,9 @@ int reached(double t, double t_event) { return t >= t_event - time_tolerance(t_e
 /* -- sample clock ------------------------------------------------------------- */
 
 #define SAMPLE_TOLERANCE 1e-9
-#define MAX_INDEX 4611686018427387904LL /* 2**62 */
+/* sample indices are 0 .. 2**62 - 1 (sampling.py): a sample that would take index
+ * 2**62 is refused, and so is a state that holds it */
+#define INDEX_LIMIT 4611686018427387904LL /* 2**62 */
 
 int clock_init(SampleClock *c, double sample_time, double t_start, Err *err)
 {
@@ -278,7 +280,12 @@ int clock_index_after(const SampleClock *c, double t, long long *out, Err *err)
         return err_set(err, "t = %s is too many sample times (sample_time = %s) from the start",
                        R(t), R(c->sample_time));
     long long next = (long long)floor(ratio) + 1;
-    *out = next > c->next_index + 1 ? next : c->next_index + 1;
+    if (next < c->next_index + 1) next = c->next_index + 1;
+    if (next >= INDEX_LIMIT)
+        return err_set(err, "the sample at t = %s would take sample index %lld, past the "
+                            "clock's last index %lld (sample_time = %s)", R(t), next,
+                       INDEX_LIMIT - 1, R(c->sample_time));
+    *out = next;
     return 0;
 }
 
@@ -287,7 +294,9 @@ void clock_save(const SampleClock *c, Writer *w) { w_int(w, c->next_index); }
 int clock_load(SampleClock *c, Reader *r, const char *where)
 {
     long long v;
-    if (r_int(r, 0, MAX_INDEX, &v, "%s.next_index", where)) return -1;
+    /* sample_time 0 samples at every point without counting: its index stays 0 */
+    if (r_int(r, 0, c->sample_time == 0.0 ? 0 : INDEX_LIMIT - 1, &v, "%s.next_index", where))
+        return -1;
     c->next_index = v;
     return 0;
 }

@@ -77,9 +77,11 @@ typedef struct {
 
 int clock_init(SampleClock *c, double sample_time, double t_start, Err *err);
 int clock_is_due(const SampleClock *c, double t);
-/* The next sample index once the sample at t is taken (nothing changes). */
+/* The next sample index once the sample at t is taken (nothing changes); an index
+ * past 2**62 - 1 is refused. */
 int clock_index_after(const SampleClock *c, double t, long long *out, Err *err);
 void clock_save(const SampleClock *c, Writer *w);
+/* next_index in 0 .. 2**62 - 1 (0 if sample_time is 0), into a clock from clock_init. */
 int clock_load(SampleClock *c, Reader *r, const char *where);
 
 /* DESIGN section 2: two times closer than 1e-9*max(1, |t|, |s|) are one instant. */

@@ -57,8 +57,9 @@ void model_save(const ModelBlock *b, Writer *w)
     for (int k = 0; k < N_OUTPUTS; k++) w_real(w, b->out[k]);
 }
 
-int model_load(ModelBlock *b, Reader *r)
+int model_load(ModelBlock *b, Reader *r, double time)
 {
+    (void)time;
     for (int k = 0; k < N_OUTPUTS; k++)
         if (r_real(r, &b->out[k], "trivial.out[%d]", k)) return -1;
     return 0;

@@ -142,14 +142,20 @@ class DelayedLTI:
                 "last_input": self.last_input,
                 "pending": [[s, u] for s, u in self.pending]}
 
-    def from_state(self, state: dict, where: str = "block") -> None:
+    def from_state(self, state: dict, where: str = "block", time: float | None = None) -> None:
         """Restore a state produced by :meth:`to_state` (copied, not shared).
+
+        It checks what stepping relies on, so that an accepted state steps,
+        saves and loads again: at most ``MAX_PENDING`` switch times,
+        non-decreasing and (given the caller's ``time``) in ``(time, time +
+        delay]``, and ``last_input`` the last pending switch's value, else
+        ``v``; as native ``lti_load`` does, in the same order and words.
 
         Raises
         ------
         ValueError
-            Naming the entry (``where.x[1]``) that is missing, of a wrong type
-            or shape, or not finite; nothing changes then.
+            Naming the entry (``where.x[1]``) that is missing, mistyped, not
+            finite or against those rules; nothing changes then.
         """
         state = entries(state, ("x", "v", "last_input", "pending"), where)
         x = np.array(finite_list(state["x"], f"{where}.x", self.n_states))
@@ -158,11 +164,21 @@ class DelayedLTI:
         if not isinstance(state["pending"], list) or len(state["pending"]) > MAX_PENDING:
             raise ValueError(f"state {where}.pending must be a list of at most "
                              f"{MAX_PENDING} switches")
-        pending = deque(tuple(finite_list(entry, f"{where}.pending[{k}]", 2))
-                        for k, entry in enumerate(state["pending"]))
-        times = [s for s, _ in pending]
-        if times != sorted(times):
-            raise ValueError(f"state {where}.pending: switch times must not decrease")
+        pending = deque()
+        for k, entry in enumerate(state["pending"]):
+            switch_time, value = finite_list(entry, f"{where}.pending[{k}]", 2)
+            if pending and switch_time < pending[-1][0]:
+                raise ValueError(f"state {where}.pending: switch times must not decrease")
+            if time is not None and not time < switch_time <= time + self.delay:
+                raise ValueError(f"state {where}.pending[{k}][0] = {switch_time} is outside "
+                                 f"(time, time + delay] = ({time}, {time + self.delay}]")
+            pending.append((switch_time, value))
+        if pending and last_input != pending[-1][1]:
+            raise ValueError(f"state {where}.last_input = {last_input} must be the last "
+                             f"pending switch's value {pending[-1][1]}")
+        if not pending and last_input != v:
+            raise ValueError(f"state {where}.last_input = {last_input} must be v = {v} "
+                             f"(no switch is pending)")
         self.x, self.v, self.last_input, self.pending = x, v, last_input, pending
 
     # -- signals -----------------------------------------------------------

@@ -20,6 +20,9 @@ __all__ = ["SampleClock"]
 #: sample instants are matched to 1e-9 of a sample time (DESIGN 2): the one time
 #: tolerance, relative to Ts
 SAMPLE_TOLERANCE = TIME_TOLERANCE
+#: sample indices are 0 .. INDEX_LIMIT - 1: a sample that would take INDEX_LIMIT is
+#: refused, and so is a state that holds it (components/native/support.c, the same)
+INDEX_LIMIT = 2**62
 
 
 class SampleClock:
@@ -59,7 +62,8 @@ class SampleClock:
         Raises
         ------
         ValueError
-            If ``t`` is so many sample times away that the index overflows.
+            If ``t`` is so many sample times away that the index overflows, or
+            the index would pass ``INDEX_LIMIT - 1``.
         """
         if self.sample_time == 0.0:
             return self.next_index
@@ -67,12 +71,23 @@ class SampleClock:
         if not math.isfinite(ratio) or abs(ratio) > 2.0**62:
             raise ValueError(f"t = {t} is too many sample times "
                              f"(sample_time = {self.sample_time}) from the start")
-        return max(self.next_index + 1, math.floor(ratio) + 1)
+        index = max(self.next_index + 1, math.floor(ratio) + 1)
+        if index >= INDEX_LIMIT:
+            raise ValueError(f"the sample at t = {t} would take sample index {index}, past the "
+                             f"clock's last index {INDEX_LIMIT - 1} (sample_time = "
+                             f"{self.sample_time})")
+        return index
 
     def to_state(self) -> dict:
         return {"next_index": self.next_index}
 
     def from_state(self, state: dict, where: str = "clock") -> None:
-        """Restore :meth:`to_state`; ``ValueError`` names a bad entry."""
+        """Restore :meth:`to_state`; ``ValueError`` names a bad entry.
+
+        ``next_index`` must be a sample index the clock can step from: 0 to
+        ``INDEX_LIMIT - 1``, and 0 for ``sample_time = 0`` (which samples at
+        every point without counting).
+        """
         state = entries(state, ("next_index",), where)
-        self.next_index = integer(state["next_index"], f"{where}.next_index", 0, 2**62)
+        last = 0 if self.sample_time == 0.0 else INDEX_LIMIT - 1
+        self.next_index = integer(state["next_index"], f"{where}.next_index", 0, last)

@@ -6,10 +6,7 @@
  *
  * usage: fmi_host LIBRARY UNZIPDIR GUID [-m MODE] [-n STEPS] [-H STEP]
  *                 [-s T:VR=VALUE]... [-o VR[,VR...]]
- *   -m single  one instance A: set up, STEPS steps, free      (default)
- *      reload  instance A instantiated and initialised, the library
- *              dlclosed and dlopened again, instance B instantiated, both
- *              stepped interleaved through the reloaded library's functions
+ *   -m single, reload, state or handles: host_common.h (run_mode);
  *      stale   instances A and B; A freed, the library reloaded, then calls
  *              with A (freed), an unknown handle and NULL; B freed
  *   -s T:VR=VALUE  set a variable in initialization mode, T = R, I or B
@@ -25,41 +22,6 @@
 #include <unistd.h>
 
 #include "host_common.h"
-
-static int run_single(const char *path, int steps, double h)
-{
-    Api api;
-    if (load(&api, path)) return 1;
-    fmi2Component a = instantiate(&api, "A");
-    if (!a) return 2;
-    if (initialise(&api, a)) return 3;
-    for (int k = 0; k < steps; k++)
-        if (step_and_print(&api, a, "A", k, h)) return 3;
-    api.FreeInstance(a);
-    CLOSE(api.lib);
-    return 0;
-}
-
-static int run_reload(const char *path, int steps, double h)
-{
-    Api api;
-    if (load(&api, path)) return 1;
-    fmi2Component a = instantiate(&api, "A");
-    if (!a) return 2;
-    if (initialise(&api, a)) return 3;
-    if (reload(&api, path)) return 1;
-    fmi2Component b = instantiate(&api, "B");
-    if (!b) return 2;
-    if (initialise(&api, b)) return 3;
-    for (int k = 0; k < steps; k++) {
-        if (step_and_print(&api, a, "A", k, h)) return 3;
-        if (step_and_print(&api, b, "B", k, h)) return 3;
-    }
-    api.FreeInstance(a);
-    api.FreeInstance(b);
-    CLOSE(api.lib);
-    return 0;
-}
 
 static int run_stale(const char *path, double h)
 {
@@ -113,8 +75,9 @@ int main(int argc, char **argv)
         }
     }
     if (argc - optind != 3 || steps < 0 || steps > 100000 || !(h > 0.0)) {
-        fprintf(stderr, "usage: fmi_host LIBRARY UNZIPDIR GUID [-m single|reload|stale] "
-                        "[-n STEPS] [-H STEP] [-s T:VR=VALUE]... [-o VR,...]\n");
+        fprintf(stderr, "usage: fmi_host LIBRARY UNZIPDIR GUID "
+                        "[-m single|reload|state|handles|stale] [-n STEPS] [-H STEP] "
+                        "[-s T:VR=VALUE]... [-o VR,...]\n");
         return 1;
     }
     const char *library = argv[optind], *unzipdir = argv[optind + 1];
@@ -131,11 +94,9 @@ int main(int argc, char **argv)
     snprintf(uri + n, sizeof uri - n, "/resources");
     g_resources_uri = uri;
 
-    int rc;
-    if (strcmp(mode, "single") == 0) rc = run_single(library, steps, h);
-    else if (strcmp(mode, "reload") == 0) rc = run_reload(library, steps, h);
-    else if (strcmp(mode, "stale") == 0) rc = run_stale(library, h);
-    else {
+    int rc = strcmp(mode, "stale") == 0 ? run_stale(library, h)
+                                        : run_mode(library, mode, steps, h);
+    if (rc < 0) {
         fprintf(stderr, "unknown mode %s\n", mode);
         return 1;
     }

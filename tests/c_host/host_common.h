@@ -4,8 +4,22 @@
  * Loading an FMU binary and its fmi2 functions (dlopen, or LoadLibrary on
  * Windows), a printf logger, the "-s T:VR=VALUE" settings and "-o VR,..."
  * outputs of the command line, initialisation with those settings, one
- * step with its outputs printed, and the unload/reload probe. Everything is
- * static: each host includes it once.
+ * step with its outputs printed, the unload/reload probe, and the modes both
+ * hosts run (run_mode):
+ *   single   one instance A: set up, STEPS steps, free
+ *   reload   A instantiated and initialised, the library unloaded and loaded
+ *            again, B instantiated; both stepped through the reloaded
+ *            library's functions
+ *   state    A steps STEPS/2 steps, takes an FMU state and its serialization,
+ *            steps the rest; the library is reloaded; A is set back to the
+ *            state and replays the rest ("OUT R"), B deserializes the bytes and
+ *            steps the rest ("OUT B"); A then takes three more states and is
+ *            freed with them (fmi2FreeInstance frees them: LeakSanitizer)
+ *   handles  stale handles: a freed FMU state followed by a new one, another
+ *            instance's state, a freed instance whose memory the host reuses
+ *            with a copy of the instance's first bytes ("reused: yes|no"),
+ *            NULL; each call's status as "status <what> = <int>"
+ * Everything is static: each host includes it once.
  *
  * Output lines: "LOG <instance> <status> <category>: <message>",
  * "OUT <instance> <k> <t> <values...>" (%.17g), "unloaded: yes|no",
@@ -51,6 +65,12 @@ typedef struct {
     fmi2SetBooleanTYPE *SetBoolean;
     fmi2GetRealTYPE *GetReal;
     fmi2DoStepTYPE *DoStep;
+    fmi2GetFMUstateTYPE *GetFMUstate;
+    fmi2SetFMUstateTYPE *SetFMUstate;
+    fmi2FreeFMUstateTYPE *FreeFMUstate;
+    fmi2SerializedFMUstateSizeTYPE *SerializedFMUstateSize;
+    fmi2SerializeFMUstateTYPE *SerializeFMUstate;
+    fmi2DeSerializeFMUstateTYPE *DeSerializeFMUstate;
 } Api;
 
 typedef struct {
@@ -96,7 +116,8 @@ static int load(Api *api, const char *path)
     }
     SYM(Instantiate) SYM(FreeInstance) SYM(SetupExperiment) SYM(EnterInitializationMode)
     SYM(ExitInitializationMode) SYM(SetReal) SYM(SetInteger) SYM(SetBoolean) SYM(GetReal)
-    SYM(DoStep)
+    SYM(DoStep) SYM(GetFMUstate) SYM(SetFMUstate) SYM(FreeFMUstate) SYM(SerializedFMUstateSize)
+    SYM(SerializeFMUstate) SYM(DeSerializeFMUstate)
 #undef SYM
     return 0;
 }
@@ -157,6 +178,13 @@ static int initialise(const Api *api, fmi2Component c)
     return check("fmi2ExitInitializationMode", api->ExitInitializationMode(c));
 }
 
+/* Instantiate and initialise; NULL (with the failing call printed) on failure. */
+static fmi2Component start(const Api *api, const char *name)
+{
+    fmi2Component c = instantiate(api, name);
+    return c && initialise(api, c) == 0 ? c : NULL;
+}
+
 /* Step k (t = k h, from the integer count) and print the outputs of -o. */
 static int step_and_print(const Api *api, fmi2Component c, const char *name, int k, double h)
 {
@@ -195,6 +223,130 @@ static int parse_outputs(const char *arg)
         g_out[g_nout++] = (fmi2ValueReference)vr;
         p = *end ? end + 1 : end;
     }
+    return 0;
+}
+
+/* Steps `from` to `to` of instance c, printed as instance `name`; 0 or 3. */
+static int steps_and_print(const Api *api, fmi2Component c, const char *name, int from, int to,
+                           double h)
+{
+    for (int k = from; k < to; k++)
+        if (step_and_print(api, c, name, k, h)) return 3;
+    return 0;
+}
+
+static int run_state(Api *api, const char *path, int steps, double h)
+{
+    int half = steps / 2;
+    fmi2Component a = start(api, "A"), b;
+    fmi2FMUstate s = NULL, more[3] = {NULL, NULL, NULL}, restored = NULL;
+    size_t size = 0;
+    if (!a) return 2;
+    if (steps_and_print(api, a, "A", 0, half, h)) return 3;
+    if (check("fmi2GetFMUstate", api->GetFMUstate(a, &s)) ||
+        check("fmi2SerializedFMUstateSize", api->SerializedFMUstateSize(a, s, &size)))
+        return 3;
+    fmi2Byte *bytes = (fmi2Byte *)malloc(size ? size : 1);
+    if (!bytes || check("fmi2SerializeFMUstate", api->SerializeFMUstate(a, s, bytes, size)))
+        return 3;
+    if (steps_and_print(api, a, "A", half, steps, h) || reload(api, path)) return 3;
+    if (check("fmi2SetFMUstate", api->SetFMUstate(a, s)) ||
+        steps_and_print(api, a, "R", half, steps, h))
+        return 3;
+    if (!(b = start(api, "B"))) return 2;
+    if (check("fmi2DeSerializeFMUstate", api->DeSerializeFMUstate(b, bytes, size, &restored)) ||
+        check("fmi2SetFMUstate", api->SetFMUstate(b, restored)) ||
+        steps_and_print(api, b, "B", half, steps, h))
+        return 3;
+    free(bytes);
+    for (int k = 0; k < 3; k++)
+        if (check("fmi2GetFMUstate", api->GetFMUstate(a, &more[k]))) return 3;
+    if (check("fmi2FreeFMUstate", api->FreeFMUstate(b, &restored))) return 3;
+    api->FreeInstance(a); /* with its states s and more[]: nothing may leak */
+    api->FreeInstance(b);
+    CLOSE(api->lib);
+    return 0;
+}
+
+/* The status of a call, printed as "status <what> = <int>". */
+static void show(const char *what, fmi2Status st)
+{
+    printf("status %s = %d\n", what, (int)st);
+    fflush(stdout);
+}
+
+/* The host's own allocations until one lands on `where` (then it holds `bytes`);
+ * every other one is freed.  1 if one did. */
+static int reuse(const void *where, const unsigned char *bytes, size_t n)
+{
+    void *held[512];
+    int count = 0, hit = 0;
+    for (size_t size = 16; size <= 8192 && count < 512 && !hit; size += 16) {
+        unsigned char *p = (unsigned char *)malloc(size);
+        if (!p) break;
+        if ((void *)p == where) {
+            memcpy(p, bytes, n); /* the freed instance's first bytes, as they were */
+            hit = 1;
+        } else {
+            held[count++] = p;
+        }
+    }
+    while (count > 0) free(held[--count]);
+    return hit;
+}
+
+static int run_handles(Api *api)
+{
+    fmi2Component a = start(api, "A"), b = start(api, "B");
+    fmi2FMUstate s1 = NULL, s2 = NULL, t = NULL, copy;
+    unsigned char head[64];
+    if (!a || !b) return 2;
+    if (check("fmi2GetFMUstate", api->GetFMUstate(a, &s1))) return 3;
+    copy = s1;
+    if (check("fmi2FreeFMUstate", api->FreeFMUstate(a, &s1)) ||
+        check("fmi2GetFMUstate", api->GetFMUstate(a, &s2)))
+        return 3;
+    show("new state is the freed handle", copy == s2 ? fmi2Error : fmi2OK);
+    show("fmi2SetFMUstate(freed state)", api->SetFMUstate(a, copy));
+    show("fmi2FreeFMUstate(freed state)", api->FreeFMUstate(a, &copy));
+    show("fmi2SetFMUstate(new state)", api->SetFMUstate(a, s2));
+    show("fmi2SetFMUstate(B, A's state)", api->SetFMUstate(b, s2));
+    show("fmi2SetFMUstate(NULL state)", api->SetFMUstate(a, NULL));
+    if (check("fmi2GetFMUstate", api->GetFMUstate(b, &t))) return 3;
+    memcpy(head, a, sizeof head); /* the first bytes of a live instance */
+    api->FreeInstance(a);         /* with s2 */
+    int reused = reuse(a, head, sizeof head);
+    printf("reused: %s\n", reused ? "yes" : "no");
+    show("fmi2DoStep(freed A)", api->DoStep(a, 0.0, 1.0, fmi2True));
+    show("fmi2SetFMUstate(B, freed A's state)", api->SetFMUstate(b, s2));
+    show("fmi2DoStep(NULL)", api->DoStep(NULL, 0.0, 1.0, fmi2True));
+    show("fmi2SetFMUstate(B, own state)", api->SetFMUstate(b, t));
+    api->FreeInstance(b); /* with t */
+    CLOSE(api->lib);
+    return 0;
+}
+
+/* Run `mode` (single, reload, state, handles); the exit code, -1 for an unknown mode. */
+static int run_mode(const char *path, const char *mode, int steps, double h)
+{
+    Api api;
+    if (load(&api, path)) return 1;
+    if (strcmp(mode, "state") == 0) return run_state(&api, path, steps, h);
+    if (strcmp(mode, "handles") == 0) return run_handles(&api);
+    int two = strcmp(mode, "reload") == 0;
+    if (!two && strcmp(mode, "single") != 0) return -1;
+    fmi2Component a = start(&api, "A"), b = NULL;
+    if (!a) return 2;
+    if (two) {
+        if (reload(&api, path)) return 1;
+        if (!(b = start(&api, "B"))) return 2;
+    }
+    for (int k = 0; k < steps; k++)
+        if (step_and_print(&api, a, "A", k, h) || (b && step_and_print(&api, b, "B", k, h)))
+            return 3;
+    api.FreeInstance(a);
+    if (b) api.FreeInstance(b);
+    CLOSE(api.lib);
     return 0;
 }
 

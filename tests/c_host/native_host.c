@@ -5,12 +5,9 @@
  * (zig cc -target x86_64-windows-gnu, LoadLibrary; run under wine64), so the
  * win64 binary of a native FMU can be compared with the linux64 one.
  *
- * usage: native_host LIBRARY GUID [-m single|reload] [-n STEPS] [-H STEP]
- *                    [-s T:VR=VALUE]... [-o VR[,VR...]]
- *   -m single  one instance A: set up, STEPS steps, free (default)
- *      reload  A instantiated and initialised, the library unloaded and
- *              loaded again, B instantiated; both stepped through the
- *              reloaded library's functions
+ * usage: native_host LIBRARY GUID [-m single|reload|state|handles] [-n STEPS]
+ *                    [-H STEP] [-s T:VR=VALUE]... [-o VR[,VR...]]
+ *   -m MODE        what runs (host_common.h, run_mode; single by default)
  *   -s T:VR=VALUE  set a variable before fmi2ExitInitializationMode (T = R, I, B)
  *   -o VR,...      Real outputs printed after every step
  * Output: "LOG <instance> <status> <category>: <message>",
@@ -21,21 +18,14 @@
 
 #include "host_common.h"
 
-/* Instantiate and initialise; NULL (with the failing call printed) on failure. */
-static fmi2Component start(const Api *api, const char *name)
-{
-    fmi2Component c = instantiate(api, name);
-    return c && initialise(api, c) == 0 ? c : NULL;
-}
-
 int main(int argc, char **argv)
 {
     const char *mode = "single";
     int steps = 30;
     double h = 1.0;
     if (argc < 3) {
-        fprintf(stderr, "usage: native_host LIBRARY GUID [-m single|reload] [-n STEPS] "
-                        "[-H STEP] [-s T:VR=VALUE]... [-o VR,...]\n");
+        fprintf(stderr, "usage: native_host LIBRARY GUID [-m single|reload|state|handles] "
+                        "[-n STEPS] [-H STEP] [-s T:VR=VALUE]... [-o VR,...]\n");
         return 1;
     }
     const char *library = argv[1];
@@ -51,21 +41,12 @@ int main(int argc, char **argv)
             return 1;
         }
     }
-    Api api;
-    if (load(&api, library)) return 1;
-    fmi2Component a = start(&api, "A"), b = NULL;
-    if (!a) return 2;
-    if (strcmp(mode, "reload") == 0) {
-        if (reload(&api, library)) return 1;
-        if (!(b = start(&api, "B"))) return 2;
+    int rc = run_mode(library, mode, steps, h);
+    if (rc < 0) {
+        fprintf(stderr, "unknown mode %s\n", mode);
+        return 1;
     }
-    for (int k = 0; k < steps; k++)
-        if (step_and_print(&api, a, "A", k, h) || (b && step_and_print(&api, b, "B", k, h)))
-            return 3;
-    api.FreeInstance(a);
-    if (b) api.FreeInstance(b);
-    CLOSE(api.lib);
-    printf("done\n");
+    if (rc == 0) printf("done\n");
     fflush(stdout);
-    return 0;
+    return rc;
 }
