@@ -21,6 +21,7 @@ the other cases still run.
 from __future__ import annotations
 
 import json
+import math
 import signal
 import sys
 from dataclasses import dataclass, field, replace
@@ -192,6 +193,19 @@ def _record_interrupted(records: dict, case: Case | None, folder: Path, why: str
                                   False, "interrupted", None, len(read_csv(path))).to_json()
 
 
+def _finite_tree(value, where: str, reasons: dict):
+    """``value`` (nested dicts and lists) with every non-finite number None, its path in ``reasons``."""
+    if isinstance(value, dict):
+        return {k: _finite_tree(v, f"{where}.{k}" if where else str(k), reasons)
+                for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite_tree(v, f"{where}[{i}]", reasons) for i, v in enumerate(value)]
+    if isinstance(value, float) and not math.isfinite(value):
+        reasons[where] = f"not finite ({value})"
+        return None
+    return value
+
+
 def _summarise(scenario: Scenario, results: list, folder: Path,
                summary: dict) -> KeyboardInterrupt | None:
     """Add the scenario's own metrics and its figures (not after an interrupt) to ``summary``.
@@ -201,9 +215,11 @@ def _summarise(scenario: Scenario, results: list, folder: Path,
     """
     try:
         if scenario.extra_metrics is not None:
-            summary["scenario_metrics"] = _guarded(
-                summary["errors"], "scenario_metrics", scenario.extra_metrics, scenario,
-                results) or {}
+            extra = _guarded(summary["errors"], "scenario_metrics", scenario.extra_metrics,
+                             scenario, results) or {}
+            # a run cut short (--stop-time) can leave a metric without data: None, named
+            summary["scenario_metrics"] = _finite_tree(extra, "", summary.setdefault(
+                "not_finite", {}))
         if scenario.plot is not None and not summary["interrupted"]:
             figures = _guarded(summary["errors"], "figures", scenario.plot, scenario,
                                results, folder) or []

@@ -105,3 +105,16 @@ def test_report_holds_the_claim_table_and_the_headline_of_both_loops(short_runs)
                           r"(\d\.\d\d) / (\d\.\d\d) \(alpha = 15 s\)", sines)
         assert match, line
         assert all(0.0 < float(r) < 1.0 for r in match.groups())
+
+
+def test_the_report_of_runs_cut_short_before_their_events_has_no_ratio(native_dir, tmp_path):
+    """``--stop-time`` before the disturbances act: every IAE is 0, and the headline says
+    there is no ratio instead of dividing by zero."""
+    scenario = build("step_output_disturbance")
+    scenario.plot = None
+    run_scenario(scenario, tmp_path, native_dir, stop_time=5.0, verbose=False)
+    loaded = report.load_all(tmp_path, ["step_output_disturbance"])
+    lines = report.headline(loaded)
+    assert lines and all("IAE(" in line for line in lines)
+    text = report.write_report(tmp_path, ["step_output_disturbance"]).read_text()
+    assert "| source | scheme | claim | measured | verdict |" in text

@@ -28,7 +28,7 @@ import tempfile
 from pathlib import Path
 
 from components.atomic import write_text
-from components.commands import Parser, quiet
+from components.commands import Parser, Progress, quiet
 from components.system import COMPONENTS
 
 from ..api import DEFAULT_FMUS, DEFAULT_RESULTS, ensure_fmus
@@ -76,9 +76,11 @@ def run(out_dir: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, repeat: int 
             "mc_samples": 1 if smoke else 6, "mc_stop": 10.0 if smoke else 1500.0}
     repeat = 1 if smoke else repeat
     medians = {}
-    with tempfile.TemporaryDirectory(prefix="idobfuzzy_bench_") as tmp:
+    cases = ("fig6", "floor", "fuzzy", "per_block", "idob_call", "dask", "monte_carlo")
+    with tempfile.TemporaryDirectory(prefix="idobfuzzy_bench_") as tmp, \
+            Progress(len(cases), "benchmark") as progress:
         work = Path(tmp)
-        for case in (lambda: fig6_case(fmus, native, size["fig6_stop"], repeat, work),
+        for name, case in zip(cases, (lambda: fig6_case(fmus, native, size["fig6_stop"], repeat, work),
                      # a 0.25 s run whose spread here is as wide as its target's
                      # margin: three times the rounds
                      lambda: floor_case(size["floor_stop"], 3 * repeat if not smoke else 1,
@@ -89,8 +91,9 @@ def run(out_dir: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, repeat: int 
                      lambda: dask_case(fmus, size["dask_samples"], size["dask_stop"],
                                        max(1, min(repeat, 3)), work),
                      lambda: monte_carlo_case(fmus, native, size["mc_samples"], size["mc_stop"],
-                                              max(1, min(repeat, 3)), work)):
+                                              max(1, min(repeat, 3)), work))):
             medians.update(case())
+            progress.done(name)
     m = {k: v[0] for k, v in medians.items()}
     ratios = {name: m[top] / m[bottom] for name, (_, top, bottom) in RATIOS.items()}
     met = {k: (ratios[k] <= bound if op == "<=" else ratios[k] >= bound)

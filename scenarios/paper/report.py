@@ -41,7 +41,8 @@ def _helps(scenario, scheme) -> str:
             continue
         values = [scenario.metric(case, o, "IAE") for o in ("y1", "y2")]
         base = [scenario.metric(scheme.key, o, "IAE") for o in ("y1", "y2")]
-        ratios[case] = [None if v is None or b is None else v / b for v, b in zip(values, base)]
+        # no ratio without a baseline error (a run cut short before its event has IAE 0)
+        ratios[case] = [None if v is None or not b else v / b for v, b in zip(values, base)]
     helped = [c for c, r in ratios.items() if all(x is not None and x < 1 for x in r)]
     verdict = ("helps at every alpha" if len(helped) == len(ratios) else
                "does not help at any alpha" if not helped else
