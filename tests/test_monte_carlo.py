@@ -51,9 +51,11 @@ def test_two_workers_give_the_per_sample_results_of_one_and_failures_are_kept(na
     assert summary["failed_samples"] == {"3": failed[0]["error"]}
 
 
-def test_readme_says_how_to_use_an_existing_dask_cluster():
-    readme = (ROOT / "README.md").read_text()
-    assert "--scheduler tcp://" in readme and "dask scheduler" in readme.lower()
+def test_docs_say_how_to_use_an_existing_dask_cluster():
+    """docs/studies.md (linked from the README) shows how to run on a running scheduler."""
+    page = (ROOT / "docs" / "studies.md").read_text()
+    assert "--scheduler tcp://" in page and "dask scheduler" in page.lower()
+    assert "docs/studies.md" in (ROOT / "README.md").read_text()
 
 
 @pytest.mark.parametrize("scheme, topology, idob, alpha", [
