@@ -1,8 +1,12 @@
 """FMU state of the shared slave base: saved whole, restored only when valid.
 
 An FMU state (``fmi2GetFMUstate``, ``fmi2SerializeFMUstate``) is plain JSON
-data: the FMI state, start, stop and current time, inputs, parameters and
-the block's own state. A restored or deserialized state is checked entry
+data: the FMI state, start and current time, inputs, parameters and the
+block's own state. The experiment set-up of the instance (the stop time given
+to ``fmi2SetupExperiment``) belongs to the instance, not to the state
+(DESIGN 14): restoring a state keeps the instance's own stop time, and a
+fresh instance never set up has none. States written before carry a
+``stop_time`` entry; it is ignored. A restored or deserialized state is checked entry
 by entry (exact keys, finite numbers, exact parameter types, shapes), and
 NaN or Infinity literals are refused when bytes are parsed; a refused state
 leaves the instance exactly as it was (DESIGN 11). Standard library only.
@@ -23,8 +27,9 @@ INITIALIZATION = "initializationMode"
 STEP_COMPLETE = "stepComplete"
 TERMINATED = "terminated"
 
-_STATE_KEYS = ("fmi_state", "start_time", "stop_time", "time", "inputs", "parameters",
-               "block")
+_STATE_KEYS = ("fmi_state", "start_time", "time", "inputs", "parameters", "block")
+#: an entry of the states of earlier versions, which held the saving instance's stop time
+_LEGACY_KEYS = ("stop_time",)
 
 
 class SavedState:
@@ -33,7 +38,7 @@ class SavedState:
     def _get_fmu_state(self) -> dict:
         block = self._block.to_state() if self._block is not None else None
         return {"fmi_state": self._fmi_state, "start_time": self._start_time,
-                "stop_time": self._stop_time, "time": self._time,
+                "time": self._time,
                 "inputs": list(self._inputs), "parameters": dict(self._parameters),
                 "block": block}
 
@@ -41,6 +46,8 @@ class SavedState:
         # everything is parsed and checked into locals first: a refused state
         # leaves the instance exactly as it was
         try:
+            if isinstance(state, dict):
+                state = {k: v for k, v in state.items() if k not in _LEGACY_KEYS}
             state = entries(state, _STATE_KEYS, "of the FMU")
             fmi_state = state["fmi_state"]
             if fmi_state not in (INSTANTIATED, INITIALIZATION, STEP_COMPLETE, TERMINATED):
@@ -48,8 +55,6 @@ class SavedState:
             parameters = self.interface.restore(state["parameters"])
             start_time = finite(state["start_time"], "start_time")
             now = finite(state["time"], "time")
-            stop_time = None if state["stop_time"] is None else \
-                finite(state["stop_time"], "stop_time")
             inputs = finite_list(state["inputs"], "inputs", len(self._inputs))
             block = None
             if state["block"] is not None:
@@ -64,7 +69,7 @@ class SavedState:
         except (ValueError, TypeError, FmiError) as error:
             raise FmiError(f"invalid FMU state: {error}") from None
         self._fmi_state, self._parameters, self._block = fmi_state, parameters, block
-        self._start_time, self._stop_time, self._time = start_time, stop_time, now
+        self._start_time, self._time = start_time, now
         self._inputs, self._outputs = inputs, outputs
 
     def _all_or_nothing(self, change) -> None:
