@@ -165,7 +165,8 @@ def _edit(state: dict, path: str, value):
     ("FuzzyPrefilter", "block.u0", None, "fuzzy.u0 must be a number"),
     ("FuzzyPrefilter", "block.clock.next_index", -1, "next_index = -1"),
     ("Excitation", "inputs", [1.0], "inputs must have 0 entries"),
-    ("Excitation", "stop_time", "soon", "stop_time must be a number"),
+    ("Excitation", "start_time", "soon", "start_time must be a number"),
+    ("Excitation", "surprise", 1.0, "unknown"),
     ("Idob", "block.held", [0.0, 1e309], "only finite numbers, not"),
 ])
 def test_corrupted_states_are_refused_and_change_nothing(open_fmu, model, path, value, named):
