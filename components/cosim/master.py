@@ -18,7 +18,6 @@ the FMU's log lines, and keeps the results so far.
 from __future__ import annotations
 
 import sys
-import time as clock
 from pathlib import Path
 from typing import Sequence
 
@@ -298,32 +297,23 @@ def _initialise(inst: FmuSession, where: dict, start_time: float, stop_time: flo
 
 
 class _Progress:
-    """A progress bar on stderr, shown after two seconds, only on a terminal."""
+    """The steps of one run as a tqdm bar on stderr: on a terminal only, after two seconds."""
 
     def __init__(self, total: int, enabled: bool | None):
-        self.total = max(total, 1)
         self.enabled = sys.stderr.isatty() if enabled is None else enabled
-        self.start = clock.monotonic()
-        self.last = 0.0
-        self.shown = False
+        self.bar = None
+        if self.enabled:
+            from tqdm import tqdm
+            self.bar = tqdm(total=max(total, 1), unit="step", delay=2.0, leave=False,
+                            file=sys.stderr, mininterval=0.2, dynamic_ncols=True)
 
     def update(self, done: int) -> None:
-        if not self.enabled or done % 64:
-            return
-        now = clock.monotonic()
-        if now - self.start < 2.0 or now - self.last < 0.2:
-            return
-        self.last, self.shown = now, True
-        fraction = done / self.total
-        bar = "#" * int(30 * fraction)
-        eta = (now - self.start) * (1.0 - fraction) / max(fraction, 1e-9)
-        sys.stderr.write(f"\r[{bar:<30}] {100 * fraction:5.1f}%  eta {eta:5.1f} s")
-        sys.stderr.flush()
+        if done % 64 == 0:
+            self.bar.update(done - self.bar.n)
 
     def close(self) -> None:
-        if self.shown:
-            sys.stderr.write("\r" + " " * 60 + "\r")
-            sys.stderr.flush()
+        if self.bar is not None:
+            self.bar.close()
 
 
 def simulate(system: System, step_size: float, stop_time: float, start_time: float = 0.0,

@@ -1,11 +1,9 @@
-"""Thin FMI adapters over the core blocks: one shared base, one module per FMU.
+"""Build-time parts of the Python FMUs (not bundled into them).
 
-:mod:`components.runtime.slaves.base` holds the FMI state machine and the variable
-registration (with :mod:`.saved_state` for FMU states and
-:mod:`.model_structure` for the modelDescription parts pythonfmu does not
-write); each FMU module only names its interface table and block.
 :mod:`components.fmu.native` builds the loader and C bridge that replace
-pythonfmu's binary, :mod:`components.fmu.python_runtime` records the Python
-an FMU runs on, :mod:`components.fmu.documentation` writes each FMU's
-``documentation/index.html``; those three are not bundled into the FMUs.
+pythonfmu's binary (``components/fmu/bridge/``), :mod:`components.fmu.python_runtime`
+records the Python an FMU runs on, :mod:`components.fmu.documentation` writes
+each FMU's ``documentation/index.html``. The FMU adapters themselves live in
+:mod:`components.runtime.slaves` (one shared base, one module per FMU), which
+the FMUs bundle with the core blocks.
 """

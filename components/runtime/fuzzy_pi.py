@@ -22,7 +22,7 @@ __all__ = ["FuzzyPI", "INTERFACE", "DEFAULT_GAINS", "SPAN2_GAINS"]
 
 
 # -- sampled incremental fuzzy PI -----------------------------------------------
-#: Default gains per loop (GE, GCE, GU); how they were chosen is in the README.
+#: Default gains per loop (GE, GCE, GU); how they were chosen: docs/deviations.md.
 DEFAULT_GAINS = {1: (5.5, 10.0, -0.028), 2: (8.1, 16.0, 0.009)}
 #: Gains per loop (GE, GCE, GU) for ``output_span = 2``, ``inference = 0`` (with
 #: DEFAULT_GAINS that loop is unstable), from ``python -m scenarios.studies.tune_gains

@@ -17,7 +17,7 @@ from .lti import strip_leading_zeros
 
 __all__ = ["IdobDesign", "design_idob", "relative_degree", "DEFAULT_ALPHA", "MAX_ORDER"]
 
-#: Default filter time constant alpha in s; how it was chosen is in the README.
+#: Default filter time constant alpha in s; how it was chosen: docs/design-analysis.md.
 DEFAULT_ALPHA = 20.0
 #: Highest low-pass order (a bound, so that no order can make a design run for ever)
 MAX_ORDER = 8

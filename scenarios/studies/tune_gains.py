@@ -1,4 +1,4 @@
-"""Tune the fuzzy PI gains (GE, GCE, GU of both loops) by the README's procedure.
+"""Tune the fuzzy PI gains (GE, GCE, GU of both loops) by the procedure of docs/studies.md.
 
     python -m scenarios.studies.tune_gains --output-span 2 --inference 0 [--start GE1 GCE1 GU1 GE2 GCE2 GU2]
 
