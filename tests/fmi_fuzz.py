@@ -27,6 +27,17 @@ fmi2Warning). It checks, after DESIGN sections 2 and 11:
   8th call) also all variables and the serialized states, are equal bit for
   bit (A's FMU state handles map to B's).
 
+A deserialized state is corrupted at times: truncated, a byte changed, or (JSON
+states) an entry dropped, mistyped or made non-finite; a native (binary) state
+also gets structure-aware corruptions with its checksum repaired (an item's value
+or tag, a count and its entries, an item dropped or repeated, a header length:
+tests/native_state.py), and the summary counts the corrupted native states that
+got past the checksum to the item parser (``parsed``). With ``IDOBFUZZY_SANITIZED``
+set (a sanitized FMU, the sanitizer runtime preloaded), the children end through
+the C library's ``exit`` instead of ``os._exit``, so that LeakSanitizer checks
+them, and a child's non-zero exit status after its sequences ended (a leak or a
+sanitizer report, in the worker's stderr) fails the last sequence it ran.
+
 Where the model cannot know (a parameter value that may realise into
 something invalid, a perturbed state, a finite write to a feedthrough input
 once an earlier value or a parameter is extreme), either answer is accepted. A failure
@@ -50,12 +61,14 @@ import json
 import math
 import select
 import signal
+import struct
 import subprocess
 import sys
 import tempfile
 import time
 import traceback
 import warnings
+import ctypes
 from ctypes import (byref, c_double, c_int, c_size_t, c_uint, c_ulonglong, c_void_p,
                     create_string_buffer)
 from pathlib import Path
@@ -83,6 +96,8 @@ WEIGHTS = {  # kind of call: how often in the states Instantiated, Initializatio
 KINDS = list(WEIGHTS)
 CUMULATIVE = {st: np.cumsum([w[i] for w in WEIGHTS.values()]) for i, st in enumerate("INST")}
 INVALID_CORRUPTIONS = {"trunc", "utf8", "nan", "drop-key", "type"}
+#: the FMU under test is sanitized (tests/test_sanitizers.py): children exit through libc
+SANITIZED = bool(os.environ.get("IDOBFUZZY_SANITIZED"))
 WARMUP = [  # valid and plainly invalid calls, run a few times in the fork server before it forks
     ["step", "step", 0.0, 1.0], ["setup", "setup", 0.0, 100.0, None], ["enter", "enter"],
     ["enter", "enter"], ["exit", "exit"], ["get", "get:outputs"], ["step", "step", 0.0, 0.5],
@@ -153,9 +168,19 @@ def nodes(obj, path=()):
         yield from nodes(v, path + (k,))
 
 
+#: corruptions of a native state that keep it well-formed, checksum included (native_state)
+NATIVE_CORRUPTIONS = {"item", "tag", "count", "drop", "dup", "length"}
+
+
 def corrupt(data, corr):
     """``data`` with the corruption ``corr`` applied; ValueError if it does not apply."""
     kind, where = corr[0], corr[1]
+    if kind in NATIVE_CORRUPTIONS:
+        import native_state
+        try:
+            return native_state.mutate(data, corr)
+        except (IndexError, KeyError, TypeError, struct.error) as error:
+            raise ValueError(f"corruption does not apply: {error}") from None
     if kind in ("trunc", "utf8", "byte"):
         if not 0 <= where < len(data):
             raise ValueError("corruption outside the data")
@@ -573,6 +598,12 @@ class Run:
         return ["deser", "deser:" + (corr[0] if corr else "valid"), k, dst, corr]
 
     def corruption(self, rng, data):
+        import native_state
+        if native_state.is_native(data) and rng.random() < 0.75:   # past the checksum
+            try:
+                return native_state.random_corruption(rng, data, pick)
+            except (IndexError, ValueError, struct.error):
+                return ["trunc", 0]
         try:
             obj = json.loads(data)
         except ValueError:
@@ -655,6 +686,12 @@ class Server:
                 code = 3
                 os.write(wfd, (json.dumps({"error": traceback.format_exc()}) + "\n").encode())
             if fork:
+                if SANITIZED:   # LeakSanitizer checks at exit (the C library's, not Python's)
+                    # the warm instance is freed (its handle is a Python int, which
+                    # LeakSanitizer cannot see), and so is the sequences' garbage
+                    self.lib._functions["fmi2FreeInstance"](self.lib.component)
+                    gc.collect()
+                    ctypes.CDLL(None).exit(code)
                 os._exit(code)
         os.close(wfd)
         chunks, hung = [], False
@@ -681,7 +718,14 @@ class Server:
                 runs[-1][1].append(rec)
         if not runs:      # the child died before its first sequence
             runs = [(indices[0], [])]
-        return [self._result(index, records, hung, status) for index, records in runs]
+        results = [self._result(index, records, hung, status) for index, records in runs]
+        last = results[-1]
+        if SANITIZED and status and not last["fail"]:   # a report at exit: in the worker's stderr
+            last["fail"] = {"kind": "sanitizer", "detail": (
+                f"the child ended with exit status {os.WEXITSTATUS(status)} after its "
+                f"sequences (a LeakSanitizer or UBSan report: see the worker's stderr)"
+                if os.WIFEXITED(status) else f"the child ended by signal {os.WTERMSIG(status)}")}
+        return results
 
     def _result(self, index, records, hung, status):
         """The result record of one sequence from what its child reported."""
@@ -716,6 +760,7 @@ class Server:
         res["refused"] = sum(e.get("s", 0) > WARNING for e in res["log"])
         res["refused_valid"] = [e["op"][1] for e in res["log"]
                                 if e.get("s", 0) > WARNING and e["v"] == "valid"]
+        res["parsed"] = sum(map(past_checksum, res["log"]))
         return res
 
     def shrink(self, ops, key, budget=20.0):
@@ -733,6 +778,15 @@ class Server:
                     break
                 n = min(2 * n, len(ops))
         return ops
+
+
+def past_checksum(entry):
+    """True if ``entry`` deserialized a corrupted native state that got past its checksum."""
+    from native_state import BEFORE_CHECKSUM
+    op = entry["op"]
+    if op[0] != "deser" or not op[4] or op[4][0] not in NATIVE_CORRUPTIONS or "s" not in entry:
+        return False
+    return entry["s"] <= WARNING or not any(f in (entry["m"] or "") for f in BEFORE_CHECKSUM)
 
 
 def key_of(res):
@@ -754,7 +808,7 @@ def work(model, unzipdir, seed, indices, timeout=60.0, shrink=20.0):
     on the sequences before it in the process).
     """
     server, t0 = Server(model, unzipdir, seed, timeout), time.monotonic()
-    out = {"model": model, "seed": seed, "sequences": 0, "calls": 0, "refused": 0,
+    out = {"model": model, "seed": seed, "sequences": 0, "calls": 0, "refused": 0, "parsed": 0,
            "refused_valid": {}, "classes": {}, "slowest": {"seconds": 0.0}, "work": 0,
            "bound": call_bound(model)}
     pending = list(indices)
@@ -772,7 +826,7 @@ def work(model, unzipdir, seed, indices, timeout=60.0, shrink=20.0):
                         f"{res['fail'].get('detail', '')}"))
                 else:
                     res = alone
-            for k in ("calls", "refused"):
+            for k in ("calls", "refused", "parsed"):
                 out[k] += res[k]
             out["work"] = max(out["work"], res["work"])
             out["slowest"] = max(out["slowest"], res["slowest"], key=lambda d: d["seconds"])
@@ -811,7 +865,7 @@ def fuzz(model, unzipdir, seed=1, sequences=500, jobs=2, timeout=60.0, shrink=20
                 raise RuntimeError(f"fuzz worker {k} of {model} failed:\n{err[-3000:]}")
             parts.append(json.loads((Path(tmp) / f"{k}.json").read_text()))
     out = dict(parts[0], classes={}, refused_valid={})
-    for key in ("sequences", "calls", "refused"):
+    for key in ("sequences", "calls", "refused", "parsed"):
         out[key] = sum(p[key] for p in parts)
     out["seconds"] = max(p["seconds"] for p in parts)
     out["work"] = max(p["work"] for p in parts)
@@ -833,7 +887,8 @@ def report(out):
     """The summary as text: counts, then one minimal reproducer per failure class."""
     lines = [f"{out['model']} (seed {out['seed']}): {out['sequences']} sequences, "
              f"{out['calls']} calls, {out['refused']} refused, {out['failures']} failing "
-             f"sequences in {len(out['classes'])} classes, {out['seconds']:.1f} s",
+             f"sequences in {len(out['classes'])} classes, {out['seconds']:.1f} s; "
+             f"{out['parsed']} corrupted native states got past the checksum",
              f"  refused although valid to the model: {out['refused_valid'] or 'none'}",
              f"  slowest call: {out['slowest']['seconds']:.3f} s ({out['slowest'].get('op')}, "
              f"sequence {out['slowest'].get('index')}, call {out['slowest'].get('call')}); most "
@@ -877,6 +932,8 @@ def command(args):
         args.worker.write_text(json.dumps(work(
             args.model, args.dir, args.seed, range(args.offset, args.sequences, args.jobs),
             args.timeout, args.shrink)))
+        if SANITIZED:   # the children were leak-checked; the fork server holds its warm instance
+            os._exit(0)
         return 0
     if args.replay is not None or args.ops:
         server = Server(args.model, args.dir, args.seed, args.timeout)

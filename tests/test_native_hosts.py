@@ -6,7 +6,8 @@
 - libcosim (``libcosimpy``) and ecos (``ecospy``) run the ``.ssp`` of the Fig. 6
   loop on the native FMUs like the Jacobi master, within 1e-9;
 - ``tests/fmi_fuzz.py``: random call sequences, no crash, no hang, no invalid call
-  answered with fmi2OK, refused calls change nothing.
+  answered with fmi2OK, refused calls change nothing; some of its corrupted states
+  (checksum repaired, tests/native_state.py) reach the native state parser.
 """
 
 from __future__ import annotations
@@ -138,3 +139,4 @@ def test_random_call_sequences_on_the_native_fmus(native, request, name):
     print(report(out))
     assert out["sequences"] == sequences
     assert out["failures"] == 0, "\n" + report(out)
+    assert out["parsed"] > 0      # corrupted states reached the item parser past the checksum
