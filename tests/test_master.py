@@ -103,14 +103,17 @@ def test_results_round_trip_through_csv(tmp_path, fmu_dir):
 def test_progress_bar_only_on_a_terminal_after_two_seconds(monkeypatch, capsys, tty, enabled,
                                                            shown):
     import components.cosim.master as master_module
-    clock = iter([0.0, 1.0, 3.0, 3.5, 4.0])
-    monkeypatch.setattr(master_module.clock, "monotonic", lambda: next(clock))
     monkeypatch.setattr(master_module.sys.stderr, "isatty", lambda: tty)
-    bar = _Progress(256, enabled)            # created at t = 0
-    bar.update(64)                           # t = 1: too early
-    bar.update(128)                          # t = 3: shown if enabled
+    bar = _Progress(256, enabled)
+    assert (bar.bar is not None) == shown
+    bar.update(64)                           # within the first two seconds: nothing yet
+    assert capsys.readouterr().err == ""
+    if bar.bar is not None:
+        assert bar.bar.delay == 2.0
+        bar.bar.start_t -= 3.0               # as if three seconds had passed
+    bar.update(128)
     bar.close()
-    assert ("%" in capsys.readouterr().err) == shown
+    assert ("128/256" in capsys.readouterr().err) == shown
 
 
 def test_gauss_seidel_equals_the_reference_from_a_later_start(fmu_dir):
