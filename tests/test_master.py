@@ -111,6 +111,7 @@ def test_progress_bar_only_on_a_terminal_after_two_seconds(monkeypatch, capsys, 
     if bar.bar is not None:
         assert bar.bar.delay == 2.0
         bar.bar.start_t -= 3.0               # as if three seconds had passed
+        bar.bar.last_print_t -= 3.0
     bar.update(128)
     bar.close()
     assert ("128/256" in capsys.readouterr().err) == shown

@@ -308,7 +308,7 @@ class _Progress:
                             file=sys.stderr, mininterval=0.2, dynamic_ncols=True)
 
     def update(self, done: int) -> None:
-        if done % 64 == 0:
+        if self.bar is not None and done % 64 == 0:
             self.bar.update(done - self.bar.n)
 
     def close(self) -> None:
