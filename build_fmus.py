@@ -128,7 +128,9 @@ def build(dest: Path, only=None, validate: bool = True, verbose: bool = True) ->
                     print(f"built {shown} (package {package}, validate_fmu: no problem)")
         finally:
             sys.path.remove(str(work))
+    from components.cosim.kernel import load          # the master's C kernel, compiled once
     from components.native.build import build_native  # the C FMUs beside these (DESIGN 12)
+    load()
     return built + build_native(dest / "native", names, validate, verbose)
 
 

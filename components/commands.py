@@ -25,7 +25,7 @@ import time
 import warnings
 from typing import Callable
 
-__all__ = ["Parser", "quiet", "Progress", "guarded", "duration"]
+__all__ = ["Parser", "quiet", "Progress", "StepProgress", "guarded", "duration"]
 
 #: the libraries whose log lines are silenced below ``-v``
 _LOGGERS = ("distributed", "dask", "tornado", "bokeh", "matplotlib", "fmpy")
@@ -130,6 +130,27 @@ class Progress:
             self.bar.close()
         print(f"{self.label}: {self.count} of {self.total} runs in "
               f"{duration(time.monotonic() - self.start)}", file=self.stream, flush=True)
+
+
+class StepProgress:
+    """The steps of one simulation run as a tqdm bar on stderr: on a terminal only, after
+    two seconds, gone when the run ends (the master's ``progress``)."""
+
+    def __init__(self, total: int, enabled: bool | None):
+        self.enabled = sys.stderr.isatty() if enabled is None else enabled
+        self.bar = None
+        if self.enabled:
+            from tqdm import tqdm
+            self.bar = tqdm(total=max(total, 1), unit="step", delay=2.0, leave=False,
+                            file=sys.stderr, mininterval=0.2, dynamic_ncols=True)
+
+    def update(self, done: int) -> None:
+        if self.bar is not None and done % 64 == 0:
+            self.bar.update(done - self.bar.n)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 def guarded(main: Callable[[list[str] | None], int], prog: str):

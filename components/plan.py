@@ -7,6 +7,11 @@ outputs, set inputs), records one row, and then lets it step everything to
 ``t_{k+1}``. The reference simulator (core blocks) and the FMPy master (raw
 FMI calls) differ only in those callables.
 
+A simulator may also run whole stretches of points in one call (``chunk``,
+the master's C kernel): the executor then hands it every stretch without a
+parameter change, at most ``chunk_size`` points long, and runs the points
+where a change is due itself.
+
 A failure keeps the rows so far: an interrupt (``KeyboardInterrupt``, also
 when an FMU re-raises it, or ``SystemExit``) becomes
 :class:`~components.runtime.errors.SimulationInterrupted` ("interrupted at t
@@ -33,7 +38,9 @@ def execute(steps: int, start_time: float, step_size: float, record: Sequence[st
             finish: Callable[[], None] = None, changes: Sequence[tuple] = (),
             apply_change: Callable[[str, object], None] = None,
             failure: Callable[[Exception, float, np.ndarray], Exception] = None,
-            where: dict | None = None, progress: Callable[[int], None] = None) -> np.ndarray:
+            where: dict | None = None, progress: Callable[[int], None] = None,
+            chunk: Callable[[int, int, np.ndarray], None] = None,
+            chunk_size: int = 512) -> np.ndarray:
     """Run the loop and return its recorded rows.
 
     Parameters
@@ -63,7 +70,15 @@ def execute(steps: int, start_time: float, step_size: float, record: Sequence[st
         ``time`` of the point where the run stopped (failed, interrupted or
         finished) before it calls ``failure``.
     progress : callable, optional
-        ``progress(k)`` after each step.
+        ``progress(k)`` after each step (after each stretch with ``chunk``).
+    chunk : callable, optional
+        ``chunk(k_from, k_to, data)``: for each point ``k`` of ``k_from ..
+        k_to - 1`` advance from ``t_(k-1)``, propagate ``t_k`` and fill row
+        ``k`` of ``data`` (the plain array, time first). An exception it
+        raises with a ``point`` attribute stopped at that point (its rows
+        before it are kept).
+    chunk_size : int
+        The longest stretch (Ctrl-C and progress come between stretches).
 
     Returns
     -------
@@ -87,7 +102,7 @@ def execute(steps: int, start_time: float, step_size: float, record: Sequence[st
             if initialise is not None:
                 initialise()
             next_change = 0
-            for k in range(steps + 1):
+            while True:
                 t = start_time + k * step_size
                 while next_change < pending and reached(t, changes[next_change][0]):
                     apply_change(changes[next_change][1], changes[next_change][2])
@@ -97,14 +112,28 @@ def execute(steps: int, start_time: float, step_size: float, record: Sequence[st
                 rows = k + 1
                 if k == steps:
                     break
-                advance(t, step_size)
+                if chunk is not None:    # the next points, up to a change, in one stretch
+                    end = min(steps + 1, k + 1 + chunk_size, steps + 1 if next_change == pending
+                              else _point_of(changes[next_change][0], start_time, step_size,
+                                             k + 1))
+                    if end > k + 1:
+                        chunk(k + 1, end, data)
+                        k, rows = end - 1, end
+                        if progress is not None:
+                            progress(k)
+                        if k == steps:
+                            break
+                advance(start_time + k * step_size, step_size)
+                k += 1
                 if progress is not None:
-                    progress(k + 1)
+                    progress(k)
             if finish is not None:
                 finish()
         except Exception as error:
             if failure is None:
                 raise
+            if getattr(error, "point", None) is not None:      # a stretch stopped there
+                k = rows = error.point
             results = partial()
             raise failure(error, where["time"], results) from error
     except (KeyboardInterrupt, SystemExit) as stop:
@@ -116,3 +145,11 @@ def execute(steps: int, start_time: float, step_size: float, record: Sequence[st
     where["time"] = start_time + k * step_size
     data[:, 0] = start_time + np.arange(steps + 1) * step_size
     return structured(data, record)
+
+
+def _point_of(time: float, start_time: float, step_size: float, first: int) -> int:
+    """The first point ``k >= first`` at which an event at ``time`` is reached."""
+    k = max(first, int((time - start_time) / step_size) - 1)
+    while not reached(start_time + k * step_size, time):
+        k += 1
+    return k

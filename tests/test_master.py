@@ -7,8 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from components.commands import StepProgress
 from components.cosim.description import System, loop_system
-from components.cosim.master import Master, MasterError, _Progress, simulate
+from components.cosim.master import Master, MasterError, simulate
 from components.results import read_csv, write_csv
 from components.reference import simulate as reference
 from components.schedule import AlgebraicLoopError
@@ -102,9 +103,9 @@ def test_results_round_trip_through_csv(tmp_path, fmu_dir):
                                                   (True, False, False), (False, True, True)])
 def test_progress_bar_only_on_a_terminal_after_two_seconds(monkeypatch, capsys, tty, enabled,
                                                            shown):
-    import components.cosim.master as master_module
-    monkeypatch.setattr(master_module.sys.stderr, "isatty", lambda: tty)
-    bar = _Progress(256, enabled)
+    import sys
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: tty)
+    bar = StepProgress(256, enabled)
     assert (bar.bar is not None) == shown
     bar.update(64)                           # within the first two seconds: nothing yet
     assert capsys.readouterr().err == ""

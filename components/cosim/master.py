@@ -10,14 +10,15 @@ reaches its readers one step late. Both initialise by propagating outputs
 in dependency order in initialization mode.
 
 The inner loop makes raw FMI calls on ctypes arrays built once, each bound
-with its arguments (:mod:`.calls`). An FMU error stops the run with
+with its arguments (:mod:`.calls`); after the first point the C kernel
+(:mod:`.kernel`) makes the same calls in stretches of points, without the
+interpreter between them. An FMU error stops the run with
 :class:`MasterError`, which names the instance, the time, the FMI call and
 the FMU's log lines, and keeps the results so far.
 """
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Sequence
 
@@ -27,6 +28,7 @@ from fmpy import platform as fmpy_platform
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Warning
 
+from ..commands import StepProgress
 from ..plan import execute
 from ..runtime.errors import MasterError, SimulationError
 from ..runtime.timing import number_of_steps
@@ -34,6 +36,7 @@ from ..schedule import gauss_seidel_schedule
 from ..tempdirs import make_temp, remove_folder
 from .calls import StepCells, step_call, value_arrays, value_call
 from .description import System
+from .kernel import Kernel, KernelStop, load
 from .session import FmuSession
 
 __all__ = ["MasterError", "Master", "simulate"]
@@ -76,6 +79,10 @@ class Master:
     mode : {"gauss-seidel", "jacobi"}
     logging_on : bool
         Ask the FMUs for debug logging.
+    kernel : bool
+        Run the points after the first in the C kernel (:mod:`.kernel`): the same
+        calls in the same order, the same bits, without the interpreter between
+        them; False (or no C compiler) keeps the Python loop.
 
     Raises
     ------
@@ -85,10 +92,12 @@ class Master:
         For an unknown mode, variable or parameter.
     """
 
-    def __init__(self, system: System, mode: str = "gauss-seidel", logging_on: bool = False):
+    def __init__(self, system: System, mode: str = "gauss-seidel", logging_on: bool = False,
+                 kernel: bool = True):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         self.system, self.mode, self.logging_on = system, mode, logging_on
+        self.kernel = kernel
         self._tmp = None
         try:
             self._tmp = make_temp(TEMP_PREFIX)   # removed at exit if an interrupt beats close()
@@ -202,7 +211,7 @@ class Master:
         # Jacobi order (every get first), and the doSteps
         propagation, jacobi, stepping = [], [], []
         cells = StepCells()
-        bar = _Progress(steps, progress)
+        bar = StepProgress(steps, progress)
 
         def initialise():
             for n in names:
@@ -211,16 +220,25 @@ class Master:
                             self.system.parameters.get(n, {}))
             dll = {n: instances[n].fmu.dll for n in names}
             component = {n: instances[n].component for n in names}
+            # (bound call, values, sources, instance, name, (raw function, vrs) for the kernel)
             gets = {n: (value_call(dll[n].fmi2GetReal, component[n], vrs, values), values, (),
-                        n, "fmi2GetReal") for n, vrs, values in reads}
+                        n, "fmi2GetReal", (dll[n].fmi2GetReal, vrs))
+                    for n, vrs, values in reads}
             sets = [(value_call(dll[n].fmi2SetReal, component[n], vrs, values), values, sources,
-                     n, "fmi2SetReal") for n, vrs, values, sources in writes]
+                     n, "fmi2SetReal", (dll[n].fmi2SetReal, vrs))
+                    for n, vrs, values, sources in writes]
             in_order = iter(sets)
             propagation.extend(gets[a.instance] if a.kind == "get" else next(in_order)
                                for a in self.schedule)
             jacobi.extend([*gets.values(), *sets])
             stepping.extend((step_call(dll[n].fmi2DoStep, component[n], cells), n)
                             for n in names)
+            if library is not None:      # the same calls of every later point, in C
+                kernel.append(Kernel(
+                    library, [(raw, component[n], vrs, values, sources)
+                              for _, values, sources, n, _, (raw, vrs) in later],
+                    [(dll[n].fmi2DoStep, component[n]) for n in names], record_slots,
+                    start_time, step_size))
             propagate(0, start_time)
             for n in names:
                 where["instance"], where["call"] = n, "fmi2ExitInitializationMode"
@@ -229,10 +247,11 @@ class Master:
 
         # the plan of the points after the first, chosen once for the run
         later = propagation if self.mode == "gauss-seidel" else jacobi
+        library, kernel = (load() if self.kernel else None), []
 
         def propagate(k, t):
             # fill each set array from its sources, then call
-            for call, values, sources, instance, name in later if k else propagation:
+            for call, values, sources, instance, name, _ in later if k else propagation:
                 for j, array, index in sources:
                     values[j] = array[index]
                 status = call()
@@ -247,6 +266,16 @@ class Master:
             for do_step, n in stepping:
                 if do_step() > fmi2Warning:
                     raise _CallFailed(n, "fmi2DoStep")
+
+        def chunk(k_from, k_to, data):
+            try:
+                kernel[0].run(k_from, k_to, data)
+            except KernelStop as stop:
+                calls = later if stop.call < len(later) else None
+                failed = _CallFailed(calls[stop.call][3], calls[stop.call][4], stop.status) \
+                    if calls else _CallFailed(names[stop.call - len(later)], "fmi2DoStep")
+                failed.point = stop.k
+                raise failed from None
 
         def apply_change(target, value):
             where["instance"], _, parameter = target.partition(".")
@@ -273,7 +302,8 @@ class Master:
             return execute(steps, start_time, step_size, record, propagate, read, advance,
                            initialise=initialise, finish=finish, changes=parameter_changes,
                            apply_change=apply_change, failure=failure, where=where,
-                           progress=bar.update if bar.enabled else None)
+                           progress=bar.update if bar.enabled else None,
+                           chunk=chunk if library is not None else None)
         finally:
             bar.close()
             for inst in instances.values():
@@ -281,11 +311,12 @@ class Master:
 
 
 class _CallFailed(Exception):
-    """A raw FMI call of the inner loop returned a status above fmi2Warning."""
+    """A raw FMI call of the inner loop returned a status above fmi2Warning (``point``:
+    where the kernel's stretch stopped)."""
 
     def __init__(self, instance: str, call: str, status: int | None = None):
         super().__init__(f"{instance}: {call}")
-        self.instance, self.call, self.status = instance, call, status
+        self.instance, self.call, self.status, self.point = instance, call, status, None
 
 
 def _initialise(inst: FmuSession, where: dict, start_time: float, stop_time: float,
@@ -296,30 +327,11 @@ def _initialise(inst: FmuSession, where: dict, start_time: float, stop_time: flo
     inst.start(start_time, stop_time, parameters, exit_initialization=False, where=where)
 
 
-class _Progress:
-    """The steps of one run as a tqdm bar on stderr: on a terminal only, after two seconds."""
-
-    def __init__(self, total: int, enabled: bool | None):
-        self.enabled = sys.stderr.isatty() if enabled is None else enabled
-        self.bar = None
-        if self.enabled:
-            from tqdm import tqdm
-            self.bar = tqdm(total=max(total, 1), unit="step", delay=2.0, leave=False,
-                            file=sys.stderr, mininterval=0.2, dynamic_ncols=True)
-
-    def update(self, done: int) -> None:
-        if self.bar is not None and done % 64 == 0:
-            self.bar.update(done - self.bar.n)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
-
-
 def simulate(system: System, step_size: float, stop_time: float, start_time: float = 0.0,
              record: Sequence[str] | None = None, mode: str = "gauss-seidel",
-             progress: bool | None = None, parameter_changes=()) -> np.ndarray:
+             progress: bool | None = None, parameter_changes=(),
+             kernel: bool = True) -> np.ndarray:
     """Run ``system`` once with a :class:`Master` and return the results."""
-    with Master(system, mode) as master:
+    with Master(system, mode, kernel=kernel) as master:
         return master.simulate(step_size, stop_time, start_time, record, progress,
                                parameter_changes)

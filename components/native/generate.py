@@ -60,9 +60,9 @@ def guid_for(name: str, interface: Interface, sources: dict[str, bytes]) -> str:
 
 def work_lines() -> str:
     """The work bounds and costs of :mod:`components.runtime.work` as C macros."""
-    lines = ["/* work bounds and costs: components/runtime/work.py (issue 22) */",
-             f"#define WORK_MAX_PENDING {work.MAX_PENDING}",
-             f"#define WORK_MAX_SQUARINGS {work.MAX_SQUARINGS}"]
+    lines = ["/* work bounds and costs: components/runtime/work.py (issue 22) */"]
+    lines += [f"#define WORK_{name} {getattr(work, name)}" for name in work.__all__
+              if name.startswith("MAX_")]
     lines += [f"#define WORK_COST_{kind.upper()} {cost}ULL" for kind, cost in work.COST.items()]
     return "\n".join(lines) + "\n"
 
