@@ -25,11 +25,13 @@ def _name(item: dict) -> str:
 def run_case_task(item: dict) -> dict:
     """One :func:`scenarios.runner.run_case` on a worker: the record as JSON data.
 
-    ``item`` holds ``case``, ``experiment``, ``folder`` and ``fmus``.
+    ``item`` holds ``case``, ``experiment``, ``folder`` and ``fmus``, and
+    optionally ``traces`` (write the CSV and ``.ssp``; default yes) and
+    ``reuse`` (the FMUs extracted once per worker; default yes).
     """
     from .runner import run_case
     record, _ = run_case(item["case"], item["experiment"], Path(item["folder"]),
-                         Path(item["fmus"]))
+                         Path(item["fmus"]), item.get("traces", True), item.get("reuse", True))
     return record.to_json()
 
 

@@ -147,20 +147,27 @@ def classify_stability(data: np.ndarray, experiment: Experiment,
     return True, "stable"
 
 
-def _simulate(case: Case, experiment: Experiment, fmus: Path, folder: Path) -> np.ndarray:
+def _simulate(case: Case, experiment: Experiment, fmus: Path, folder: Path,
+              traces: bool, reuse: bool) -> np.ndarray:
     if experiment.engine == "reference":
         return reference_simulate(case.parameters, experiment.step_size, experiment.stop_time,
                                   experiment.start_time, experiment.record, case.topology)
     system = loop_system(fmus, case.parameters, case.topology, set_fallback(fmus))
-    write_ssp(folder / f"{case.key}.ssp", system,
-              SspExperiment(experiment.start_time, experiment.stop_time, experiment.step_size,
-                            LIBCOSIM_SERIAL))
+    if traces:
+        write_ssp(folder / f"{case.key}.ssp", system,
+                  SspExperiment(experiment.start_time, experiment.stop_time,
+                                experiment.step_size, LIBCOSIM_SERIAL))
     return master_simulate(system, experiment.step_size, experiment.stop_time,
-                           experiment.start_time, experiment.record)
+                           experiment.start_time, experiment.record, reuse=reuse)
 
 
-def run_case(case: Case, experiment: Experiment, folder: Path, fmus: Path) -> tuple:
+def run_case(case: Case, experiment: Experiment, folder: Path, fmus: Path,
+             traces: bool = True, reuse: bool = False) -> tuple:
     """Run one case into ``folder``: ``<key>.ssp`` (master), ``<key>.csv``, the metrics.
+
+    ``traces`` False writes neither file (a study's sample: its record is what is
+    kept); ``reuse`` takes the FMUs extracted once for the process
+    (:mod:`components.cosim.extracted`). Neither changes a number.
 
     Returns
     -------
@@ -183,23 +190,28 @@ def run_case(case: Case, experiment: Experiment, folder: Path, fmus: Path) -> tu
     if experiment.engine not in ENGINES:
         raise ValueError(f"engine must be one of {ENGINES}, got {experiment.engine!r}")
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+    if traces:
+        folder.mkdir(parents=True, exist_ok=True)
     error = None
+
+    def keep(rows):
+        if traces:
+            write_csv(folder / f"{case.key}.csv", rows)
     try:
-        data = _simulate(case, experiment, fmus, folder)
+        data = _simulate(case, experiment, fmus, folder, traces, reuse)
     except SimulationInterrupted as stop:
-        write_csv(folder / f"{case.key}.csv", stop.results)
+        keep(stop.results)
         raise
     except Exception as failure:  # noqa: BLE001 - any failure is recorded against its case
         data = failure.results if isinstance(failure, SimulationError) else \
             structured(np.zeros((0, 1)), [])
         stop = interrupt_behind(failure)
         if stop is not None:       # an interrupt that a clean-up error replaced: stop
-            write_csv(folder / f"{case.key}.csv", data)
+            keep(data)
             raise stop from failure
         error = str(failure) if isinstance(failure, SimulationError) else \
             f"{type(failure).__name__}: {failure}"
-    write_csv(folder / f"{case.key}.csv", data)
+    keep(data)
     reasons: dict = {}
     record_metrics = None
     if error is None:

@@ -130,7 +130,7 @@ def test_predicted_bound_agrees_with_the_co_simulation_sweep(outer, native_dir, 
     predicted = alpha_sweep.predicted_bound(outer)
     alphas = alpha_sweep.window(predicted, 1, 2)
     summary = alpha_sweep.run_sweep(tmp_path, native_dir, alphas, (alpha_sweep.SMALL,), workers=2,
-                                    progress=False, outers=(outer,))
+                                    progress=False, outers=(outer,), traces=True)
     assert set(summary) == {"grid_ratio", "step_size", "stop_time", "small_amplitude",
                             "large_amplitude", outer}
     part = summary[outer]
@@ -145,6 +145,8 @@ def test_predicted_bound_agrees_with_the_co_simulation_sweep(outer, native_dir, 
     assert part["figure"] == ("alpha_sweep.png" if outer == "fuzzy" else "alpha_sweep_mpc.png")
     assert all((folder / f"{r['key']}.ssp").is_file() and (folder / f"{r['key']}.csv").is_file()
                for r in part["runs"])
+    table = (folder / "runs.csv").read_text().splitlines()
+    assert table[0].startswith("outer,key,alpha,amplitude,stable") and len(table) == 1 + len(alphas)
 
 
 @pytest.mark.parametrize("outer, equal", [

@@ -41,6 +41,14 @@ def test_two_workers_give_the_per_sample_results_of_one_and_failures_are_kept(na
         assert (out / "monte_carlo" / "monte_carlo_iae.png").is_file()
         assert (out / "monte_carlo" / "samples.csv").is_file()
     assert runs[2] == runs[1]
+    # each worker extracting the FMUs for every run, and keeping every trace: the same numbers
+    monte_carlo.run_monte_carlo(8, out=tmp_path / "fresh", fmus=native_dir, workers=2,
+                                stop=300.0, invalid_samples=(3,), progress=False,
+                                schemes=("idob_fuzzy", "fuzzy"), traces=True, reuse=False)
+    fresh = tmp_path / "fresh" / "monte_carlo"
+    assert json.loads((fresh / "samples.json").read_text()) == runs[1]
+    assert len(list((fresh / "runs").glob("*.csv"))) == 16 == len(list((fresh / "runs").glob("*.ssp")))
+    assert not (tmp_path / "w2" / "monte_carlo" / "runs").exists()    # no traces by default
     failed = [s for s in runs[2] if s["error"]]
     assert [s["index"] for s in failed] == [3]
     assert "alpha must be > 0" in failed[0]["error"]

@@ -156,7 +156,7 @@ def test_an_error_that_replaced_an_interrupt_stops_the_run(fmu_dir, tmp_path, mo
     """e.g. zipfile's ValueError when Ctrl-C came while the case's .ssp was written."""
     import scenarios.runner as runner
 
-    def replaced(case, experiment, fmus, folder):
+    def replaced(case, experiment, fmus, folder, *options):
         try:
             raise KeyboardInterrupt("signal 2")
         except KeyboardInterrupt:

@@ -23,8 +23,6 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
-from fmpy import extract, read_model_description
-from fmpy import platform as fmpy_platform
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Warning
 
@@ -36,6 +34,7 @@ from ..schedule import gauss_seidel_schedule
 from ..tempdirs import make_temp, remove_folder
 from .calls import StepCells, step_call, value_arrays, value_call
 from .description import System
+from .extracted import SHARED, extract_fmu
 from .kernel import Kernel, KernelStop, load
 from .session import FmuSession
 
@@ -63,12 +62,6 @@ def _output_dependencies(md) -> dict[str, list[str]]:
     return deps
 
 
-def _needed_to_run(member: str) -> bool:
-    """What a host reads of an FMU: the modelDescription, this platform's binaries, resources."""
-    return member == "modelDescription.xml" or member.startswith(
-        (f"binaries/{fmpy_platform}/", "resources/"))
-
-
 class Master:
     """Runs a :class:`System` of FMUs on FMPy.
 
@@ -83,6 +76,9 @@ class Master:
         Run the points after the first in the C kernel (:mod:`.kernel`): the same
         calls in the same order, the same bits, without the interpreter between
         them; False (or no C compiler) keeps the Python loop.
+    reuse : bool
+        Take the FMUs extracted once for the process (:mod:`.extracted`; what
+        the studies' workers do) instead of extracting them for this master.
 
     Raises
     ------
@@ -93,11 +89,11 @@ class Master:
     """
 
     def __init__(self, system: System, mode: str = "gauss-seidel", logging_on: bool = False,
-                 kernel: bool = True):
+                 kernel: bool = True, reuse: bool = False):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         self.system, self.mode, self.logging_on = system, mode, logging_on
-        self.kernel = kernel
+        self.kernel, self.reuse = kernel, reuse
         self._tmp = None
         try:
             self._tmp = make_temp(TEMP_PREFIX)   # removed at exit if an interrupt beats close()
@@ -111,12 +107,8 @@ class Master:
         for path in system.components.values():
             path = Path(path).resolve()
             if path not in self._unzipped:
-                md = read_model_description(str(path))
-                if md.coSimulation is None:
-                    raise ValueError(f"{path.name} is not a co-simulation FMU")
-                unzipdir = extract(str(path), unzipdir=str(self._tmp / f"fmu{len(self._unzipped)}"),
-                                   include=_needed_to_run)
-                self._unzipped[path] = (unzipdir, md)
+                self._unzipped[path] = SHARED.get(path) if self.reuse else \
+                    extract_fmu(path, self._tmp / f"fmu{len(self._unzipped)}")
         self._descriptions = {name: self._unzipped[Path(p).resolve()][1]
                               for name, p in system.components.items()}
         names = list(system.components)
@@ -330,8 +322,8 @@ def _initialise(inst: FmuSession, where: dict, start_time: float, stop_time: flo
 def simulate(system: System, step_size: float, stop_time: float, start_time: float = 0.0,
              record: Sequence[str] | None = None, mode: str = "gauss-seidel",
              progress: bool | None = None, parameter_changes=(),
-             kernel: bool = True) -> np.ndarray:
+             kernel: bool = True, reuse: bool = False) -> np.ndarray:
     """Run ``system`` once with a :class:`Master` and return the results."""
-    with Master(system, mode, kernel=kernel) as master:
+    with Master(system, mode, kernel=kernel, reuse=reuse) as master:
         return master.simulate(step_size, stop_time, start_time, record, progress,
                                parameter_changes)

@@ -140,6 +140,24 @@ def summarise_point(alpha: float, amplitude: float, record: dict) -> dict:
     return out
 
 
+#: the columns of ``runs.csv``, the sweep's one table (a row per run)
+TABLE = ("outer", "key", "alpha", "amplitude", "stable", "stability", "IAE",
+         "total_variation_u", "settling_time", "peak", "error")
+
+
+def write_table(path: Path, summary: dict, outers) -> Path:
+    """Every run of every outer loop of ``summary`` as a row of ``runs.csv``."""
+    import csv
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(TABLE)
+        for o in outers:
+            for run in summary[o]["runs"]:
+                writer.writerow([o] + [run.get(c) if run.get(c) is not None else ""
+                                       for c in TABLE[1:]])
+    return path
+
+
 def boundary(runs: list[dict]) -> float | None:
     """Smallest grid alpha from which every run is stable (None if the largest is not)."""
     ordered = sorted(runs, key=lambda r: r["alpha"])
@@ -202,7 +220,7 @@ def _alphas_of(outer: str, alphas, predicted: float) -> list[float]:
 def run_sweep(out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, alphas=None,
               amplitudes=(SMALL, LARGE), workers: int = 2, scheduler: str | None = None,
               stop: float = STOP, progress: bool | None = None,
-              outers=OUTER_LOOPS) -> dict:
+              outers=OUTER_LOOPS, traces: bool = False, reuse: bool = True) -> dict:
     """Run the sweep of each outer loop in ``outers`` and write ``results/alpha_sweep/``.
 
     Parameters
@@ -214,6 +232,10 @@ def run_sweep(out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, alphas=Non
         Keys of :data:`OUTER_LOOPS` (default all: what ``run_all`` runs; the
         command line's default is ``fuzzy`` alone); all their points run in one
         Dask batch, after their predictions (one small batch: the windows need them).
+
+    traces : bool
+        Also keep every run's CSV and ``.ssp`` (each worker extracts the FMUs
+        once, ``reuse``, and keeps only each run's metrics otherwise).
 
     Returns the metrics dict (the module docstring's schema). The runs go to a
     fresh folder that replaces the old one when complete.
@@ -234,7 +256,8 @@ def run_sweep(out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, alphas=Non
     try:
         points = [(o, a, amp) for o in outers for amp in amplitudes for a in grids[o]]
         items = [{"case": case(a, amp, o), "experiment": experiment(stop), "folder": str(folder),
-                  "fmus": str(Path(fmus).resolve())} for o, a, amp in points]
+                  "fmus": str(Path(fmus).resolve()), "traces": traces, "reuse": reuse}
+                 for o, a, amp in points]
         records = run_tasks(run_case_task, items, workers, scheduler, progress,
                             label="alpha sweep")
         summary = {"grid_ratio": RATIO, "step_size": STEP, "stop_time": stop,
@@ -249,6 +272,7 @@ def run_sweep(out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, alphas=Non
                           "simulated_alpha_min_large_signal": boundary(large) if large else None,
                           "runs": runs,
                           "figure": plot(runs, predicted[o], folder, o).name}
+        write_table(folder / "runs.csv", summary, outers)
         write_text(folder / "metrics.json", json.dumps(summary, indent=2, allow_nan=False))
         publish(folder, out, NAME)
     finally:
@@ -276,6 +300,8 @@ def main(argv=None, prog: str = "python -m scenarios.studies.alpha_sweep") -> in
                         help="only this many grid steps either side of each prediction")
     parser.add_argument("--small-only", action="store_true",
                         help="skip the large-signal (0.1) runs")
+    parser.add_argument("--keep-traces", action="store_true",
+                        help="also keep every run's CSV and .ssp (under alpha_sweep/)")
     args = parser.parse_args(argv)
     quiet(args.verbose)
     alphas = None
@@ -283,7 +309,8 @@ def main(argv=None, prog: str = "python -m scenarios.studies.alpha_sweep") -> in
         alphas = {o: window(predicted_bound(o), args.span - 1, args.span) for o in args.outer}
     amplitudes = (SMALL,) if args.small_only else (SMALL, LARGE)
     summary = run_sweep(args.out, fmu_folder(args.fmus, args.fmu_set), alphas, amplitudes,
-                        args.workers, args.scheduler, outers=args.outer)
+                        args.workers, args.scheduler, outers=args.outer,
+                        traces=args.keep_traces)
     for o in args.outer:
         print(f"{o}: {bound_line(summary[o])}")
     return 0

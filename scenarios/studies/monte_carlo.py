@@ -165,12 +165,15 @@ def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
                     out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, workers: int = 2,
                     scheduler: str | None = None, stop: float = 1500.0,
                     invalid_samples=(), progress: bool | None = None,
-                    schemes=tuple(SCHEMES)) -> dict:
+                    schemes=tuple(SCHEMES), traces: bool = False, reuse: bool = True) -> dict:
     """Run the study and write ``results/monte_carlo/``; returns the summary.
 
     Every (sample, scheme) is one :func:`scenarios.runner.run_case` on Dask;
     the runs go to a fresh folder that replaces the old one when complete.
     ``schemes`` (keys of :data:`SCHEMES`, default all) chooses what runs.
+    Each worker extracts the FMUs once (``reuse``) and keeps only each run's
+    metrics; ``traces`` also keeps its CSV and ``.ssp`` under ``runs/``.
+    The results are the same whatever the workers, the reuse or the order.
     """
     unknown = sorted(set(schemes) - set(SCHEMES))
     if unknown:
@@ -184,7 +187,8 @@ def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
         jobs = [(i, scheme) for i in range(samples) for scheme in schemes]
         items = [{"case": case(i, plants[i], scheme, i in set(invalid_samples)),
                   "experiment": experiment(stop), "folder": str(folder / "runs"),
-                  "fmus": str(Path(fmus).resolve())} for i, scheme in jobs]
+                  "fmus": str(Path(fmus).resolve()), "traces": traces, "reuse": reuse}
+                 for i, scheme in jobs]
         records = run_tasks(run_case_task, items, workers, scheduler, progress,
                             label="monte carlo")
         results = [{"index": i, "error": None,
@@ -220,12 +224,14 @@ def main(argv=None, prog: str = "python -m scenarios.studies.monte_carlo") -> in
                         help="the schemes to run (default all)")
     parser.add_argument("--invalid-sample", type=int, action="append", default=[],
                         help="give this sample an invalid Idob design (tests the failure path)")
+    parser.add_argument("--keep-traces", action="store_true",
+                        help="also keep every run's CSV and .ssp (under monte_carlo/runs/)")
     args = parser.parse_args(argv)
     quiet(args.verbose)
     summary = run_monte_carlo(args.samples, args.spread, args.seed, args.out,
                               fmu_folder(args.fmus, args.fmu_set),
                               args.workers, args.scheduler, args.stop_time, args.invalid_sample,
-                              schemes=tuple(args.scheme))
+                              schemes=tuple(args.scheme), traces=args.keep_traces)
     for scheme in summary["schemes"]:
         s = summary[scheme]
         medians = [f"{s[k]['median']:.3g}" if s[k] else "none" for k in ("IAE_y1", "IAE_y2")]

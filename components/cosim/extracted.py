@@ -1,0 +1,79 @@
+"""FMU files extracted for a run: into the run's own folder, or once per process and reused.
+
+A master extracts what a host reads of an FMU (its modelDescription, this
+platform's binaries, its resources) and parses the modelDescription. A study
+runs many short simulations of the same FMUs in one worker process, so
+:class:`SharedExtractions` keeps each FMU file extracted once per process
+(keyed by its path, size and modification time: a rebuilt FMU is extracted
+again), in a temporary folder removed when the process exits; the instances
+of every run are still fresh (``fmi2Instantiate`` on the loaded library).
+"""
+
+from __future__ import annotations
+
+import atexit
+import os
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy import platform as fmpy_platform
+
+from ..tempdirs import make_temp, remove_folder
+
+__all__ = ["needed_to_run", "extract_fmu", "SHARED"]
+
+#: prefix of the process-wide extraction folder in the system temp folder
+SHARED_PREFIX = "idobfuzzy_fmus_"
+
+
+def needed_to_run(member: str) -> bool:
+    """What a host reads of an FMU: the modelDescription, this platform's binaries, resources."""
+    return member == "modelDescription.xml" or member.startswith(
+        (f"binaries/{fmpy_platform}/", "resources/"))
+
+
+def extract_fmu(path: Path, folder: Path) -> tuple[str, object]:
+    """``(unzipdir, modelDescription)`` of the FMU ``path`` extracted into ``folder``.
+
+    Raises
+    ------
+    ValueError
+        If it is not a co-simulation FMU.
+    """
+    md = read_model_description(str(path))
+    if md.coSimulation is None:
+        raise ValueError(f"{Path(path).name} is not a co-simulation FMU")
+    return extract(str(path), unzipdir=str(folder), include=needed_to_run), md
+
+
+class SharedExtractions:
+    """The FMUs this process has extracted, each once, for every later run to reuse."""
+
+    def __init__(self):
+        self._folder: Path | None = None
+        self._done: dict[tuple, tuple[str, object]] = {}
+        self._pid = os.getpid()
+
+    def get(self, path: Path) -> tuple[str, object]:
+        """``(unzipdir, modelDescription)`` of ``path``, extracted on first use."""
+        path = Path(path).resolve()
+        stat = path.stat()
+        key = (str(path), stat.st_size, stat.st_mtime_ns)
+        if self._pid != os.getpid():          # a forked child: its own folder
+            self.__init__()
+        if key not in self._done:
+            if self._folder is None:
+                self._folder = make_temp(SHARED_PREFIX)
+                atexit.register(self.close)
+            self._done[key] = extract_fmu(path, self._folder / f"fmu{len(self._done)}")
+        return self._done[key]
+
+    def close(self) -> None:
+        """Remove the folder (at exit; nothing of it may be loaded then)."""
+        if self._folder is not None and self._pid == os.getpid():
+            remove_folder(self._folder)
+        self._folder, self._done = None, {}
+
+
+#: the one cache of the process
+SHARED = SharedExtractions()
