@@ -588,7 +588,7 @@ static int serialize(const Instance *m, Writer *w)
     w_int(&payload, m->state);
     w_real(&payload, m->start_time);
     w_bool(&payload, m->has_stop);
-    w_real(&payload, m->has_stop ? m->stop_time : 0.0);
+    w_real(&payload, m->stop_time); /* 0.0 unless has_stop, or as restored */
     w_real(&payload, m->time);
     for (int k = 0; k < N_INPUTS; k++) w_real(&payload, m->inputs[k]);
     for (int k = 0; k < N_PARAMETERS; k++) {
@@ -610,8 +610,8 @@ static int serialize(const Instance *m, Writer *w)
     return failed || w->failed ? -1 : 0;
 }
 
-/* Check serialized bytes item by item (the outputs of the restored inputs must be
- * finite too, as base.py checks) and, if `into`, restore them into it. */
+/* Check serialized bytes item by item and, if `into`, restore them into it (then
+ * also the outputs of the restored inputs must be finite, as base.py checks). */
 static int restore(Instance *into, const unsigned char *data, size_t size, Err *err)
 {
     size_t guid_len = strlen(MODEL_GUID), head = 8 + 8 + 8 + guid_len + 8;
@@ -668,7 +668,8 @@ static int restore(Instance *into, const unsigned char *data, size_t size, Err *
         return err_set(err, "a state in %s needs the block's state", STATE_NAMES[state]);
     ModelBlock *block = has_block ? model_new(params, start, err) : NULL;
     if (has_block &&
-        (!block || model_load(block, &r, now) || evaluate(block, inputs, outputs, err))) {
+        (!block || model_load(block, &r, now) ||
+         (into && evaluate(block, inputs, outputs, err)))) {
         model_free(block);
         return -1;
     }

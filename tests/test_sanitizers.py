@@ -1,0 +1,201 @@
+"""The native FMUs under AddressSanitizer, UBSan and LeakSanitizer, and gcc -fanalyzer (issue 21).
+
+Each native FMU is built again from its own ``sources/`` (the files its
+modelDescription lists) with ``-fsanitize=address,undefined
+-fno-sanitize-recover=undefined -O1``; then
+
+- the C test host (``tests/c_host/native_host.c``, sanitized too) runs its
+  reload mode (an instance across a ``dlclose``/``dlopen``), its state mode
+  (an FMU state set back after a reload and deserialized into a second
+  instance, then three more states freed with their instance) and its handles
+  mode (a freed FMU state followed by a new one, another instance's state, a
+  freed instance whose memory the host reuses): no sanitizer report, no leak,
+  the numbers of the unsanitized binary, every stale handle refused.  Not
+  covered, because it is the registry's documented limit (fmi2_layer.c,
+  "handles"): a handle freed *before* the binary was reloaded is checked by
+  reading its seal, which AddressSanitizer would report;
+- the call fuzzer (``tests/fmi_fuzz.py``) runs 500 sequences per FMU
+  (``--fuzz-sequences``) in workers that have the sanitizer runtime preloaded
+  (``LD_PRELOAD`` of gcc's libasan, ``PYTHONMALLOC=malloc`` so that
+  LeakSanitizer sees Python's references); its children exit through the C
+  library so that LeakSanitizer checks each of them, with the leaks of the
+  Python interpreter itself suppressed by their allocators' names (none of
+  them is ever a frame of FMU code); a report fails the run;
+- ``gcc -fanalyzer`` on each model's staged sources reports nothing.
+
+Everything here is marked slow (CI runs it); the fuzz workers run one FMU at a
+time.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+
+from native_helpers import NATIVE, ROOT, fmi_include, host_rows
+
+pytestmark = pytest.mark.slow
+
+SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=undefined",
+            "-fno-omit-frame-pointer", "-O1", "-g"]
+#: what makes a sanitized process fail at once, and LeakSanitizer cheaper (a short
+#: allocation stack, a small quarantine)
+ASAN_OPTIONS = "detect_leaks=1:halt_on_error=1:malloc_context_size=8:quarantine_size_mb=32"
+UBSAN_OPTIONS = "halt_on_error=1:print_stacktrace=1"
+#: allocators of the Python interpreter whose blocks LeakSanitizer cannot see referenced
+#: in a forked child (Python ints hold addresses as 30-bit digits, fork reinitialises
+#: locks); FMU code calls none of them, so no FMU leak is hidden by these
+PYTHON_LEAKS = ["PyThread_allocate_lock", "PyFloat_FromDouble", "PyUnicode_New",
+                "_PyObject_New", "gc_alloc"]
+REPORT = re.compile(r"ERROR: (AddressSanitizer|LeakSanitizer)|runtime error:")
+STEPS, H = 24, 0.37
+#: model -> values set in initialization mode (name: value), Real outputs printed
+CASES = {
+    "GrindingCircuit": ({"u1": 0.3, "u2": -0.2, "g11_delay": 1.3}, ["y1", "y2"]),
+    "Idob": ({"u0": 0.4, "y": 0.1, "sample_time": 0.5, "delay": 2.0}, ["u", "d_hat"]),
+    "FuzzyPrefilter": ({"r": 1.0, "y": 0.2, "sample_time": 0.5}, ["u0"]),
+    "Excitation": ({"r1_step_amplitude": 1.0, "r1_step_time": 3.0, "n1_noise_std": 0.01},
+                   ["r1", "n1"]),
+}
+
+
+def _cc() -> list[str]:
+    return os.environ.get("CC", "cc").split()
+
+
+def _runtime() -> Path:
+    """gcc's AddressSanitizer runtime (skips if there is none)."""
+    path = subprocess.run(["gcc", "-print-file-name=libasan.so"], capture_output=True,
+                          text=True).stdout.strip()
+    if not path or not Path(path).is_file():
+        pytest.skip("gcc's AddressSanitizer runtime (libasan.so) is not installed")
+    return Path(path)
+
+
+def _compile(command: list[str], cwd: Path) -> None:
+    result = subprocess.run(command, cwd=cwd, capture_output=True, text=True)
+    assert result.returncode == 0 and not result.stderr, result.stderr
+
+
+@pytest.fixture(scope="module")
+def sanitized(native, tmp_path_factory):
+    """model -> extracted FMU whose linux64 binary is built sanitized from its sources/."""
+    _runtime()
+    out = {}
+    for name in NATIVE:
+        folder = Path(shutil.copytree(native[name][1], tmp_path_factory.mktemp(f"asan_{name}")
+                                      / name))
+        from xml.etree import ElementTree as ET
+        sources = [f.get("name") for f in
+                   ET.parse(folder / "modelDescription.xml").getroot().iter("File")]
+        binary = folder / "binaries" / "linux64" / f"{name}.so"
+        _compile([*_cc(), "-std=c99", "-Wall", "-Wextra", "-Werror", *SANITIZE, "-shared",
+                  "-fPIC", "-I.", *sources, "-o", str(binary), "-lm"], folder / "sources")
+        out[name] = folder
+    return out
+
+
+@pytest.fixture(scope="module")
+def hosts(tmp_path_factory):
+    """(plain, sanitized) builds of tests/c_host/native_host.c."""
+    folder = tmp_path_factory.mktemp("hosts")
+    source = ROOT / "tests" / "c_host" / "native_host.c"
+    base = [*_cc(), "-std=c99", "-D_DEFAULT_SOURCE", "-Wall", "-Wextra", "-Werror", "-I",
+            str(fmi_include()), str(source)]
+    _compile([*base, "-O1", "-o", str(folder / "plain"), "-ldl"], folder)
+    _compile([*base, *SANITIZE, "-o", str(folder / "sanitized"), "-ldl"], folder)
+    return folder / "plain", folder / "sanitized"
+
+
+def _run_host(host: Path, unzipdir: Path, name: str, mode: str):
+    md = read_model_description(str(unzipdir / "modelDescription.xml"))
+    var = {v.name: v for v in md.modelVariables}
+    settings, outputs = CASES[name]
+    args = [str(unzipdir / "binaries" / "linux64" / f"{name}.so"), md.guid, "-m", mode,
+            "-n", str(STEPS), "-H", repr(H), "-o", ",".join(str(var[n].valueReference)
+                                                             for n in outputs)]
+    for key, value in settings.items():
+        args += ["-s", f"{var[key].type[0]}:{var[key].valueReference}={value!r}"]
+    env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "ASAN_OPTIONS": ASAN_OPTIONS,
+           "UBSAN_OPTIONS": UBSAN_OPTIONS}
+    return subprocess.run([str(host), *args], capture_output=True, text=True, timeout=120,
+                          env=env)
+
+
+@pytest.mark.parametrize("name", NATIVE)
+def test_c_host_reload_state_and_stale_handles_sanitized(sanitized, native, hosts, name):
+    plain, sanitized_host = hosts
+    expected = _run_host(plain, native[name][1], name, "reload")
+    assert expected.returncode == 0, expected.stdout + expected.stderr
+    rows = host_rows(expected.stdout, "A")
+    assert len(rows) == STEPS and np.ptp(rows[:, 2:]) > 0.0
+    for mode in ("reload", "state", "handles"):
+        proc = _run_host(sanitized_host, sanitized[name], name, mode)
+        assert not REPORT.search(proc.stderr), proc.stderr[-4000:]
+        assert proc.returncode == 0 and "done" in proc.stdout, proc.stdout + proc.stderr[-4000:]
+        if mode == "reload":
+            assert "unloaded: yes" in proc.stdout
+            assert np.array_equal(host_rows(proc.stdout, "A"), rows)
+            assert np.array_equal(host_rows(proc.stdout, "B"), rows)
+        if mode == "state":   # the second half again: A set back after the reload, and B
+            assert "unloaded: yes" in proc.stdout
+            assert np.array_equal(host_rows(proc.stdout, "A"), rows)
+            for replay in ("R", "B"):
+                assert np.array_equal(host_rows(proc.stdout, replay), rows[STEPS // 2:])
+        if mode == "handles":
+            assert dict(re.findall(r"^status (.+) = (\d+)$", proc.stdout, re.M)) == {
+                "new state is the freed handle": "0", "fmi2SetFMUstate(freed state)": "3",
+                "fmi2FreeFMUstate(freed state)": "3", "fmi2SetFMUstate(new state)": "0",
+                "fmi2SetFMUstate(B, A's state)": "3", "fmi2SetFMUstate(NULL state)": "3",
+                "fmi2DoStep(freed A)": "3", "fmi2SetFMUstate(B, freed A's state)": "3",
+                "fmi2DoStep(NULL)": "3", "fmi2SetFMUstate(B, own state)": "0"}
+            assert re.search(r"^LOG A 3 logStatusError: fmi2DoStep: instance 'A' .* already "
+                             r"freed", proc.stdout, re.M), proc.stdout
+
+
+@pytest.mark.parametrize("name", NATIVE)
+def test_fuzzer_on_the_sanitized_fmus_with_leak_checks(sanitized, request, monkeypatch,
+                                                       tmp_path, name):
+    from fmi_fuzz import fuzz, report
+    suppressions = tmp_path / "python_leaks.supp"
+    suppressions.write_text("".join(f"leak:{f}\n" for f in PYTHON_LEAKS))
+    for key, value in {"LD_PRELOAD": str(_runtime()), "PYTHONMALLOC": "malloc",
+                       "ASAN_OPTIONS": ASAN_OPTIONS, "UBSAN_OPTIONS": UBSAN_OPTIONS,
+                       "LSAN_OPTIONS": f"suppressions={suppressions}:print_suppressions=0",
+                       "IDOBFUZZY_SANITIZED": "1"}.items():
+        monkeypatch.setenv(key, value)      # for the fuzz workers only (read at their exec)
+    sequences = request.config.getoption("--fuzz-sequences")
+    out = fuzz(name, sanitized[name], seed=3, sequences=sequences, jobs=2, timeout=120.0,
+               shrink=10.0)
+    print(report(out))
+    assert out["sequences"] == sequences
+    assert out["failures"] == 0, "\n" + report(out)
+    assert out["parsed"] > 0
+
+
+def test_the_analyzer_finds_nothing(tmp_path):
+    """``gcc -fanalyzer`` on every model's staged sources (support.c and lti.c once)."""
+    from components.native.build import MODELS, stage_sources
+    if shutil.which("gcc") is None:
+        pytest.skip("gcc is not installed")
+    seen, jobs = set(), []
+    for name in MODELS:
+        folder = tmp_path / name
+        c_files, _ = stage_sources(name, folder)
+        for c in c_files:
+            key = c if c in ("support.c", "lti.c") else f"{name}/{c}"
+            if key not in seen:
+                seen.add(key)
+                jobs.append((key, subprocess.Popen(
+                    ["gcc", "-std=c99", "-fanalyzer", "-I.", "-c", c, "-o", os.devnull],
+                    cwd=folder, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)))
+    found = {key: job.communicate()[0] for key, job in jobs}
+    assert len(found) == 2 * len(MODELS) + 2      # fmi2_layer.c and the model file each
+    assert all(not text for text in found.values()), found
