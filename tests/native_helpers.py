@@ -60,3 +60,36 @@ def host_rows(stdout: str, instance: str = "A") -> np.ndarray:
     """The ``OUT <instance> k t values...`` lines of a host's output."""
     rows = [line.split()[2:] for line in stdout.splitlines() if line.startswith(f"OUT {instance} ")]
     return np.array(rows, dtype=float)
+
+
+#: what ``-m handles`` of the C hosts (tests/c_host/host_common.h, run_handles) must print:
+#: every stale, foreign or NULL handle refused (3), the live ones accepted (0)
+STALE_HANDLES = {
+    "new state is the freed handle": "0", "fmi2SetFMUstate(freed state)": "3",
+    "fmi2FreeFMUstate(freed state)": "3", "fmi2SetFMUstate(new state)": "0",
+    "fmi2SetFMUstate(B, A's state)": "3", "fmi2SetFMUstate(NULL state)": "3",
+    "fmi2DoStep(freed A)": "3", "fmi2SetFMUstate(B, freed A's state)": "3",
+    "fmi2DoStep(NULL)": "3", "fmi2SetFMUstate(B, own state)": "0"}
+
+
+def check_host_modes(mode: str, stdout: str, rows: np.ndarray) -> None:
+    """The output of a C host's ``-m mode`` against ``rows``, instance A's outputs alone.
+
+    reload: A and B as ``rows``; state: A as ``rows``, and its second half again after
+    the reload from A's state (R) and in B from the serialized state (B); handles:
+    :data:`STALE_HANDLES`, the freed instance refused through its own logger.
+    """
+    import re
+    assert "done" in stdout, stdout
+    if mode in ("reload", "state"):
+        assert "unloaded: yes" in stdout
+        assert np.array_equal(host_rows(stdout, "A"), rows)
+    if mode == "reload":
+        assert np.array_equal(host_rows(stdout, "B"), rows)
+    if mode == "state":
+        for replay in ("R", "B"):
+            assert np.array_equal(host_rows(stdout, replay), rows[len(rows) // 2:])
+    if mode == "handles":
+        assert dict(re.findall(r"^status (.+) = (\d+)$", stdout, re.M)) == STALE_HANDLES
+        assert re.search(r"^LOG A 3 logStatusError: fmi2DoStep: instance 'A' .* already "
+                         r"freed", stdout, re.M), stdout

@@ -3,6 +3,13 @@
 - ``tests/c_host/fmi_host.c`` with an empty environment (only ``PATH``), one
   instance, and two instances across a ``dlclose``/``dlopen`` of the binary (the
   library really is unmapped in between: nothing of an instance lives in it);
+  an FMU state set back after such a reload and deserialized into a second
+  instance; stale handles (a freed FMU state followed by a new one, another
+  instance's state, a freed instance whose memory the host has reused with the
+  instance's own first bytes, where the allocator lets it) refused from the
+  layer's registry without reading them (a handle freed *before* a reload is
+  the registry's documented limit: fmi2_layer.c, "handles"); instances created,
+  stepped and freed on four threads at once give the single thread's numbers;
 - libcosim (``libcosimpy``) and ecos (``ecospy``) run the ``.ssp`` of the Fig. 6
   loop on the native FMUs like the Jacobi master, within 1e-9;
 - ``tests/fmi_fuzz.py``: random call sequences, no crash, no hang, no invalid call
@@ -26,7 +33,7 @@ from components.cosim.master import simulate
 from components.cosim.ssp import Experiment, write_ssp
 from components.system import FIG6_EXCITATION, loop_parameters
 from fmi_helpers import fmpy_outputs
-from native_helpers import NATIVE, ROOT, fmi_include, host_rows
+from native_helpers import NATIVE, ROOT, check_host_modes, fmi_include, host_rows
 
 STEPS, H = 40, 0.37
 #: model -> (values set in initialization mode, Real outputs compared)
@@ -78,6 +85,65 @@ def test_c_host_with_an_empty_environment_and_a_reload(fmi_host, native, name):
     for instance in ("A", "B"):
         assert np.array_equal(host_rows(reload.stdout, instance), expected)
     assert " 3 logStatusError" not in single.stdout + reload.stdout
+
+
+@pytest.mark.parametrize("name", NATIVE)
+def test_c_host_state_round_trip_and_stale_handles(fmi_host, native, name):
+    fmu, unzipdir = native[name]
+    expected = fmpy_outputs(fmu, unzipdir, *HOST_CASES[name], STEPS, H)
+    for mode in ("state", "handles"):
+        proc = _host(fmi_host, fmu, unzipdir, *HOST_CASES[name], mode=mode)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        check_host_modes(mode, proc.stdout, expected)
+    if "glibc" in (os.confstr("CS_GNU_LIBC_VERSION") or ""):   # the host's malloc hit it
+        assert "reused: yes" in proc.stdout, proc.stdout
+
+
+def test_instances_on_four_threads_at_once(native):
+    """The registry is locked: instances made, stepped and freed on threads agree."""
+    import ctypes
+    import threading
+    from ctypes import byref, c_double, c_uint, c_void_p
+    fmu, unzipdir = native["Idob"]
+    md = read_model_description(str(fmu))
+    lib = ctypes.CDLL(str(unzipdir / "binaries" / "linux64" / "Idob.so"))
+    lib.fmi2Instantiate.restype = c_void_p
+    lib.fmi2Instantiate.argtypes = [ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
+                                    ctypes.c_char_p, c_void_p, ctypes.c_int, ctypes.c_int]
+    for f in ("fmi2SetupExperiment", "fmi2EnterInitializationMode", "fmi2ExitInitializationMode",
+              "fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2GetFMUstate", "fmi2SetFMUstate",
+              "fmi2FreeFMUstate", "fmi2FreeInstance"):
+        getattr(lib, f).argtypes = None
+    var = {v.name: v.valueReference for v in md.modelVariables}
+    inputs, outputs = (c_uint * 2)(var["u0"], var["y"]), (c_uint * 2)(var["u"], var["d_hat"])
+
+    def run(rounds, out):
+        for r in range(rounds):
+            c = c_void_p(lib.fmi2Instantiate(b"T", 1, md.guid.encode(), b"", None, 0, 0))
+            lib.fmi2SetupExperiment(c, 0, c_double(0.0), c_double(0.0), 0, c_double(0.0))
+            lib.fmi2EnterInitializationMode(c)
+            lib.fmi2ExitInitializationMode(c)
+            s, values = c_void_p(), (c_double * 2)()
+            for k in range(20):
+                lib.fmi2SetReal(c, inputs, 2, (c_double * 2)(0.1 * (k % 3), 0.05 * k))
+                if k == 10:
+                    lib.fmi2GetFMUstate(c, byref(s))
+                lib.fmi2DoStep(c, c_double(0.5 * k), c_double(0.5), 1)
+            status = lib.fmi2SetFMUstate(c, s) + lib.fmi2FreeFMUstate(c, byref(s))
+            lib.fmi2GetReal(c, outputs, 2, values)
+            lib.fmi2FreeInstance(c)
+            out.append((status, tuple(values)))
+
+    alone = []
+    run(1, alone)
+    results = [[] for _ in range(4)]
+    threads = [threading.Thread(target=run, args=(150, out)) for out in results]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert alone[0][0] == 0 and alone[0][1] != (0.0, 0.0)
+    assert all(out == alone * 150 for out in results)
 
 
 def test_c_host_is_refused_a_wrong_guid(fmi_host, native):

@@ -9,7 +9,9 @@ modelDescription lists) with ``-fsanitize=address,undefined
   (an FMU state set back after a reload and deserialized into a second
   instance, then three more states freed with their instance) and its handles
   mode (a freed FMU state followed by a new one, another instance's state, a
-  freed instance whose memory the host reuses): no sanitizer report, no leak,
+  freed instance whose memory the host reuses); the state mode also frees
+  instances holding FMU states after fmi2Terminate and after fmi2Reset (the
+  layer before issue 21 leaked them all): no sanitizer report, no leak,
   the numbers of the unsanitized binary, every stale handle refused.  Not
   covered, because it is the registry's documented limit (fmi2_layer.c,
   "handles"): a handle freed *before* the binary was reloaded is checked by
@@ -24,7 +26,9 @@ modelDescription lists) with ``-fsanitize=address,undefined
 - ``gcc -fanalyzer`` on each model's staged sources reports nothing.
 
 Everything here is marked slow (CI runs it); the fuzz workers run one FMU at a
-time.
+time. The long campaign, on the FMUs of ``fmus/native/``::
+
+    python tests/test_sanitizers.py --model Idob --sequences 5000 [--seed 1] [--jobs 2]
 """
 
 from __future__ import annotations
@@ -39,7 +43,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from native_helpers import NATIVE, ROOT, fmi_include, host_rows
+from native_helpers import NATIVE, ROOT, check_host_modes, fmi_include, host_rows
 
 pytestmark = pytest.mark.slow
 
@@ -84,22 +88,36 @@ def _compile(command: list[str], cwd: Path) -> None:
     assert result.returncode == 0 and not result.stderr, result.stderr
 
 
+def sanitized_copy(unzipdir: Path, folder: Path) -> Path:
+    """A copy of the extracted native FMU ``unzipdir`` in ``folder``, its linux64 binary
+    built with the sanitizers from its own ``sources/`` (those its modelDescription lists)."""
+    from xml.etree import ElementTree as ET
+    folder = Path(shutil.copytree(unzipdir, folder))
+    md = ET.parse(folder / "modelDescription.xml").getroot()
+    sources = [f.get("name") for f in md.iter("File")]
+    name = md.find("CoSimulation").get("modelIdentifier")
+    binary = folder / "binaries" / "linux64" / f"{name}.so"
+    _compile([*_cc(), "-std=c99", "-Wall", "-Wextra", "-Werror", *SANITIZE, "-shared",
+              "-fPIC", "-I.", *sources, "-o", str(binary), "-lm"], folder / "sources")
+    return folder
+
+
+def fuzz_environment(folder: Path) -> dict[str, str]:
+    """What a fuzz worker needs for a sanitized FMU (the suppressions file goes in folder)."""
+    suppressions = folder / "python_leaks.supp"
+    suppressions.write_text("".join(f"leak:{f}\n" for f in PYTHON_LEAKS))
+    return {"LD_PRELOAD": str(_runtime()), "PYTHONMALLOC": "malloc",
+            "ASAN_OPTIONS": ASAN_OPTIONS, "UBSAN_OPTIONS": UBSAN_OPTIONS,
+            "LSAN_OPTIONS": f"suppressions={suppressions}:print_suppressions=0",
+            "IDOBFUZZY_SANITIZED": "1"}
+
+
 @pytest.fixture(scope="module")
 def sanitized(native, tmp_path_factory):
     """model -> extracted FMU whose linux64 binary is built sanitized from its sources/."""
     _runtime()
-    out = {}
-    for name in NATIVE:
-        folder = Path(shutil.copytree(native[name][1], tmp_path_factory.mktemp(f"asan_{name}")
-                                      / name))
-        from xml.etree import ElementTree as ET
-        sources = [f.get("name") for f in
-                   ET.parse(folder / "modelDescription.xml").getroot().iter("File")]
-        binary = folder / "binaries" / "linux64" / f"{name}.so"
-        _compile([*_cc(), "-std=c99", "-Wall", "-Wextra", "-Werror", *SANITIZE, "-shared",
-                  "-fPIC", "-I.", *sources, "-o", str(binary), "-lm"], folder / "sources")
-        out[name] = folder
-    return out
+    return {name: sanitized_copy(native[name][1], tmp_path_factory.mktemp(f"asan_{name}")
+                                 / name) for name in NATIVE}
 
 
 @pytest.fixture(scope="module")
@@ -139,37 +157,15 @@ def test_c_host_reload_state_and_stale_handles_sanitized(sanitized, native, host
     for mode in ("reload", "state", "handles"):
         proc = _run_host(sanitized_host, sanitized[name], name, mode)
         assert not REPORT.search(proc.stderr), proc.stderr[-4000:]
-        assert proc.returncode == 0 and "done" in proc.stdout, proc.stdout + proc.stderr[-4000:]
-        if mode == "reload":
-            assert "unloaded: yes" in proc.stdout
-            assert np.array_equal(host_rows(proc.stdout, "A"), rows)
-            assert np.array_equal(host_rows(proc.stdout, "B"), rows)
-        if mode == "state":   # the second half again: A set back after the reload, and B
-            assert "unloaded: yes" in proc.stdout
-            assert np.array_equal(host_rows(proc.stdout, "A"), rows)
-            for replay in ("R", "B"):
-                assert np.array_equal(host_rows(proc.stdout, replay), rows[STEPS // 2:])
-        if mode == "handles":
-            assert dict(re.findall(r"^status (.+) = (\d+)$", proc.stdout, re.M)) == {
-                "new state is the freed handle": "0", "fmi2SetFMUstate(freed state)": "3",
-                "fmi2FreeFMUstate(freed state)": "3", "fmi2SetFMUstate(new state)": "0",
-                "fmi2SetFMUstate(B, A's state)": "3", "fmi2SetFMUstate(NULL state)": "3",
-                "fmi2DoStep(freed A)": "3", "fmi2SetFMUstate(B, freed A's state)": "3",
-                "fmi2DoStep(NULL)": "3", "fmi2SetFMUstate(B, own state)": "0"}
-            assert re.search(r"^LOG A 3 logStatusError: fmi2DoStep: instance 'A' .* already "
-                             r"freed", proc.stdout, re.M), proc.stdout
+        assert proc.returncode == 0, proc.stdout + proc.stderr[-4000:]
+        check_host_modes(mode, proc.stdout, rows)
 
 
 @pytest.mark.parametrize("name", NATIVE)
 def test_fuzzer_on_the_sanitized_fmus_with_leak_checks(sanitized, request, monkeypatch,
                                                        tmp_path, name):
     from fmi_fuzz import fuzz, report
-    suppressions = tmp_path / "python_leaks.supp"
-    suppressions.write_text("".join(f"leak:{f}\n" for f in PYTHON_LEAKS))
-    for key, value in {"LD_PRELOAD": str(_runtime()), "PYTHONMALLOC": "malloc",
-                       "ASAN_OPTIONS": ASAN_OPTIONS, "UBSAN_OPTIONS": UBSAN_OPTIONS,
-                       "LSAN_OPTIONS": f"suppressions={suppressions}:print_suppressions=0",
-                       "IDOBFUZZY_SANITIZED": "1"}.items():
+    for key, value in fuzz_environment(tmp_path).items():
         monkeypatch.setenv(key, value)      # for the fuzz workers only (read at their exec)
     sequences = request.config.getoption("--fuzz-sequences")
     out = fuzz(name, sanitized[name], seed=3, sequences=sequences, jobs=2, timeout=120.0,
@@ -199,3 +195,32 @@ def test_the_analyzer_finds_nothing(tmp_path):
     found = {key: job.communicate()[0] for key, job in jobs}
     assert len(found) == 2 * len(MODELS) + 2      # fmi2_layer.c and the model file each
     assert all(not text for text in found.values()), found
+
+
+def main(argv=None) -> int:
+    """The sanitized fuzz campaign of one native FMU of ``fmus/native/`` (see the docstring)."""
+    import argparse
+    import sys
+    import tempfile
+
+    from fmpy import extract
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from fmi_fuzz import fuzz, report
+    parser = argparse.ArgumentParser(description=main.__doc__)
+    parser.add_argument("--model", choices=NATIVE, required=True)
+    parser.add_argument("--fmus", type=Path, default=ROOT / "fmus" / "native")
+    parser.add_argument("--sequences", type=int, default=5000)
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix="sanitized_") as tmp:
+        unzipdir = Path(extract(str(args.fmus / f"{args.model}.fmu"), unzipdir=f"{tmp}/fmu"))
+        folder = sanitized_copy(unzipdir, Path(tmp) / args.model)
+        os.environ.update(fuzz_environment(Path(tmp)))
+        out = fuzz(args.model, folder, args.seed, args.sequences, args.jobs, 120.0, 30.0)
+    print(report(out))
+    return 1 if out["failures"] else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

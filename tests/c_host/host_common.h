@@ -14,7 +14,9 @@
  *            steps the rest; the library is reloaded; A is set back to the
  *            state and replays the rest ("OUT R"), B deserializes the bytes and
  *            steps the rest ("OUT B"); A then takes three more states and is
- *            freed with them (fmi2FreeInstance frees them: LeakSanitizer)
+ *            freed with them, C takes three, terminates and is freed, D takes
+ *            one, is reset, takes one more and is freed (fmi2FreeInstance
+ *            frees every state of its instance: LeakSanitizer)
  *   handles  stale handles: a freed FMU state followed by a new one, another
  *            instance's state, a freed instance whose memory the host reuses
  *            with a copy of the instance's first bytes ("reused: yes|no"),
@@ -71,6 +73,8 @@ typedef struct {
     fmi2SerializedFMUstateSizeTYPE *SerializedFMUstateSize;
     fmi2SerializeFMUstateTYPE *SerializeFMUstate;
     fmi2DeSerializeFMUstateTYPE *DeSerializeFMUstate;
+    fmi2TerminateTYPE *Terminate;
+    fmi2ResetTYPE *Reset;
 } Api;
 
 typedef struct {
@@ -117,7 +121,7 @@ static int load(Api *api, const char *path)
     SYM(Instantiate) SYM(FreeInstance) SYM(SetupExperiment) SYM(EnterInitializationMode)
     SYM(ExitInitializationMode) SYM(SetReal) SYM(SetInteger) SYM(SetBoolean) SYM(GetReal)
     SYM(DoStep) SYM(GetFMUstate) SYM(SetFMUstate) SYM(FreeFMUstate) SYM(SerializedFMUstateSize)
-    SYM(SerializeFMUstate) SYM(DeSerializeFMUstate)
+    SYM(SerializeFMUstate) SYM(DeSerializeFMUstate) SYM(Terminate) SYM(Reset)
 #undef SYM
     return 0;
 }
@@ -264,6 +268,19 @@ static int run_state(Api *api, const char *path, int steps, double h)
     if (check("fmi2FreeFMUstate", api->FreeFMUstate(b, &restored))) return 3;
     api->FreeInstance(a); /* with its states s and more[]: nothing may leak */
     api->FreeInstance(b);
+    fmi2Component c = start(api, "C"), d = start(api, "D");
+    if (!c || !d) return 2;
+    more[0] = more[1] = more[2] = NULL; /* freed with A: new states are asked for with NULL */
+    for (int k = 0; k < 3; k++) /* three states, fmi2Terminate, fmi2FreeInstance */
+        if (check("fmi2GetFMUstate", api->GetFMUstate(c, &more[k]))) return 3;
+    if (check("fmi2Terminate", api->Terminate(c))) return 3;
+    api->FreeInstance(c);
+    more[0] = more[1] = NULL;
+    if (check("fmi2GetFMUstate", api->GetFMUstate(d, &more[0])) || /* and across fmi2Reset */
+        check("fmi2Reset", api->Reset(d)) ||
+        check("fmi2GetFMUstate", api->GetFMUstate(d, &more[1])))
+        return 3;
+    api->FreeInstance(d);
     CLOSE(api->lib);
     return 0;
 }
