@@ -23,8 +23,11 @@
  * terminated), the checks of every argument and value (refused calls
  * return fmi2Error with a log message and change nothing, DESIGN 11), the
  * GUID, the stop time, the communication-point tolerance
- * 1e-9*max(1, |t|), Integer bounds, and the FMU states: an fmi2FMUstate is
- * its serialized bytes, checked item by item whenever it is restored.
+ * 1e-9*max(1, |t|), Integer bounds, the handles (a registry of live and freed
+ * instances; each instance owns its FMU states), and the FMU states: an
+ * fmi2FMUstate is a token naming serialized bytes of its instance, checked
+ * item by item (every invariant the block's stepping relies on) whenever it
+ * is restored.
  *
  * Serialized state, little-endian:
  *   "IDOBFUZZ" | u64 format 1 | u64 guid length | guid | u64 payload length |
