@@ -27,16 +27,19 @@ def test_benchmark_smoke_writes_every_ratio(fmu_dir, tmp_path):
                                     "native_libcosim_serial_vs_pool",
                                     "native_master_vs_c_floor",
                                     "native_idob_call_vs_python_idob_call",
-                                    "monte_carlo_native_vs_python"}
+                                    "monte_carlo_native_vs_python",
+                                    "kernel_native_vs_libcosim_serial",
+                                    "kernel_native_vs_master_native",
+                                    "kernel_python_vs_master_python", "kernel_native_vs_c_floor"}
     diagnostics = {"master_vs_libcosim_serial", "native_libcosim_vs_python_libcosim_pool",
-                   "native_libcosim_serial_vs_pool"}
+                   "native_libcosim_serial_vs_pool", "kernel_native_vs_c_floor"}
     assert set(saved["targets"]) == set(saved["ratios"]) - diagnostics
     assert all(math.isfinite(v) and v > 0 for v in saved["ratios"].values())
     assert set(saved["met"]) == set(saved["targets"]) and saved["smoke"] is True
     assert {"master_gauss_seidel", "libcosim", "reference", "bare_loop",
             "Idob_fmu_per_step", "Idob_core_per_step", "native_master_gauss_seidel",
             "native_libcosim", "libcosim_serial", "native_libcosim_serial", "c_floor",
-            "native_idob_call_per_step",
+            "native_idob_call_per_step", "kernel_native", "kernel_python",
             "monte_carlo_native_samples_per_s"} <= set(saved["medians_s"])
     assert "| master_vs_reference |" in benchmark.table(result)
     assert "| native_libcosim_serial_vs_pool |" in benchmark.table(result)

@@ -59,6 +59,13 @@ RATIOS = {
                                              "python_idob_call_per_step"),
     "monte_carlo_native_vs_python": ((">=", 4.0), "monte_carlo_native_samples_per_s",
                                      "monte_carlo_python_samples_per_s"),
+    # issue 19: the master's C kernel against libcosim serial, the Python loop, the C floor
+    "kernel_native_vs_libcosim_serial": (("<=", 0.5), "kernel_native",
+                                         "native_libcosim_serial"),
+    "kernel_native_vs_master_native": (("<=", 0.3), "kernel_native",
+                                       "native_master_gauss_seidel"),
+    "kernel_python_vs_master_python": (("<=", 1.0), "kernel_python", "master_gauss_seidel"),
+    "kernel_native_vs_c_floor": (None, "kernel_native", "c_floor"),
 }
 TARGETS = {name: target for name, (target, _, _) in RATIOS.items() if target is not None}
 

@@ -1,7 +1,8 @@
 """The benchmark cases, each timed side by side in turns (see :mod:`scenarios.bench.benchmark`).
 
 1. Fig. 6 (six instances, H = 0.1 s): this master in Gauss-Seidel mode on the
-   Python and on the native FMUs, in Jacobi mode, libcosim on the same
+   Python and on the native FMUs with its Python loop, and with its C kernel
+   (``kernel_*``), in Jacobi mode, libcosim on the same
    ``.ssp`` of each FMU set (with libcosim's default worker pool, and
    serial as the scenarios write it), the reference simulator, and the C
    call floor (the bare loop on trivial C FMUs with the native FMUs' variables).
@@ -53,12 +54,18 @@ def fig6_case(fmus: Path, native: Path, stop: float, repeat: int, work: Path) ->
     floor, unzipped, descriptions = floor_system(build_trivial(work / "trivial_c"),
                                                  work / "trivial_c_unzipped")
     steps = int(round(stop / 0.1))
-    with Master(system) as gauss_seidel, Master(system, "jacobi") as jacobi, \
-            Master(native_system) as native_gauss_seidel:
+    # "master_*": the master's Python loop (the round before the kernel); "kernel_*": the same
+    # master with its C kernel (the default)
+    with Master(system, kernel=False) as gauss_seidel, \
+            Master(system, "jacobi", kernel=False) as jacobi, \
+            Master(native_system, kernel=False) as native_gauss_seidel, \
+            Master(system) as kernel_python, Master(native_system) as kernel_native:
         return interleaved({
             "master_gauss_seidel": lambda: gauss_seidel.simulate(0.1, stop, progress=False),
             "native_master_gauss_seidel": lambda: native_gauss_seidel.simulate(
                 0.1, stop, progress=False),
+            "kernel_python": lambda: kernel_python.simulate(0.1, stop, progress=False),
+            "kernel_native": lambda: kernel_native.simulate(0.1, stop, progress=False),
             "reference": lambda: reference_simulate(parameters, 0.1, stop),
             "c_floor": lambda: bare_loop(floor, unzipped, steps, 0.1, descriptions),
             "master_jacobi": lambda: jacobi.simulate(0.1, stop, progress=False),
