@@ -20,6 +20,12 @@ import math
 import struct
 
 MAGIC = b"IDOBFUZZ"
+#: the format the FMUs write (fmi2_layer.h STATE_FORMAT)
+FORMAT = 2
+#: payload items before the inputs: fmi_state, start_time, time (format 2: no stop time)
+HEADER_ITEMS = 3
+#: the index of the time item in the payload
+TIME_ITEM = 2
 #: refusals of the native layer before the checksum has been checked (fmi2_layer.c restore)
 BEFORE_CHECKSUM = ("are not a serialized state", "the state has format", "header announces",
                    "saved by another FMU", "checksum does not match")
@@ -52,7 +58,7 @@ def pack(guid: bytes, entries, guid_length: int | None = None,
     """The state of ``entries`` ((tag, value) pairs) with its checksum; lengths as given or true."""
     payload = b"".join(bytes([tag]) + struct.pack("<Q", value & (2**64 - 1))
                        for tag, value in entries)
-    head = MAGIC + struct.pack("<QQ", 1, len(guid) if guid_length is None else guid_length) \
+    head = MAGIC + struct.pack("<QQ", FORMAT, len(guid) if guid_length is None else guid_length) \
         + guid + struct.pack("<Q", len(payload) if payload_length is None else payload_length)
     body = head + payload
     return body + struct.pack("<Q", fnv1a(body))

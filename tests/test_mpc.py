@@ -280,6 +280,13 @@ def test_state_round_trip_and_refused_states():
         copy.from_state(bad)
     with pytest.raises(ValueError, match="has no entry 'clock'"):
         copy.from_state({k: v for k, v in state.items() if k != "clock"})
+    huge = json.loads(json.dumps(state))
+    huge["past_moves"][0][0] = 1e308        # finite, but its free response is not
+    with pytest.raises(ValueError, match="mpc.past_moves: the free response they predict "
+                                         "overflows"):
+        copy.from_state(huge)
+    huge["past_moves"][0][0] = 1e300        # 2 max|S| sum|du| finite: loads
+    mpc.Mpc.from_parameters({"du_max": 0.4}).from_state(huge)
     assert np.array_equal(copy.to_state()["past_moves"], block.to_state()["past_moves"])
 
 

@@ -29,6 +29,7 @@ from components.cosim.description import loop_system
 from components.cosim.master import simulate
 from components.system import COMPONENTS, FIG6_EXCITATION, loop_parameters
 from fmi_helpers import Opened, check_state_round_trip, status_of
+import native_state
 from native_helpers import EXPORTS, NATIVE
 from test_fmus import CORE_CASES, ERROR_CASES, random_inputs, run_fmu
 
@@ -213,11 +214,11 @@ def _item_offset(data: bytes, guid: str, index: int) -> int:
 
 def _broken_states(o, data: bytes, guid: str):
     n_inputs = len([v for v in o.model_description.modelVariables if v.causality == "input"])
-    time_item = _item_offset(data, guid, 4)
+    time_item = _item_offset(data, guid, native_state.TIME_ITEM)
     nan = data[:time_item + 1] + struct.pack("<d", math.nan) + data[time_item + 9:]
     wrong_tag = data[:time_item] + b"I" + data[time_item + 1:]
     order = next(k for k, p in enumerate(COMPONENTS["Idob"].parameters) if p.name == "order")
-    order_item = _item_offset(data, guid, 5 + n_inputs + order)
+    order_item = _item_offset(data, guid, native_state.HEADER_ITEMS + n_inputs + order)
     huge_order = data[:order_item + 1] + struct.pack("<q", 2**31 - 1) + data[order_item + 9:]
     flipped = bytearray(data)
     flipped[len(data) // 2] ^= 0x40
@@ -393,7 +394,7 @@ def test_serialized_state_is_documented_bytes(open_native):
     o.start(0.0)
     data = bytes(o.fmu.serializeFMUstate(o.fmu.getFMUstate()))
     guid = o.model_description.guid.encode()
-    assert data[:8] == b"IDOBFUZZ" and struct.unpack("<QQ", data[8:24]) == (1, len(guid))
+    assert data[:8] == b"IDOBFUZZ" and struct.unpack("<QQ", data[8:24]) == (2, len(guid))
     assert data[24:24 + len(guid)] == guid and _checksummed(data) == data
 
 

@@ -20,12 +20,10 @@ queue holds at most ``MAX_PENDING`` switches.
   native and the Python FMUs; the index just below the limit loads, and a
   sample that would reach the limit is refused.
 
-The Python FMUs check the switch times only where the caller passes the
-block's time to ``DelayedLTI.from_state`` (``time=``); until the slaves do
-(components/runtime/slaves/saved_state.py, plant.py, idob.py), the Python
-plant's and Idob's cases are expected to fail, and so is MpcPrefilter's (its
-``past_moves`` are not bounded: a move of 1e308 loads, and the state one step
-later is refused); strict xfails, which fail the run once they pass.
+The Python slaves pass the FMU's time to the blocks' loaders
+(components/runtime/slaves/saved_state.py), so they check the switch times
+as native does; MpcPrefilter refuses ``past_moves`` whose free response could
+overflow (a move of 1e308 is refused at load, not a step later).
 """
 
 from __future__ import annotations
@@ -58,15 +56,6 @@ PARAMETERS = {
 }
 SETTINGS = settings(max_examples=60, deadline=None, derandomize=True, database=None,
                     suppress_health_check=list(HealthCheck))
-WAITING = pytest.mark.xfail(strict=True, reason="the Python slaves do not pass the block's "
-                            "time to DelayedLTI.from_state yet (saved_state.py, plant.py, "
-                            "idob.py)")
-#: a past move of 1e308 loads, steps, and the state after the step is refused (its outputs
-#: overflow): components/runtime/mpc.py's from_state does not bound past_moves
-MPC_MOVES = pytest.mark.xfail(strict=True, reason="mpc.py from_state accepts past_moves that "
-                              "overflow the outputs one step later")
-
-
 def _inputs(o, name, k):
     names = [v.name for v in COMPONENTS[name].inputs]
     return status_of(lambda: o.set(**{n: 0.1 * ((k * 7 + 3 * j) % 5 - 2)
@@ -162,7 +151,8 @@ def test_every_accepted_native_state_round_trips(open_native, name):
             except (ValueError, IndexError):
                 return
         _, entries = native_state.items(data)
-        time = native_state.bits_real(entries[4][1]) if len(entries) > 4 else t
+        time = native_state.bits_real(entries[native_state.TIME_ITEM][1]) \
+            if len(entries) > native_state.TIME_ITEM else t
         accepted.append(_round_trips(a, b, name, data, time, native=True))
 
     check()
@@ -186,13 +176,7 @@ def _set(tree, path, value):
     return tree
 
 
-def _python_case(name):
-    if name == "MpcPrefilter":
-        return pytest.param(name, marks=MPC_MOVES)
-    return pytest.param(name, marks=WAITING) if name in ("GrindingCircuit", "Idob") else name
-
-
-@pytest.mark.parametrize("name", [_python_case(n) for n in PARAMETERS])
+@pytest.mark.parametrize("name", list(PARAMETERS))
 def test_every_accepted_python_state_round_trips(open_fmu, name):
     a, b, source = open_fmu(name, "a"), open_fmu(name, "b"), open_fmu(name, "s")
     _started(source, name)
@@ -213,10 +197,10 @@ def test_every_accepted_python_state_round_trips(open_fmu, name):
         accepted.append(_round_trips(a, b, name, json.dumps(tree).encode(),
                                      float(tree["time"]), native=False))
 
-    if pending:   # a switch queued past time + delay: the round trip the waiting check guards
+    if pending:   # a switch queued past time + delay
         check = example(corruptions=[(pending[0], pending[1] + 100.0)])(check)
     moves = [p for p, _ in numbers if "past_moves" in p]
-    if moves:     # a past move that overflows the outputs a step later (MPC_MOVES)
+    if moves:     # a past move whose free response overflows
         check = example(corruptions=[(moves[0], 1e308)])(check)
     check()
     assert 5 <= sum(accepted) < len(accepted), (sum(accepted), len(accepted))
@@ -230,7 +214,7 @@ def _native_items(o):
 
 def _block_start(name):
     itf = COMPONENTS[name]
-    return 5 + len(itf.inputs) + len(itf.parameters) + 1   # after has_block
+    return native_state.HEADER_ITEMS + len(itf.inputs) + len(itf.parameters) + 1  # has_block
 
 
 def _refusal(o, data):
@@ -246,7 +230,7 @@ def test_a_native_switch_outside_time_and_delay_is_refused(open_native, where):
     data, entries = _native_items(o)
     count = _block_start("GrindingCircuit") + 2 + 2     # g11: x[0], x[1], v, last_input
     assert entries[count][0] == ord("I") and entries[count][1] > 0    # switches are queued
-    t = native_state.bits_real(entries[4][1])
+    t = native_state.bits_real(entries[native_state.TIME_ITEM][1])
     bad = math.nextafter(t + 1.3, math.inf) if where == "past time + delay" else t
     text = _refusal(o, native_state.mutate(data, ["item", count + 1,
                                                  native_state.real_bits(bad)]))

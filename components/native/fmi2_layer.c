@@ -586,9 +586,7 @@ static int serialize(const Instance *m, Writer *w)
 {
     Writer payload = {NULL, 0, 0, 0};
     w_int(&payload, m->state);
-    w_real(&payload, m->start_time);
-    w_bool(&payload, m->has_stop);
-    w_real(&payload, m->stop_time); /* 0.0 unless has_stop, or as restored */
+    w_real(&payload, m->start_time); /* not the stop time: it is the instance's (DESIGN 14) */
     w_real(&payload, m->time);
     for (int k = 0; k < N_INPUTS; k++) w_real(&payload, m->inputs[k]);
     for (int k = 0; k < N_PARAMETERS; k++) {
@@ -618,8 +616,9 @@ static int restore(Instance *into, const unsigned char *data, size_t size, Err *
     if (size < 24 || memcmp(data, STATE_MAGIC_TEXT, 8) != 0)
         return err_set(err, "the %lu bytes are not a serialized state of this FMU",
                        (unsigned long)size);
-    if (le_u64(data + 8) != STATE_FORMAT)
-        return err_set(err, "the state has format %llu, not %d", le_u64(data + 8), STATE_FORMAT);
+    unsigned long long format = le_u64(data + 8);
+    if (format != STATE_FORMAT && format != STATE_FORMAT_WITH_STOP)
+        return err_set(err, "the state has format %llu, not %d", format, STATE_FORMAT);
     unsigned long long stored = le_u64(data + 16);
     if (size < 24 + 16 || stored > size - 24 - 16) /* the guid, two u64 after it */
         return err_set(err, "the state has %lu bytes, its header announces more",
@@ -636,15 +635,18 @@ static int restore(Instance *into, const unsigned char *data, size_t size, Err *
         return err_set(err, "the state is corrupted (its checksum does not match)");
     Reader r = {data + head, (size_t)payload, 0, err};
     long long state, v;
-    int has_stop, has_block;
-    double start, stop, now, inputs[ROOM(N_INPUTS)], params[ROOM(N_PARAMETERS)];
+    int has_stop = 0, has_block;
+    double start, stop = 0.0, now, inputs[ROOM(N_INPUTS)], params[ROOM(N_PARAMETERS)];
     double outputs[ROOM(N_OUTPUTS)];
     memset(inputs, 0, sizeof inputs); /* the dummy slot of a block without inputs too */
     memset(outputs, 0, sizeof outputs);
     if (r_int(&r, INSTANTIATED, TERMINATED, &state, "fmi_state") ||
-        r_real(&r, &start, "start_time") || r_bool(&r, &has_stop, "has_stop") ||
-        r_real(&r, &stop, "stop_time") || r_real(&r, &now, "time"))
+        r_real(&r, &start, "start_time"))
         return -1;
+    if (format == STATE_FORMAT_WITH_STOP &&      /* read, and left: the instance keeps its own */
+        (r_bool(&r, &has_stop, "has_stop") || r_real(&r, &stop, "stop_time")))
+        return -1;
+    if (r_real(&r, &now, "time")) return -1;
     for (int k = 0; k < N_INPUTS; k++)
         if (r_real(&r, &inputs[k], "inputs[%d]", k)) return -1;
     for (int k = 0; k < N_PARAMETERS; k++) {
@@ -686,8 +688,6 @@ static int restore(Instance *into, const unsigned char *data, size_t size, Err *
     into->block = block;
     into->state = (int)state;
     into->start_time = start;
-    into->has_stop = has_stop;
-    into->stop_time = stop;
     into->time = now;
     memcpy(into->inputs, inputs, sizeof inputs);
     memcpy(into->params, params, sizeof params);

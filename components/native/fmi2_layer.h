@@ -30,16 +30,20 @@
  * is restored.
  *
  * Serialized state, little-endian:
- *   "IDOBFUZZ" | u64 format 1 | u64 guid length | guid | u64 payload length |
+ *   "IDOBFUZZ" | u64 format 2 | u64 guid length | guid | u64 payload length |
  *   payload | u64 FNV-1a 64 of everything before it
- *   payload: tagged items (support.h): I fmi_state, R start_time,
- *   B has_stop, R stop_time, R time, R inputs..., each parameter as its type,
- *   B has_block, then the block's own items (model_save).
+ *   payload: tagged items (support.h): I fmi_state, R start_time, R time,
+ *   R inputs..., each parameter as its type, B has_block, then the block's own
+ *   items (model_save).  The stop time given to fmi2SetupExperiment is the
+ *   instance's, not the state's (DESIGN 14): a restored state keeps the
+ *   instance's own.  Format 1, which had B has_stop and R stop_time after
+ *   start_time, is still read (those two items are checked and ignored).
  */
 #ifndef IDOBFUZZY_FMI2_LAYER_H
 #define IDOBFUZZY_FMI2_LAYER_H
 
 #define STATE_MAGIC_TEXT "IDOBFUZZ"
-#define STATE_FORMAT 1
+#define STATE_FORMAT 2
+#define STATE_FORMAT_WITH_STOP 1 /* the earlier format, read */
 
 #endif

@@ -178,8 +178,11 @@ class FuzzyPI(Block):
                 "gains": [self.GE, self.GCE, self.GU],
                 "limits": [self.u_min, self.u_max]}
 
-    def from_state(self, state: dict) -> None:
-        """Restore :meth:`to_state`; ``ValueError`` names a bad entry (nothing changes)."""
+    def from_state(self, state: dict, time: float | None = None) -> None:
+        """Restore :meth:`to_state`; ``ValueError`` names a bad entry (nothing changes).
+
+        ``time`` (the FMU's) is unused: this block queues no delayed switches.
+        """
         state = entries(state, ("u0", "e_prev", "sampled", "time", "clock", "gains",
                                 "limits"), "fuzzy")
         u0 = finite(state["u0"], "fuzzy.u0")

@@ -218,13 +218,17 @@ class Idob(Block):
                 "time": self.time, "enabled": self.enabled,
                 "u_min": self.u_min, "u_max": self.u_max}
 
-    def from_state(self, state: dict) -> None:
-        """Restore :meth:`to_state`; ``ValueError`` names a bad entry (nothing changes)."""
+    def from_state(self, state: dict, time: float | None = None) -> None:
+        """Restore :meth:`to_state`; ``ValueError`` names a bad entry (nothing changes).
+
+        Given the FMU's ``time``, the queued switches of ``f_y`` and the model
+        must lie in ``(time, time + delay]`` (as native ``model_load`` checks).
+        """
         state = entries(state, ("f_y", "model", "clock", "held", "time", "enabled",
                                 "u_min", "u_max"), "idob")
         fresh = self.fresh()
-        fresh.f_y.from_state(state["f_y"], "idob.f_y")
-        fresh.model.from_state(state["model"], "idob.model")
+        fresh.f_y.from_state(state["f_y"], "idob.f_y", time)
+        fresh.model.from_state(state["model"], "idob.model", time)
         fresh.clock.from_state(state["clock"], "idob.clock")
         held = tuple(finite_list(state["held"], "idob.held", 2))
         now = finite(state["time"], "idob.time")

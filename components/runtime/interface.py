@@ -27,7 +27,8 @@ reference simulator rely on:
 - ``tune(values)`` changes tunable parameters between steps (the table's
   ``tunable`` flag decides which; all of one call or none);
 - ``reset()``, ``to_state()`` (plain Python values, a deep copy) and
-  ``from_state(state)`` (validated; nothing changes if it is refused);
+  ``from_state(state, time=None)`` (validated, queued switches against the
+  FMU's ``time`` when given; nothing changes if it is refused);
   ``fresh()``, a block of the same parameters in its initial state, which
   shares the design instead of computing it again.
 """

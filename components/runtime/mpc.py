@@ -258,8 +258,13 @@ class Mpc(Block):
                 "time": self.time, "clock": self.clock.to_state(),
                 "limits": list(self._limits[:3])}
 
-    def from_state(self, state: dict) -> None:
-        """Restore :meth:`to_state`; ``ValueError`` names a bad entry (nothing changes)."""
+    def from_state(self, state: dict, time: float | None = None) -> None:
+        """Restore :meth:`to_state`; ``ValueError`` names a bad entry (nothing changes).
+
+        ``past_moves`` are refused when the free response they predict could
+        overflow (``2 max|S| sum|du|`` not finite); ``time`` is unused (the
+        controller holds no delayed switches).
+        """
         state = entries(state, ("u0", "past_moves", "time", "clock", "limits"), "mpc")
         u0 = tuple(finite_list(state["u0"], "mpc.u0", 2))
         moves = state["past_moves"]
@@ -267,6 +272,10 @@ class Mpc(Block):
             raise ValueError(f"state mpc.past_moves must be a list of {self.design.settle} "
                              f"moves, got {moves!r:.60}")
         past = np.array([finite_list(m, f"mpc.past_moves[{k}]", 2) for k, m in enumerate(moves)])
+        with np.errstate(over="ignore", invalid="ignore"):   # bounds every free response
+            reach = 2.0 * np.abs(self._S1).max(axis=2) @ np.abs(past).sum(axis=0)
+        if not np.all(np.isfinite(reach)):
+            raise ValueError("state mpc.past_moves: the free response they predict overflows")
         now = finite(state["time"], "mpc.time")
         clock = SampleClock(self.design.sample_time, self.t_start)
         clock.from_state(state["clock"], "mpc.clock")

@@ -231,14 +231,18 @@ class GrindingCircuit(Block):
         return {f"g{i + 1}{j + 1}": self._blocks[i][j].to_state()
                 for i in range(2) for j in range(2)}
 
-    def from_state(self, state: dict) -> None:
-        """Restore :meth:`to_state`; ``ValueError`` names a bad entry (nothing changes)."""
+    def from_state(self, state: dict, time: float | None = None) -> None:
+        """Restore :meth:`to_state`; ``ValueError`` names a bad entry (nothing changes).
+
+        Given the FMU's ``time``, every queued switch must lie in ``(time,
+        time + delay]`` of its element (as native ``model_load`` checks).
+        """
         state = entries(state, ELEMENTS, "plant")
         fresh = [[block.fresh() for block in row] for row in self._blocks]
         for i in range(2):
             for j in range(2):
                 name = f"g{i + 1}{j + 1}"
-                fresh[i][j].from_state(state[name], name)
+                fresh[i][j].from_state(state[name], name, time)
         self._blocks = fresh
 
 

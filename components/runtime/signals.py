@@ -186,8 +186,11 @@ class Excitation(Block):
     def to_state(self) -> dict:
         return {"time": self.time, "parameters": dict(self.parameters)}
 
-    def from_state(self, state: dict) -> None:
-        """Restore :meth:`to_state`; ``ValueError`` names a bad entry (nothing changes)."""
+    def from_state(self, state: dict, time: float | None = None) -> None:
+        """Restore :meth:`to_state`; ``ValueError`` names a bad entry (nothing changes).
+
+        ``time`` (the FMU's) is unused: this block queues no delayed switches.
+        """
         state = entries(state, ("time", "parameters"), "excitation")
         now = finite(state["time"], "excitation.time")
         parameters = INTERFACE.restore(state["parameters"])

@@ -8,16 +8,12 @@ A concrete FMU is a thin adapter: it names a core block class and its
   ``dependencies`` and the ``InitialUnknowns`` into the modelDescription;
 - keeps the FMI state machine (instantiated, initialization mode, step
   complete, terminated) and refuses calls out of order;
-- checks every value it is given (non-finite inputs, inputs that would make
-  an output non-finite, bad parameters, non-positive or non-finite steps, a
-  communication point other than the current time, a step past the stop
-  time) and refuses it with :class:`FmiError`, which the project's FMI
-  bridge returns as ``fmi2Error`` with the message logged; a refused call
-  changes nothing (the blocks step into temporaries), so nothing is lost
-  (DESIGN section 11);
-- saves and restores the complete state (block state, inputs, parameters,
-  time, stop time, FMI state) as plain JSON-compatible data, and refuses a
-  restored state with a missing, unknown, mistyped or non-finite entry.
+- checks every value it is given (inputs and outputs finite, parameters,
+  steps, communication points, the stop time) and refuses it with
+  :class:`FmiError` (the bridge returns ``fmi2Error`` with the message
+  logged); a refused call changes nothing (DESIGN section 11);
+- saves and restores the state (block, inputs, parameters, time, FMI state;
+  not the stop time, the instance's own: DESIGN 14) as checked JSON data.
 
 Runs inside the FMU: standard library, numpy and pythonfmu only.
 """
@@ -39,6 +35,7 @@ from .saved_state import (INITIALIZATION, INSTANTIATED, STEP_COMPLETE, TERMINATE
                           SavedState)
 
 __all__ = ["FmiError", "ComponentSlave"]
+
 
 class ComponentSlave(SavedState, Fmi2Slave):
     """Shared FMI base: subclasses set ``interface`` and ``block_type``.
@@ -72,8 +69,7 @@ class ComponentSlave(SavedState, Fmi2Slave):
         self._start_time = 0.0
         self._stop_time: float | None = None
         self._time = 0.0
-        # inputs some output depends on at the same instant: setting one
-        # re-evaluates (and checks) the outputs at once
+        # inputs some output depends on now: setting one re-evaluates (checks) the outputs
         self._feedthrough = frozenset(
             k for k, port in enumerate(itf.inputs)
             if any(port.name in out.depends_on for out in itf.outputs))
@@ -87,7 +83,7 @@ class ComponentSlave(SavedState, Fmi2Slave):
 
     def _register(self, variable, slot, kind: type = float) -> None:
         vr = len(self._slots)
-        # pythonfmu's own accessors (used for start values) take our paths too
+        # pythonfmu's own accessors (for start values) take our paths too
         variable.getter = lambda: self._get([vr], kind)[0]
         variable.setter = lambda value: self._set([vr], [value], kind)
         self.register_variable(variable)
@@ -105,11 +101,8 @@ class ComponentSlave(SavedState, Fmi2Slave):
     # Every get/set goes through one plan per (value references, type): the
     # references and types are checked once, the plan is reused every step.
     def _plan(self, vrs, kind: type) -> tuple:
-        """``(slots, output keys or None, input keys or None, direct)`` of these references.
-
-        ``direct`` (for input keys): True if every key is a feedthrough
-        input, False if none is, None if some are.
-        """
+        """``(slots, output keys, input keys, direct)`` (keys or None) of these references;
+        ``direct``: every input key is a feedthrough input (True), none (False), some (None)."""
         key = (vrs if type(vrs) is tuple else tuple(vrs), kind)
         plan = self._plans.get(key)
         if plan is None:
@@ -133,7 +126,6 @@ class ComponentSlave(SavedState, Fmi2Slave):
         return plan
 
     def _get(self, vrs, kind: type) -> list:
-        # the bridge passes a tuple: its plan, once made, is one lookup
         plan = self._plans.get((vrs, kind)) if type(vrs) is tuple else None
         slots, output_keys, _, _ = plan if plan is not None else self._plan(vrs, kind)
         if output_keys is not None:
@@ -196,9 +188,8 @@ class ComponentSlave(SavedState, Fmi2Slave):
             self._apply_inputs(keys, numbers, None)
 
     def _apply_inputs(self, keys, numbers, direct) -> None:
-        # new inputs (the last value of a key wins); a feedthrough input
-        # changes the outputs now, so they are evaluated and checked before
-        # anything is applied. direct: as in _plan (None: find out)
+        # new inputs (the last value of a key wins); a feedthrough input changes the outputs
+        # now: they are evaluated and checked before anything is applied (direct: see _plan)
         inputs = self._inputs
         trial = inputs.copy()
         for k, v in zip(keys, numbers):
@@ -215,8 +206,8 @@ class ComponentSlave(SavedState, Fmi2Slave):
         self._inputs = trial
 
     def _buildable_block(self):
-        # the block once outputs may be read, or None (invalid parameters are
-        # reported by the call that needs the block, not by an input write)
+        # the block once outputs may be read, or None (invalid parameters are reported by
+        # the call that needs the block, not by an input write)
         if self._fmi_state not in (INITIALIZATION, STEP_COMPLETE):
             return None
         try:
@@ -236,8 +227,7 @@ class ComponentSlave(SavedState, Fmi2Slave):
             raise FmiError(str(error)) from None
 
     def _set_parameters(self, changes: dict) -> None:
-        # after initialisation the block takes all tunable changes of one
-        # call at once (it refuses them together), before they are recorded
+        # after initialisation the block takes (or refuses) one call's tunable changes at once
         if self._fmi_state == STEP_COMPLETE:
             try:
                 self._block.tune(changes)
@@ -249,9 +239,8 @@ class ComponentSlave(SavedState, Fmi2Slave):
         self._outputs = None
 
     def _checked_block(self):
-        # the block of the current parameters; the last block made, or refused, is kept
-        # with its parameters (it is a pure function of them): asking again for the same
-        # parameters costs a fresh() copy of its design, or nothing
+        # the block of the current parameters; the last block made (or its refusal) is kept
+        # with its parameters: asking again costs a fresh() copy of its design, or nothing
         if self._block is None:
             key = (tuple(self._parameters.values()), self._start_time)
             made = self._made[1] if self._made is not None and self._made[0] == key else None
@@ -279,17 +268,17 @@ class ComponentSlave(SavedState, Fmi2Slave):
     def get_real(self, vrs):
         return self._get(vrs, float)
 
-    def get_integer(self, vrs):
-        return self._get(vrs, int)
-
-    def get_boolean(self, vrs):
-        return self._get(vrs, bool)
-
     def set_real(self, vrs, values):
         self._set(vrs, values, float)
 
+    def get_integer(self, vrs):
+        return self._get(vrs, int)
+
     def set_integer(self, vrs, values):
         self._set(vrs, values, int)
+
+    def get_boolean(self, vrs):
+        return self._get(vrs, bool)
 
     def set_boolean(self, vrs, values):
         self._set(vrs, values, bool)

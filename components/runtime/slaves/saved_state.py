@@ -62,7 +62,7 @@ class SavedState:
                     and start_time == self._start_time
                 block = self._block.fresh() if same else \
                     self.block_type.from_parameters(parameters, start_time, self.work)
-                block.from_state(copy.deepcopy(state["block"]))
+                block.from_state(copy.deepcopy(state["block"]), time=now)
             elif fmi_state == STEP_COMPLETE:
                 raise ValueError(f"a state in {fmi_state} needs the block's state")
             outputs = None if block is None else self._evaluate(block, inputs)
