@@ -14,7 +14,9 @@ instead of fmi2Fatal, reload-safe, loads the Python it was built with, see
 :mod:`components.fmu.native`), this Python is recorded in
 ``resources/python.cfg`` (:mod:`components.fmu.python_runtime`), each FMU
 gets its ``documentation/index.html``, and ``fmpy.validation.validate_fmu``
-must report no problem.
+must report no problem. The native C FMUs are built beside them, FMI 2.0 into
+``native/`` (:mod:`components.native.build`) and FMI 3.0 into ``fmi3/``
+(:mod:`components.native.fmi3`).
 
 Usage::
 
@@ -130,8 +132,10 @@ def build(dest: Path, only=None, validate: bool = True, verbose: bool = True) ->
             sys.path.remove(str(work))
     from components.cosim.kernel import load          # the master's C kernel, compiled once
     from components.native.build import build_native  # the C FMUs beside these (DESIGN 12)
+    from components.native.fmi3 import build_fmi3      # and their FMI 3.0 editions (DESIGN 14)
     load()
-    return built + build_native(dest / "native", names, validate, verbose)
+    return built + build_native(dest / "native", names, validate, verbose) \
+        + build_fmi3(dest / "fmi3", names, validate, verbose)
 
 
 def _interface(name: str):

@@ -181,3 +181,39 @@ def open_native(native):
     yield make
     for o in opened:
         o.close()
+
+
+# -- the FMI 3.0 editions of the native FMUs (tests/test_fmi3*.py) ----------------------
+@pytest.fixture(scope="session")
+def fmi3_dir(fmu_dir) -> Path:
+    """The FMI 3.0 FMUs, built by ``build_fmus.py`` into ``fmi3/`` beside the others."""
+    folder = fmu_dir / "fmi3"
+    from native_helpers import NATIVE
+    assert sorted(p.stem for p in folder.glob("*.fmu")) == sorted(NATIVE)
+    return folder
+
+
+@pytest.fixture(scope="session")
+def fmi3(fmi3_dir, tmp_path_factory):
+    """model name -> (FMI 3.0 fmu path, extracted directory)."""
+    from fmpy import extract
+    from native_helpers import NATIVE
+    return {name: (fmi3_dir / f"{name}.fmu", Path(extract(
+        str(fmi3_dir / f"{name}.fmu"), unzipdir=str(tmp_path_factory.mktemp(f"f3_{name}")))))
+        for name in sorted(NATIVE)}
+
+
+@pytest.fixture
+def open_fmi3(fmi3):
+    """``open_fmi3(model, instance)``: an instantiated FMI 3.0 FMU, freed after."""
+    from fmi_helpers import Opened
+    opened = []
+
+    def make(name, instance="instance", logging_on=False):
+        o = Opened(*fmi3[name], instance, logging_on)
+        opened.append(o)
+        return o
+
+    yield make
+    for o in opened:
+        o.close()

@@ -193,7 +193,7 @@ def test_the_analyzer_finds_nothing(tmp_path):
                     ["gcc", "-std=c99", "-fanalyzer", "-I.", "-c", c, "-o", os.devnull],
                     cwd=folder, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)))
     found = {key: job.communicate()[0] for key, job in jobs}
-    assert len(found) == 2 * len(MODELS) + 2      # fmi2_layer.c and the model file each
+    assert len(found) == 3 * len(MODELS) + 2      # fmi2_layer.c, fmi_core.c, the model file each
     assert all(not text for text in found.values()), found
 
 

@@ -4,9 +4,10 @@ The issue's reproduction: save the state at 150 s of a run whose stop time is
 150 s, restore it into a fresh instance that got no fmi2SetupExperiment (so
 no stop time), and step on to 300 s: every step is accepted, and the outputs
 equal those of one uninterrupted run. Restored into an instance with a stop
-time of its own, that stop time holds. Both FMU sets; the state moves between
-instances serialized (an FMU state handle belongs to its instance: the
-native FMUs refuse another instance's handle).
+time of its own, that stop time holds. Both FMU sets and the FMI 3.0 editions
+of the native ones (their set-up goes to fmi3EnterInitializationMode); the
+state moves between instances serialized (an FMU state handle belongs to its
+instance: the native FMUs refuse another instance's handle).
 """
 
 from __future__ import annotations
@@ -24,9 +25,22 @@ CASES = {   # model -> (parameters, inputs, outputs)
 }
 
 
-@pytest.fixture(params=["python", "native"])
+@pytest.fixture(params=["python", "native", "fmi3"])
 def opener(request):
-    return request.getfixturevalue("open_fmu" if request.param == "python" else "open_native")
+    return request.getfixturevalue({"python": "open_fmu", "native": "open_native",
+                                    "fmi3": "open_fmi3"}[request.param])
+
+
+def _set_up(o, stop_time, parameters=None):
+    """Set-up with a stop time, parameters, initialization mode entered (FMI 2 or 3)."""
+    if o.api.version == 2:
+        o.fmu.setupExperiment(startTime=0.0, stopTime=stop_time)
+    for key, value in (parameters or {}).items():
+        o.set_one(key, value)
+    if o.api.version == 2:
+        o.fmu.enterInitializationMode()
+    else:
+        o.fmu.enterInitializationMode(startTime=0.0, stopTime=stop_time)
 
 
 def _run(o, k_from, k_to, outputs):
@@ -39,12 +53,20 @@ def _run(o, k_from, k_to, outputs):
 
 def _moved_state(source, target):
     """The state of ``source``, serialized and put into ``target``."""
-    state = source.fmu.getFMUstate()
-    data = source.fmu.serializeFMUstate(state)
-    source.fmu.freeFMUstate(state)
-    state = target.fmu.deSerializeFMUstate(data)
-    target.fmu.setFMUstate(state)
-    target.fmu.freeFMUstate(state)
+    if source.api.version == 2:
+        state = source.fmu.getFMUstate()
+        data = source.fmu.serializeFMUstate(state)
+        source.fmu.freeFMUstate(state)
+        state = target.fmu.deSerializeFMUstate(data)
+        target.fmu.setFMUstate(state)
+        target.fmu.freeFMUstate(state)
+        return
+    state = source.fmu.getFMUState()
+    data = source.fmu.serializeFMUState(state)
+    source.fmu.freeFMUState(state)
+    state = target.fmu.deserializeFMUState(data)
+    target.fmu.setFMUState(state)
+    target.fmu.freeFMUState(state)
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
@@ -56,10 +78,7 @@ def test_a_state_restored_in_a_fresh_instance_steps_past_the_savers_stop_time(op
     expected = _run(whole, 0, 1000, outputs)             # to 300 s in one run
 
     saver = opener(name, "saver")
-    saver.fmu.setupExperiment(startTime=0.0, stopTime=150.0)
-    for key, value in parameters.items():
-        saver.set_one(key, value)
-    saver.fmu.enterInitializationMode()
+    _set_up(saver, 150.0, parameters)
     saver.set(**inputs)
     saver.fmu.exitInitializationMode()
     first = _run(saver, 0, 500, outputs)                 # to 150 s, its stop time
@@ -78,8 +97,7 @@ def test_a_restored_state_keeps_the_stop_time_of_the_instance_it_goes_to(opener)
     saver.set(**inputs)
     _run(saver, 0, 100, outputs)                         # to 30 s
     target = opener("Idob", "target")
-    target.fmu.setupExperiment(startTime=0.0, stopTime=60.0)
-    target.fmu.enterInitializationMode()
+    _set_up(target, 60.0)
     target.fmu.exitInitializationMode()
     _moved_state(saver, target)
     _run(target, 100, 200, outputs)                      # 30 s to 60 s: within its stop time

@@ -18,6 +18,11 @@ lock held by its own thread, which ``PyGILState_Ensure`` allows). A call
 then costs about 0.3 us. The C functions, their arguments and their order
 are the same as through FMPy's functions; instantiation, initialisation
 and freeing still go through FMPy.
+
+An FMI 3.0 FMU's calls are bound the same way with FMI 3's arguments
+(``fmi3GetFloat64`` and ``fmi3SetFloat64`` take ``nValues`` after the values;
+``fmi3DoStep`` writes its four flags into :class:`StepCells`, which
+:meth:`StepCells.stopped` reads).
 """
 
 from __future__ import annotations
@@ -44,8 +49,10 @@ def value_arrays(vrs) -> tuple:
     return (fmi2ValueReference * len(vrs))(*vrs), (fmi2Real * len(vrs))()
 
 
-def value_call(function, component, vrs, values) -> partial:
+def value_call(function, component, vrs, values, fmi: int = 2) -> partial:
     """``fmi2GetReal`` or ``fmi2SetReal`` on these arrays, as a call without arguments.
+
+    With ``fmi=3``, ``fmi3GetFloat64`` or ``fmi3SetFloat64`` (``nValues`` is the count).
 
     Parameters
     ----------
@@ -64,8 +71,9 @@ def value_call(function, component, vrs, values) -> partial:
     callable
         ``call() -> fmi2Status`` (an int).
     """
-    return partial(_unconverted(function), ctypes.c_void_p(component), vrs,
-                   ctypes.c_size_t(len(vrs)), values)
+    count = ctypes.c_size_t(len(vrs))
+    return partial(_unconverted(function), ctypes.c_void_p(component), vrs, count, values,
+                   *((count,) if fmi == 3 else ()))
 
 
 class StepCells:
@@ -74,13 +82,38 @@ class StepCells:
     def __init__(self):
         self.time, self.size, self.flag = ctypes.c_double(), ctypes.c_double(), \
             ctypes.c_int(fmi2True)
+        #: FMI 3: noSetFMUStatePriorToCurrentPoint, and what fmi3DoStep writes
+        self.flag3 = ctypes.c_bool(True)
+        self.event, self.terminate, self.early = ctypes.c_bool(), ctypes.c_bool(), \
+            ctypes.c_bool()
+        self.last = ctypes.c_double()
 
     def set(self, t: float, h: float) -> None:
         """The arguments of the next doStep calls."""
         self.time.value, self.size.value = t, h
 
+    def stopped(self) -> str | None:
+        """What the last fmi3DoStep asked for that this master cannot do, or None.
 
-def step_call(function, component, cells: StepCells) -> partial:
-    """``fmi2DoStep(component, cells.time, cells.size, fmi2True)`` as a call without arguments."""
+        Its ``eventHandlingNeeded`` (the master uses no Event Mode),
+        ``terminateSimulation`` or ``earlyReturn`` (the step ended before the next
+        communication point).
+        """
+        asked = [name for name, flag in (("eventHandlingNeeded", self.event),
+                                         ("terminateSimulation", self.terminate),
+                                         ("earlyReturn", self.early)) if flag.value]
+        return ", ".join(asked) or None
+
+
+def step_call(function, component, cells: StepCells, fmi: int = 2) -> partial:
+    """``fmi2DoStep(component, cells.time, cells.size, fmi2True)`` as a call without arguments.
+
+    With ``fmi=3``, ``fmi3DoStep`` with its flags written into ``cells``.
+    """
+    if fmi == 3:
+        return partial(_unconverted(function), ctypes.c_void_p(component), cells.time,
+                       cells.size, cells.flag3, ctypes.byref(cells.event),
+                       ctypes.byref(cells.terminate), ctypes.byref(cells.early),
+                       ctypes.byref(cells.last))
     return partial(_unconverted(function), ctypes.c_void_p(component), cells.time, cells.size,
                    cells.flag)

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from fmpy import extract, read_model_description
 from fmpy import platform as fmpy_platform
+from fmpy import platform_tuple as fmpy_platform_tuple
 
 from ..tempdirs import make_temp, remove_folder
 
@@ -27,9 +28,10 @@ SHARED_PREFIX = "idobfuzzy_fmus_"
 
 
 def needed_to_run(member: str) -> bool:
-    """What a host reads of an FMU: the modelDescription, this platform's binaries, resources."""
+    """What a host reads of an FMU: the modelDescription, this platform's binaries (FMI 2's
+    folder or FMI 3's platform tuple), resources."""
     return member == "modelDescription.xml" or member.startswith(
-        (f"binaries/{fmpy_platform}/", "resources/"))
+        (f"binaries/{fmpy_platform}/", f"binaries/{fmpy_platform_tuple}/", "resources/"))
 
 
 def extract_fmu(path: Path, folder: Path) -> tuple[str, object]:

@@ -9,7 +9,8 @@ the interpreter lock, so a Python FMU's bridge takes it itself. The calls,
 their order and the arrays are the Python loop's, so the results are the
 same bits. The master runs the kernel in chunks, so Ctrl-C, the progress bar
 and the parameter changes keep working between them. Without a C compiler
-the master keeps its Python loop and says so once.
+the master keeps its Python loop and says so once; so does a system with an
+FMI 3.0 FMU (the kernel calls FMI 2.0's functions; :func:`python_loop_for_fmi3`).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["SOURCE", "load", "Kernel", "KernelStop"]
+__all__ = ["SOURCE", "load", "Kernel", "KernelStop", "python_loop_for_fmi3"]
 
 SOURCE = Path(__file__).resolve().with_name("kernel.c")
 CACHE = Path(__file__).resolve().parents[2] / "build" / "kernel"
@@ -107,6 +108,19 @@ def load() -> ctypes.CDLL | None:
               f"the Python loop, same results, slower", file=sys.stderr)
     _loaded["library"] = library
     return library
+
+
+def python_loop_for_fmi3(instances) -> None:
+    """Say once per process that a system with FMI 3.0 ``instances`` takes the Python loop.
+
+    The kernel makes FMI 2.0 calls; the Python loop makes the same calls of either
+    standard in the same order, so the results are the same bits (tests/test_fmi3.py).
+    """
+    if "fmi3" not in _loaded:
+        _loaded["fmi3"] = True
+        print(f"idobfuzzy: the master's C kernel calls FMI 2.0 functions only; a system with "
+              f"FMI 3.0 FMUs ({', '.join(instances)}) takes the Python loop, same calls, same "
+              f"results", file=sys.stderr)
 
 
 def _address(obj) -> int:

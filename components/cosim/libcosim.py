@@ -11,6 +11,10 @@ Alignment: libcosim's observer holds the values after each step, so row k
 ``t_k = start_time + k*H``; there is no row 0. Without signals the archive
 simply runs to the stop time (what the benchmark times). :func:`run_fmu`
 runs one FMU alone with initial values, the same way (the FMU tests).
+
+libcosim reads FMI 1.0 and 2.0 FMUs only: an archive or FMU with an FMI 3.0 FMU
+is refused before libcosim starts, with that reason (run it in the master or in
+ecos; docs/engines.md).
 """
 
 from __future__ import annotations
@@ -24,8 +28,9 @@ from ..results import structured
 from ..runtime.errors import LibcosimError
 from ..runtime.timing import number_of_steps
 from .isolated import run_isolated
+from .standards import fmi3_members
 
-__all__ = ["LibcosimError", "run_ssp", "run_fmu"]
+__all__ = ["LibcosimError", "run_ssp", "run_fmu", "refuse_fmi3"]
 
 
 def _import_libcosim():
@@ -37,6 +42,16 @@ def _import_libcosim():
                           f"package (pip install libcosimpy): {error}") from error
     CosimLogging.log_output_level(CosimLogging.CosimLogLevel.ERROR)
     return CosimExecution.CosimExecution, CosimObserver.CosimObserver
+
+
+def refuse_fmi3(path) -> None:
+    """Raise :class:`LibcosimError` if the ``.ssp`` or ``.fmu`` at ``path`` holds an FMI 3.0 FMU."""
+    found = fmi3_members(path)
+    if found:
+        raise LibcosimError(
+            f"libcosim cannot run {path}: it reads only FMI 1.0 and 2.0 FMUs, and "
+            f"{', '.join(found)} {'is' if len(found) == 1 else 'are'} FMI 3.0; run this system "
+            f"in the master (components.cosim.master) or in ecos, or take the FMI 2.0 FMUs")
 
 
 def _run(ssp_path: str, step_size: float, stop_time: float, signals: list[str],
@@ -102,9 +117,11 @@ def run_ssp(ssp_path: str | os.PathLike, step_size: float, stop_time: float,
     ImportError
         If ``libcosimpy`` is missing.
     LibcosimError
-        If libcosim refuses the archive, a signal does not exist, a step
+        If the archive holds an FMI 3.0 FMU (before libcosim starts), libcosim
+        refuses the archive, a signal does not exist, a step
         fails, or the isolated process fails or dies.
     """
+    refuse_fmi3(ssp_path)
     signals = list(signals)
     spec = [str(ssp_path), float(step_size), float(stop_time), signals, float(start_time)]
     if not isolated:
@@ -158,9 +175,10 @@ def run_fmu(fmu_path: str | os.PathLike, values: dict, outputs: Sequence[str],
     Raises
     ------
     LibcosimError
-        If a name is no variable of the FMU, a step fails, or (``isolated``)
-        the fresh process fails or dies.
+        If the FMU is FMI 3.0, a name is no variable of the FMU, a step fails, or
+        (``isolated``) the fresh process fails or dies.
     """
+    refuse_fmi3(fmu_path)
     spec = [str(fmu_path), dict(values), list(outputs), float(step_size), int(steps)]
     if not isolated:
         return _run_fmu(*spec)

@@ -1,4 +1,4 @@
-"""Fixed-step master algorithm on FMPy's ``FMU2Slave`` (DESIGN section 8).
+"""Fixed-step master algorithm on FMPy's ``FMU2Slave`` and ``FMU3Slave`` (DESIGN section 8).
 
 Gauss-Seidel (default): at every communication point ``t_k = t_start + k*H``
 outputs are read and inputs set in the topological order of the
@@ -15,6 +15,12 @@ with its arguments (:mod:`.calls`); after the first point the C kernel
 interpreter between them. An FMU error stops the run with
 :class:`MasterError`, which names the instance, the time, the FMI call and
 the FMU's log lines, and keeps the results so far.
+
+FMI 2.0 and FMI 3.0 FMUs mix freely: each instance is called with its own
+standard's functions (:class:`~.standards.Api`), the same calls in the same
+order. A system with an FMI 3.0 FMU runs in the Python loop (the kernel makes
+FMI 2.0 calls; it says so once), and stops with :class:`MasterError` if an
+``fmi3DoStep`` asks for event handling, termination or an early return.
 """
 
 from __future__ import annotations
@@ -35,7 +41,7 @@ from ..tempdirs import make_temp, remove_folder
 from .calls import StepCells, step_call, value_arrays, value_call
 from .description import System
 from .extracted import SHARED, extract_fmu
-from .kernel import Kernel, KernelStop, load
+from .kernel import Kernel, KernelStop, load, python_loop_for_fmi3
 from .session import FmuSession
 
 __all__ = ["MasterError", "Master", "simulate"]
@@ -212,19 +218,22 @@ class Master:
                             self.system.parameters.get(n, {}))
             dll = {n: instances[n].fmu.dll for n in names}
             component = {n: instances[n].component for n in names}
+            api = {n: instances[n].api for n in names}
+            get, put = ({n: getattr(dll[n], getattr(api[n], f)) for n in names}
+                        for f in ("get_real", "set_real"))
             # (bound call, values, sources, instance, name, (raw function, vrs) for the kernel)
-            gets = {n: (value_call(dll[n].fmi2GetReal, component[n], vrs, values), values, (),
-                        n, "fmi2GetReal", (dll[n].fmi2GetReal, vrs))
+            gets = {n: (value_call(get[n], component[n], vrs, values, api[n].version), values,
+                        (), n, api[n].get_real, (get[n], vrs))
                     for n, vrs, values in reads}
-            sets = [(value_call(dll[n].fmi2SetReal, component[n], vrs, values), values, sources,
-                     n, "fmi2SetReal", (dll[n].fmi2SetReal, vrs))
+            sets = [(value_call(put[n], component[n], vrs, values, api[n].version), values,
+                     sources, n, api[n].set_real, (put[n], vrs))
                     for n, vrs, values, sources in writes]
             in_order = iter(sets)
             propagation.extend(gets[a.instance] if a.kind == "get" else next(in_order)
                                for a in self.schedule)
             jacobi.extend([*gets.values(), *sets])
-            stepping.extend((step_call(dll[n].fmi2DoStep, component[n], cells), n)
-                            for n in names)
+            stepping.extend((step_call(getattr(dll[n], api[n].do_step), component[n], cells,
+                                       api[n].version), n, api[n]) for n in names)
             if library is not None:      # the same calls of every later point, in C
                 kernel.append(Kernel(
                     library, [(raw, component[n], vrs, values, sources)
@@ -233,13 +242,16 @@ class Master:
                     start_time, step_size))
             propagate(0, start_time)
             for n in names:
-                where["instance"], where["call"] = n, "fmi2ExitInitializationMode"
+                where["instance"], where["call"] = n, instances[n].api.exit
                 instances[n].fmu.exitInitializationMode()
             where["call"] = "propagation"
 
         # the plan of the points after the first, chosen once for the run
         later = propagation if self.mode == "gauss-seidel" else jacobi
-        library, kernel = (load() if self.kernel else None), []
+        fmi3 = [n for n in names if instances[n].api.version == 3]
+        if self.kernel and fmi3:
+            python_loop_for_fmi3(fmi3)
+        library, kernel = (load() if self.kernel and not fmi3 else None), []
 
         def propagate(k, t):
             # fill each set array from its sources, then call
@@ -255,9 +267,11 @@ class Master:
 
         def advance(t, h):
             cells.set(t, h)
-            for do_step, n in stepping:
+            for do_step, n, api in stepping:
                 if do_step() > fmi2Warning:
-                    raise _CallFailed(n, "fmi2DoStep")
+                    raise _CallFailed(n, api.do_step)
+                if api.version == 3 and cells.stopped():
+                    raise _CallFailed(n, f"{api.do_step} (it set {cells.stopped()})")
 
         def chunk(k_from, k_to, data):
             try:
@@ -276,7 +290,7 @@ class Master:
 
         def finish():
             for n in names:
-                where["instance"], where["call"] = n, "fmi2Terminate"
+                where["instance"], where["call"] = n, instances[n].api.terminate
                 instances[n].fmu.terminate()
 
         def failure(error, t, partial):
@@ -314,7 +328,7 @@ class _CallFailed(Exception):
 def _initialise(inst: FmuSession, where: dict, start_time: float, stop_time: float,
                 parameters: dict) -> None:
     """Instantiate, set up, apply the parameters, enter initialization mode."""
-    where["call"] = "fmi2Instantiate"
+    where["call"] = inst.api.instantiate
     inst.instantiate()
     inst.start(start_time, stop_time, parameters, exit_initialization=False, where=where)
 

@@ -7,7 +7,9 @@ values that may be set in the instantiated state (variability not
 constant, initial exact or approx: the parameters) before
 ``fmi2EnterInitializationMode``, the rest that may be set in initialization
 mode (inputs) after it. A value that may be set in neither is refused by
-name before any call.
+name before any call. An FMI 3.0 FMU (by its modelDescription's ``fmiVersion``)
+is opened with FMPy's ``FMU3Slave``: its set-up goes to
+``fmi3EnterInitializationMode``, and :attr:`FmuSession.api` names its functions.
 """
 
 from __future__ import annotations
@@ -22,6 +24,9 @@ from fmpy.fmi2 import (FMU2Slave, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE,
                        fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
                        fmi2CallbackLoggerTYPE, fmi2Integer, fmi2OK, fmi2Real,
                        fmi2ValueReference)
+from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3Int32
+
+from .standards import Api, fmi_version
 
 __all__ = ["FmuSession", "settable_in_instantiated", "settable_in_initialization"]
 
@@ -65,9 +70,11 @@ class FmuSession:
         self.types = {v.name: v.type for v in md.modelVariables}
         #: (status, category, message) of every log call
         self.messages: list[tuple[int, str, str]] = []
-        self.fmu = FMU2Slave(guid=md.guid if guid is None else guid,
-                             unzipDirectory=str(unzipdir),
-                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        #: the FMI version (2 or 3) and the names of its functions
+        self.api = Api(fmi_version(md))
+        slave = FMU2Slave if self.api.version == 2 else FMU3Slave
+        self.fmu = slave(guid=md.guid if guid is None else guid, unzipDirectory=str(unzipdir),
+                         modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
 
         def logger(env, instance_name, status, category, message):
             self.messages.append((status, category.decode("utf-8", "replace") if category else "",
@@ -77,6 +84,8 @@ class FmuSession:
         self.callbacks.logger = fmi2CallbackLoggerTYPE(logger)
         self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
         self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+        self.log_message = lambda env, status, category, message: logger(  # FMI 3's logger
+            env, None, status, category, message)
         self.component = None
         if instantiate:
             self.instantiate()
@@ -93,13 +102,16 @@ class FmuSession:
 
     # -- lifecycle ---------------------------------------------------------------
     def instantiate(self) -> None:
-        """``fmi2Instantiate``; ``FMICallException`` if it returns NULL."""
+        """``fmi2Instantiate`` (``fmi3InstantiateCoSimulation``); ``FMICallException`` on NULL."""
         try:
-            self.fmu.instantiate(callbacks=self.callbacks, loggingOn=self.logging_on)
+            if self.api.version == 2:
+                self.fmu.instantiate(callbacks=self.callbacks, loggingOn=self.logging_on)
+            else:
+                self.fmu.instantiate(loggingOn=self.logging_on, logMessage=self.log_message)
         except FMICallException:
             raise
         except Exception as error:  # FMPy raises a bare Exception for NULL
-            raise FMICallException("fmi2Instantiate", None) from error
+            raise FMICallException(self.api.instantiate, None) from error
         self.component = self.fmu.component
 
     def start(self, start_time: float = 0.0, stop_time: float | None = None,
@@ -131,18 +143,22 @@ class FmuSession:
                 raise ValueError(f"{self.name}.{name} ({variable.causality}, "
                                  f"{variable.variability}) cannot be given a start value")
         where = {} if where is None else where
-        where["call"] = "fmi2SetupExperiment"
-        self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
+        if self.api.version == 2:
+            where["call"] = "fmi2SetupExperiment"
+            self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
         for name, value in early.items():
             where["call"] = f"set parameter {name}"
             self.set_one(name, value)
-        where["call"] = "fmi2EnterInitializationMode"
-        self.fmu.enterInitializationMode()
+        where["call"] = self.api.enter
+        if self.api.version == 2:
+            self.fmu.enterInitializationMode()
+        else:                               # FMI 3: the set-up comes with it
+            self.fmu.enterInitializationMode(startTime=start_time, stopTime=stop_time)
         for name, value in late.items():
             where["call"] = f"set input {name}"
             self.set_one(name, value)
         if exit_initialization:
-            where["call"] = "fmi2ExitInitializationMode"
+            where["call"] = self.api.exit
             self.fmu.exitInitializationMode()
 
     def set(self, **values) -> None:
@@ -154,7 +170,12 @@ class FmuSession:
         """Set one variable with its FMI type; the status (FMPy raises above Warning)."""
         kind = self.types[name]
         vr = (fmi2ValueReference * 1)(self.vr[name])
-        if kind == "Real":
+        fmi3 = {"Float64": (fmi3Float64, float), "Int32": (fmi3Int32, int),
+                "Boolean": (fmi3Boolean, bool)}.get(kind) if self.api.version == 3 else None
+        if fmi3 is not None:
+            status = getattr(self.fmu, f"fmi3Set{kind}")(self.component, vr, 1,
+                                                         (fmi3[0] * 1)(fmi3[1](value)), 1)
+        elif kind == "Real":
             status = self.fmu.fmi2SetReal(self.component, vr, 1, (fmi2Real * 1)(float(value)))
         elif kind == "Integer":
             status = self.fmu.fmi2SetInteger(self.component, vr, 1, (fmi2Integer * 1)(int(value)))
@@ -166,8 +187,9 @@ class FmuSession:
         return fmi2OK if status is None else status
 
     def get(self, *names) -> list[float]:
-        """Real variables by name."""
-        return self.fmu.getReal([self.vr[n] for n in names])
+        """Real (FMI 3: Float64) variables by name."""
+        vrs = [self.vr[n] for n in names]
+        return self.fmu.getReal(vrs) if self.api.version == 2 else self.fmu.getFloat64(vrs)
 
     def work(self) -> int | None:
         """The work units the instance has spent (:mod:`components.runtime.work`).

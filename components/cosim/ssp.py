@@ -83,6 +83,14 @@ def _q(prefix: str, tag: str) -> str:
     return f"{{{NS[prefix]}}}{tag}"
 
 
+#: SSP 1.0's type of an FMI 3.0 variable type (an FMI 2.0 type is its own)
+_SSP_TYPE = {"Float64": "Real", "Int32": "Integer"}
+
+
+def _ssp_type(fmi_type: str) -> str:
+    return _SSP_TYPE.get(fmi_type, fmi_type)
+
+
 def _literal(kind: str, value) -> str:
     if kind == "Boolean":
         return "true" if bool(value) else "false"
@@ -106,7 +114,9 @@ def write_ssp(path: Path, system: System, experiment: Experiment = Experiment(),
         fmu = Path(fmu).resolve()
         if fmu not in descriptions:
             descriptions[fmu] = read_model_description(str(fmu))
-            sources[fmu] = f"resources/{fmu.name}"
+            taken = set(sources.values())       # two files of one name (FMI 2 and FMI 3)
+            sources[fmu] = f"resources/{fmu.name}" if f"resources/{fmu.name}" not in taken \
+                else f"resources/{len(sources)}_{fmu.name}"
     root = ET.Element(_q("ssd", "SystemStructureDescription"),
                       {"version": "1.0", "name": name})
     system_element = ET.SubElement(root, _q("ssd", "System"), {"name": name})
@@ -122,7 +132,7 @@ def write_ssp(path: Path, system: System, experiment: Experiment = Experiment(),
             if v.causality in ("input", "output"):
                 connector = ET.SubElement(connectors, _q("ssd", "Connector"),
                                           {"name": v.name, "kind": v.causality})
-                ET.SubElement(connector, _q("ssc", v.type))
+                ET.SubElement(connector, _q("ssc", _ssp_type(v.type)))
         values = system.parameters.get(instance, {})
         if values:
             bindings = ET.SubElement(component, _q("ssd", "ParameterBindings"))
@@ -136,7 +146,8 @@ def write_ssp(path: Path, system: System, experiment: Experiment = Experiment(),
                 if v is None or v.causality != "parameter":
                     raise ValueError(f"{instance} has no parameter {parameter!r}")
                 element = ET.SubElement(parameters, _q("ssv", "Parameter"), {"name": parameter})
-                ET.SubElement(element, _q("ssv", v.type), {"value": _literal(v.type, value)})
+                kind = _ssp_type(v.type)
+                ET.SubElement(element, _q("ssv", kind), {"value": _literal(kind, value)})
     connections = ET.SubElement(system_element, _q("ssd", "Connections"))
     for source, target in system.connections:
         start_element, start_connector = source.split(".", 1)

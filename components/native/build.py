@@ -4,8 +4,9 @@ Each FMU holds
 
 - ``modelDescription.xml`` and ``sources/model_interface.h``, both generated
   from the block's interface table (:mod:`components.native.generate`);
-- ``sources/``: the shared FMI layer (``fmi2_layer.c``), the helpers
-  (``support.c``), the block's model code (and ``lti.c`` where it needs the
+- ``sources/``: the FMI 2.0 entry points (``fmi2_layer.c``) over the core they share
+  with the FMI 3.0 editions (``fmi_core.c``, :mod:`components.native.fmi3`), the
+  helpers (``support.c``), the block's model code (and ``lti.c`` where it needs the
   delayed LTI primitive), their headers and the FMI 2.0 headers (from FMPy's
   ``c-code``), so that ``cc -std=c99 -Wall -Wextra -Werror`` builds the FMU from
   its own files alone; the C files are listed in ``<SourceFiles>``;
@@ -38,8 +39,9 @@ __all__ = ["MODELS", "TRIVIAL", "SOURCES", "fmi_headers", "stage_sources", "buil
 
 #: folder of the C sources
 SOURCES = Path(__file__).resolve().parent
-COMMON_C = ("fmi2_layer.c", "support.c")
-COMMON_H = ("fmi2_layer.h", "model.h", "support.h")
+#: the C files every FMI 2.0 FMU shares (an FMI 3.0 edition has fmi3_layer.c for fmi2_layer.c)
+COMMON_C = ("fmi2_layer.c", "fmi_core.c", "support.c")
+COMMON_H = ("fmi_core.h", "model.h", "support.h")
 #: model name -> its own C files (beside the common ones) and extra headers
 MODELS = {
     "Excitation": (("excitation.c",), ()),
@@ -49,11 +51,16 @@ MODELS = {
 }
 #: the FMI-call floor of the benchmark: every model's interface with the trivial model
 TRIVIAL = {name: (("trivial.c",), ()) for name in MODELS}
-FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+#: FMI version -> (its entry points beside the core, its headers from FMPy's c-code)
+LAYERS = {
+    2: ("fmi2_layer.c", ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")),
+    3: ("fmi3_layer.c", ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")),
+}
+FMI_HEADERS = LAYERS[2][1] + LAYERS[3][1]
 
 
 def fmi_headers() -> Path:
-    """FMPy's folder of the FMI 2.0 headers (``<fmpy>/c-code``), found without importing FMPy.
+    """FMPy's folder of the FMI 2.0 and 3.0 headers (``<fmpy>/c-code``), found without importing FMPy.
 
     Raises
     ------
@@ -65,7 +72,8 @@ def fmi_headers() -> Path:
         folder = Path(location) / "c-code"
         if all((folder / name).is_file() for name in FMI_HEADERS):
             return folder
-    raise RuntimeError("FMPy's FMI 2.0 headers (fmpy/c-code/fmi2Functions.h) are needed")
+    raise RuntimeError("FMPy's FMI headers (fmpy/c-code/fmi2Functions.h, fmi3Functions.h) "
+                       "are needed")
 
 
 def _interface(name: str):
@@ -73,11 +81,13 @@ def _interface(name: str):
     return COMPONENTS[name]
 
 
-def stage_sources(name: str, folder: Path, models: dict = MODELS) -> tuple[list[str], str]:
+def stage_sources(name: str, folder: Path, models: dict = MODELS,
+                  fmi: int = 2) -> tuple[list[str], str]:
     """Write the ``sources/`` of one FMU into ``folder``.
 
     ``models`` maps the model name to its own C files and headers
-    (:data:`MODELS`, or :data:`TRIVIAL` for the benchmark's floor).
+    (:data:`MODELS`, or :data:`TRIVIAL` for the benchmark's floor); ``fmi`` is the
+    FMI version of the entry points (:data:`LAYERS`).
 
     Returns
     -------
@@ -87,9 +97,10 @@ def stage_sources(name: str, folder: Path, models: dict = MODELS) -> tuple[list[
         The FMU's GUID (a hash of its interface and sources).
     """
     own_c, own_h = models[name]
-    c_files = list(COMMON_C + own_c)
+    layer, headers = LAYERS[fmi]
+    c_files = [layer, *COMMON_C[1:], *own_c]
     files = {n: (SOURCES / n).read_bytes() for n in c_files + list(COMMON_H + own_h)}
-    files.update({n: (fmi_headers() / n).read_bytes() for n in FMI_HEADERS})
+    files.update({n: (fmi_headers() / n).read_bytes() for n in headers})
     interface = _interface(name)
     guid = guid_for(name, interface, files)
     files["model_interface.h"] = interface_header(name, interface, guid).encode()

@@ -1,14 +1,19 @@
-"""What the native FMUs take from the interface tables: the C header and the modelDescription.
+"""What the native FMUs take from the interface tables: the C header and the modelDescriptions.
 
-Both are written from the same :class:`~components.runtime.interface.Interface`
+All are written from the same :class:`~components.runtime.interface.Interface`
 the Python FMU of the block is registered from (``components.system.COMPONENTS``),
 with the same rules: value references are the table order (inputs, outputs,
 parameters), inputs and outputs are continuous Reals, parameters are fixed or
 tunable with ``initial="exact"``, and the output ``dependencies``, the Integer
 bounds and the ``InitialUnknowns`` come from
 :func:`components.runtime.slaves.model_structure.add_model_structure`, the
-function the Python FMUs use. No variable is listed by hand anywhere else.
-Standard library only.
+function the Python FMUs use. The FMI 3.0 edition (:func:`model_description_fmi3`,
+with ``sources/buildDescription.xml`` from :func:`build_description`) is the FMI 2
+description in FMI 3's words, derived from it element by element (DESIGN 14: the
+same names, value references, defaults, bounds and dependencies; ``Float64`` for
+Real, ``Int32`` for Integer), and the capability flags of both come from
+:data:`COSIMULATION`. No variable is listed by hand anywhere else. Standard library
+only.
 """
 
 from __future__ import annotations
@@ -21,7 +26,8 @@ from ..runtime import work
 from ..runtime.interface import Interface
 from ..runtime.slaves.model_structure import add_model_structure
 
-__all__ = ["guid_for", "interface_header", "model_description", "LOG_CATEGORIES"]
+__all__ = ["guid_for", "interface_header", "model_description", "model_description_fmi3",
+           "build_description", "LOG_CATEGORIES", "COSIMULATION"]
 
 #: the log categories of the Python FMUs (pythonfmu's), in the same order
 LOG_CATEGORIES = (
@@ -32,6 +38,38 @@ LOG_CATEGORIES = (
     ("logAll", "Log all messages."),
 )
 _TYPE = {float: "Real", int: "Integer", bool: "Boolean"}
+#: what every native FMU can do, in both standards' attribute names (FMI 2, FMI 3); a
+#: name is None where the standard has no such attribute
+COSIMULATION = (
+    (("needsExecutionTool", "needsExecutionTool"), False),
+    (("canHandleVariableCommunicationStepSize",) * 2, True),
+    (("canInterpolateInputs", None), False),
+    (("canBeInstantiatedOnlyOncePerProcess",) * 2, False),
+    (("canNotUseMemoryManagementFunctions", None), True),
+    (("canGetAndSetFMUstate", "canGetAndSetFMUState"), True),
+    (("canSerializeFMUstate", "canSerializeFMUState"), True),
+    ((None, "providesDirectionalDerivatives"), False),
+    ((None, "providesAdjointDerivatives"), False),
+    ((None, "providesPerElementDependencies"), False),
+    ((None, "maxOutputDerivativeOrder"), 0),
+    ((None, "providesIntermediateUpdate"), False),
+    ((None, "mightReturnEarlyFromDoStep"), False),
+    ((None, "canReturnEarlyAfterIntermediateUpdate"), False),
+    ((None, "hasEventMode"), False),
+    ((None, "providesEvaluateDiscreteStates"), False),
+)
+#: FMI 2 type element -> FMI 3 variable element
+_FMI3_TYPE = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+
+
+def cosimulation_attributes(name: str, version: int) -> dict[str, str]:
+    """The ``<CoSimulation>`` attributes of a native FMU in FMI ``version`` (2 or 3)."""
+    out = {"modelIdentifier": name}
+    for names, value in COSIMULATION:
+        attribute = names[version - 2]
+        if attribute is not None:
+            out[attribute] = str(value).lower() if isinstance(value, bool) else str(value)
+    return out
 
 
 def guid_for(name: str, interface: Interface, sources: dict[str, bytes]) -> str:
@@ -146,12 +184,7 @@ def model_description(name: str, interface: Interface, guid: str, source_files) 
         "generationTool": "idob-fuzzy-cosim components/native",
         "variableNamingConvention": "structured",
         "author": "IDOB-FUZZY co-simulation project", "license": "MIT", "version": "0.1.0"})
-    cosim = SubElement(root, "CoSimulation", {
-        "modelIdentifier": name, "needsExecutionTool": "false",
-        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
-        "canBeInstantiatedOnlyOncePerProcess": "false",
-        "canNotUseMemoryManagementFunctions": "true",
-        "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true"})
+    cosim = SubElement(root, "CoSimulation", cosimulation_attributes(name, 2))
     files = SubElement(cosim, "SourceFiles")
     for file_name in source_files:
         SubElement(files, "File", name=file_name)
@@ -183,5 +216,83 @@ def model_description(name: str, interface: Interface, guid: str, source_files) 
     for k in range(len(interface.outputs)):
         SubElement(outputs, "Unknown", index=str(len(interface.inputs) + k + 1))
     add_model_structure(root, interface)
+    return _xml(root)
+
+
+def _xml(root: Element) -> bytes:
     indent(root)
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8") + b"\n"
+
+
+def model_description_fmi3(name: str, interface: Interface, token: str) -> bytes:
+    """``modelDescription.xml`` of the FMI 3.0 edition, as UTF-8 bytes.
+
+    The FMI 2 description of the same table (:func:`model_description`), element
+    by element in FMI 3's words: ``instantiationToken`` for ``guid``, the
+    capability flags of :data:`COSIMULATION`, one ``<Float64>``, ``<Int32>`` or
+    ``<Boolean>`` element per variable with the same name, value reference,
+    causality, variability, initial, start and bounds, the independent variable
+    ``time`` after them (the next value reference; fmi3_layer.c), and the ``<Output>`` and
+    ``<InitialUnknown>`` dependencies as value references instead of indices. The
+    sources are listed in ``sources/buildDescription.xml`` (:func:`build_description`).
+    Coefficient vectors (DESIGN 13) would be ``Float64`` elements with a
+    ``<Dimension>`` child.
+
+    Parameters
+    ----------
+    name : str
+        Model name and modelIdentifier.
+    interface : Interface
+        Its table.
+    token : str
+        The instantiationToken (:func:`guid_for` of the FMI 3 sources).
+
+    Returns
+    -------
+    bytes
+    """
+    from xml.etree.ElementTree import fromstring
+    fmi2 = fromstring(model_description(name, interface, token, ()))
+    root = Element("fmiModelDescription", {
+        "fmiVersion": "3.0", "modelName": name, "instantiationToken": token,
+        **{k: v for k, v in fmi2.attrib.items() if k not in ("fmiVersion", "modelName", "guid")}})
+    SubElement(root, "CoSimulation", cosimulation_attributes(name, 3))
+    root.append(fmi2.find("LogCategories"))
+    variables = SubElement(root, "ModelVariables")
+    vr_of_index = {}
+    for index, scalar in enumerate(fmi2.find("ModelVariables"), start=1):
+        (kind,) = list(scalar)
+        vr_of_index[str(index)] = scalar.get("valueReference")
+        SubElement(variables, _FMI3_TYPE[kind.tag], {**scalar.attrib, **kind.attrib})
+    SubElement(variables, "Float64", name="time", valueReference=str(len(vr_of_index)),
+               causality="independent", variability="continuous",
+               description="Simulation time (read only)")
+    structure = SubElement(root, "ModelStructure")
+    old = fmi2.find("ModelStructure")
+    for group, tag in (("Outputs", "Output"), ("InitialUnknowns", "InitialUnknown")):
+        for unknown in old.find(group):
+            attributes = {"valueReference": vr_of_index[unknown.get("index")]}
+            if unknown.get("dependencies") is not None:
+                attributes["dependencies"] = " ".join(
+                    vr_of_index[k] for k in unknown.get("dependencies").split())
+            if unknown.get("dependenciesKind") is not None:
+                attributes["dependenciesKind"] = unknown.get("dependenciesKind")
+            SubElement(structure, tag, attributes)
+    return _xml(root)
+
+
+def build_description(name: str, source_files) -> bytes:
+    """``sources/buildDescription.xml`` (FMI 3.0) of a native FMU, as UTF-8 bytes.
+
+    One build configuration: the C99 files ``source_files``, compiled with the
+    folder ``sources/`` itself on the include path (every header is there), and
+    linked with the C math library.
+    """
+    root = Element("fmiBuildDescription", fmiVersion="3.0")
+    configuration = SubElement(root, "BuildConfiguration", modelIdentifier=name)
+    files = SubElement(configuration, "SourceFileSet", language="C99")
+    for file_name in source_files:
+        SubElement(files, "SourceFile", name=file_name)
+    SubElement(files, "IncludeDirectory", name=".")
+    SubElement(configuration, "Library", name="m")
+    return _xml(root)

@@ -1,6 +1,8 @@
 """Compilers of the native FMUs' binaries, with a cache, and the universal macOS binary.
 
-One C source set, four targets:
+One C source set, four targets (for FMI 2.0 platform folders; the FMI 3.0 editions take
+the same compilers per platform tuple, :data:`FMI3_TARGETS`, with one thin Mach-O file
+for each macOS architecture):
 
 - ``linux64``: the system's ``cc`` (or ``$CC``), links only libc and libm;
 - ``win64``: ``zig cc -target x86_64-windows-gnu`` (the ``ziglang`` wheel), imports
@@ -34,8 +36,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-__all__ = ["TARGETS", "CACHE", "STRICT_FLAGS", "WIN_CRT", "compile_target", "fat_macho", "zig",
-           "windows_steps"]
+__all__ = ["TARGETS", "FMI3_TARGETS", "CACHE", "STRICT_FLAGS", "WIN_CRT", "compile_target",
+           "fat_macho", "zig", "windows_steps"]
 
 ROOT = Path(__file__).resolve().parents[2]
 #: where compiled binaries are kept, by hash (``build/`` is not committed)
@@ -54,6 +56,14 @@ TARGETS = {
 WIN_CRT = Path(__file__).resolve().with_name("win_crt.c")
 _UCRT = ["runtime", "math", "stdio", "heap", "convert", "string", "utility", "private"]
 WINDOWS_LIBRARIES = [f"-lapi-ms-win-crt-{part}-l1-1-0" for part in _UCRT] + ["-lkernel32"]
+
+#: FMI 3.0 platform tuple -> (file suffix, zig targets or None for the system cc)
+FMI3_TARGETS = {
+    "x86_64-linux": (".so", None),
+    "x86_64-windows": (".dll", ("x86_64-windows-gnu",)),
+    "x86_64-darwin": (".dylib", ("x86_64-macos",)),
+    "aarch64-darwin": (".dylib", ("aarch64-macos",)),
+}
 
 _CPU = {"x86_64-macos": (0x01000007, 3, 12), "aarch64-macos": (0x0100000C, 0, 14)}
 
@@ -146,7 +156,7 @@ def compile_target(platform: str, identifier: str, folder: Path, sources: list[s
     Parameters
     ----------
     platform : str
-        A key of :data:`TARGETS`.
+        A key of :data:`TARGETS` or of :data:`FMI3_TARGETS`.
     identifier : str
         The modelIdentifier (file name of the binary).
     folder : Path
@@ -166,7 +176,7 @@ def compile_target(platform: str, identifier: str, folder: Path, sources: list[s
     RuntimeError
         If a compiler is missing, fails or warns.
     """
-    suffix, zig_targets = TARGETS[platform]
+    suffix, zig_targets = {**TARGETS, **FMI3_TARGETS}[platform]
     commands = [_steps(t, identifier, sources) for t in (zig_targets or (None,))]
     compiler = tuple(zig()) if zig_targets else tuple(commands[0][0][:1])
     key = hashlib.sha256(repr((platform, commands, _version(compiler))).encode())
