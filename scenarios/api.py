@@ -116,9 +116,8 @@ def fmu_folder(fmus: Path, fmu_set: str = "python") -> Path:
 def ensure_fmus(fmu_dir: Path = DEFAULT_FMUS) -> Path:
     """The FMU folder, checked: every model of its set is there (built into ``fmus/`` if not).
 
-    ``fmu_dir`` is a Python set's folder or its ``native/`` subfolder; both
-    sets are built together, and the native set also needs the Python one
-    (:func:`components.cosim.description.set_fallback`: MpcPrefilter). Only
+    ``fmu_dir`` is a Python set's folder or its ``native/`` subfolder (both
+    sets are built together; each runs every scheme on its own). Only
     the default folder is built when FMUs are missing: another folder is most
     likely a typo, and ``FileNotFoundError`` says how to build it.
     """
@@ -131,10 +130,7 @@ def ensure_fmus(fmu_dir: Path = DEFAULT_FMUS) -> Path:
     fmu_dir = Path(fmu_dir)
     native = fmu_dir.name == "native"
     base = fmu_dir.parent if native else fmu_dir
-    # the native set's runs take the Python FMU of a model it has no C build of
-    wanted = [base / f"{n}.fmu" for n in build_fmus.MODELS]
-    if native:
-        wanted += [fmu_dir / f"{n}.fmu" for n in NATIVE_MODELS]
+    wanted = [fmu_dir / f"{n}.fmu" for n in (NATIVE_MODELS if native else build_fmus.MODELS)]
     missing = [path.name for path in wanted if not path.is_file()]
     if missing and base.resolve() != DEFAULT_FMUS.resolve():
         raise FileNotFoundError(

@@ -21,7 +21,7 @@ from typing import Sequence
 import numpy as np
 
 from components import metrics
-from components.cosim.description import loop_system, set_fallback
+from components.cosim.description import loop_system
 from components.cosim.master import simulate as master_simulate
 from components.cosim.ssp import LIBCOSIM_SERIAL, write_ssp
 from components.cosim.ssp import Experiment as SspExperiment
@@ -152,7 +152,7 @@ def _simulate(case: Case, experiment: Experiment, fmus: Path, folder: Path,
     if experiment.engine == "reference":
         return reference_simulate(case.parameters, experiment.step_size, experiment.stop_time,
                                   experiment.start_time, experiment.record, case.topology)
-    system = loop_system(fmus, case.parameters, case.topology, set_fallback(fmus))
+    system = loop_system(fmus, case.parameters, case.topology)
     if traces:
         write_ssp(folder / f"{case.key}.ssp", system,
                   SspExperiment(experiment.start_time, experiment.stop_time,

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from components.loops import IDOB_MPC_ALPHA
 from components.runtime.idob import DEFAULT_ALPHA
 from components.system import FUZZY_LOOP, MPC_LOOP, Topology, loop_parameters
 
@@ -36,10 +37,9 @@ __all__ = ["Scheme", "SCHEMES", "ALPHAS", "MPC_RECOMMENDED_ALPHA", "scheme_cases
 
 #: the Idob time constants every paper scenario runs (both loops alike)
 ALPHAS = (15.0, 40.0)
-#: the alpha ``recommend_alpha(outer="mpc", equal=True)`` gives for the IDOB-MPC loop (one
-#: alpha for both loops: 1.5 x its predicted bound 14.97 s = 22.47 s), rounded up to two
-#: significant digits; tests/test_schemes.py checks it
-MPC_RECOMMENDED_ALPHA = 23.0
+#: the IDOB-MPC loop's recommended alpha (:data:`components.loops.IDOB_MPC_ALPHA`, the
+#: loop FMU's default too); tests/test_schemes.py checks it against recommend_alpha
+MPC_RECOMMENDED_ALPHA = IDOB_MPC_ALPHA
 
 
 @dataclass(frozen=True)

@@ -153,7 +153,7 @@ def native_dir(fmu_dir) -> Path:
     """The native FMUs, built by ``build_fmus.py`` beside the Python ones."""
     folder = fmu_dir / "native"
     from native_helpers import NATIVE
-    assert sorted(p.stem for p in folder.glob("*.fmu")) == sorted(NATIVE + ["IdobFuzzyLoop"])
+    assert sorted(p.stem for p in folder.glob("*.fmu")) == sorted(NATIVE + ["IdobFuzzyLoop", "IdobMpcLoop"])
     return folder
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-NATIVE = ["GrindingCircuit", "Idob", "FuzzyPrefilter", "Excitation"]
+NATIVE = ["GrindingCircuit", "Idob", "FuzzyPrefilter", "Excitation", "MpcPrefilter"]
 SUFFIX = {"linux64": ".so", "win64": ".dll", "darwin64": ".dylib"}
 
 #: every function of the FMI 2.0 co-simulation API (common functions included)

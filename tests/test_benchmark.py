@@ -5,10 +5,11 @@ Timings are not asserted: benchmarks measure ratios side by side, tests do not t
 
 from __future__ import annotations
 
-import pytest
-
 import json
 import math
+
+import numpy as np
+import pytest
 
 from scenarios.bench import benchmark, floor
 
@@ -17,7 +18,7 @@ from scenarios.bench import benchmark, floor
 def test_benchmark_smoke_writes_every_ratio(fmu_dir, tmp_path):
     result = benchmark.run(tmp_path, fmu_dir, smoke=True)
     saved = json.loads((tmp_path / "benchmark.json").read_text())
-    assert set(saved["ratios"]) == {"master_vs_libcosim", "master_vs_reference",
+    assert set(saved["ratios"]) == {"master_vs_libcosim_pool", "master_vs_reference",
                                     "master_vs_bare_loop", "fuzzy_speedup_vs_skfuzzy",
                                     "dask_2_vs_1_workers", "native_master_vs_python_master",
                                     "native_master_vs_reference",
@@ -30,7 +31,10 @@ def test_benchmark_smoke_writes_every_ratio(fmu_dir, tmp_path):
                                     "monte_carlo_native_vs_python",
                                     "kernel_native_vs_libcosim_serial",
                                     "kernel_native_vs_master_native",
-                                    "kernel_python_vs_master_python", "kernel_native_vs_c_floor"}
+                                    "kernel_python_vs_master_python", "kernel_native_vs_c_floor",
+                                    "native_mpc_call_vs_python_mpc_call",
+                                    "monte_carlo_sample_vs_bare_run", "monte_carlo_1000_vs_100",
+                                    "kernel_native_vs_c_work"}
     diagnostics = {"master_vs_libcosim_serial", "native_libcosim_vs_python_libcosim_pool",
                    "native_libcosim_serial_vs_pool", "kernel_native_vs_c_floor"}
     assert set(saved["targets"]) == set(saved["ratios"]) - diagnostics
@@ -40,7 +44,10 @@ def test_benchmark_smoke_writes_every_ratio(fmu_dir, tmp_path):
             "Idob_fmu_per_step", "Idob_core_per_step", "native_master_gauss_seidel",
             "native_libcosim", "libcosim_serial", "native_libcosim_serial", "c_floor",
             "native_idob_call_per_step", "kernel_native", "kernel_python",
-            "monte_carlo_native_samples_per_s"} <= set(saved["medians_s"])
+            "monte_carlo_native_samples_per_s", "native_mpc_call_per_step",
+            "python_mpc_call_per_step", "monte_carlo_n", "monte_carlo_10n",
+            "bare_sample_run", "c_work"} <= set(saved["medians_s"])
+    assert saved["targets"]["monte_carlo_1000_vs_100"] == "in [8, 12]"
     assert "| master_vs_reference |" in benchmark.table(result)
     assert "| native_libcosim_serial_vs_pool |" in benchmark.table(result)
 
@@ -76,3 +83,22 @@ def test_trivial_c_fmus_have_the_native_fmus_variables(tmp_path, native_dir):
         assert [[d.name for d in u.dependencies or ()] for u in ours.outputs] == \
             [[d.name for d in u.dependencies or ()] for u in theirs.outputs]
         assert ours.guid != theirs.guid
+
+
+def test_the_c_work_loop_is_the_fig6_loop(tmp_path, native_dir):
+    """kernel_native_vs_c_work compares the same work: the C-work loop FMU (no per-step
+    saves) beside the Excitation gives the native Fig. 6 loop's outputs."""
+    from components.cosim.description import loop_system
+    from components.cosim.master import simulate
+    from components.native.build import build_c_work
+    from components.system import FIG6_EXCITATION, loop_parameters
+    from scenarios.bench.cases import c_work_system
+    parameters = loop_parameters(excitation=FIG6_EXCITATION)
+    c_work = simulate(c_work_system(build_c_work(tmp_path / "c_work"), native_dir, parameters),
+                      0.1, 300.0)
+    fig6 = simulate(loop_system(native_dir, parameters), 0.1, 300.0)
+    for name in ("y1", "y2", "u1", "u2", "d_hat1", "d_hat2"):
+        source = {"y": "plant.", "u": "idob", "d": "idob"}[name[0]]
+        source += name if name[0] == "y" else f"{name[-1]}.{name[:-1]}"
+        assert np.max(np.abs(c_work[f"loop.{name}"] - fig6[source])) <= 1e-9, name
+    assert np.ptp(fig6["plant.y2"]) > 0.01

@@ -253,6 +253,15 @@ def started(o: Opened):
 
 ERROR_CASES = [
     # (FMU, how far to bring it, the failing call, text that must be logged)
+    ("MpcPrefilter", in_init, lambda o: (o.set(Np=3, Nc=5), o.fmu.exitInitializationMode()),
+     "Nc = 5 must be <= Np = 3"),
+    ("MpcPrefilter", in_init, lambda o: (o.set(g11_T1=1e7), o.fmu.exitInitializationMode()),
+     "g11: the model settles only after 3.10999e+08 s"),
+    ("MpcPrefilter", in_init, lambda o: o.set(Nc=101), "parameter Nc must be in [1, 100]"),
+    ("MpcPrefilter", started, lambda o: o.set(du_max=0.0), "du_max must be finite and > 0"),
+    ("MpcPrefilter", started, lambda o: o.set(u_min=0.5, u_max=0.1), "u_min must be <= u_max"),
+    ("MpcPrefilter", started, lambda o: o.set(Np=20), "parameter Np is fixed"),
+    ("MpcPrefilter", started, lambda o: o.set(y2=math.inf), "input y2 must be finite"),
     ("Idob", started, lambda o: o.set(y=math.nan), "input y must be finite"),
     ("Idob", started, lambda o: o.set(u0=math.inf), "input u0 must be finite"),
     ("GrindingCircuit", started, lambda o: o.set(d_in2=math.nan), "input d_in2 must be finite"),

@@ -41,13 +41,11 @@ def folder(request, fmu_dir, native_dir):
                                   "setpoint_tracking", "measurement_noise"])
 @pytest.mark.parametrize("mode", ["gauss-seidel", "jacobi"])
 def test_every_scenario_case_gives_the_same_bits_with_the_kernel(native_dir, name, mode):
-    """On the native set, where the kernel does most (its IDOB-MPC cases take the Python
-    MpcPrefilter: a mixed set); the Python set's Fig. 6 is the test below."""
-    from components.cosim.description import set_fallback
+    """On the native set, where the kernel does most; the Python set's Fig. 6 is the test
+    below."""
     scenario = importlib.import_module(f"scenarios.paper.{name}").build()
     for case in scenario.cases:           # the first 100 s of each, at the scenario's step
-        system = loop_system(native_dir, case.parameters, case.topology,
-                             set_fallback(native_dir))
+        system = loop_system(native_dir, case.parameters, case.topology)
         step = scenario.setup.step_size
         _same_bits(simulate(system, step, 100.0, mode=mode, kernel=True),
                    simulate(system, step, 100.0, mode=mode, kernel=False))
@@ -83,16 +81,24 @@ def test_an_fmu_error_stops_the_kernel_like_the_loop(folder):
     assert len(with_kernel.results) == 200
 
 
-def test_ctrl_c_stops_a_kernel_run_with_the_rows_so_far(native_dir):
+def test_ctrl_c_stops_a_kernel_run_with_the_rows_so_far(native_dir, monkeypatch):
     system = loop_system(native_dir, loop_parameters(excitation=FIG6))
 
     def interrupt(signum, frame):
         raise KeyboardInterrupt
     previous = signal.signal(signal.SIGALRM, interrupt)
+    run, chunks = kernel_module.Kernel.run, []
+
+    def run_then_arm(self, k_from, k_to, rows):     # a real signal, once rows exist
+        chunks.append(k_to)
+        if len(chunks) == 3:                        # however slow the machine
+            signal.setitimer(signal.ITIMER_REAL, 0.001)
+        return run(self, k_from, k_to, rows)
     try:
         with Master(system) as master:
             clean = master.simulate(0.1, 20000.0)
-            signal.setitimer(signal.ITIMER_REAL, 0.05)
+            chunks.clear()
+            monkeypatch.setattr(kernel_module.Kernel, "run", run_then_arm)
             with pytest.raises(SimulationInterrupted) as info:
                 master.simulate(0.1, 20000.0)
     finally:

@@ -126,3 +126,32 @@ def test_gauss_seidel_equals_the_reference_from_a_later_start(fmu_dir):
     master = simulate(loop_system(fmu_dir, parameters), 0.3, 305.0, start_time=5.0)
     assert master["time"][0] == 5.0 and len(master) == 1001
     assert_same_signals(master, reference(parameters, 0.3, 305.0, start_time=5.0), 1e-9)
+
+
+@pytest.mark.parametrize("fmu_set", ["python", "native"])
+def test_reuse_keeps_each_library_loaded_and_changes_no_number(fmu_dir, monkeypatch, fmu_set):
+    """With ``reuse`` a run takes its FMPy FMU2Slave objects (loaded libraries) from the
+    process's pool (components/cosim/extracted.py) and gives them back; the next run loads
+    none, and every run gives the bits of a run without reuse, also after a failed one."""
+    from fmpy.fmi2 import FMU2Slave
+    folder = fmu_dir / "native" if fmu_set == "native" else fmu_dir
+    system = loop_system(folder, loop_parameters(alpha=(14.0, 17.0)))
+    loaded, init = [], FMU2Slave.__init__
+
+    def counted(self, *args, **kwargs):
+        loaded.append(kwargs.get("instanceName"))
+        init(self, *args, **kwargs)
+    monkeypatch.setattr(FMU2Slave, "__init__", counted)
+    fresh = simulate(system, 0.1, 30.0)
+    assert len(loaded) == 6
+    first = simulate(system, 0.1, 30.0, reuse=True)
+    broken = System(system.components, system.connections,
+                    {**system.parameters, "idob2": {"alpha": -1.0}})
+    with pytest.raises(MasterError, match="alpha must be > 0"):
+        simulate(broken, 0.1, 30.0, reuse=True)
+    loaded.clear()
+    again = simulate(system, 0.1, 30.0, reuse=True)
+    assert loaded == []                       # every instance from a loaded library
+    for name in fresh.dtype.names:
+        assert np.array_equal(fresh[name], first[name]) and \
+            np.array_equal(fresh[name], again[name]), name

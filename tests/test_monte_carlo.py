@@ -28,14 +28,12 @@ def test_plant_draws_are_seeded_per_sample():
 @pytest.mark.slow
 def test_two_workers_give_the_per_sample_results_of_one_and_failures_are_kept(native_dir,
                                                                             tmp_path):
-    """On the native set: what is tested is the workers and the failure record, not the FMUs."""
+    """All four schemes on the native set: the workers, the reuse and the failure record."""
     runs = {}
     for workers in (2, 1):
         out = tmp_path / f"w{workers}"
-        # the IDOB-FUZZY loop's two schemes: what is tested is the workers, not the schemes
         monte_carlo.main(["--samples", "8", "--workers", str(workers), "--stop-time", "300",
-                          "--invalid-sample", "3", "--out", str(out), "--fmus", str(native_dir),
-                          "--scheme", "idob_fuzzy", "fuzzy"])
+                          "--invalid-sample", "3", "--out", str(out), "--fmus", str(native_dir)])
         runs[workers] = json.loads((out / "monte_carlo" / "samples.json").read_text())
         summary = json.loads((out / "monte_carlo" / "metrics.json").read_text())
         assert (out / "monte_carlo" / "monte_carlo_iae.png").is_file()
@@ -44,18 +42,20 @@ def test_two_workers_give_the_per_sample_results_of_one_and_failures_are_kept(na
     # each worker extracting the FMUs for every run, and keeping every trace: the same numbers
     monte_carlo.run_monte_carlo(8, out=tmp_path / "fresh", fmus=native_dir, workers=2,
                                 stop=300.0, invalid_samples=(3,), progress=False,
-                                schemes=("idob_fuzzy", "fuzzy"), traces=True, reuse=False)
+                                traces=True, reuse=False)
     fresh = tmp_path / "fresh" / "monte_carlo"
     assert json.loads((fresh / "samples.json").read_text()) == runs[1]
-    assert len(list((fresh / "runs").glob("*.csv"))) == 16 == len(list((fresh / "runs").glob("*.ssp")))
+    assert len(list((fresh / "runs").glob("*.csv"))) == 32 == len(list((fresh / "runs").glob("*.ssp")))
     assert not (tmp_path / "w2" / "monte_carlo" / "runs").exists()    # no traces by default
     failed = [s for s in runs[2] if s["error"]]
     assert [s["index"] for s in failed] == [3]
     assert "alpha must be > 0" in failed[0]["error"]
     finished = [s for s in runs[2] if not s["error"]]
-    assert len(finished) == 7 and all(s["idob_fuzzy"]["IAE_y1"] > 0 for s in finished)
-    assert summary["idob_fuzzy"]["samples"] == 8 and summary["idob_fuzzy"]["completed"] == 7
-    assert summary["schemes"] == ["idob_fuzzy", "fuzzy"] and "idob_mpc" not in summary
+    assert len(finished) == 7 and all(s[scheme]["IAE_y1"] > 0 for s in finished
+                                      for scheme in monte_carlo.SCHEMES)
+    assert all(summary[scheme]["samples"] == 8 and summary[scheme]["completed"] == 7
+               for scheme in monte_carlo.SCHEMES)
+    assert summary["schemes"] == list(monte_carlo.SCHEMES)
     assert summary["failed_samples"] == {"3": failed[0]["error"]}
 
 

@@ -50,8 +50,8 @@ def test_built_valid_and_self_contained(native, name):
     assert not any(m.startswith("resources/") for m in members)        # no Python inside
     listed = [f.get("name") for f in ET_sources(unzipdir)]
     assert listed and all((unzipdir / "sources" / f).is_file() for f in listed)
-    assert {"fmi2_layer.c", "support.c"} <= set(listed)
-    assert ("lti.c" in listed) == (name in ("GrindingCircuit", "Idob"))
+    from components.native.build import COMMON_C, MODELS
+    assert listed == [*COMMON_C, *MODELS[name][0]]          # what the build compiles
 
 
 def ET_sources(unzipdir: Path):
@@ -138,6 +138,13 @@ NATIVE_CASES = CORE_CASES + [
     ("FuzzyPrefilter", 0.1, {"sample_time": 0.25, "u_min": -0.3, "u_max": 0.3}),
     ("FuzzyPrefilter", 0.37, {"sample_time": 1.0, "output_span": 2}),
     ("FuzzyPrefilter", 0.37, {"sample_time": 0.0, "output_span": 2, "inference": 1}),
+    ("MpcPrefilter", 0.5, {}),
+    ("MpcPrefilter", 0.3, {"sample_time": 1.0, "du_max": 0.05}),       # T no multiple of H
+    ("MpcPrefilter", 0.5, {"u_min": -0.3, "u_max": 0.4, "du_max": 0.02, "start": 3.0}),
+    ("MpcPrefilter", 0.37, {"Np": 30, "Nc": 10, "sample_time": 2.3, "g12_delay": 4.7,
+                            "g21_zero": 0.0, "wu2": 0.0}),
+    ("MpcPrefilter", 1.0, {"Np": 200, "Nc": 100, "u_min": -0.05, "u_max": 0.05,
+                           "du_max": 0.01, "steps": 40}),     # the QP at its largest (slow in Python)
     ("Excitation", 0.1, {"r2_step_amplitude": -0.2, "r2_step_time": 1.05,
                          "d_out1_sine_amplitude": 0.3, "d_out1_sine_frequency": 0.7,
                          "d_out1_sine_time": 2.02, "n1_noise_std": 0.1, "n1_noise_seed": -7}),
@@ -147,14 +154,14 @@ NATIVE_CASES = CORE_CASES + [
 @pytest.mark.parametrize("name, H, parameters", NATIVE_CASES)
 def test_native_equals_the_python_fmu(extracted, open_native, name, H, parameters):
     parameters = dict(parameters)
-    start = parameters.pop("start", 0.0)
-    inputs = random_inputs(name, 11, 300)
+    start, steps = parameters.pop("start", 0.0), parameters.pop("steps", 300)
+    inputs = random_inputs(name, 11, steps)
     python = Opened(*extracted[name], "python")
     try:
-        expected = run_fmu(python, H, inputs, 300, parameters, start)
+        expected = run_fmu(python, H, inputs, steps, parameters, start)
     finally:
         python.close()
-    actual = run_fmu(open_native(name), H, inputs, 300, parameters, start)
+    actual = run_fmu(open_native(name), H, inputs, steps, parameters, start)
     assert np.ptp(expected) > 0.0
     error = float(np.max(np.abs(actual - expected)))
     print(f"{name} H = {H} {parameters}: max |native - python| = {error:.3g}")
@@ -421,15 +428,3 @@ def test_every_scenario_on_the_native_set_equals_the_python_set(fmu_dir, native_
     print(f"{name}: max |native - python| = {worst:.3g}; noise bit for bit: {noise_equal}")
     assert worst <= 1e-10
     assert noise_equal        # glibc's log, sqrt and cos: the same bits in C and Python
-
-
-def test_the_native_set_takes_the_python_mpc_and_says_so(fmu_dir, native_dir):
-    from components.cosim.description import loop_system, set_fallback
-    from components.system import MPC_LOOP
-    assert set_fallback(native_dir) == fmu_dir and set_fallback(fmu_dir) is None
-    with pytest.raises(FileNotFoundError, match="native/MpcPrefilter.fmu"):
-        loop_system(native_dir, None, MPC_LOOP)
-    system = loop_system(native_dir, None, MPC_LOOP, set_fallback(native_dir))
-    assert system.components["mpc"] == fmu_dir / "MpcPrefilter.fmu"
-    assert all(path.parent == native_dir for name, path in system.components.items()
-               if name != "mpc")

@@ -44,6 +44,8 @@ HOST_CASES = {
     "FuzzyPrefilter": ({"r": 1.0, "y": 0.2, "inference": 1}, ["u0"]),
     "Excitation": ({"r1_step_amplitude": 1.0, "r1_step_time": 3.0, "n1_noise_std": 0.01},
                    ["r1", "r2", "d_in1", "d_in2", "d_out1", "d_out2", "n1", "n2"]),
+    "MpcPrefilter": ({"r1": 0.5, "r2": -0.2, "y1": 0.1, "sample_time": 1.0, "du_max": 0.05},
+                     ["u01", "u02"]),                 # the QP at every sample
 }
 
 

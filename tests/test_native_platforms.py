@@ -148,6 +148,8 @@ WINE_CASES = {
                     "d_in1_sine_amplitude": 0.1, "d_in1_sine_frequency": 0.2,
                     "n1_noise_std": 0.01, "n2_noise_std": 1.0, "n2_noise_period": 0.37},
                    ["r1", "d_in1", "n1", "n2"]),
+    "MpcPrefilter": ({"r1": 0.5, "r2": -0.2, "y2": 0.1, "sample_time": 1.1, "u_max": 0.3,
+                      "du_max": 0.05, "g12_delay": 4.63}, ["u01", "u02"]),
 }
 STEPS, H = 300, 0.37
 

@@ -67,6 +67,8 @@ CASES = {
     "FuzzyPrefilter": ({"r": 1.0, "y": 0.2, "sample_time": 0.5}, ["u0"]),
     "Excitation": ({"r1_step_amplitude": 1.0, "r1_step_time": 3.0, "n1_noise_std": 0.01},
                    ["r1", "n1"]),
+    "MpcPrefilter": ({"r1": 0.5, "y2": 0.1, "sample_time": 1.0, "u_min": -0.2, "du_max": 0.05},
+                     ["u01", "u02"]),
 }
 
 
@@ -177,8 +179,10 @@ def test_fuzzer_on_the_sanitized_fmus_with_leak_checks(sanitized, request, monke
 
 
 def test_the_analyzer_finds_nothing(tmp_path):
-    """``gcc -fanalyzer`` on every model's staged sources (support.c and lti.c once)."""
-    from components.native.build import MODELS, stage_sources
+    """``gcc -fanalyzer`` on every model's staged sources (those that do not include the
+    model's generated header once)."""
+    from components.native.build import COMMON_C, MODELS, stage_sources
+    alike = {"support.c", "lti.c", "element.c", "qp.c"}    # no model_interface.h in them
     if shutil.which("gcc") is None:
         pytest.skip("gcc is not installed")
     seen, jobs = set(), []
@@ -186,14 +190,15 @@ def test_the_analyzer_finds_nothing(tmp_path):
         folder = tmp_path / name
         c_files, _ = stage_sources(name, folder)
         for c in c_files:
-            key = c if c in ("support.c", "lti.c") else f"{name}/{c}"
+            key = c if c in alike else f"{name}/{c}"
             if key not in seen:
                 seen.add(key)
                 jobs.append((key, subprocess.Popen(
                     ["gcc", "-std=c99", "-fanalyzer", "-I.", "-c", c, "-o", os.devnull],
                     cwd=folder, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)))
     found = {key: job.communicate()[0] for key, job in jobs}
-    assert len(found) == 3 * len(MODELS) + 2      # fmi2_layer.c, fmi_core.c, the model file each
+    assert set(found) == {c if c in alike else f"{name}/{c}" for name, (own, _) in MODELS.items()
+                          for c in (*COMMON_C, *own)}
     assert all(not text for text in found.values()), found
 
 

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
+import zipfile
 from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 
 import pytest
 
@@ -24,7 +27,9 @@ def _run(name, out, fmu_dir, stop):
     return run_scenario(build(name), out, fmu_dir, stop_time=stop, verbose=False)
 
 
-def _short_runs(fmu_dir, out):
+def _short_runs(native_dir, out):
+    fmu_dir = out / "fmus" / "native"     # the native set alone: no Python FMU to open
+    shutil.copytree(native_dir, fmu_dir)
     with ProcessPoolExecutor(max_workers=2) as pool:     # one interpreter per scenario
         jobs = {name: pool.submit(_run, name, out, fmu_dir,
                                   None if name == "sinusoidal_input_disturbance" else 300.0)
@@ -34,11 +39,29 @@ def _short_runs(fmu_dir, out):
 
 @pytest.fixture(scope="module")
 def short_runs(native_dir, shared_root):
-    """Every scenario, 300 s (the Fig. 6 one at full length for its claim), on the native
-    set (the Python MpcPrefilter in the IDOB-MPC loop; tests/test_native.py shows both sets
-    equal): what is tested is the scenario scripts, their files, figures and report. Run
-    once for all the workers of the test run."""
+    """Every scenario, 300 s (the Fig. 6 one at full length for its claim), on a copy of
+    the native set alone (tests/test_native.py shows both sets equal): what is tested is the
+    scenario scripts, their files, figures and report. Run once for all the workers of the
+    test run."""
     return once_per_run(shared_root, "short_runs", lambda out: _short_runs(native_dir, out))
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_every_case_runs_on_the_native_set_alone(short_runs, name):
+    """Both schemes of every scenario, IDOB-MPC too, need no Python FMU: the folder holds
+    only the native set, and each case's .ssp carries only its FMUs, byte for byte."""
+    out, runs = short_runs
+    alone = out / "fmus" / "native"
+    assert not list(alone.parent.glob("*.fmu"))
+    summary = json.loads((out / name / "metrics.json").read_text())
+    assert {entry["error"] for entry in summary["cases"].values()} == {None}
+    schemes = {result.case.topology.name for result in runs[name]}
+    assert schemes == {"fuzzy", "mpc"}, schemes
+    for result in runs[name]:
+        with zipfile.ZipFile(out / name / f"{result.case.key}.ssp") as ssp:
+            carried = {Path(n).name: ssp.read(n) for n in ssp.namelist() if n.endswith(".fmu")}
+        assert set(carried) == {f"{kind}.fmu" for kind in result.case.topology.instances.values()}
+        assert all(data == (alone / n).read_bytes() for n, data in carried.items())
 
 
 @pytest.mark.parametrize("name", SCENARIOS)

@@ -13,7 +13,7 @@ from typing import Mapping
 
 from ..system import FUZZY_LOOP, Topology
 
-__all__ = ["System", "loop_system", "set_fallback"]
+__all__ = ["System", "loop_system"]
 
 
 @dataclass
@@ -49,40 +49,19 @@ class System:
 
 
 def loop_system(fmu_dir: Path, parameters: Mapping[str, Mapping] | None = None,
-                topology: Topology = FUZZY_LOOP, fallback_dir: Path | None = None) -> System:
+                topology: Topology = FUZZY_LOOP) -> System:
     """The closed loop ``topology`` (the six-instance IDOB-FUZZY loop by default) on the
     FMUs ``<fmu_dir>/<type>.fmu``.
-
-    A type with no FMU in ``fmu_dir`` comes from ``fallback_dir`` when one is given
-    (:func:`set_fallback`: the native set has no MpcPrefilter, so its IDOB-MPC runs take
-    the Python one; the system, and so the ``.ssp``, names the file used).
 
     Raises
     ------
     FileNotFoundError
-        Naming every FMU that is in neither folder.
+        Naming every FMU that is missing from ``fmu_dir``.
     """
     fmu_dir = Path(fmu_dir)
-
-    def path(kind):
-        own = fmu_dir / f"{kind}.fmu"
-        if own.is_file() or fallback_dir is None:
-            return own
-        return Path(fallback_dir) / f"{kind}.fmu"
-    components = {name: path(kind) for name, kind in topology.instances.items()}
+    components = {name: fmu_dir / f"{kind}.fmu" for name, kind in topology.instances.items()}
     missing = sorted({str(p) for p in components.values() if not p.is_file()})
     if missing:
         raise FileNotFoundError(f"FMUs not found: {missing} (run python build_fmus.py)")
     return System(components, list(topology.connections),
                   {name: dict(values) for name, values in (parameters or {}).items()})
-
-
-def set_fallback(fmu_dir: Path) -> Path | None:
-    """Where a model missing from the FMU set ``fmu_dir`` comes from.
-
-    The native set (``fmus/native``) falls back to the Python set beside it
-    (``fmus``) for the models it has no C build of (MpcPrefilter); the Python
-    set falls back to nothing.
-    """
-    fmu_dir = Path(fmu_dir)
-    return fmu_dir.parent if fmu_dir.name == "native" else None

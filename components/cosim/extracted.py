@@ -5,8 +5,12 @@ platform's binaries, its resources) and parses the modelDescription. A study
 runs many short simulations of the same FMUs in one worker process, so
 :class:`SharedExtractions` keeps each FMU file extracted once per process
 (keyed by its path, size and modification time: a rebuilt FMU is extracted
-again), in a temporary folder removed when the process exits; the instances
-of every run are still fresh (``fmi2Instantiate`` on the loaded library).
+again), in a temporary folder removed when the process exits, and keeps its
+library loaded: FMPy's ``FMU2Slave`` objects (each a loaded library with its
+FMI functions bound, which costs FMPy about 6 ms) go back to a pool when their
+instance is freed, and the next run's instance comes from one of them. The
+instances of every run are still fresh (``fmi2Instantiate``), so no number
+depends on the reuse.
 """
 
 from __future__ import annotations
@@ -54,6 +58,7 @@ class SharedExtractions:
     def __init__(self):
         self._folder: Path | None = None
         self._done: dict[tuple, tuple[str, object]] = {}
+        self._slaves: dict[tuple, list] = {}     # (unzipdir, guid) -> idle FMU2Slave objects
         self._pid = os.getpid()
 
     def get(self, path: Path) -> tuple[str, object]:
@@ -70,11 +75,32 @@ class SharedExtractions:
             self._done[key] = extract_fmu(path, self._folder / f"fmu{len(self._done)}")
         return self._done[key]
 
+    def slave(self, unzipdir: str, model_description, name: str):
+        """An FMPy ``FMU2Slave`` of the extracted FMU ``unzipdir``, without an instance:
+        an idle one of this process, renamed ``name``, or a new one."""
+        from fmpy.fmi2 import FMU2Slave
+        if self._pid != os.getpid():
+            self.__init__()
+        idle = self._slaves.get((unzipdir, model_description.guid))
+        if idle:
+            fmu = idle.pop()
+            fmu.instanceName = name
+            return fmu
+        return FMU2Slave(guid=model_description.guid, unzipDirectory=unzipdir,
+                         modelIdentifier=model_description.coSimulation.modelIdentifier,
+                         instanceName=name)
+
+    def give_back(self, fmu) -> None:
+        """Keep ``fmu``, whose instance has been freed, loaded for :meth:`slave`."""
+        if self._pid == os.getpid():
+            fmu.component = None
+            self._slaves.setdefault((fmu.unzipDirectory, fmu.guid), []).append(fmu)
+
     def close(self) -> None:
-        """Remove the folder (at exit; nothing of it may be loaded then)."""
+        """Remove the folder (at exit: its libraries are never unloaded before)."""
         if self._folder is not None and self._pid == os.getpid():
             remove_folder(self._folder)
-        self._folder, self._done = None, {}
+        self._folder, self._done, self._slaves = None, {}, {}
 
 
 #: the one cache of the process

@@ -175,7 +175,8 @@ class Master:
         steps = number_of_steps(start_time, stop_time, step_size)
         names = list(self.system.components)
         instances = {n: FmuSession(self._unzipped[Path(p).resolve()][0], self._descriptions[n],
-                                   n, self.logging_on, instantiate=False)
+                                   n, self.logging_on, instantiate=False,
+                                   pool=SHARED if self.reuse else None)
                      for n, p in self.system.components.items()}
         # every output of every instance is read into one ctypes array per
         # instance; every set action has its own array; all built once

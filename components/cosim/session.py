@@ -59,10 +59,16 @@ class FmuSession:
         The GUID passed to ``fmi2Instantiate``; the modelDescription's by default.
     instantiate : bool
         Call ``fmi2Instantiate`` now (FMPy raises if it returns NULL).
+    pool : SharedExtractions, optional
+        Take the loaded library from this pool
+        (:data:`components.cosim.extracted.SHARED`, for an FMU it extracted) and give
+        it back, loaded, on :meth:`close`; the default loads the library for this
+        instance and unloads it with the instance (FMPy's ``freeInstance``).
     """
 
     def __init__(self, unzipdir, model_description=None, name: str = "instance",
-                 logging_on: bool = False, guid: str | None = None, instantiate: bool = True):
+                 logging_on: bool = False, guid: str | None = None, instantiate: bool = True,
+                 pool=None):
         md = model_description or read_model_description(str(unzipdir))
         self.name, self.model_description, self.logging_on = name, md, logging_on
         self.variables = {v.name: v for v in md.modelVariables}
@@ -72,9 +78,11 @@ class FmuSession:
         self.messages: list[tuple[int, str, str]] = []
         #: the FMI version (2 or 3) and the names of its functions
         self.api = Api(fmi_version(md))
+        self.pool = pool if guid is None and self.api.version == 2 else None
         slave = FMU2Slave if self.api.version == 2 else FMU3Slave
-        self.fmu = slave(guid=md.guid if guid is None else guid, unzipDirectory=str(unzipdir),
-                         modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        self.fmu = self.pool.slave(str(unzipdir), md, name) if self.pool is not None else \
+            slave(guid=md.guid if guid is None else guid, unzipDirectory=str(unzipdir),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
 
         def logger(env, instance_name, status, category, message):
             self.messages.append((status, category.decode("utf-8", "replace") if category else "",
@@ -204,10 +212,17 @@ class FmuSession:
         return int(function(self.component))
 
     def close(self) -> None:
-        """``fmi2FreeInstance`` (once; errors while freeing are ignored)."""
+        """``fmi2FreeInstance`` (once; errors while freeing are ignored); a pooled
+        library goes back to its pool, loaded."""
         if self.component is not None:
             try:
-                self.fmu.freeInstance()
+                if self.pool is not None:        # the library stays loaded for the next run
+                    self.fmu.fmi2FreeInstance(self.component)
+                else:
+                    self.fmu.freeInstance()
             except Exception:  # noqa: BLE001 - freeing must not hide an earlier error
                 pass
             self.component = None
+        if self.pool is not None:
+            self.pool.give_back(self.fmu)
+            self.pool = None

@@ -14,8 +14,10 @@ Each FMU holds
   ``binaries/darwin64/<id>.dylib`` (universal x86_64 + arm64), all from those
   sources (:mod:`components.native.toolchain`).
 
-Once all four exist, ``IdobFuzzyLoop.fmu`` (the whole loop, :mod:`components.native.container`)
-is built beside them. ``fmpy.validation.validate_fmu`` must report no problem. Usage::
+The loop FMUs ``IdobFuzzyLoop.fmu`` and ``IdobMpcLoop.fmu`` (:mod:`components.loops`:
+the blocks of a closed loop compiled into one binary, stepped by ``loop.c``) are built
+beside them, whenever one of their blocks is. ``fmpy.validation.validate_fmu`` must
+report no problem. Usage::
 
     python -m components.native.build [--dest fmus/native] [--only Idob ...]
 """
@@ -34,8 +36,8 @@ from pathlib import Path
 from .generate import guid_for, interface_header, model_description
 from .toolchain import CACHE, TARGETS, compile_target
 
-__all__ = ["MODELS", "TRIVIAL", "SOURCES", "fmi_headers", "stage_sources", "build_native",
-           "build_trivial"]
+__all__ = ["MODELS", "TRIVIAL", "C_WORK", "SOURCES", "fmi_headers", "stage_sources",
+           "build_native", "build_trivial", "build_c_work"]
 
 #: folder of the C sources
 SOURCES = Path(__file__).resolve().parent
@@ -45,12 +47,16 @@ COMMON_H = ("fmi_core.h", "model.h", "support.h")
 #: model name -> its own C files (beside the common ones) and extra headers
 MODELS = {
     "Excitation": (("excitation.c",), ()),
-    "GrindingCircuit": (("lti.c", "plant.c"), ("lti.h",)),
+    "GrindingCircuit": (("element.c", "lti.c", "plant.c"), ("element.h", "lti.h")),
     "FuzzyPrefilter": (("fuzzy.c",), ()),
     "Idob": (("lti.c", "idob.c"), ("lti.h",)),
+    "MpcPrefilter": (("element.c", "lti.c", "qp.c", "mpc.c"), ("element.h", "lti.h", "qp.h")),
 }
 #: the FMI-call floor of the benchmark: every model's interface with the trivial model
 TRIVIAL = {name: (("trivial.c",), ()) for name in MODELS}
+#: the benchmark's measure of the C work: the loop FMUs' blocks, stepped by loop.c without
+#: the per-step saves that make a loop's step all or nothing (:func:`build_c_work`)
+C_WORK = {name: None for name in ("IdobFuzzyLoop", "IdobMpcLoop")}
 #: FMI version -> (its entry points beside the core, its headers from FMPy's c-code)
 LAYERS = {
     2: ("fmi2_layer.c", ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")),
@@ -77,8 +83,9 @@ def fmi_headers() -> Path:
 
 
 def _interface(name: str):
+    from components.loops import LOOPS, loop_interface
     from components.system import COMPONENTS
-    return COMPONENTS[name]
+    return loop_interface(LOOPS[name]) if name in LOOPS else COMPONENTS[name]
 
 
 def stage_sources(name: str, folder: Path, models: dict = MODELS,
@@ -86,8 +93,10 @@ def stage_sources(name: str, folder: Path, models: dict = MODELS,
     """Write the ``sources/`` of one FMU into ``folder``.
 
     ``models`` maps the model name to its own C files and headers
-    (:data:`MODELS`, or :data:`TRIVIAL` for the benchmark's floor); ``fmi`` is the
-    FMI version of the entry points (:data:`LAYERS`).
+    (:data:`MODELS`, or :data:`TRIVIAL` for the benchmark's floor); a loop of
+    :data:`components.loops.LOOPS` gets its blocks' files from :data:`MODELS` and its
+    generated ones (:func:`components.native.loop_sources.loop_sources`). ``fmi`` is
+    the FMI version of the entry points (:data:`LAYERS`).
 
     Returns
     -------
@@ -96,10 +105,17 @@ def stage_sources(name: str, folder: Path, models: dict = MODELS,
     guid : str
         The FMU's GUID (a hash of its interface and sources).
     """
-    own_c, own_h = models[name]
+    from components.loops import LOOPS
+    if name in LOOPS:
+        from .loop_sources import loop_sources
+        own_c, own_h, generated = loop_sources(LOOPS[name], MODELS, models is not C_WORK)
+    else:
+        (own_c, own_h), generated = models[name], {}
     layer, headers = LAYERS[fmi]
     c_files = [layer, *COMMON_C[1:], *own_c]
-    files = {n: (SOURCES / n).read_bytes() for n in c_files + list(COMMON_H + own_h)}
+    files = {n: (SOURCES / n).read_bytes() for n in [*c_files, *COMMON_H, *own_h]
+             if n not in generated}
+    files.update(generated)
     files.update({n: (fmi_headers() / n).read_bytes() for n in headers})
     interface = _interface(name)
     guid = guid_for(name, interface, files)
@@ -134,7 +150,7 @@ def build_native(dest: Path, only=None, validate: bool = True, verbose: bool = T
     dest : Path
         Output folder (created).
     only : sequence of str, optional
-        Model names to build (those without a native version are skipped); all four
+        Model names to build (those without a native version are skipped); all of them
         by default.
     validate : bool
         Run ``fmpy.validation.validate_fmu`` on each FMU.
@@ -160,6 +176,10 @@ def build_native(dest: Path, only=None, validate: bool = True, verbose: bool = T
     if unknown:
         raise ValueError(f"unknown FMUs {unknown}; the native ones are {list(MODELS)}")
     names = [name for name in (only or models) if name in models]   # blocks without C: skipped
+    if models is MODELS:          # and every loop that holds a block built here (DESIGN 12)
+        from components.loops import LOOPS
+        names += [loop for loop, spec in LOOPS.items()
+                  if set(spec.topology.instances.values()) & set(names)]
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     built = []
@@ -188,9 +208,6 @@ def build_native(dest: Path, only=None, validate: bool = True, verbose: bool = T
                 raise RuntimeError(f"validate_fmu found problems in {fmu}:\n" + "\n".join(problems))
         if verbose:
             print(f"built {fmu} (native: {', '.join(platforms)}; validate_fmu: no problem)")
-    if models is MODELS and all((dest / f"{m}.fmu").is_file() for m in MODELS):   # the loop
-        from .container import build_container
-        built.append(build_container(dest, validate=validate, verbose=verbose))
     return built
 
 
@@ -202,6 +219,14 @@ def build_trivial(dest: Path) -> Path:
     shared FMI layer; its model copies inputs to outputs at each step.
     """
     build_native(dest, validate=False, verbose=False, models=TRIVIAL, platforms=("linux64",),
+                 cache=None)
+    return Path(dest)
+
+
+def build_c_work(dest: Path) -> Path:
+    """The benchmark's C-work FMUs (:data:`C_WORK`, linux64 only, not cached) into ``dest``:
+    each loop FMU built without its per-step saves (``LOOP_ROLLBACK`` 0 in ``loop.c``)."""
+    build_native(dest, validate=False, verbose=False, models=C_WORK, platforms=("linux64",),
                  cache=None)
     return Path(dest)
 

@@ -5,71 +5,29 @@
  */
 #include <stdlib.h>
 
-#include "lti.h"
+#include "element.h"
 #include "model.h"
 #include "model_interface.h"
 
-static const char *const NAMES[4] = {"g11", "g12", "g21", "g22"};
-static const char *const FIELDS[5] = {"K", "zero", "T1", "T2", "delay"};
-/* parameter index of field f of element e */
-static const int FIELD[4][5] = {
-    {P_g11_K, P_g11_zero, P_g11_T1, P_g11_T2, P_g11_delay},
-    {P_g12_K, P_g12_zero, P_g12_T1, P_g12_T2, P_g12_delay},
-    {P_g21_K, P_g21_zero, P_g21_T1, P_g21_T2, P_g21_delay},
-    {P_g22_K, P_g22_zero, P_g22_T1, P_g22_T2, P_g22_delay}};
+static const char *const NAMES[4] = ELEMENT_NAMES;
+static const int FIELD[4][5] = ELEMENT_FIELDS;
 
 struct ModelBlock {
     Lti g[4]; /* g11, g12, g21, g22 */
 };
 
-/* ElementParameters.validate */
-static int validate(const double *p, int e, Err *err)
-{
-    const char *name = NAMES[e];
-    for (int f = 0; f < 5; f++)
-        if (!isfin(p[FIELD[e][f]]))
-            return err_set(err, "%s_%s must be finite, got %s", name, FIELDS[f], R(p[FIELD[e][f]]));
-    for (int f = 2; f < 5; f++)
-        if (p[FIELD[e][f]] < 0.0)
-            return err_set(err, "%s_%s must be >= 0 (a time constant or delay), got %s", name,
-                           FIELDS[f], R(p[FIELD[e][f]]));
-    double zero = p[FIELD[e][1]], T1 = p[FIELD[e][2]], T2 = p[FIELD[e][3]];
-    if (T1 == 0.0 && T2 == 0.0 && zero != 0.0)
-        return err_set(err, "%s: zero=%s with T1 = T2 = 0 makes the element improper", name,
-                       R(zero));
-    int lags = (T1 != 0.0) + (T2 != 0.0);
-    if (lags == (zero != 0.0) && p[FIELD[e][4]] == 0.0)
-        return err_set(err, "%s: without a delay an element of relative degree 0 passes u "
-                            "straight to y, but the plant's outputs declare no same-instant "
-                            "dependence on u; give %s_delay > 0 or a lag", name, name);
-    return 0;
-}
-
-static int element(Lti *g, const double *p, int e, Err *err)
-{
-    const int *f = FIELD[e];
-    double K = p[f[0]], zero = p[f[1]], T1 = p[f[2]], T2 = p[f[3]], delay = p[f[4]];
-    double num[2] = {K * zero, K}, den[LTI_MAX_COEFFS];
-    double l1[2] = {T1, 1.0}, l2[2] = {T2, 1.0};
-    int nden = poly_mul(l1, 2, l2, 2, den);
-    if (lti_init(g, num, 2, den, nden, delay, err) == 0) return 0;
-    const char *n = NAMES[e];
-    return err_prefix(err, "%s_K = %s, %s_zero = %s, %s_T1 = %s, %s_T2 = %s, %s_delay = %s: ", n,
-                      R(K), n, R(zero), n, R(T1), n, R(T2), n, R(delay));
-}
-
 ModelBlock *model_new(const double *p, double t_start, Err *err)
 {
     (void)t_start;
     for (int e = 0; e < 4; e++)
-        if (validate(p, e, err)) return NULL;
+        if (element_validate(p, FIELD[e], NAMES[e], err)) return NULL;
     ModelBlock *b = (ModelBlock *)calloc(1, sizeof *b);
     if (!b) {
         err_set(err, "out of memory");
         return NULL;
     }
     for (int e = 0; e < 4; e++)
-        if (element(&b->g[e], p, e, err)) {
+        if (element_block(&b->g[e], p, FIELD[e], NAMES[e], err)) {
             model_free(b);
             return NULL;
         }

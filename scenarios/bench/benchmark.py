@@ -33,13 +33,15 @@ from components.system import COMPONENTS
 
 from ..api import DEFAULT_FMUS, DEFAULT_RESULTS, ensure_fmus
 from .cases import dask_case, fig6_case, floor_case, fuzzy_case, per_block_case
-from .native import idob_call_case, monte_carlo_case
+from .native import block_call_case, monte_carlo_case, monte_carlo_scale_case
 
 #: ratio -> (target or None, numerator, denominator): medians of runs that took turns.
 #: "libcosim" runs an archive without numWorkerThreads (libcosim's default worker
 #: pool), "libcosim_serial" the archive the scenarios write (numWorkerThreads = 0).
 RATIOS = {
-    "master_vs_libcosim": (("<=", 0.3), "master_gauss_seidel", "libcosim"),
+    # named for what it compares since issue 19 ("master_vs_libcosim" before): libcosim's
+    # default worker pool; the serial archive is the diagnostic below it
+    "master_vs_libcosim_pool": (("<=", 0.3), "master_gauss_seidel", "libcosim"),
     "master_vs_libcosim_serial": (None, "master_gauss_seidel", "libcosim_serial"),
     "master_vs_reference": (("<=", 1.5), "master_gauss_seidel", "reference"),
     "master_vs_bare_loop": (("<=", 1.2), "master_trivial", "bare_loop"),
@@ -66,8 +68,26 @@ RATIOS = {
                                        "native_master_gauss_seidel"),
     "kernel_python_vs_master_python": (("<=", 1.0), "kernel_python", "master_gauss_seidel"),
     "kernel_native_vs_c_floor": (None, "kernel_native", "c_floor"),
+    "kernel_native_vs_c_work": (("<=", 3.0), "kernel_native", "c_work"),
+    "native_mpc_call_vs_python_mpc_call": (("<=", 0.1), "native_mpc_call_per_step",
+                                           "python_mpc_call_per_step"),
+    # the study's cost per sample (worker-seconds) against a bare run of the sample
+    "monte_carlo_sample_vs_bare_run": (("<=", 1.3), "monte_carlo_sample_s", "bare_sample_run"),
+    "monte_carlo_1000_vs_100": (("in", (8.0, 12.0)), "monte_carlo_10n", "monte_carlo_n"),
 }
 TARGETS = {name: target for name, (target, _, _) in RATIOS.items() if target is not None}
+
+
+def _met(value: float, target: tuple) -> bool:
+    op, bound = target
+    if op == "in":
+        return bound[0] <= value <= bound[1]
+    return value <= bound if op == "<=" else value >= bound
+
+
+def _target_text(target: tuple) -> str:
+    op, bound = target
+    return f"in [{bound[0]:g}, {bound[1]:g}]" if op == "in" else f"{op} {bound:g}"
 
 
 def run(out_dir: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, repeat: int = 5,
@@ -78,34 +98,40 @@ def run(out_dir: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, repeat: int 
     ensure_fmus(native)
     size = {"fig6_stop": 20.0 if smoke else 1500.0, "floor_stop": 20.0 if smoke else 1500.0,
             "fuzzy_inferences": 50 if smoke else 400, "block_steps": 200 if smoke else 3000,
-            "idob_steps": 200 if smoke else 20000,
+            "call_steps": 200 if smoke else 20000,
             "dask_samples": 2 if smoke else 8, "dask_stop": 10.0 if smoke else 300.0,
-            "mc_samples": 1 if smoke else 6, "mc_stop": 10.0 if smoke else 1500.0}
+            "mc_samples": 1 if smoke else 6, "mc_stop": 10.0 if smoke else 1500.0,
+            "mc_scale_samples": 2 if smoke else 100, "mc_scale_stop": 10.0 if smoke else 1500.0}
     repeat = 1 if smoke else repeat
+    few = max(1, min(repeat, 3))      # the studies' rounds
     medians = {}
-    cases = ("fig6", "floor", "fuzzy", "per_block", "idob_call", "dask", "monte_carlo")
-    with tempfile.TemporaryDirectory(prefix="idobfuzzy_bench_") as tmp, \
-            Progress(len(cases), "benchmark") as progress:
+    with tempfile.TemporaryDirectory(prefix="idobfuzzy_bench_") as tmp:
         work = Path(tmp)
-        for name, case in zip(cases, (lambda: fig6_case(fmus, native, size["fig6_stop"], repeat, work),
-                     # a 0.25 s run whose spread here is as wide as its target's
-                     # margin: three times the rounds
-                     lambda: floor_case(size["floor_stop"], 3 * repeat if not smoke else 1,
+        cases = {
+            "fig6": lambda: fig6_case(fmus, native, size["fig6_stop"], repeat, work),
+            # a 0.25 s run whose spread here is as wide as its target's margin: 3 x the rounds
+            "floor": lambda: floor_case(size["floor_stop"], 3 * repeat if not smoke else 1,
                                         work),
-                     lambda: fuzzy_case(size["fuzzy_inferences"], repeat),
-                     lambda: per_block_case(fmus, size["block_steps"], repeat, work),
-                     lambda: idob_call_case(fmus, native, size["idob_steps"], repeat, work),
-                     lambda: dask_case(fmus, size["dask_samples"], size["dask_stop"],
-                                       max(1, min(repeat, 3)), work),
-                     lambda: monte_carlo_case(fmus, native, size["mc_samples"], size["mc_stop"],
-                                              max(1, min(repeat, 3)), work))):
-            medians.update(case())
-            progress.done(name)
+            "fuzzy": lambda: fuzzy_case(size["fuzzy_inferences"], repeat),
+            "per_block": lambda: per_block_case(fmus, size["block_steps"], repeat, work),
+            "idob_call": lambda: block_call_case("Idob", "idob", fmus, native,
+                                                 size["call_steps"], repeat, work),
+            "mpc_call": lambda: block_call_case("MpcPrefilter", "mpc", fmus, native,
+                                                size["call_steps"], repeat, work),
+            "dask": lambda: dask_case(fmus, size["dask_samples"], size["dask_stop"], few, work),
+            "monte_carlo": lambda: monte_carlo_case(fmus, native, size["mc_samples"],
+                                                    size["mc_stop"], few, work),
+            # 100 and 1,000 samples of 1,500 s: about 4 minutes a round
+            "monte_carlo_scale": lambda: monte_carlo_scale_case(
+                native, size["mc_scale_samples"], size["mc_scale_stop"], min(few, 2), work)}
+        with Progress(len(cases), "benchmark") as progress:
+            for name, case in cases.items():
+                medians.update(case())
+                progress.done(name)
     m = {k: v[0] for k, v in medians.items()}
     ratios = {name: m[top] / m[bottom] for name, (_, top, bottom) in RATIOS.items()}
-    met = {k: (ratios[k] <= bound if op == "<=" else ratios[k] >= bound)
-           for k, (op, bound) in TARGETS.items()}
-    result = {"ratios": ratios, "targets": {k: f"{op} {b:g}" for k, (op, b) in TARGETS.items()},
+    met = {k: _met(ratios[k], target) for k, target in TARGETS.items()}
+    result = {"ratios": ratios, "targets": {k: _target_text(t) for k, t in TARGETS.items()},
               "met": met, "medians_s": m, "samples_s": {k: v[1] for k, v in medians.items()},
               "sizes": size, "repeat": repeat, "smoke": smoke,
               "machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
@@ -128,11 +154,13 @@ def table(result: dict) -> str:
     lines += ["", "| case | median |", "|---|---|"]
     for key in ("master_gauss_seidel", "native_master_gauss_seidel", "master_jacobi",
                 "libcosim", "native_libcosim", "libcosim_serial", "native_libcosim_serial",
-                "reference", "c_floor", "master_trivial", "bare_loop"):
+                "reference", "c_floor", "c_work", "master_trivial", "bare_loop",
+                "kernel_python", "kernel_native"):
         lines.append(f"| {key} | {m[key]:.3f} s |")
-    lines.append(f"| Idob set/doStep/get, Python / native | "
-                 f"{m['python_idob_call_per_step'] * 1e6:.2f} us / "
-                 f"{m['native_idob_call_per_step'] * 1e6:.2f} us |")
+    for label, kind in (("idob", "Idob"), ("mpc", "MpcPrefilter")):
+        lines.append(f"| {kind} set/doStep/get, Python / native | "
+                     f"{m[f'python_{label}_call_per_step'] * 1e6:.2f} us / "
+                     f"{m[f'native_{label}_call_per_step'] * 1e6:.2f} us |")
     lines.append(f"| project fuzzy inference | {m['project_per_inference'] * 1e6:.2f} us |")
     lines.append(f"| scikit-fuzzy compute() | {m['skfuzzy_per_inference'] * 1e6:.0f} us |")
     for kind in COMPONENTS:
@@ -145,6 +173,11 @@ def table(result: dict) -> str:
     lines.append(f"| Monte Carlo study (2 workers), Python / native FMUs | "
                  f"{m['monte_carlo_python_samples_per_s']:.2f} / "
                  f"{m['monte_carlo_native_samples_per_s']:.2f} samples/s |")
+    samples = result["sizes"]["mc_scale_samples"]
+    lines.append(f"| Monte Carlo study, native, 4 schemes, 2 workers: {samples} / "
+                 f"{10 * samples} samples; bare run of a sample | "
+                 f"{m['monte_carlo_n']:.1f} s / {m['monte_carlo_10n']:.1f} s; "
+                 f"{m['bare_sample_run']:.3f} s |")
     return "\n".join(lines)
 
 

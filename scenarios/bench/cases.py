@@ -5,7 +5,11 @@
    (``kernel_*``), in Jacobi mode, libcosim on the same
    ``.ssp`` of each FMU set (with libcosim's default worker pool, and
    serial as the scenarios write it), the reference simulator, and the C
-   call floor (the bare loop on trivial C FMUs with the native FMUs' variables).
+   call floor (the bare loop on trivial C FMUs with the native FMUs' variables), and the
+   C work (``c_work``): the same native blocks stepped by the loop FMU's C loop
+   (``components/native/loop.c``: each block's model functions called directly, no FMI
+   layer between them, built without the loop's per-step saves), which the kernel
+   steps beside the native Excitation that drives its ``d_in`` inputs.
 2. The Python FMI-call floor: trivial Python FMUs run by this master and by
    the hand-inlined bare loop (:mod:`scenarios.bench.floor`).
 3. One fuzzy inference: the project's engine against scikit-fuzzy.
@@ -25,10 +29,10 @@ from pathlib import Path
 import numpy as np
 
 from components.cosim import libcosim
-from components.cosim.description import loop_system
+from components.cosim.description import System, loop_system
 from components.cosim.master import Master
 from components.cosim.ssp import LIBCOSIM_SERIAL, Experiment, write_ssp
-from components.native.build import build_trivial
+from components.native.build import build_c_work, build_trivial
 from components.reference import BLOCKS
 from components.reference import simulate as reference_simulate
 from components.runtime.fuzzy_rules import PI_RULES, PI_SYSTEM, PI_TERMS
@@ -37,7 +41,7 @@ from components.system import COMPONENTS, FIG6_EXCITATION, loop_parameters
 from .floor import bare_loop, build_trivial_fmus, floor_system
 from .timing import call_loop, extracted, interleaved, median_time
 
-__all__ = ["fig6_case", "floor_case", "fuzzy_case", "per_block_case", "dask_case"]
+__all__ = ["fig6_case", "c_work_system", "floor_case", "fuzzy_case", "per_block_case", "dask_case"]
 
 
 # -- case 1 ----------------------------------------------------------------------------
@@ -54,12 +58,14 @@ def fig6_case(fmus: Path, native: Path, stop: float, repeat: int, work: Path) ->
     floor, unzipped, descriptions = floor_system(build_trivial(work / "trivial_c"),
                                                  work / "trivial_c_unzipped")
     steps = int(round(stop / 0.1))
+    c_work = c_work_system(build_c_work(work / "c_work"), native, parameters)
     # "master_*": the master's Python loop (the round before the kernel); "kernel_*": the same
     # master with its C kernel (the default)
     with Master(system, kernel=False) as gauss_seidel, \
             Master(system, "jacobi", kernel=False) as jacobi, \
             Master(native_system, kernel=False) as native_gauss_seidel, \
-            Master(system) as kernel_python, Master(native_system) as kernel_native:
+            Master(system) as kernel_python, Master(native_system) as kernel_native, \
+            Master(c_work) as c_work_loop:
         return interleaved({
             "master_gauss_seidel": lambda: gauss_seidel.simulate(0.1, stop, progress=False),
             "native_master_gauss_seidel": lambda: native_gauss_seidel.simulate(
@@ -68,10 +74,20 @@ def fig6_case(fmus: Path, native: Path, stop: float, repeat: int, work: Path) ->
             "kernel_native": lambda: kernel_native.simulate(0.1, stop, progress=False),
             "reference": lambda: reference_simulate(parameters, 0.1, stop),
             "c_floor": lambda: bare_loop(floor, unzipped, steps, 0.1, descriptions),
+            "c_work": lambda: c_work_loop.simulate(0.1, stop, progress=False),
             "master_jacobi": lambda: jacobi.simulate(0.1, stop, progress=False),
             **{key: (lambda path=path: libcosim.run_ssp(path, 0.1, stop))
                for key, path in archives.items()},
         }, repeat)
+
+
+def c_work_system(c_work: Path, native: Path, parameters: dict) -> System:
+    """Fig. 6 as the C-work loop FMU of ``c_work`` (:func:`build_c_work`) beside the native
+    Excitation of ``native``, which drives its ``d_in`` inputs (``parameters``: the loop's)."""
+    return System({"excitation": native / "Excitation.fmu",
+                   "loop": c_work / "IdobFuzzyLoop.fmu"},
+                  [(f"excitation.d_in{i}", f"loop.d_in{i}") for i in (1, 2)],
+                  {"excitation": dict(parameters["excitation"])})
 
 
 def floor_case(stop: float, repeat: int, work: Path) -> dict:
