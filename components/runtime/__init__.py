@@ -6,7 +6,8 @@ but the standard library, numpy and, in :mod:`.slaves`, pythonfmu.
 
 - :mod:`.lti`, :mod:`.expm` -- delayed LTI blocks, exact for piecewise-constant input
 - :mod:`.plant` -- the 2x2 grinding circuit
-- :mod:`.idob_design`, :mod:`.idob` -- improved disturbance observer design and runtime
+- :mod:`.idob_design`, :mod:`.idob` -- improved disturbance observer design (Eq. (1) for
+  any stable delayed rational model, :mod:`.polynomials`) and runtime
 - :mod:`.fuzzy_engine`, :mod:`.fuzzy_rules`, :mod:`.fuzzy_pi` -- the Mamdani
   engine, the paper's knowledge bases as data, the sampled fuzzy PI
 - :mod:`.mpc_design`, :mod:`.mpc` -- the 2x2 DMC-form MPC of IDOB-MPC (design, block)
