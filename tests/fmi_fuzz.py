@@ -1,12 +1,15 @@
-"""Seeded random FMI 2.0 call sequences against one of the project's FMUs (issue 9).
+"""Seeded random FMI 2.0 and 3.0 CS call sequences against one of the project's FMUs (issue 9).
 
-Sequence ``i`` of model ``m`` (20-60 calls) comes from
+The standard comes from the unzipped modelDescription (``fmiVersion``): FMI 2.0
+(the Python and the native FMUs) or FMI 3.0 Co-Simulation (their FMI 3 editions,
+``fmi3/``; :class:`Run3`, its call table in tests/fmi3_fuzz_calls.py). Sequence
+``i`` of model ``m`` (20-60 calls) comes from
 ``numpy.random.default_rng([seed, MODELS.index(m), i])`` and mixes valid and
 invalid calls. A fork server (a worker process without threads) loads the FMU
 library once and forks one child per batch of sequences (a failure after the
 first of a batch is checked again alone); each sequence runs two instances
-A and B: every call goes to A, and to B only if A accepted it (fmi2OK or
-fmi2Warning). It checks, after DESIGN sections 2 and 11:
+A and B: every call goes to A, and to B only if A accepted it (OK or
+Warning). It checks, after DESIGN sections 2, 11 and 14:
 
 - no crash (signal or abnormal exit) and no hang (a call with no answer after
   ``timeout`` seconds, 60 by default: generous, so that the verdict never
@@ -15,17 +18,40 @@ fmi2Warning). It checks, after DESIGN sections 2 and 11:
   (:func:`components.runtime.work.call_bound`), read from the binary's
   ``idobfuzzy_work`` before and after every call: a count, not a clock; the
   slowest call and the most work of one call are reported;
-- no call returns fmi2Fatal, no call the validity model knows to be invalid
-  returns fmi2OK (wrong state for the call, non-finite Real, unknown or
+- no call returns Fatal, no call the validity model knows to be invalid
+  returns OK (wrong state for the call, non-finite Real, unknown or
   wrongly typed value reference, setting an output or a fixed parameter after
   initialisation, h <= 0 or non-finite, a communication point off the FMU's
   time by more than 1e-9*max(1, |time|), a step past a defined stopTime, an
   Integer parameter outside its bounds, a NULL or corrupted FMU state), and
-  Reals read with fmi2OK are finite;
+  Reals read with OK are finite;
 - a refused call changes nothing: after every call the outputs and
-  fmi2LastSuccessfulTime of A and B, and after every refused call (and every
-  8th call) also all variables and the serialized states, are equal bit for
-  bit (A's FMU state handles map to B's).
+  fmi2LastSuccessfulTime (FMI 3: the independent variable) of A and B, and
+  after every refused call (and every 8th call) also all variables and the
+  serialized states, are equal bit for bit (A's FMU state handles map to B's).
+
+What differs for FMI 3.0 CS (instances made by fmi3InstantiateCoSimulation with
+eventModeUsed and earlyReturnAllowed false, no required intermediate variables
+and a logger): the set-up (tolerance, start and stop time) is an argument of
+fmi3EnterInitializationMode; fmi3Terminate is invalid outside Step Mode;
+getters and setters of Float64, Int32 and Boolean take ``nValues``, and a wrong
+one is invalid, as is setting the independent variable; every function of the
+API that an FMU without Event Mode, clocks, intervals, intermediate update,
+structural parameters, derivatives, Model Exchange and Scheduled Execution must
+refuse (fmi3EnterEventMode, fmi3UpdateDiscreteStates, fmi3EnterStepMode,
+fmi3Get/SetClock, fmi3GetOutputDerivatives, ...), every getter and setter of a
+type without variables (Float32, Int8, ..., String, Binary) with value
+references, and the instantiations with eventModeUsed, a wrong or NULL
+instantiationToken, of Model Exchange and of Scheduled Execution are called and
+must be refused (a plain one, or one with earlyReturnAllowed, must not); an
+empty getter or setter is valid where its type's would be (a setter after
+fmi3Terminate is not). After a successful fmi3DoStep its eventHandlingNeeded,
+terminateSimulation and earlyReturn are false and lastSuccessfulTime is t + h,
+the FMU's time after the call, and the independent variable read after any
+call is the model's time (unless a state was perturbed); a restored state keeps
+the instance's own stop time (DESIGN 14; FMI 2 leaves the stop time open after
+a restore). There is no fmi2LastSuccessfulTime to compare: the outputs, all
+variables and the serialized states are.
 
 A deserialized state is corrupted at times: truncated, a byte changed, or (JSON
 states) an entry dropped, mistyped or made non-finite; a native (binary) state
@@ -40,12 +66,15 @@ sanitizer report, in the worker's stderr) fails the last sequence it ran.
 
 Where the model cannot know (a parameter value that may realise into
 something invalid, a perturbed state, a finite write to a feedthrough input
-once an earlier value or a parameter is extreme), either answer is accepted. A failure
-carries seed, model, index and the concrete call list, shrunk to a minimal
-list that fails the same way. Usage::
+once an earlier value or a parameter is extreme; FMI 3: a deserialization of a
+state saved with such values, as its restore), either answer is accepted. A
+failure carries seed, model, index and the concrete call list, shrunk to a
+minimal list that fails the same way. Usage (``--fmus`` is a folder of
+``<model>.fmu``, e.g. ``fmus/native`` or a build's ``fmi3/``; ``--dir`` an unzipped FMU)::
 
-    python tests/fmi_fuzz.py --model Idob --sequences 5000 --seed 1 [--fmus DIR] [--jobs 2]
+    python tests/fmi_fuzz.py --model Idob --sequences 5000 --seed 1 [--fmus DIR | --dir DIR] [--jobs 2]
     python tests/fmi_fuzz.py --model Idob --seed 1 --replay 17     # one sequence, call by call
+    python tests/fmi_fuzz.py --model Idob --ops calls.json          # a call list (a failure's)
 """
 
 import os
@@ -54,6 +83,7 @@ if __name__ == "__main__":  # before numpy: a fork server must not start BLAS th
     os.environ.update(OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
 
 import argparse
+import bisect
 import copy
 import functools
 import gc
@@ -69,8 +99,8 @@ import time
 import traceback
 import warnings
 import ctypes
-from ctypes import (byref, c_double, c_int, c_size_t, c_uint, c_ulonglong, c_void_p,
-                    create_string_buffer)
+from ctypes import (byref, c_bool, c_double, c_int, c_int32, c_size_t, c_uint, c_ulonglong,
+                    c_void_p, create_string_buffer)
 from pathlib import Path
 
 import numpy as np
@@ -85,6 +115,8 @@ BOUNDS = {("Idob", "order"): (0, 8)}   # used when neither the table nor the XML
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)
 NAN, INF = float("nan"), float("inf")
 SPECIAL = [NAN, INF, -INF, 1e308, -1e308, 5e-324, -0.0]
+ENCODE = json.JSONEncoder().encode      # json.dumps without its keyword handling
+UNPACK_DOUBLE_AT = struct.Struct("=d").unpack_from
 CT, TYPE = {"R": c_double, "I": c_int, "B": c_int}, {"R": "Real", "I": "Integer", "B": "Boolean"}
 PLAIN = {"enter": "fmi2EnterInitializationMode", "exit": "fmi2ExitInitializationMode",
          "terminate": "fmi2Terminate", "reset": "fmi2Reset"}
@@ -94,7 +126,8 @@ WEIGHTS = {  # kind of call: how often in the states Instantiated, Initializatio
     "get": (3, 4, 5, 3), "step": (3, 3, 30, 2), "getst": (2, 2, 3, 2), "setst": (2, 2, 3, 4),
     "freest": (1, 1, 1, 1), "ser": (2, 2, 3, 2), "deser": (2, 3, 4, 2)}
 KINDS = list(WEIGHTS)
-CUMULATIVE = {st: np.cumsum([w[i] for w in WEIGHTS.values()]) for i, st in enumerate("INST")}
+#: per state, the cumulative weights (as numpy sums them) for bisect
+CUMULATIVE = {st: np.cumsum([w[i] for w in WEIGHTS.values()]).tolist() for i, st in enumerate("INST")}
 INVALID_CORRUPTIONS = {"trunc", "utf8", "nan", "drop-key", "type"}
 #: the FMU under test is sanitized (tests/test_sanitizers.py): children exit through libc
 SANITIZED = bool(os.environ.get("IDOBFUZZY_SANITIZED"))
@@ -106,6 +139,35 @@ WARMUP = [  # valid and plainly invalid calls, run a few times in the fork serve
     ["getst", "getst", 0], ["ser", "ser", 0], ["deser", "deser:valid", 0, 1, None],
     ["setst", "setst", 1], ["deser", "deser:trunc", 0, 2, ["trunc", 5]], ["setst", "setst", -1],
     ["step", "step", 0.5, 3.0], ["terminate", "terminate"], ["reset", "reset"]]
+
+# -- FMI 3.0 CS (Run3): the set-up is an argument of fmi3EnterInitializationMode, and the
+# calls the FMU does not have (tests/fmi3_fuzz_calls.py) are made too
+PLAIN3 = {"exit": "fmi3ExitInitializationMode", "terminate": "fmi3Terminate",
+          "reset": "fmi3Reset"}
+WEIGHTS3 = {  # as WEIGHTS; "enter" has the set-up's share, and the FMI 3 kinds follow
+    "enter": (8, 1, 1, 1), "exit": (1, 6, 1, 1), "terminate": (.5, .5, 1.5, 1),
+    "reset": (.5, .5, 1, 6), "setin": (6, 6, 10, 2), "setpar": (6, 6, 4, 2), "setbad": (3, 3, 4, 1),
+    "get": (3, 4, 5, 3), "step": (3, 3, 30, 2), "getst": (2, 2, 3, 2), "setst": (2, 2, 3, 4),
+    "freest": (1, 1, 1, 1), "ser": (2, 2, 3, 2), "deser": (2, 3, 4, 2),
+    "nvalues": (.7, .7, 1, .3), "other": (.7, .7, 1, .7), "unsup": (1, 1, 2, 1),
+    "inst": (.2, .2, .2, .2), "debug": (.1, .1, .1, .1)}
+KINDS3 = list(WEIGHTS3)
+CUMULATIVE3 = {st: np.cumsum([w[i] for w in WEIGHTS3.values()]).tolist()
+               for i, st in enumerate("INST")}
+WARMUP3 = [
+    ["step", "step", 0.0, 1.0], ["enter", "enter", 0.0, 100.0, None],
+    ["enter", "enter", 0.0, None, None], ["exit", "exit"], ["get", "get:outputs"],
+    ["step", "step", 0.0, 0.5], ["step", "step", 0.0, 0.5], ["step", "step", 0.5, NAN],
+    ["set", "set", "R", [2**32 - 1], [0.0]], ["get", "get", "I", [2**32 - 1]],
+    ["get", "get:nvalues", "R", [0], None, 2], ["other", "other:getFloat32:known", "Float32",
+                                                 "get", [0], 1],
+    ["unsup", "unsup:fmi3EnterEventMode", "fmi3EnterEventMode", [], 0.0],
+    ["inst", "inst:event-mode", "event-mode"], ["debug", "debug", False],
+    ["getst", "getst", 0], ["ser", "ser", 0], ["deser", "deser:valid", 0, 1, None],
+    ["setst", "setst", 1], ["deser", "deser:trunc", 0, 2, ["trunc", 5]], ["setst", "setst", -1],
+    ["step", "step", 0.5, 3.0], ["terminate", "terminate"], ["reset", "reset"]]
+#: the instance environments of A and B (an "inst" call's instance has 3: "X" in the log)
+ENVIRONMENTS = {1: "A", 2: "B"}
 
 
 def tol(x):
@@ -127,8 +189,15 @@ def in_bounds(row, value):
     return (row[6] is None or value >= row[6]) and (row[7] is None or value <= row[7])
 
 
+#: the letter of a variable type in the rows: FMI 2.0 and FMI 3.0 names
+LETTER = {"Real": "R", "Float64": "R", "Integer": "I", "Int32": "I", "Boolean": "B"}
+
+
 def variables(unzipdir, model):
-    """modelDescription and rows (name, vr, R/I/B, causality, tunable, default, min, max)."""
+    """modelDescription and rows (name, vr, R/I/B, causality, tunable, default, min, max).
+
+    FMI 3.0: Float64, Int32 and Boolean scalars (the rows' R, I, B), and the
+    independent variable (causality ``independent``) among them."""
     from fmpy import read_model_description
     sys.path.insert(0, str(ROOT))
     try:
@@ -138,13 +207,18 @@ def variables(unzipdir, model):
     md, itf, rows = read_model_description(str(unzipdir)), COMPONENTS.get(model), []
     table = {p.name: p for p in itf.parameters} if itf else {}
     for v in md.modelVariables:
+        if v.type not in LETTER or getattr(v, "dimensions", None):
+            raise ValueError(f"{model}.{v.name}: the fuzzer knows scalar Real/Float64, "
+                             f"Integer/Int32 and Boolean variables, not a {v.type} "
+                             f"{'array' if getattr(v, 'dimensions', None) else 'scalar'}")
         p = table.get(v.name)
         lo, hi = getattr(p, "minimum", None), getattr(p, "maximum", None)
         lo = lo if lo is not None or getattr(v, "min", None) is None else int(float(v.min))
         hi = hi if hi is not None or getattr(v, "max", None) is None else int(float(v.max))
         lo, hi = BOUNDS.get((model, v.name), (lo, hi)) if lo is hi is None else (lo, hi)
-        convert = {"R": float, "I": int, "B": lambda s: str(s).lower() in ("true", "1")}[v.type[0]]
-        rows.append((v.name, v.valueReference, v.type[0], v.causality,
+        letter = LETTER[v.type]
+        convert = {"R": float, "I": int, "B": lambda s: str(s).lower() in ("true", "1")}[letter]
+        rows.append((v.name, v.valueReference, letter, v.causality,
                      v.variability == "tunable", convert(v.start) if v.start else 0, lo, hi))
     return md, rows
 
@@ -208,19 +282,40 @@ def first_diff(a, b, path=""):
 
 
 class Run:
-    """One sequence: instances A and B, the validity model, the generator and the checks."""
+    """One sequence: instances A and B, the validity model, the generator and the checks (FMI 2.0).
+
+    :class:`Run3` is the FMI 3.0 edition; the class attributes are what differs."""
+    KINDS, CUMULATIVE, PLAIN, CT = KINDS, CUMULATIVE, PLAIN, CT
+    #: fmi2Terminate in initialization mode: either answer (FMI 3.0: fmi3Terminate is
+    #: allowed in Step Mode only, an invalid call in Initialization Mode)
+    TERMINATE_IN_INIT = True
+    #: the state serialization functions (FMI 2.0 names)
+    SERIALIZE = ("fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate")
 
     def __init__(self, server, fd):
-        from fmi_helpers import make_callbacks
-        self.f, self.fd, self.rows, self.msg = server.lib._functions, fd, server.rows, {}
-        self.work, self.bound = server.work, call_bound(server.model)
+        self.f, self.fd, self.rows, self.msg = server.f, fd, server.rows, {}
+        self.work, self.bound = server.work, server.bound
         self.feedthrough = server.feedthrough
-        self.by_vr = {r[1]: r for r in self.rows}
-        self.of = {c: [r for r in self.rows if r[3] == c] for c in ("input", "output", "parameter")}
-        self.nvr, groups = max(self.by_vr) + 1, {}
-        for r in self.rows:
+        self.__dict__.update(server.layout)
+        self.instantiate(server)
+
+    @classmethod
+    def layout(cls, server):
+        """What every sequence of ``server``'s FMU shares (made once, read only)."""
+        by_vr, groups = {r[1]: r for r in server.rows}, {}
+        for r in server.rows:
             groups.setdefault((r[2], r[3] == "output"), []).append(r[1])
-        self.groups = [(t, vrs, (c_uint * len(vrs))(*vrs)) for (t, _), vrs in sorted(groups.items())]
+        groups = [(t, vrs, (c_uint * len(vrs))(*vrs)) for (t, _), vrs in sorted(groups.items())]
+        observed = [(server.f[f"fmi2Get{TYPE[t]}"], arr, len(vrs), CT[t] * len(vrs), (t, vrs))
+                    for t, vrs, arr in groups]   # getter, references, count, values, what
+        return {"by_vr": by_vr, "nvr": max(by_vr) + 1,
+                "of": {c: [r for r in server.rows if r[3] == c]
+                       for c in ("input", "output", "parameter")},
+                "observed": (observed[-1:], observed)}   # (outputs, all)
+
+    def instantiate(self, server):
+        """Instances A and B (``self.c``)."""
+        from fmi_helpers import make_callbacks
         self.cb = make_callbacks(lambda env, name, status, cat, msg: self.msg.__setitem__(
             name.decode(), msg.decode(errors="replace")))
         uri = (Path(server.unzipdir) / "resources").as_uri().encode()
@@ -230,7 +325,7 @@ class Run:
             raise RuntimeError(f"fmi2Instantiate returned NULL: {self.msg}")
 
     def emit(self, **record):
-        os.write(self.fd, (json.dumps(record) + "\n").encode())
+        os.write(self.fd, (ENCODE(record) + "\n").encode())
 
     def run(self, rng=None, ops=None):
         """Generate (``rng``) or replay (``ops``) one sequence, reporting through ``fd``.
@@ -238,8 +333,8 @@ class Run:
         Returns True if it failed (the failure is reported)."""
         self.m, self.slots, self.plan, self.nslot, self.seen = Model(), {}, [], 0, {}
         n = len(ops) if ops is not None else int(rng.integers(20, 61))
-        if ops is None and rng.random() < 0.75:
-            self.plan = ["setup", "enter"] + ["setpar"] * int(rng.integers(0, 4)) + ["exit"]
+        if ops is None:
+            self.plan = self.initial_plan(rng)
         for i in range(n):
             op, data = self.gen(rng) if ops is None else ops[i], None
             if op[0] == "get" and len(op) == 2:     # WARMUP: all outputs
@@ -252,7 +347,8 @@ class Run:
                     self.emit(c=op, skip=True)
                     continue
             verdict, reason = self.judge(op)
-            self.emit(c=op, v=verdict, r=reason)
+            os.write(self.fd, b'{"c": %s, "v": "%s", "r": %s}\n' % (
+                ENCODE(op).encode(), verdict.encode(), ENCODE(reason).encode() if reason else b'""'))
             self.msg.pop("A", None)
             (sa, ra), seconds, work = self.timed(0, op, data)
             if sa > WARNING:
@@ -274,6 +370,12 @@ class Run:
                 return True
         self.emit(end=True)
         return False
+
+    def initial_plan(self, rng):
+        """Most sequences start with a set-up: the kinds of their first calls."""
+        if rng.random() < 0.75:
+            return ["setup", "enter"] + ["setpar"] * int(rng.integers(0, 4)) + ["exit"]
+        return []
 
     # -- FMI calls -----------------------------------------------------------------
     def timed(self, side, op, data=None):
@@ -317,12 +419,14 @@ class Run:
         return f["fmi2GetFMUstate" if name == "getst" else "fmi2FreeFMUstate"](c, byref(h)), h
 
     def serialize(self, c, h):
+        size_of, serialize = self.SERIALIZE
         size = c_size_t()
-        s = self.f["fmi2SerializedFMUstateSize"](c, h, byref(size))
+        s = self.f[size_of](c, h, byref(size))
         if s > WARNING:
             return s, None
         buf = create_string_buffer(max(1, size.value))
-        return max(s, self.f["fmi2SerializeFMUstate"](c, h, buf, size.value)), buf.raw[:size.value]
+        return max(s, self.f[serialize](c, h, buf, size.value)), \
+            buf.raw if size.value else b""     # the buffer is the size (one byte for 0)
 
     # -- the validity model --------------------------------------------------------
     def judge(self, op):
@@ -334,10 +438,11 @@ class Run:
                 ("invalid", "non-finite startTime") if not math.isfinite(t0) else \
                 ("invalid", "stopTime before startTime") if t1 is not None and not t1 >= t0 else \
                 ("valid" if (tl is None or tl > 0) and (t1 is None or t1 < INF) else "unsure", "")
-        if name in PLAIN:
+        if name in self.PLAIN:
             allowed = {"enter": "I", "exit": "N", "terminate": "S", "reset": m.st}[name]
-            if m.st != allowed and not (name == "terminate" and m.st == "N"):
-                return "invalid", f"{PLAIN[name]} in state {m.st}"
+            if m.st != allowed and not (self.TERMINATE_IN_INIT and name == "terminate"
+                                        and m.st == "N"):
+                return "invalid", f"{self.PLAIN[name]} in state {m.st}"
             if name == "exit" and m.bad and not m.taint:
                 return "invalid", "Integer parameter out of bounds"
             return ("unsure" if m.dirty or m.taint or m.st != allowed else "valid"), ""
@@ -373,6 +478,8 @@ class Run:
             return "invalid", "unknown value reference"
         if any(r[2] != t for r in rows):
             return "invalid", "wrong type for the value reference"
+        if op[0] == "set" and any(r[3] == "independent" for r in rows):   # FMI 3's time
+            return "invalid", "independent variable set"
         outputs = any(r[3] == "output" for r in rows)
         if op[0] == "get":
             if m.st == "I":
@@ -381,7 +488,7 @@ class Run:
                 return "invalid", "outputs of out-of-bounds Integer parameters"
             return ("unsure" if outputs and (m.dirty or m.taint) else "valid"), ""
         if m.st == "T":
-            return "invalid", "value set after fmi2Terminate"
+            return "invalid", f"value set after {self.PLAIN['terminate']}"
         verdict = "valid"
         for r, v in zip(rows, op[4]):
             if r[3] == "output":
@@ -404,7 +511,7 @@ class Run:
         if name == "setup":
             m.start = m.time = op[2]
             m.stop = op[3]
-        elif name in PLAIN:
+        elif name in self.PLAIN:
             self.m = m = Model() if name == "reset" else m
             m.st = {"enter": "N", "exit": "S", "terminate": "T"}.get(name, m.st)
             m.time = m.start if name == "exit" else m.time
@@ -454,10 +561,10 @@ class Run:
 
     def observe(self, side, full=True):
         f, c, out = self.f, self.c[side], []
-        for t, vrs, arr in self.groups if full else self.groups[-1:]:
-            buf = (CT[t] * len(vrs))()
-            s = f[f"fmi2Get{TYPE[t]}"](c, arr, len(vrs), buf)
-            out.append((s, bytes(buf) if s <= WARNING else None, (t, vrs)))
+        for getter, arr, n, values, what in self.observed[full]:
+            buf = values()
+            s = getter(c, arr, n, buf)
+            out.append((s, bytes(buf) if s <= WARNING else None, what))
         t = c_double()
         s = f["fmi2GetRealStatus"](c, 2, byref(t))   # fmi2LastSuccessfulTime
         out.append((s, bytes(t) if s <= WARNING else None, ("R", ["fmi2LastSuccessfulTime"])))
@@ -484,7 +591,7 @@ class Run:
                     where = "(bytes differ)"
                 return {"kind": "divergence", "detail": f"serialized state {where}"}
             t, vrs = what
-            xa, xb = (list((CT[t] * len(vrs)).from_buffer_copy(x)) for x in (va, vb))
+            xa, xb = (list((self.CT[t] * len(vrs)).from_buffer_copy(x)) for x in (va, vb))
             k = next((k for k in range(len(vrs)) if repr(xa[k]) != repr(xb[k])), 0)
             name = self.by_vr[vrs[k]][0] if isinstance(vrs[k], int) else vrs[k]
             return {"kind": "divergence", "detail": f"{name}: A {xa[k]!r} != B {xb[k]!r}"}
@@ -492,10 +599,10 @@ class Run:
     # -- the generator -----------------------------------------------------------------
     def gen(self, rng):
         if not self.plan:
-            c = CUMULATIVE[self.m.st]
-            self.plan.append(KINDS[int(np.searchsorted(c, rng.random() * c[-1], side="right"))])
+            c = self.CUMULATIVE[self.m.st]
+            self.plan.append(self.KINDS[bisect.bisect_right(c, rng.random() * c[-1])])
         kind = self.plan.pop(0)
-        return kind if isinstance(kind, list) else [kind, kind] if kind in PLAIN else \
+        return kind if isinstance(kind, list) else [kind, kind] if kind in self.PLAIN else \
             getattr(self, "g_" + kind)(rng)
 
     def value(self, rng, row, kind=None):
@@ -629,6 +736,280 @@ class Run:
         return [kind, list(path)]
 
 
+class Run3(Run):
+    """One sequence on an FMI 3.0 Co-Simulation FMU: the FMI 3 calls, and what differs.
+
+    The set-up comes with fmi3EnterInitializationMode; fmi3Terminate is invalid
+    outside Step Mode; a wrong ``nValues`` is invalid; setting the independent
+    variable is invalid; every call in tests/fmi3_fuzz_calls.py's ``UNSUPPORTED``
+    and every getter or setter of a type without variables (known or unknown
+    value references) is invalid, and so is every instantiation but the plain one
+    and one with earlyReturnAllowed (which must give an instance, freed at once). After a successful
+    fmi3DoStep its out-arguments say no event, no termination, no early return,
+    and lastSuccessfulTime is t + h. There is no fmi2LastSuccessfulTime: after
+    every call the outputs and the independent variable of A and B are compared,
+    and the independent variable is the model's time unless the state is
+    perturbed. A restored state keeps the instance's own stop time (DESIGN 14).
+    """
+    KINDS, CUMULATIVE, PLAIN = KINDS3, CUMULATIVE3, PLAIN3
+    CT = {"R": c_double, "I": c_int32, "B": c_bool}
+    TERMINATE_IN_INIT = False
+    SERIALIZE = ("fmi3SerializedFMUStateSize", "fmi3SerializeFMUState")
+
+    def __init__(self, server, fd):
+        self.calls, self.time_seen = server.calls, None
+        super().__init__(server, fd)
+
+    @classmethod
+    def layout(cls, server):
+        """As FMI 2, with the independent variable read with the outputs (and alone while
+        they cannot be read) and with the other Float64 variables."""
+        times = [r[1] for r in server.rows if r[3] == "independent"]
+        groups, types = {}, server.calls.VALUE_TYPES
+        for r in server.rows:
+            if r[3] != "independent":
+                groups.setdefault((r[2], r[3] == "output"), []).append(r[1])
+        groups.setdefault(("R", False), []).extend(times)
+
+        def spec(t, vrs):   # getter, references, count, values, what, index of the time
+            return (server.f[f"fmi3Get{types[t][0]}"], (c_uint * len(vrs))(*vrs), len(vrs),
+                    types[t][1] * len(vrs), (t, vrs), vrs.index(times[0]) if times and
+                    times[0] in vrs else -1)
+        outputs = groups.get(("R", True), [])
+        by_vr = {r[1]: r for r in server.rows}
+        flags, last = (c_bool * 3)(), c_double()          # fmi3DoStep's out-arguments
+        return {"by_vr": by_vr, "nvr": max(by_vr) + 1,
+                "of": {c: [r for r in server.rows if r[3] == c]
+                       for c in ("input", "output", "parameter")},
+                "time_vr": times[0] if times else None,
+                "accessors": {(what, t): (server.f[f"fmi3{what.title()}{name}"], ctype)
+                              for what in ("get", "set") for t, (name, ctype) in types.items()},
+                "step_out": (flags, last, (byref(flags, 0), byref(flags, 1), byref(flags, 2),
+                                           byref(last))),
+                "observed": ([spec("R", outputs + times)],
+                             [spec(t, vrs) for (t, _), vrs in sorted(groups.items())]),
+                "time_alone": spec("R", times) if times else None}
+
+    def instantiate(self, server):
+        self.token, self.resources = server.md.guid.encode(), \
+            (str(Path(server.unzipdir) / "resources") + os.sep).encode()
+        self.cb = self.calls.LOGGER(lambda env, status, cat, msg: self.msg.__setitem__(
+            ENVIRONMENTS.get(env, "X"), msg.decode(errors="replace") if msg else ""))
+        self.c = [self.f["fmi3InstantiateCoSimulation"](
+            name, self.token, self.resources, False, False, False, False, None, 0, env, self.cb,
+            None) for name, env in ((b"A", 1), (b"B", 2))]
+        if not all(self.c):
+            raise RuntimeError(f"fmi3InstantiateCoSimulation returned NULL: {self.msg}")
+
+    def initial_plan(self, rng):
+        if rng.random() < 0.75:
+            return ["setpar"] * int(rng.integers(0, 2)) + ["enter"] + \
+                ["setpar"] * int(rng.integers(0, 4)) + ["exit"]
+        return []
+
+    # -- FMI calls -----------------------------------------------------------------
+    def call(self, side, op, data=None):
+        f, c, name = self.f, self.c[side], op[0]
+        if name == "step":
+            flags, last, pointers = self.step_out
+            flags[:], last.value = (True, True, True), NAN   # the FMU must write them
+            return f["fmi3DoStep"](c, op[2], op[3], False, *pointers), (*flags, last.value)
+        if name == "set" or name == "get":
+            t, vrs = op[2], op[3]
+            n = op[5] if len(op) > 5 else len(vrs)
+            function, ctype = self.accessors[name, t]
+            values = (ctype * max(1, n, len(vrs)))(*(op[4] if name == "set" else ()))
+            return function(c, (c_uint * max(1, len(vrs)))(*vrs), len(vrs), values, n), values
+        if name == "enter":
+            t0, t1, tl = op[2:5]
+            return f["fmi3EnterInitializationMode"](c, tl is not None, tl or 0.0, t0,
+                                                    t1 is not None, 0.0 if t1 is None else t1), None
+        if name in PLAIN3:
+            return f[PLAIN3[name]](c), None
+        if name == "other":
+            return f[f"fmi3{op[3].title()}{op[2]}"](c, *self.calls.other_args(
+                op[2], op[3] == "get", op[4], op[5])), None
+        if name == "unsup":
+            return f[op[2]](c, *self.calls.unsupported_args(self.calls.UNSUPPORTED[op[2]],
+                                                            op[3], op[4])), None
+        if name == "inst":
+            return self.instantiate_other(op[2]), None
+        if name == "debug":
+            return f["fmi3SetDebugLogging"](c, op[2], 0, None), None
+        slot = self.slots.get(op[3] if name == "deser" else op[2])
+        h = slot["h"][side] if slot else c_void_p()
+        if name == "setst":
+            return f["fmi3SetFMUState"](c, h), None
+        if name == "ser":
+            return self.serialize(c, h)
+        if name == "deser":
+            return f["fmi3DeserializeFMUState"](c, data, len(data), byref(h)), h
+        return f["fmi3GetFMUState" if name == "getst" else "fmi3FreeFMUState"](c, byref(h)), h
+
+    def instantiate_other(self, variant):
+        """OK if the instantiation ``variant`` gave an instance (freed at once), else ERROR."""
+        function, event_mode, early_return, token = self.calls.INSTANTIATIONS[variant]
+        token = self.token if token is None else None if token is False else b"{not-the-token}"
+        args = (b"X", token, self.resources, False, False)
+        if function == "fmi3InstantiateCoSimulation":
+            args += (event_mode, early_return, None, 0, 3, self.cb, None)
+        else:
+            args += (3, self.cb) + ((None, None, None) if "Scheduled" in function else ())
+        c = self.f[function](*args)
+        if c:
+            self.f["fmi3FreeInstance"](c)
+        return OK if c else ERROR
+
+    # -- the validity model --------------------------------------------------------
+    def judge(self, op):
+        m, name = self.m, op[0]
+        if name == "step":
+            return ("invalid", "fmi3DoStep outside Step Mode") if m.st != "S" else super().judge(op)
+        if name == "set" or name == "get":
+            return ("invalid", "nValues is not the number of values") \
+                if len(op) > 5 and op[5] != len(op[3]) else self.judge_values(op)
+        if name == "enter":
+            t0, t1, tl = op[2:5]
+            return ("invalid", "fmi3EnterInitializationMode outside Instantiated") \
+                if m.st != "I" else \
+                ("invalid", "non-finite startTime") if not math.isfinite(t0) else \
+                ("invalid", "stopTime before startTime") if t1 is not None and not t1 >= t0 else \
+                ("valid" if (tl is None or tl > 0) and (t1 is None or t1 < INF)
+                 and not (m.dirty or m.taint) else "unsure", "")
+        if name == "other":
+            what, vrs, n = op[3:6]
+            if n != len(vrs):
+                return "invalid", "nValues is not the number of values"
+            if vrs:
+                return "invalid", "unknown value reference" \
+                    if any(vr not in self.by_vr for vr in vrs) else "wrong type for the value reference"
+            if what == "set":
+                return ("invalid", "value set after fmi3Terminate") if m.st == "T" else ("valid", "")
+            return ("unsure" if m.st == "I" else "valid"), ""
+        if name == "unsup":
+            return "invalid", f"{op[2]} is not supported by this FMU"
+        if name == "inst":
+            return ("valid", "") if op[2] in self.calls.VALID_INSTANTIATIONS else \
+                ("invalid", f"instantiation {op[2]}")
+        if name == "debug":
+            return "valid", ""
+        if name == "deser" and op[4] is None:   # as restoring it: a state with extreme values
+            src = self.slots[op[2]]["bm"]         # may be refused (its loader checks more)
+            return ("valid" if src and not (src.dirty or src.taint) else "unsure"), ""
+        return super().judge(op)
+
+    def apply(self, op, ra, rb):
+        m, name = self.m, op[0]
+        if name == "enter":
+            m.start = m.time = op[2]
+            m.stop, m.st = op[3], "N"
+        elif name == "setst":      # the instance keeps its own stop time (DESIGN 14)
+            self.m = self.slots[op[2]]["m"].copy()
+            self.m.stop = m.stop
+        elif name not in ("other", "unsup", "inst", "debug"):
+            super().apply(op, ra, rb)
+
+    # -- checks ----------------------------------------------------------------------
+    def check(self, op, verdict, sa, ra):
+        fail = super().check(op, verdict, sa, ra)
+        if fail is None and op[0] == "step" and sa <= WARNING:
+            *flags, last = ra
+            if any(flags):
+                return {"kind": "step-flags", "detail": "fmi3DoStep accepted with eventHandling"
+                        f"Needed, terminateSimulation, earlyReturn = {flags}"}
+            if last != op[2] + op[3]:
+                return {"kind": "last-successful-time", "detail": f"fmi3DoStep accepted from "
+                        f"{op[2]!r} by {op[3]!r} with lastSuccessfulTime {last!r}"}
+        return fail
+
+    def twin(self, op, sa, ra, sb, rb):
+        fail = super().twin(op, sa, ra, sb, rb)
+        if fail is None and op[0] == "step" and ra != rb:   # checked: no NaN in them
+            return {"kind": "divergence", "detail": f"fmi3DoStep's out-arguments: A {ra} B {rb}"}
+        return fail
+
+    def observe(self, side, full=True):
+        f, c, out, now = self.f, self.c[side], [], None
+        alone = self.time_alone   # the time alone, if the outputs cannot be read (yet)
+        for spec in self.observed[full] if full or not alone else self.observed[full] + [alone]:
+            if spec is alone and out[0][0] <= WARNING:
+                break
+            getter, arr, n, values, what, at = spec
+            buf = values()
+            s = getter(c, arr, n, buf, n)
+            data = bytes(buf) if s <= WARNING else None
+            out.append((s, data, what))
+            if at >= 0 and data is not None:
+                now = UNPACK_DOUBLE_AT(data, 8 * at)[0]
+        if side == 0:
+            self.time_seen = now
+        h = c_void_p()
+        if full and f["fmi3GetFMUState"](c, byref(h)) <= WARNING:
+            out.append(self.serialize(c, h) + ("state",))
+            f["fmi3FreeFMUState"](c, byref(h))
+        return out
+
+    def compare(self, full=True):
+        """As FMI 2, and A's independent variable is the model's time."""
+        fail = super().compare(full)
+        m = self.m
+        if fail is None and not m.taint and self.time_seen is not None and \
+                self.time_seen != m.time:
+            return {"kind": "time", "detail": f"the FMU's time is {self.time_seen!r}, the "
+                                              f"model's {m.time!r}"}
+        return fail
+
+    # -- the generator -----------------------------------------------------------------
+    def g_enter(self, rng):
+        t0 = pick(rng, [0.0, 0.0, 0.0, 5.0, 123.456, -2.5, NAN])
+        t1 = pick(rng, [None, None, None, t0 + float(rng.uniform(1, 200)), t0, t0 - 1.0, NAN, INF])
+        return ["enter", "enter", t0, t1, pick(rng, [None, None, 1e-6, 0.0, -1.0, NAN])]
+
+    def g_setbad(self, rng):
+        if self.time_vr is not None and rng.random() < 0.15:
+            return ["set", "set:independent", "R", [self.time_vr], [real(rng)]]
+        return super().g_setbad(rng)
+
+    def g_nvalues(self, rng):
+        """A getter or setter of the FMU's types with a wrong nValues, or with no values."""
+        r, get = pick(rng, self.rows), rng.random() < 0.5
+        rows = [r] + [x for x in self.rows if x[2] == r[2] and x is not r and rng.random() < 0.2]
+        if rng.random() < 0.25:
+            rows, n, label = [], 0, "empty"
+        else:
+            n, label = pick(rng, [0, len(rows) - 1, len(rows) + 1, len(rows) + 5]), "nvalues"
+        values = None if get else [self.value(rng, x) for x in rows]
+        return ["get" if get else "set", f"{'get' if get else 'set'}:{label}", r[2],
+                [x[1] for x in rows], values, n]
+
+    def g_other(self, rng):
+        type_name, what, v = pick(rng, list(self.calls.OTHER_TYPES)), pick(rng, ["get", "set"]), \
+            rng.random()
+        if v < 0.6:
+            vrs, label = [pick(rng, self.rows)[1] for _ in range(int(rng.integers(1, 3)))], "known"
+        elif v < 0.8:
+            vrs, label = [pick(rng, [self.nvr, 2**32 - 1])], "unknown"
+        else:
+            vrs, label = [], "empty"
+        n = len(vrs) + (rng.random() < 0.15)
+        return ["other", f"other:{what}{type_name}:{label}", type_name, what, vrs, n]
+
+    def g_unsup(self, rng):
+        name = pick(rng, list(self.calls.UNSUPPORTED))
+        letters = self.calls.UNSUPPORTED[name]
+        size = int(rng.integers(0, 3))
+        vrs = [pick(rng, self.rows)[1] for _ in range(size)] if "V" in letters or "v" in letters \
+            else [0] * size
+        return ["unsup", f"unsup:{name}", name, vrs, pick(rng, [0.0, 1.0, self.m.time, NAN])]
+
+    def g_inst(self, rng):
+        variant = pick(rng, list(self.calls.INSTANTIATIONS))
+        return ["inst", f"inst:{variant}", variant]
+
+    def g_debug(self, rng):
+        return ["debug", "debug", bool(rng.random() < 0.5)]
+
+
 class Server:
     """Fork server: loads the FMU library once, forks one child per sequence."""
 
@@ -637,17 +1018,29 @@ class Server:
         warnings.simplefilter("ignore")   # numpy warnings of the FMUs' Python
         self.model, self.unzipdir, self.seed, self.timeout = model, str(unzipdir), seed, timeout
         self.md, self.rows = variables(unzipdir, model)
+        self.version = 3 if str(self.md.fmiVersion).startswith("3") else 2
+        self.bound = call_bound(model)
         # instantiating imports the FMU's Python once, before any fork
         self.session = FmuSession(self.unzipdir, self.md, "warm")  # keeps its callbacks alive
         self.lib = self.session.fmu
+        if self.version == 3:
+            import fmi3_fuzz_calls
+            self.calls, self.Run, warmup = fmi3_fuzz_calls, Run3, WARMUP3
+            self.f = fmi3_fuzz_calls.bind(self.lib.dll)   # prototypes of its own
+            self.free = self.f["fmi3FreeInstance"]
+        else:
+            self.calls, self.Run, warmup = None, Run, WARMUP
+            self.f = self.lib._functions                   # FMPy's
+            self.free = self.f["fmi2FreeInstance"]
         self.work = self.lib.dll.idobfuzzy_work       # work units of an instance (issue 22)
         self.work.restype, self.work.argtypes = c_ulonglong, [c_void_p]
+        self.layout = self.Run.layout(self)
         inputs = [v.name for v in self.md.modelVariables if v.causality == "input"]
         self.feedthrough = {d.name for o in self.md.outputs   # no list: all inputs (FMI 2)
                             for d in (o.dependencies if o.dependencies is not None else [])} \
             | {n for o in self.md.outputs if o.dependencies is None for n in inputs}
         for _ in range(10):   # runs its lazy imports and specialises the bytecode once
-            warm = self.run_one(ops=WARMUP, fork=False)
+            warm = self.run_one(ops=warmup, fork=False)
             if warm["fail"] and warm["fail"]["kind"] == "harness":   # FMU bugs: left to the runs
                 raise RuntimeError(f"{model}: the warm-up sequence fails: {warm['fail']}")
         gc.freeze()                       # children do not copy pages for the collector
@@ -676,10 +1069,10 @@ class Server:
                 for index in indices:
                     os.write(wfd, (json.dumps({"seq": index}) + "\n").encode())
                     rng = None if ops else default_rng([self.seed, MODELS.index(self.model), index])
-                    run = Run(self, wfd)
+                    run = self.Run(self, wfd)
                     failed = run.run(rng, ops)
                     for c in run.c:
-                        self.lib._functions["fmi2FreeInstance"](c)
+                        self.free(c)
                     if failed:
                         break
             except BaseException:
@@ -689,7 +1082,7 @@ class Server:
                 if SANITIZED:   # LeakSanitizer checks at exit (the C library's, not Python's)
                     # the warm instance is freed (its handle is a Python int, which
                     # LeakSanitizer cannot see), and so is the sequences' garbage
-                    self.lib._functions["fmi2FreeInstance"](self.lib.component)
+                    self.free(self.lib.component)
                     gc.collect()
                     ctypes.CDLL(None).exit(code)
                 os._exit(code)
@@ -704,14 +1097,12 @@ class Server:
             if not chunk:
                 break
             chunks.append(chunk)
+            if fork and len(chunk) < 1 << 14:   # let the reports gather: a wake-up per
+                time.sleep(READ_PAUSE)           # few KiB, not per call (2 cores, 2 jobs)
         os.close(rfd)
         status = os.waitpid(pid, 0)[1] if fork else 0
         runs = []
-        for line in b"".join(chunks).decode(errors="replace").splitlines():
-            try:
-                rec = json.loads(line)
-            except ValueError:
-                continue
+        for rec in records_of(b"".join(chunks).decode(errors="replace")):
             if "seq" in rec:
                 runs.append((rec["seq"], []))
             elif runs:
@@ -780,12 +1171,29 @@ class Server:
         return ops
 
 
+def records_of(text):
+    """The JSON records of a child's report, one a line (a line cut short by a crash is left
+    out): parsed at once as one list, line by line only if that fails."""
+    lines = text.splitlines()
+    try:
+        return json.loads("[" + ",".join(lines) + "]")
+    except ValueError:
+        pass
+    records = []
+    for line in lines:
+        try:
+            records.append(json.loads(line))
+        except ValueError:
+            continue
+    return records
+
+
 def past_checksum(entry):
     """True if ``entry`` deserialized a corrupted native state that got past its checksum."""
-    from native_state import BEFORE_CHECKSUM
     op = entry["op"]
     if op[0] != "deser" or not op[4] or op[4][0] not in NATIVE_CORRUPTIONS or "s" not in entry:
         return False
+    from native_state import BEFORE_CHECKSUM
     return entry["s"] <= WARNING or not any(f in (entry["m"] or "") for f in BEFORE_CHECKSUM)
 
 
@@ -797,6 +1205,9 @@ def key_of(res):
 
 #: sequences one child runs one after the other (a fork costs about 4 ms here)
 BATCH = 25
+#: seconds the fork server waits after a short read of its child's reports (the child
+#: writes some 10 KiB in that time, well below a pipe's 64 KiB)
+READ_PAUSE = 0.002
 
 
 def work(model, unzipdir, seed, indices, timeout=60.0, shrink=20.0):
@@ -808,9 +1219,9 @@ def work(model, unzipdir, seed, indices, timeout=60.0, shrink=20.0):
     on the sequences before it in the process).
     """
     server, t0 = Server(model, unzipdir, seed, timeout), time.monotonic()
-    out = {"model": model, "seed": seed, "sequences": 0, "calls": 0, "refused": 0, "parsed": 0,
-           "refused_valid": {}, "classes": {}, "slowest": {"seconds": 0.0}, "work": 0,
-           "bound": call_bound(model)}
+    out = {"model": model, "fmi": f"{server.version}.0", "seed": seed, "sequences": 0,
+           "calls": 0, "refused": 0, "parsed": 0, "refused_valid": {}, "classes": {},
+           "slowest": {"seconds": 0.0}, "work": 0, "bound": call_bound(model)}
     pending = list(indices)
     while pending:
         batch = server.run_batch(pending[:BATCH])
@@ -885,7 +1296,8 @@ def fuzz(model, unzipdir, seed=1, sequences=500, jobs=2, timeout=60.0, shrink=20
 
 def report(out):
     """The summary as text: counts, then one minimal reproducer per failure class."""
-    lines = [f"{out['model']} (seed {out['seed']}): {out['sequences']} sequences, "
+    lines = [f"{out['model']} (FMI {out.get('fmi', '2.0')}, seed {out['seed']}): "
+             f"{out['sequences']} sequences, "
              f"{out['calls']} calls, {out['refused']} refused, {out['failures']} failing "
              f"sequences in {len(out['classes'])} classes, {out['seconds']:.1f} s; "
              f"{out['parsed']} corrupted native states got past the checksum",

@@ -332,3 +332,11 @@ def test_invariants_on_random_stable_models(poles, zeros, signs, gain, alpha):
     assert np.max(np.abs(q - freq(d.fy_num, d.fy_den) * freq(num, den, delay=0.4)) / scale) < 1e-9
     assert q[0] == pytest.approx(1.0, abs=1e-12)
     assert np.all(np.roots(d.fy_den).real < 0.0) and len(d.fy_num) <= len(d.fy_den)
+
+
+def test_a_filter_refused_from_coefficients_names_them():
+    """The runtime's refusal of a coefficient-form design names its polynomials, not K."""
+    design = design_eq1([1e300, 1.0], [1e-300, 1.0, 1.0], 0.5, alpha=5.0, name="g")
+    with pytest.raises(ValueError, match=r"numerator = \[1e\+300, 1\.0\], denominator = "
+                                         r"\[1e-300, 1\.0, 1\.0\], delay = 0\.5: .*overflows"):
+        Idob(design)

@@ -12,7 +12,7 @@
 - (slow) ecos (``ecospy``, FMI 3 through fmi4c) runs the ``.ssp`` of the Fig. 6 loop
   on the FMI 3 FMUs like the FMI 2 ``.ssp``, bit for bit, and like the Jacobi master;
 - (slow) the seeded call-sequence fuzzer on the FMI 3 state machine
-  (tests/fmi3_fuzz.py), 500 sequences per FMU.
+  (tests/fmi_fuzz.py), 500 sequences per FMU.
 """
 
 from __future__ import annotations

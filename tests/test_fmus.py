@@ -262,6 +262,8 @@ ERROR_CASES = [
     ("MpcPrefilter", started, lambda o: o.set(u_min=0.5, u_max=0.1), "u_min must be <= u_max"),
     ("MpcPrefilter", started, lambda o: o.set(Np=20), "parameter Np is fixed"),
     ("MpcPrefilter", started, lambda o: o.set(y2=math.inf), "input y2 must be finite"),
+    ("MpcPrefilter", started, lambda o: (o.set(y1=1e308), o.fmu.doStep(0.0, 1.0)),
+     "make moves whose free response overflows"),           # a state it could not restore
     ("Idob", started, lambda o: o.set(y=math.nan), "input y must be finite"),
     ("Idob", started, lambda o: o.set(u0=math.inf), "input u0 must be finite"),
     ("GrindingCircuit", started, lambda o: o.set(d_in2=math.nan), "input d_in2 must be finite"),

@@ -302,6 +302,26 @@ def test_a_refused_step_changes_nothing():
     assert json.dumps(block.to_state()) == before
 
 
+
+@pytest.mark.parametrize("y1, accepted", [(1e300, True), (1e306, True), (1e308, False)])
+def test_every_state_a_step_makes_is_one_it_restores(y1, accepted):
+    """A sample whose moves would make the free response overflow is refused (nothing
+    changes), so from_state's past-move bound never refuses a state the block made."""
+    block = mpc.Mpc.from_parameters()
+    before = json.dumps(block.to_state())
+    if not accepted:
+        with pytest.raises(ValueError, match=r"y1 = 1e\+308.*make moves whose free response "
+                                             r"overflows"):
+            block.do_step(0.0, 1.0, [0.0, 0.0, y1, 0.0])
+        assert json.dumps(block.to_state()) == before
+        return
+    block.do_step(0.0, 1.0, [0.0, 0.0, y1, 0.0])
+    state = json.loads(json.dumps(block.to_state()))
+    copy = mpc.Mpc.from_parameters()
+    copy.from_state(state)
+    assert json.dumps(copy.to_state()) == json.dumps(state)
+
+
 # -- (e), (f) the FMU ----------------------------------------------------------------
 NAME = "MpcPrefilter"
 ITF = COMPONENTS[NAME]

@@ -208,3 +208,4 @@ def test_random_call_sequences_on_the_native_fmus(native, request, name):
     assert out["sequences"] == sequences
     assert out["failures"] == 0, "\n" + report(out)
     assert out["parsed"] > 0      # corrupted states reached the item parser past the checksum
+    assert not out["refused_valid"], "\n" + report(out)    # e.g. a state the FMU itself made

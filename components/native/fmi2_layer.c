@@ -158,6 +158,7 @@ FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference v
                                      size_t nvr, const fmi2String value[])
 {
     ENTER(c, "fmi2SetString");
+    if (core_settable(m, nvr, "fmi2SetString")) return fmi2Error;
     return (fmi2Status)core_no_variables(m, vr, nvr, value, "str", "fmi2SetString");
 }
 

@@ -231,7 +231,9 @@ VALUE_FUNCTIONS(Boolean, 'b')
                                          size_t nValues)                                      \
     {                                                                                         \
         ENTER(c, "fmi3Set" #Type);                                                            \
-        if (scalars(m, nvr, nValues, "fmi3Set" #Type)) return fmi3Error;                     \
+        if (scalars(m, nvr, nValues, "fmi3Set" #Type) ||                                     \
+            core_settable(m, nvr, "fmi3Set" #Type))                                           \
+            return fmi3Error;                                                                 \
         return (fmi3Status)core_no_variables(m, vr, nvr, values, #Type, "fmi3Set" #Type);    \
     }
 
@@ -260,22 +262,25 @@ FMI3_Export fmi3Status fmi3SetBinary(fmi3Instance c, const fmi3ValueReference vr
 {
     ENTER(c, "fmi3SetBinary");
     if (nvr > 0 && !valueSizes) return (fmi3Status)core_refuse(m, "fmi3SetBinary: NULL valueSizes");
-    if (scalars(m, nvr, nValues, "fmi3SetBinary")) return fmi3Error;
+    if (scalars(m, nvr, nValues, "fmi3SetBinary") || core_settable(m, nvr, "fmi3SetBinary"))
+        return fmi3Error;
     return (fmi3Status)core_no_variables(m, vr, nvr, values, "Binary", "fmi3SetBinary");
 }
 
+/* Clocks are got and set in Event Mode (or Clock Activation Mode) only, which this FMU
+ * never enters: refused whatever the arguments, an empty list of references included. */
 FMI3_Export fmi3Status fmi3GetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,
                                     fmi3Clock values[])
 {
-    ENTER(c, "fmi3GetClock");
-    return (fmi3Status)core_no_variables(m, vr, nvr, values, "Clock", "fmi3GetClock");
+    (void)vr, (void)nvr, (void)values;
+    return unsupported(c, "fmi3GetClock", NO_CLOCKS);
 }
 
 FMI3_Export fmi3Status fmi3SetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,
                                     const fmi3Clock values[])
 {
-    ENTER(c, "fmi3SetClock");
-    return (fmi3Status)core_no_variables(m, vr, nvr, values, "Clock", "fmi3SetClock");
+    (void)vr, (void)nvr, (void)values;
+    return unsupported(c, "fmi3SetClock", NO_CLOCKS);
 }
 
 /* -- variable dependencies ---------------------------------------------------------- */

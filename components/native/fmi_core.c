@@ -473,7 +473,9 @@ int core_set(Instance *m, const unsigned *vr, size_t n, char array, const void *
 {
     const char type = type_of_array(array);
     if (n > 0 && (!vr || !values)) return refuse(m, "%s: NULL array argument", call);
-    if (n == 0) return ST_OK;
+    if (n == 0) /* no values, but still a setter: not allowed once terminated (as base.py) */
+        return m->state == TERMINATED ? refuse(m, "cannot set values: the FMU is terminated")
+                                      : ST_OK;
     if (check_references(m, vr, n, type, type_of(type)) != ST_OK) return ST_ERROR;
     if (m->state == TERMINATED) return refuse(m, "cannot set values: the FMU is terminated");
     double params[ROOM(N_PARAMETERS)];
@@ -853,6 +855,12 @@ int core_no_variables(const Instance *m, const unsigned *vr, size_t n, const voi
 {
     if (n > 0 && (!vr || !values)) return refuse(m, "%s: NULL array argument", call);
     return n ? check_references(m, vr, n, 'S', type_name) : ST_OK;
+}
+
+int core_settable(const Instance *m, size_t n, const char *call)
+{
+    if (n > 0 || m->state != TERMINATED) return ST_OK;
+    return refuse(m, "%s: cannot set values: the FMU is terminated", call);
 }
 
 /* -- FMU states ------------------------------------------------------------------------- */

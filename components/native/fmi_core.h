@@ -155,6 +155,9 @@ int core_set(Instance *m, const unsigned *vr, size_t n, char array, const void *
  * value references checked, every reference refused (none has that type). */
 int core_no_variables(const Instance *m, const unsigned *vr, size_t n, const void *values,
                       const char *type_name, const char *call);
+/* A setter of a type without variables given no value references: still a setter, so
+ * refused once terminated (as core_set is for the FMU's own types). */
+int core_settable(const Instance *m, size_t n, const char *call);
 
 /* -- FMU states ------------------------------------------------------------------------ */
 int core_get_state(Instance *m, void **handle, const char *call);

@@ -334,6 +334,29 @@ static const char *named_inputs(const double *in, char *text, size_t size)
 }
 
 /* Mpc._sample: u0(k) for the inputs at a sample (checked finite, within the limits) */
+/* Whether the free response of the moves in the ring (`move`, if not NULL, in place of
+ * the oldest, which the next sample overwrites) stays finite: its bound 2 max|S| sum|du|
+ * is (Mpc._bounded); a step refuses a move that breaks it, so every state a step
+ * makes, model_load takes. */
+static int bounded(const ModelBlock *b, const double *move)
+{
+    const int oldest = (b->head + 1) % b->settle;
+    double reach[2] = {0.0, 0.0}, moved[2] = {0.0, 0.0};
+    for (int l = 0; l < b->settle; l++)
+        for (int c = 0; c < 2; c++)
+            moved[c] += fabs(move && l == oldest ? move[c] : b->ring[2 * l + c]);
+    for (int a = 0; a < 2; a++)
+        for (int c = 0; c < 2; c++) {
+            double largest = 0.0;
+            for (int l = 1; l <= b->settle + b->Np; l++) {
+                double s = fabs(b->S[(l * 2 + a) * 2 + c]);
+                largest = s > largest ? s : largest;
+            }
+            reach[a] += 2.0 * largest * moved[c];
+        }
+    return isfin(reach[0]) && isfin(reach[1]);
+}
+
 static int sample(const ModelBlock *b, const double *in, double *u0, Err *err)
 {
     int Np = b->Np, Nc = b->Nc, n = 2 * Nc, rows = 2 * Np, status = 0;
@@ -424,6 +447,13 @@ int model_step(ModelBlock *b, double t, double h, const double *in, Err *err)
         double u0[2];
         long long next;
         if (sample(b, in, u0, err)) return -1;
+        const double move[2] = {u0[0] - b->u0[0], u0[1] - b->u0[1]};
+        if (!bounded(b, move)) {
+            char names[256];
+            return err_set(err, "MpcPrefilter: the inputs %s make moves whose free response "
+                                "overflows (u0 = [%s, %s])",
+                           named_inputs(in, names, sizeof names), R(u0[0]), R(u0[1]));
+        }
         if (clock_index_after(&b->clock, t, &next, err))
             return err_prefix(err, "MpcPrefilter: the step from t = %s is refused: ", R(t));
         b->head = (b->head + 1) % b->settle;
@@ -474,19 +504,7 @@ int model_load(ModelBlock *b, Reader *r, double time)
             return -1;
     }
     b->head = 0;
-    double reach[2] = {0.0, 0.0}, moved[2] = {0.0, 0.0};    /* Mpc.from_state's bound */
-    for (int l = 0; l < b->settle; l++)
-        for (int c = 0; c < 2; c++) moved[c] += fabs(b->ring[2 * l + c]);
-    for (int a = 0; a < 2; a++)
-        for (int c = 0; c < 2; c++) {
-            double largest = 0.0;
-            for (int l = 1; l <= b->settle + b->Np; l++) {
-                double s = fabs(b->S[(l * 2 + a) * 2 + c]);
-                largest = s > largest ? s : largest;
-            }
-            reach[a] += 2.0 * largest * moved[c];
-        }
-    if (!isfin(reach[0]) || !isfin(reach[1]))
+    if (!bounded(b, NULL))
         return err_set(r->err, "state mpc.past_moves: the free response they predict overflows");
     if (r_real(r, &now, "mpc.time") || clock_load(&b->clock, r, "mpc.clock")) return -1;
     for (int k = 0; k < 3; k++)

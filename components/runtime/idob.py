@@ -246,5 +246,11 @@ def _filter(design: IdobDesign, what: str, parameters, num, den, delay,
     try:
         return DelayedLTI(num, den, delay, work)
     except ValueError as error:
-        values = ", ".join(f"{name} = {getattr(design, name)}" for name in parameters)
+        if design.K is None:            # a design from coefficients: name them instead
+            parameters = ("alpha", "numerator", "denominator", "delay")
+        values = ", ".join(f"{name} = {_shown(getattr(design, name))}" for name in parameters)
         raise ValueError(f"{what} from {values}: {error}") from None
+
+
+def _shown(value) -> str:
+    return str([float(v) for v in value]) if hasattr(value, "tolist") else str(value)

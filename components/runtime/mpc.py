@@ -214,6 +214,13 @@ class Mpc(Block):
                              f"non-finite ({u0.tolist()})")
         return float(u0[0]), float(u0[1])
 
+    def _bounded(self, moves) -> bool:
+        """Whether the free response of ``moves`` (rows ``du``) stays finite: its bound
+        ``2 max|S| sum|du|`` is (so every state a step makes, :meth:`from_state` takes)."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            reach = 2.0 * np.abs(self._S1).max(axis=2) @ np.abs(moves).sum(axis=0)
+        return bool(np.all(np.isfinite(reach)))
+
     def plan(self, inputs) -> tuple[np.ndarray, np.ndarray]:
         """What a sample taken now with ``inputs`` (``r1 r2 y1 y2``) plans.
 
@@ -239,10 +246,14 @@ class Mpc(Block):
     def do_step_trusted(self, t: float, h: float, inputs, evaluated=None) -> None:
         """Commit the sample at ``t`` (if due) and hold ``u0`` to ``t + h``.
 
-        ``ValueError`` naming the inputs if ``u0`` is not finite; nothing changes then.
+        ``ValueError`` naming the inputs if ``u0`` is not finite, or if its move would make
+        the free response overflow (a state :meth:`from_state` refuses); nothing changes then.
         """
         if self.clock.is_due(t):
             u0 = self._sample(inputs) if evaluated is None else tuple(map(float, evaluated))
+            if not self._bounded(np.vstack((np.subtract(u0, self.u0), self.past_moves()[:-1]))):
+                raise ValueError(f"MpcPrefilter: the inputs {_named(inputs)} make moves whose "
+                                 f"free response overflows (u0 = {list(u0)})")
             try:
                 next_index = self.clock.index_after(t)
             except ValueError as error:
@@ -272,9 +283,7 @@ class Mpc(Block):
             raise ValueError(f"state mpc.past_moves must be a list of {self.design.settle} "
                              f"moves, got {moves!r:.60}")
         past = np.array([finite_list(m, f"mpc.past_moves[{k}]", 2) for k, m in enumerate(moves)])
-        with np.errstate(over="ignore", invalid="ignore"):   # bounds every free response
-            reach = 2.0 * np.abs(self._S1).max(axis=2) @ np.abs(past).sum(axis=0)
-        if not np.all(np.isfinite(reach)):
+        if not self._bounded(past):
             raise ValueError("state mpc.past_moves: the free response they predict overflows")
         now = finite(state["time"], "mpc.time")
         clock = SampleClock(self.design.sample_time, self.t_start)
