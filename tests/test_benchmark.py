@@ -34,9 +34,11 @@ def test_benchmark_smoke_writes_every_ratio(fmu_dir, tmp_path):
                                     "kernel_python_vs_master_python", "kernel_native_vs_c_floor",
                                     "native_mpc_call_vs_python_mpc_call",
                                     "monte_carlo_sample_vs_bare_run", "monte_carlo_1000_vs_100",
-                                    "kernel_native_vs_c_work"}
+                                    "kernel_native_vs_c_work",
+                                    "native_mpc_sample_call_vs_python_mpc_sample_call"}
     diagnostics = {"master_vs_libcosim_serial", "native_libcosim_vs_python_libcosim_pool",
-                   "native_libcosim_serial_vs_pool", "kernel_native_vs_c_floor"}
+                   "native_libcosim_serial_vs_pool", "kernel_native_vs_c_floor",
+                   "native_mpc_sample_call_vs_python_mpc_sample_call"}
     assert set(saved["targets"]) == set(saved["ratios"]) - diagnostics
     assert all(math.isfinite(v) and v > 0 for v in saved["ratios"].values())
     assert set(saved["met"]) == set(saved["targets"]) and saved["smoke"] is True

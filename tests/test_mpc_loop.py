@@ -1,8 +1,8 @@
 """The IDOB-MPC loop (DESIGN 1) through the same master, SSP writer, reference and engines.
 
-Five instances (excitation, plant, mpc, idob1, idob2) as one Topology: the
-reference simulator equals the Gauss-Seidel master within 1e-9, libcosim and
-ecos on the written ``.ssp`` equal the Jacobi master within 1e-9.
+Five instances (excitation, plant, mpc, idob1, idob2) as one Topology, on the Python and
+on the native FMUs: the reference simulator equals the Gauss-Seidel master within 1e-9,
+libcosim and ecos on the written ``.ssp`` equal the Jacobi master within 1e-9.
 """
 
 from __future__ import annotations
@@ -26,10 +26,12 @@ EXCITATION = {"r1_step_amplitude": 0.05, "r1_step_time": 10.0,
 SIGNALS = ("plant.y1", "plant.y2", "idob1.u", "idob2.u", "mpc.u01", "mpc.u02")
 
 
-@pytest.fixture(scope="module")
-def mpc_system(fmu_dir):
+@pytest.fixture(scope="module", params=["python", "native"])
+def mpc_system(request, fmu_dir):
+    """The loop on the Python FMUs and on the native ones (the native MpcPrefilter too)."""
     parameters = loop_parameters(alpha=(15.0, 15.0), excitation=EXCITATION, topology=MPC_LOOP)
-    return parameters, loop_system(fmu_dir, parameters, MPC_LOOP)
+    folder = fmu_dir if request.param == "python" else fmu_dir / "native"
+    return parameters, loop_system(folder, parameters, MPC_LOOP)
 
 
 def test_reference_equals_the_gauss_seidel_master_on_the_mpc_loop(mpc_system):

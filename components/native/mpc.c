@@ -310,12 +310,15 @@ static void prediction_error(const ModelBlock *b, const double *in, double *erro
     double sums[2][WORK_MAX_HORIZON + 1];
     for (int a = 0; a < 2; a++)
         for (int j = 0; j <= Np; j++) {
+            /* past[l] = du(k-1-l) = ring[head - l], then ring[N - 1 ...] after the wrap;
+             * S(j + l + 1) row a is S0[4 l], S0[4 l + 1] (no modulo in the inner loops) */
+            const double *S0 = b->S + ((j + 1) * 2 + a) * 2;
             double s = 0.0;
-            for (int l = 0; l < N; l++) {       /* past[l] = du(k-1-l) */
-                const double *du = b->ring + 2 * ((b->head - l + N) % N);
-                const double *S = b->S + ((j + l + 1) * 2 + a) * 2;
-                s += S[0] * du[0] + S[1] * du[1];
-            }
+            int l = 0;
+            for (const double *du = b->ring + 2 * b->head; l <= b->head; l++, du -= 2)
+                s += S0[4 * l] * du[0] + S0[4 * l + 1] * du[1];
+            for (const double *du = b->ring + 2 * (N - 1); l < N; l++, du -= 2)
+                s += S0[4 * l] * du[0] + S0[4 * l + 1] * du[1];
             sums[a][j] = s;
         }
     for (int j = 0; j < Np; j++)

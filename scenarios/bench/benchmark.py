@@ -71,6 +71,8 @@ RATIOS = {
     "kernel_native_vs_c_work": (("<=", 3.0), "kernel_native", "c_work"),
     "native_mpc_call_vs_python_mpc_call": (("<=", 0.1), "native_mpc_call_per_step",
                                            "python_mpc_call_per_step"),
+    "native_mpc_sample_call_vs_python_mpc_sample_call": (
+        None, "native_mpc_sample_call_per_step", "python_mpc_sample_call_per_step"),
     # the study's cost per sample (worker-seconds) against a bare run of the sample
     "monte_carlo_sample_vs_bare_run": (("<=", 1.3), "monte_carlo_sample_s", "bare_sample_run"),
     "monte_carlo_1000_vs_100": (("in", (8.0, 12.0)), "monte_carlo_10n", "monte_carlo_n"),
@@ -116,8 +118,13 @@ def run(out_dir: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, repeat: int 
             "per_block": lambda: per_block_case(fmus, size["block_steps"], repeat, work),
             "idob_call": lambda: block_call_case("Idob", "idob", fmus, native,
                                                  size["call_steps"], repeat, work),
+            # the default parameters (T = 5 s: 49 of 50 calls hold), and, as a diagnostic,
+            # a sample at every call (sample_time = H: the free response over 6326 samples)
             "mpc_call": lambda: block_call_case("MpcPrefilter", "mpc", fmus, native,
                                                 size["call_steps"], repeat, work),
+            "mpc_sample_call": lambda: block_call_case(
+                "MpcPrefilter", "mpc_sample", fmus, native, size["call_steps"] // 10, repeat,
+                work, {"sample_time": 0.1}),
             "dask": lambda: dask_case(fmus, size["dask_samples"], size["dask_stop"], few, work),
             "monte_carlo": lambda: monte_carlo_case(fmus, native, size["mc_samples"],
                                                     size["mc_stop"], few, work),
@@ -157,7 +164,8 @@ def table(result: dict) -> str:
                 "reference", "c_floor", "c_work", "master_trivial", "bare_loop",
                 "kernel_python", "kernel_native"):
         lines.append(f"| {key} | {m[key]:.3f} s |")
-    for label, kind in (("idob", "Idob"), ("mpc", "MpcPrefilter")):
+    for label, kind in (("idob", "Idob"), ("mpc", "MpcPrefilter (T = 5 s)"),
+                        ("mpc_sample", "MpcPrefilter (a sample every call)")):
         lines.append(f"| {kind} set/doStep/get, Python / native | "
                      f"{m[f'python_{label}_call_per_step'] * 1e6:.2f} us / "
                      f"{m[f'native_{label}_call_per_step'] * 1e6:.2f} us |")

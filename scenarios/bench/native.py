@@ -29,17 +29,18 @@ __all__ = ["block_call_case", "monte_carlo_case", "monte_carlo_scale_case"]
 
 
 def block_call_case(kind: str, label: str, fmus: Path, native: Path, steps: int, repeat: int,
-                    work: Path) -> dict:
-    """Seconds per step of set, doStep and get on one ``kind`` instance (H = 0.1 s), Python
-    and native FMU: ``python_<label>_call_per_step``, ``native_<label>_call_per_step``."""
+                    work: Path, parameters: dict | None = None) -> dict:
+    """Seconds per step of set, doStep and get on one ``kind`` instance (H = 0.1 s, the
+    ``parameters`` set before the start), Python and native FMU:
+    ``python_<label>_call_per_step``, ``native_<label>_call_per_step``."""
     itf = COMPONENTS[kind]
     table = np.random.default_rng(2).normal(scale=0.05, size=(steps, len(itf.inputs))).tolist()
     # a fresh folder per call: a binary still loaded must never be extracted over
     folder = Path(tempfile.mkdtemp(prefix=f"{label}_call_", dir=work))
     opened = {fmu_set: extracted(where / f"{kind}.fmu", folder / fmu_set)
               for fmu_set, where in (("python", fmus), ("native", native))}
-    times = interleaved({f"{fmu_set}_{label}_call": (lambda u=u, md=md: call_loop(u, md, itf,
-                                                                                 table))
+    times = interleaved({f"{fmu_set}_{label}_call": (lambda u=u, md=md: call_loop(
+                            u, md, itf, table, parameters))
                          for fmu_set, (u, md) in opened.items()}, repeat, self_timed=True)
     return {f"{key}_per_step": (median / steps, [t / steps for t in samples])
             for key, (median, samples) in times.items()}

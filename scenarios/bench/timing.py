@@ -63,7 +63,8 @@ def median_time(run, repeat: int, warmup: int = 1) -> tuple[float, list[float]]:
     return statistics.median(times), times
 
 
-def call_loop(unzipdir: str, model_description, interface, table: list) -> float:
+def call_loop(unzipdir: str, model_description, interface, table: list,
+              parameters: dict | None = None) -> float:
     """Seconds of ``len(table)`` steps of set inputs, get outputs, doStep on one instance.
 
     Parameters
@@ -75,6 +76,8 @@ def call_loop(unzipdir: str, model_description, interface, table: list) -> float
         The block's table (inputs and outputs in order).
     table : list of list of float
         The inputs of each step.
+    parameters : dict, optional
+        Parameter values set before the start (the defaults otherwise).
 
     Returns
     -------
@@ -95,7 +98,7 @@ def call_loop(unzipdir: str, model_description, interface, table: list) -> float
     row_at = ctypes.c_void_p(ctypes.addressof(rows))
     session = FmuSession(unzipdir, model_description, interface.name)
     try:
-        session.start(0.0)
+        session.start(0.0, None, parameters)
         dll, component = session.fmu.dll, session.component
         in_vrs, _ = value_arrays([vr[p.name] for p in interface.inputs])
         out_vrs, out_values = value_arrays([vr[p.name] for p in interface.outputs])
