@@ -157,30 +157,40 @@ def native_dir(fmu_dir) -> Path:
     return folder
 
 
-@pytest.fixture(scope="session")
-def native(native_dir, tmp_path_factory):
-    """model name -> (native fmu path, extracted directory); the four blocks."""
+def _extracted(folder: Path, prefix: str, tmp_path_factory) -> dict:
+    """model name -> (fmu path, extracted directory) of every block of ``folder``."""
     from fmpy import extract
     from native_helpers import NATIVE
-    return {name: (native_dir / f"{name}.fmu", Path(extract(
-        str(native_dir / f"{name}.fmu"), unzipdir=str(tmp_path_factory.mktemp(f"n_{name}")))))
+    return {name: (folder / f"{name}.fmu", Path(extract(
+        str(folder / f"{name}.fmu"), unzipdir=str(tmp_path_factory.mktemp(f"{prefix}_{name}")))))
         for name in sorted(NATIVE)}
 
 
-@pytest.fixture
-def open_native(native):
-    """``open_native(model, instance)``: an instantiated native FMU, freed after."""
+def _opener(fmus: dict):
+    """``make(model, instance)``: an instantiated FMU of ``fmus``; all freed after."""
     from fmi_helpers import Opened
     opened = []
 
     def make(name, instance="instance", logging_on=False):
-        o = Opened(*native[name], instance, logging_on)
+        o = Opened(*fmus[name], instance, logging_on)
         opened.append(o)
         return o
 
     yield make
     for o in opened:
         o.close()
+
+
+@pytest.fixture(scope="session")
+def native(native_dir, tmp_path_factory):
+    """model name -> (native fmu path, extracted directory); the five blocks."""
+    return _extracted(native_dir, "n", tmp_path_factory)
+
+
+@pytest.fixture
+def open_native(native):
+    """``open_native(model, instance)``: an instantiated native FMU, freed after."""
+    yield from _opener(native)
 
 
 # -- the FMI 3.0 editions of the native FMUs (tests/test_fmi3*.py) ----------------------
@@ -196,24 +206,10 @@ def fmi3_dir(fmu_dir) -> Path:
 @pytest.fixture(scope="session")
 def fmi3(fmi3_dir, tmp_path_factory):
     """model name -> (FMI 3.0 fmu path, extracted directory)."""
-    from fmpy import extract
-    from native_helpers import NATIVE
-    return {name: (fmi3_dir / f"{name}.fmu", Path(extract(
-        str(fmi3_dir / f"{name}.fmu"), unzipdir=str(tmp_path_factory.mktemp(f"f3_{name}")))))
-        for name in sorted(NATIVE)}
+    return _extracted(fmi3_dir, "f3", tmp_path_factory)
 
 
 @pytest.fixture
 def open_fmi3(fmi3):
     """``open_fmi3(model, instance)``: an instantiated FMI 3.0 FMU, freed after."""
-    from fmi_helpers import Opened
-    opened = []
-
-    def make(name, instance="instance", logging_on=False):
-        o = Opened(*fmi3[name], instance, logging_on)
-        opened.append(o)
-        return o
-
-    yield make
-    for o in opened:
-        o.close()
+    yield from _opener(fmi3)

@@ -36,7 +36,7 @@ from pathlib import Path
 from .generate import guid_for, interface_header, model_description
 from .toolchain import CACHE, TARGETS, compile_target
 
-__all__ = ["MODELS", "TRIVIAL", "C_WORK", "SOURCES", "fmi_headers", "stage_sources",
+__all__ = ["MODELS", "TRIVIAL", "C_WORK", "SOURCES", "fmi_headers", "stage_sources", "checked",
            "build_native", "build_trivial", "build_c_work"]
 
 #: folder of the C sources
@@ -200,6 +200,12 @@ def build_native(dest: Path, only=None, validate: bool = True, verbose: bool = T
             members.update({f"binaries/{platform}/{name}{TARGETS[platform][0]}": f.result()
                             for platform, f in futures.items()})
             built.append(_write_fmu(dest / f"{name}.fmu", members))
+    return checked(built, validate, verbose, f"native: {', '.join(platforms)}")
+
+
+def checked(built: list[Path], validate: bool, verbose: bool, what: str) -> list[Path]:
+    """``built``, each FMU checked by ``fmpy.validation.validate_fmu`` (if ``validate``;
+    ``RuntimeError`` listing the problems) and announced with ``what`` (if ``verbose``)."""
     for fmu in built:
         if validate:
             from fmpy.validation import validate_fmu
@@ -207,7 +213,7 @@ def build_native(dest: Path, only=None, validate: bool = True, verbose: bool = T
             if problems:
                 raise RuntimeError(f"validate_fmu found problems in {fmu}:\n" + "\n".join(problems))
         if verbose:
-            print(f"built {fmu} (native: {', '.join(platforms)}; validate_fmu: no problem)")
+            print(f"built {fmu} ({what}; validate_fmu: no problem)")
     return built
 
 

@@ -28,7 +28,7 @@ import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from .build import MODELS, _interface, _write_fmu, stage_sources
+from .build import MODELS, _interface, _write_fmu, checked, stage_sources
 from .generate import build_description, model_description_fmi3
 from .toolchain import CACHE, FMI3_TARGETS, compile_target
 
@@ -89,15 +89,7 @@ def build_fmi3(dest: Path = DEST, only=None, validate: bool = True, verbose: boo
             members.update({f"binaries/{platform}/{name}{FMI3_TARGETS[platform][0]}": f.result()
                             for platform, f in futures.items()})
             built.append(_write_fmu(dest / f"{name}.fmu", members))
-    for fmu in built:
-        if validate:
-            from fmpy.validation import validate_fmu
-            problems = validate_fmu(str(fmu))
-            if problems:
-                raise RuntimeError(f"validate_fmu found problems in {fmu}:\n" + "\n".join(problems))
-        if verbose:
-            print(f"built {fmu} (FMI 3.0: {', '.join(platforms)}; validate_fmu: no problem)")
-    return built
+    return checked(built, validate, verbose, f"FMI 3.0: {', '.join(platforms)}")
 
 
 def main(argv=None) -> int:
