@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 import time
 import warnings
@@ -64,11 +65,11 @@ def quiet(verbose: bool = False) -> None:
         logging.getLogger(name).setLevel(level)
     if not verbose:
         warnings.simplefilter("ignore")
-        try:                           # the Dask workers inherit the configuration
-            import dask
-            dask.config.set({"logging.distributed": "error"})
-        except ImportError:
-            pass
+        # Dask reads the variable at its import, and so do its workers, which inherit it;
+        # importing dask here would cost every scenario process about 0.3 s
+        os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "error")
+        if "dask" in sys.modules:
+            sys.modules["dask"].config.set({"logging.distributed": "error"})
 
 
 def duration(seconds: float) -> str:

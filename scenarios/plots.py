@@ -10,17 +10,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from components.atomic import atomic_path
 
-from components.atomic import atomic_path  # noqa: E402
+from .schemes import SCHEMES, scheme_of
 
-from .schemes import SCHEMES, scheme_of  # noqa: E402
-
-__all__ = ["SIGNAL_LABELS", "by_scheme", "disturbance_figures", "tracking_figures", "save"]
+__all__ = ["SIGNAL_LABELS", "pyplot", "by_scheme", "disturbance_figures", "tracking_figures",
+           "save"]
 
 SIGNAL_LABELS = {
     "y1": "y1 product particle size deviation (%)",
@@ -33,18 +30,32 @@ SIGNAL_LABELS = {
 TIME_LABEL = "time (s)"
 
 
+def pyplot():
+    """``matplotlib.pyplot`` on the Agg backend, imported when the first figure is drawn.
+
+    Importing matplotlib costs about a second; the runs, the metrics and the report
+    of a process that draws nothing (a test, a worker of a study) do not pay it.
+    """
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
 def _panel_pair(title: str):
-    fig, axes = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
+    fig, axes = pyplot().subplots(2, 1, figsize=(9, 6.5), sharex=True)
     fig.suptitle(title)
     axes[1].set_xlabel(TIME_LABEL)
     return fig, axes
 
 
 def _finish(fig, axes):
+    # fixed margins: what tight_layout finds for these panels, without its extra draw
+    # (half of a figure's time)
     for ax in axes:
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.09, right=0.985, top=0.885, bottom=0.075, hspace=0.1)
     return fig
 
 
@@ -139,7 +150,7 @@ def save(figures: dict, folder: Path) -> list[Path]:
             with atomic_path(path) as tmp:
                 fig.savefig(tmp, dpi=110, format="png")
         finally:
-            plt.close(fig)
+            pyplot().close(fig)
         paths.append(path)
     return paths
 

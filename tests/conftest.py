@@ -213,3 +213,62 @@ def fmi3(fmi3_dir, tmp_path_factory):
 def open_fmi3(fmi3):
     """``open_fmi3(model, instance)``: an instantiated FMI 3.0 FMU, freed after."""
     yield from _opener(fmi3)
+
+
+# -- analysis results that several tests check; a Dask cluster for a test's batches ----
+@pytest.fixture(scope="session")
+def fuzzy_predicted_alpha_min(shared_root) -> float:
+    """``sampled_loop.predicted_alpha_min(0.1)``: the IDOB-FUZZY bound at the sweep's step.
+
+    Computed once per test run (:func:`once_per_run`) for every test that checks it.
+    """
+    from components.analysis.sampled_loop import predicted_alpha_min
+    return once_per_run(shared_root, "fuzzy_predicted_alpha_min",
+                        lambda folder: predicted_alpha_min(0.1))
+
+
+@pytest.fixture(scope="session")
+def mpc_predicted_alpha_min(shared_root) -> float:
+    """``mpc_loop.predicted_alpha_min(0.1)``: the IDOB-MPC bound at the sweep's step.
+
+    A bisection over 15 eigenvalue problems of order 382, about 4.5 s of CPU; computed
+    once per test run (:func:`once_per_run`) for every test that checks it.
+    """
+    from components.analysis import mpc_loop
+    return once_per_run(shared_root, "mpc_predicted_alpha_min",
+                        lambda folder: mpc_loop.predicted_alpha_min(0.1))
+
+
+@pytest.fixture(scope="session")
+def recommendation(shared_root):
+    """``recommendation(outer, equal)``: ``recommend_alpha(outer=outer, equal=equal)``.
+
+    Each table computed once per test run (:func:`once_per_run`); the IDOB-MPC ones take
+    about 4.5 s of CPU each (15 spectral radii of the sampled loop).
+    """
+    from components.analysis.recommend import recommend_alpha
+
+    def get(outer: str, equal: bool):
+        name = f"recommend_alpha_{outer}_{'equal' if equal else 'own'}"
+        return once_per_run(shared_root, name,
+                            lambda folder: recommend_alpha(outer=outer, equal=equal))
+    return get
+
+
+@pytest.fixture
+def dask_scheduler():
+    """The address of a local Dask cluster (one single-threaded worker process) for a test's
+    sweep: its batches (the predictions, then the runs) connect to it (``run_tasks``'s
+    ``scheduler``) instead of each starting and stopping a cluster of two workers, about
+    3 s of CPU each. Closed after the test: an idle cluster still takes about 0.1 s of CPU
+    per second."""
+    import logging
+
+    from dask.distributed import LocalCluster
+    cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                           dashboard_address=None,
+                           silence_logs=logging.getLogger("distributed").getEffectiveLevel())
+    try:
+        yield cluster.scheduler_address
+    finally:
+        cluster.close()

@@ -6,8 +6,9 @@ The standard comes from the unzipped modelDescription (``fmiVersion``): FMI 2.0
 ``i`` of model ``m`` (20-60 calls) comes from
 ``numpy.random.default_rng([seed, MODELS.index(m), i])`` and mixes valid and
 invalid calls. A fork server (a worker process without threads) loads the FMU
-library once and forks one child per batch of sequences (a failure after the
-first of a batch is checked again alone); each sequence runs two instances
+library once and forks one child per batch of sequences (its share of them, up
+to :data:`BATCH`; a failure after the first of a batch is checked again alone,
+and the batch goes on in a new child); each sequence runs two instances
 A and B: every call goes to A, and to B only if A accepted it (OK or
 Warning). It checks, after DESIGN sections 2, 11 and 14:
 
@@ -115,7 +116,26 @@ BOUNDS = {("Idob", "order"): (0, 8)}   # used when neither the table nor the XML
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)
 NAN, INF = float("nan"), float("inf")
 SPECIAL = [NAN, INF, -INF, 1e308, -1e308, 5e-324, -0.0]
-ENCODE = json.JSONEncoder().encode      # json.dumps without its keyword handling
+
+
+def _encoder():
+    """json.dumps without its keyword handling (the records are trees: no circular check);
+    the C encoder made once, not at every call, where the interpreter has it."""
+    from json import encoder
+    plain = json.JSONEncoder().encode
+    try:
+        chunks = encoder.c_make_encoder(None, None, encoder.encode_basestring_ascii, None,
+                                        ": ", ", ", False, False, True)
+    except (TypeError, AttributeError):
+        return plain
+    fast = lambda obj: "".join(chunks(obj, 0))   # noqa: E731
+    sample = [["set", "a\u00e9", [1, -2], [0.1, float("nan"), -float("inf"), 1e308]], None,
+              True, {"s": 0, "m": None}, "x", 5e-324]
+    return fast if fast(sample) == plain(sample) else plain
+
+
+ENCODE = _encoder()
+LAST_SUCCESSFUL_TIME = c_int(2)         # fmi2StatusKind fmi2LastSuccessfulTime
 UNPACK_DOUBLE_AT = struct.Struct("=d").unpack_from
 CT, TYPE = {"R": c_double, "I": c_int, "B": c_int}, {"R": "Real", "I": "Integer", "B": "Boolean"}
 PLAIN = {"enter": "fmi2EnterInitializationMode", "exit": "fmi2ExitInitializationMode",
@@ -291,13 +311,18 @@ class Run:
     TERMINATE_IN_INIT = True
     #: the state serialization functions (FMI 2.0 names)
     SERIALIZE = ("fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate")
+    #: the functions the checks call after every call, bound without argument types
+    #: (:attr:`Server.raw`: called with ctypes objects only, the instance as ``cv``)
+    RAW = ("fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean", "fmi2GetRealStatus",
+           "fmi2GetFMUstate", "fmi2FreeFMUstate", *SERIALIZE)
 
     def __init__(self, server, fd):
         self.f, self.fd, self.rows, self.msg = server.f, fd, server.rows, {}
-        self.work, self.bound = server.work, server.bound
+        self.raw, self.work, self.bound = server.raw, server.work, server.bound
         self.feedthrough = server.feedthrough
         self.__dict__.update(server.layout)
         self.instantiate(server)
+        self.cv = [c_void_p(c) for c in self.c]    # the instances as the raw functions take them
 
     @classmethod
     def layout(cls, server):
@@ -306,8 +331,8 @@ class Run:
         for r in server.rows:
             groups.setdefault((r[2], r[3] == "output"), []).append(r[1])
         groups = [(t, vrs, (c_uint * len(vrs))(*vrs)) for (t, _), vrs in sorted(groups.items())]
-        observed = [(server.f[f"fmi2Get{TYPE[t]}"], arr, len(vrs), CT[t] * len(vrs), (t, vrs))
-                    for t, vrs, arr in groups]   # getter, references, count, values, what
+        observed = [(server.raw[f"fmi2Get{TYPE[t]}"], arr, c_size_t(len(vrs)), CT[t] * len(vrs),
+                     (t, vrs)) for t, vrs, arr in groups]   # getter, references, count, values, what
         return {"by_vr": by_vr, "nvr": max(by_vr) + 1,
                 "of": {c: [r for r in server.rows if r[3] == c]
                        for c in ("input", "output", "parameter")},
@@ -380,7 +405,7 @@ class Run:
     # -- FMI calls -----------------------------------------------------------------
     def timed(self, side, op, data=None):
         """``call`` with its wall time (reported only) and its work units (checked)."""
-        c = self.c[side]
+        c = self.cv[side]
         before, start = self.work(c), time.perf_counter()
         result = self.call(side, op, data)
         seconds, after = time.perf_counter() - start, self.work(c)
@@ -412,20 +437,21 @@ class Run:
         if name == "setst":
             return f["fmi2SetFMUstate"](c, h), None
         if name == "ser":
-            return self.serialize(c, h)
+            return self.serialize(self.cv[side], h)
         if name == "deser":
             buf = create_string_buffer(data, max(1, len(data)))
             return f["fmi2DeSerializeFMUstate"](c, buf, len(data), byref(h)), h
         return f["fmi2GetFMUstate" if name == "getst" else "fmi2FreeFMUstate"](c, byref(h)), h
 
     def serialize(self, c, h):
-        size_of, serialize = self.SERIALIZE
+        """Status and bytes of the FMU state ``h`` of the instance ``c`` (a ``cv``)."""
+        size_of, serialize = (self.raw[name] for name in self.SERIALIZE)
         size = c_size_t()
-        s = self.f[size_of](c, h, byref(size))
+        s = size_of(c, h, byref(size))
         if s > WARNING:
             return s, None
         buf = create_string_buffer(max(1, size.value))
-        return max(s, self.f[serialize](c, h, buf, size.value)), \
+        return max(s, serialize(c, h, buf, size)), \
             buf.raw if size.value else b""     # the buffer is the size (one byte for 0)
 
     # -- the validity model --------------------------------------------------------
@@ -560,18 +586,18 @@ class Run:
             return {"kind": "divergence", "detail": "serialized bytes of the same state"}
 
     def observe(self, side, full=True):
-        f, c, out = self.f, self.c[side], []
+        raw, c, out = self.raw, self.cv[side], []
         for getter, arr, n, values, what in self.observed[full]:
             buf = values()
             s = getter(c, arr, n, buf)
             out.append((s, bytes(buf) if s <= WARNING else None, what))
         t = c_double()
-        s = f["fmi2GetRealStatus"](c, 2, byref(t))   # fmi2LastSuccessfulTime
+        s = raw["fmi2GetRealStatus"](c, LAST_SUCCESSFUL_TIME, byref(t))
         out.append((s, bytes(t) if s <= WARNING else None, ("R", ["fmi2LastSuccessfulTime"])))
         h = c_void_p()
-        if full and f["fmi2GetFMUstate"](c, byref(h)) <= WARNING:
+        if full and raw["fmi2GetFMUstate"](c, byref(h)) <= WARNING:
             out.append(self.serialize(c, h) + ("state",))
-            f["fmi2FreeFMUstate"](c, byref(h))
+            raw["fmi2FreeFMUstate"](c, byref(h))
         return out
 
     def compare(self, full=True):
@@ -755,6 +781,8 @@ class Run3(Run):
     CT = {"R": c_double, "I": c_int32, "B": c_bool}
     TERMINATE_IN_INIT = False
     SERIALIZE = ("fmi3SerializedFMUStateSize", "fmi3SerializeFMUState")
+    RAW = ("fmi3GetFloat64", "fmi3GetInt32", "fmi3GetBoolean", "fmi3GetFMUState",
+           "fmi3FreeFMUState", *SERIALIZE)
 
     def __init__(self, server, fd):
         self.calls, self.time_seen = server.calls, None
@@ -772,7 +800,7 @@ class Run3(Run):
         groups.setdefault(("R", False), []).extend(times)
 
         def spec(t, vrs):   # getter, references, count, values, what, index of the time
-            return (server.f[f"fmi3Get{types[t][0]}"], (c_uint * len(vrs))(*vrs), len(vrs),
+            return (server.raw[f"fmi3Get{types[t][0]}"], (c_uint * len(vrs))(*vrs), c_size_t(len(vrs)),
                     types[t][1] * len(vrs), (t, vrs), vrs.index(times[0]) if times and
                     times[0] in vrs else -1)
         outputs = groups.get(("R", True), [])
@@ -841,7 +869,7 @@ class Run3(Run):
         if name == "setst":
             return f["fmi3SetFMUState"](c, h), None
         if name == "ser":
-            return self.serialize(c, h)
+            return self.serialize(self.cv[side], h)
         if name == "deser":
             return f["fmi3DeserializeFMUState"](c, data, len(data), byref(h)), h
         return f["fmi3GetFMUState" if name == "getst" else "fmi3FreeFMUState"](c, byref(h)), h
@@ -929,7 +957,7 @@ class Run3(Run):
         return fail
 
     def observe(self, side, full=True):
-        f, c, out, now = self.f, self.c[side], [], None
+        raw, c, out, now = self.raw, self.cv[side], [], None
         alone = self.time_alone   # the time alone, if the outputs cannot be read (yet)
         for spec in self.observed[full] if full or not alone else self.observed[full] + [alone]:
             if spec is alone and out[0][0] <= WARNING:
@@ -944,9 +972,9 @@ class Run3(Run):
         if side == 0:
             self.time_seen = now
         h = c_void_p()
-        if full and f["fmi3GetFMUState"](c, byref(h)) <= WARNING:
+        if full and raw["fmi3GetFMUState"](c, byref(h)) <= WARNING:
             out.append(self.serialize(c, h) + ("state",))
-            f["fmi3FreeFMUState"](c, byref(h))
+            raw["fmi3FreeFMUState"](c, byref(h))
         return out
 
     def compare(self, full=True):
@@ -1011,7 +1039,7 @@ class Run3(Run):
 
 
 class Server:
-    """Fork server: loads the FMU library once, forks one child per sequence."""
+    """Fork server: loads the FMU library once, forks one child per batch of sequences."""
 
     def __init__(self, model, unzipdir, seed=1, timeout=60.0):
         from components.cosim.session import FmuSession
@@ -1032,14 +1060,19 @@ class Server:
             self.calls, self.Run, warmup = None, Run, WARMUP
             self.f = self.lib._functions                   # FMPy's
             self.free = self.f["fmi2FreeInstance"]
-        self.work = self.lib.dll.idobfuzzy_work       # work units of an instance (issue 22)
-        self.work.restype, self.work.argtypes = c_ulonglong, [c_void_p]
+        # the functions the checks call after every call, without argument types: a call
+        # with ctypes objects alone skips their conversion (about 1 us a call here)
+        self.raw = {name: self.lib.dll[name] for name in self.Run.RAW}   # objects of their own
+        for function in self.raw.values():
+            function.restype = c_int
+        self.work = self.lib.dll["idobfuzzy_work"]   # work units of an instance (issue 22)
+        self.work.restype = c_ulonglong
         self.layout = self.Run.layout(self)
         inputs = [v.name for v in self.md.modelVariables if v.causality == "input"]
         self.feedthrough = {d.name for o in self.md.outputs   # no list: all inputs (FMI 2)
                             for d in (o.dependencies if o.dependencies is not None else [])} \
             | {n for o in self.md.outputs if o.dependencies is None for n in inputs}
-        for _ in range(10):   # runs its lazy imports and specialises the bytecode once
+        for _ in range(2):    # runs its lazy imports and specialises the bytecode once
             warm = self.run_one(ops=warmup, fork=False)
             if warm["fail"] and warm["fail"]["kind"] == "harness":   # FMU bugs: left to the runs
                 raise RuntimeError(f"{model}: the warm-up sequence fails: {warm['fail']}")
@@ -1065,6 +1098,9 @@ class Server:
             code = 0
             if fork:
                 gc.disable()
+            # (the child's frames hold no int above 256 when it exits or forks: frames live
+            # in memory LeakSanitizer does not scan, so such an int would be a leak to it)
+            since = 0         # sequences since the last collection
             try:
                 for index in indices:
                     os.write(wfd, (json.dumps({"seq": index}) + "\n").encode())
@@ -1075,6 +1111,10 @@ class Server:
                         self.free(c)
                     if failed:
                         break
+                    since += 1
+                    if fork and since == COLLECT:
+                        since = 0
+                        gc.collect()   # the sequences' cycles: a long batch's memory stays flat
             except BaseException:
                 code = 3
                 os.write(wfd, (json.dumps({"error": traceback.format_exc()}) + "\n").encode())
@@ -1154,6 +1194,20 @@ class Server:
         res["parsed"] = sum(map(past_checksum, res["log"]))
         return res
 
+    def first_failing(self, indices):
+        """The first of ``indices`` from which on a child running them fails (its exit: a
+        LeakSanitizer report), found by bisection over the prefixes of ``indices``, the
+        whole of which fails. The prefixes are lists, not lengths: see run_batch."""
+        good, bad = [], list(indices)
+        while len(bad) > len(good) + 1:
+            trial = bad[:(len(good) + len(bad)) // 2]
+            results = self.run_batch(trial)
+            if len(results) < len(trial) or any(r["fail"] for r in results):
+                bad = trial
+            else:
+                good = trial
+        return bad[-1]
+
     def shrink(self, ops, key, budget=20.0):
         """A shorter call list failing with the same key (complement-only ddmin)."""
         deadline, n = time.monotonic() + budget, 2
@@ -1203,8 +1257,13 @@ def key_of(res):
     return f and " | ".join(x for x in (f["kind"], (f.get("op") or ["-"])[0], f.get("reason")) if x)
 
 
-#: sequences one child runs one after the other (a fork costs about 4 ms here)
-BATCH = 25
+#: sequences one child runs one after the other at most: a worker's share in one child, as
+#: a child's own cost dominates (a fork's copied pages, some 15 ms; under the sanitizers
+#: LeakSanitizer's check of the whole heap at its exit, about 0.6 s)
+BATCH = 1000
+#: a child collects its garbage (the cycles of the sequences' runs) after every COLLECT
+#: sequences (it runs with the collector off otherwise)
+COLLECT = 25
 #: seconds the fork server waits after a short read of its child's reports (the child
 #: writes some 10 KiB in that time, well below a pipe's 64 KiB)
 READ_PAUSE = 0.002
@@ -1216,7 +1275,9 @@ def work(model, unzipdir, seed, indices, timeout=60.0, shrink=20.0):
     The sequences run in batches of :data:`BATCH` per child. A sequence that
     fails after others in its child is run again alone: if it passes then,
     the failure is reported as ``interference`` (a sequence's result depends
-    on the sequences before it in the process).
+    on the sequences before it in the process). A failure at the exit of a child
+    (a LeakSanitizer report) is charged to the first sequence from which on the
+    child fails (:meth:`Server.first_failing`), run alone the same way.
     """
     server, t0 = Server(model, unzipdir, seed, timeout), time.monotonic()
     out = {"model": model, "fmi": f"{server.version}.0", "seed": seed, "sequences": 0,
@@ -1226,17 +1287,34 @@ def work(model, unzipdir, seed, indices, timeout=60.0, shrink=20.0):
     while pending:
         batch = server.run_batch(pending[:BATCH])
         pending = pending[len(batch):]
-        for position, res in enumerate(batch):
+        previous = None   # (no position counter: see run_batch on the ints of the frames)
+        for res in batch:
             index = res["index"]
-            if res["fail"] and position > 0:
+            if res["fail"] and previous is not None and res["fail"]["kind"] == "sanitizer":
+                # a report at the exit of a child that ran more sequences: after which one?
+                first = server.first_failing([r["index"] for r in batch])
+                if first != index:
+                    alone = server.run_one(index=first)
+                    res = dict(res, fail=dict(alone["fail"] or res["fail"], detail=(
+                        f"the child that ran sequences {batch[0]['index']} to {index} fails "
+                        f"at its exit from sequence {first} on, "
+                        + ("which fails alone too: " if alone["fail"] else
+                           "which passes alone (interference): ")
+                        + (alone["fail"] or res["fail"]).get("detail", "")),
+                        kind=alone["fail"]["kind"] if alone["fail"] else "interference"),
+                        ops=alone["ops"])
+                    index = first
+                    previous = None     # charged: the rule below is for the last sequence
+            if res["fail"] and previous is not None:
                 alone = server.run_one(index=index)
                 if not alone["fail"]:
                     res["fail"] = dict(res["fail"], kind="interference", detail=(
                         f"fails only after sequences {batch[0]['index']} to "
-                        f"{batch[position - 1]['index']} in the same process, not alone: "
+                        f"{previous['index']} in the same process, not alone: "
                         f"{res['fail'].get('detail', '')}"))
                 else:
                     res = alone
+            previous = res
             for k in ("calls", "refused", "parsed"):
                 out[k] += res[k]
             out["work"] = max(out["work"], res["work"])
@@ -1257,6 +1335,17 @@ def work(model, unzipdir, seed, indices, timeout=60.0, shrink=20.0):
     return out
 
 
+def fair_jobs(at_most=None):
+    """Processes one test may run at once: the cores this process may use, shared with
+    the other pytest-xdist workers of the run (``PYTEST_XDIST_WORKER_COUNT``); at least 1."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:
+        cores = os.cpu_count() or 1
+    jobs = max(1, cores // max(1, int(os.environ.get("PYTEST_XDIST_WORKER_COUNT") or 1)))
+    return min(jobs, at_most) if at_most else jobs
+
+
 def fuzz(model, unzipdir, seed=1, sequences=500, jobs=2, timeout=60.0, shrink=20.0):
     """``sequences`` sequences split over ``jobs`` fork-server processes; merged summary."""
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
@@ -1268,13 +1357,16 @@ def fuzz(model, unzipdir, seed=1, sequences=500, jobs=2, timeout=60.0, shrink=20
              "--jobs", str(jobs), "--offset", str(k), "--timeout", str(timeout),
              "--shrink", str(shrink)], env=env, stdout=subprocess.DEVNULL,
             stderr=errs[k], cwd=str(ROOT)) for k in range(jobs)]
-        parts = []
+        parts, stderr = [], []
         for k, p in enumerate(procs):
             errs[k].close()
-            if p.wait() != 0:
-                err = (Path(tmp) / f"{k}.err").read_text(errors="replace")
+            status = p.wait()
+            err = (Path(tmp) / f"{k}.err").read_text(errors="replace")
+            if status != 0:
                 raise RuntimeError(f"fuzz worker {k} of {model} failed:\n{err[-3000:]}")
             parts.append(json.loads((Path(tmp) / f"{k}.json").read_text()))
+            if parts[-1]["classes"] and err.strip():   # e.g. the sanitizers' reports
+                stderr.append(f"worker {k}: {err[-3000:]}")
     out = dict(parts[0], classes={}, refused_valid={})
     for key in ("sequences", "calls", "refused", "parsed"):
         out[key] = sum(p[key] for p in parts)
@@ -1291,6 +1383,7 @@ def fuzz(model, unzipdir, seed=1, sequences=500, jobs=2, timeout=60.0, shrink=20
                 out["classes"][key] = min(old, cls, key=lambda c: len(c["minimal"]))
                 out["classes"][key]["count"] = count
     out["failures"] = sum(c["count"] for c in out["classes"].values())
+    out["stderr"] = "\n".join(stderr)
     return out
 
 
@@ -1311,6 +1404,8 @@ def report(out):
                      f"{f['index']}, call {f.get('call')}; FMU said: {f.get('message') or '-'}; "
                      f"minimal call list:")
         lines += [f"      {json.dumps(op)}" for op in cls["minimal"]]
+    if out.get("stderr"):
+        lines.append("  the failing workers' stderr (its end):\n" + out["stderr"])
     return "\n".join(lines)
 
 

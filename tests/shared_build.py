@@ -32,7 +32,9 @@ def build_key() -> str:
     sha = hashlib.sha256()
     for name in ("pythonfmu", "fmpy", "ziglang"):
         sha.update(f"{name}={importlib.metadata.version(name)}\n".encode())
-    sha.update(f"{sys.executable}\n{sys.version}\n".encode())
+    # the interpreter's path as one string however it was called (.ci/run's
+    # ``tests/../.venv/bin/python`` is pytest's ``.venv/bin/python``)
+    sha.update(f"{os.path.normpath(os.path.abspath(sys.executable))}\n{sys.version}\n".encode())
     files = [ROOT / "build_fmus.py"] + sorted(
         p for p in (ROOT / "components").rglob("*")
         if p.suffix in _SUFFIXES and "__pycache__" not in p.parts)

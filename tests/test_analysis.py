@@ -11,8 +11,7 @@ import scipy.signal
 from components.analysis.ise import predicted_ise
 from components.analysis.recommend import format_table, recommend_alpha
 from components.analysis.robustness import robust_alpha_min, robust_norm
-from components.analysis.sampled_loop import (LoopModel, fuzzy_gradient, predicted_alpha_min,
-                                              spectral_radius)
+from components.analysis.sampled_loop import LoopModel, fuzzy_gradient, spectral_radius
 from components.runtime.idob import Idob, design_idob
 from components.analysis.discretise import zoh_discretise
 from components.runtime.lti import DelayedLTI, realise
@@ -60,15 +59,24 @@ def single_loop(name, alpha, H=0.05, T=600.0, plant=None):
     return np.arange(len(ys)) * H, np.array(ys)
 
 
-@pytest.mark.parametrize("name", ["g11", "g22"])
-def test_siso_bound_is_stable_in_simulation_of_the_single_loop(name):
-    """The bound is continuous-time: simulate with H well below alpha (H = 0.01 s)."""
+@pytest.mark.parametrize("name, stop", [("g11", 1000.0), ("g22", 400.0)])
+def test_siso_bound_is_stable_in_simulation_of_the_single_loop(name, stop):
+    """The bound is continuous-time: simulate with H well below alpha (H = 0.01 s).
+
+    It decays: the envelope of the last 100 s is below a third of that of [300 s, 400 s),
+    or at round-off (below 1e-9). g11 decays slowly (a factor of about 7.6 from
+    [300 s, 400 s) to [900 s, 1000 s)) and runs 1000 s; g22 has cancelled the unit output
+    step to round-off by 300 s (from 1.7 to below 1e-13: every mode the step excites has
+    decayed; a 1000-s run stays at 3.7e-14 in every window from 400 s on), so its last
+    window is [300 s, 400 s) of a 400-s run.
+    """
     bound = robust_alpha_min(NOMINAL[name], plants=[REAL[name]])
-    t, y = single_loop(name, 1.05 * bound, H=0.01, T=1000.0)
+    t, y = single_loop(name, 1.05 * bound, H=0.01, T=stop)
 
     def envelope(start):
         return np.max(np.abs(y[(t >= start) & (t < start + 100.0)]))
-    assert envelope(900.0) < envelope(300.0) / 3 or envelope(900.0) < 1e-9  # it decays
+    late = envelope(stop - 100.0)
+    assert late < envelope(300.0) / 3 or late < 1e-9  # it decays
 
 
 @pytest.mark.parametrize("name, alpha", [("g11", 2.0), ("g11", 20.0), ("g22", 5.0), ("g22", 40.0)])
@@ -106,9 +114,15 @@ def test_fuzzy_pi_linearisation_is_zero_at_the_origin():
 
 
 @pytest.mark.slow
-def test_linear_loop_predicts_the_reference_simulator():
-    """Idobs only (the fuzzy's small-signal part): spectral radius vs simulated growth."""
-    predicted = predicted_alpha_min(0.1)
+def test_linear_loop_predicts_the_reference_simulator(fuzzy_predicted_alpha_min):
+    """Idobs only (the fuzzy's small-signal part): spectral radius vs simulated growth.
+
+    1000 s suffice: one grid step (1.25) either side of the bound the radius per 0.1 s
+    step is 1.00049 or 0.99947, a factor of about 1.6 per 100 s, so in the last 200 s
+    the growing run has reached about 0.5 (50 x the 1e-2 it must pass; 66 at 2000 s) and
+    the decaying one about 1e-4 (its transient never reaches 1e-2 at all).
+    """
+    predicted = fuzzy_predicted_alpha_min
     small = {"d_out1_step_amplitude": 1e-3, "d_out1_step_time": 50.0,
              "d_out2_step_amplitude": 1e-3, "d_out2_step_time": 50.0}
     from components.system import loop_parameters
@@ -116,21 +130,28 @@ def test_linear_loop_predicts_the_reference_simulator():
         assert (spectral_radius((alpha, alpha)) > 1.0) == grows
         run = reference(loop_parameters(alpha=(alpha, alpha), excitation=small,
                                         gains={1: (1.0, 1.0, 0.0), 2: (1.0, 1.0, 0.0)}),
-                        0.1, 2000.0, record=["plant.y2"])
+                        0.1, 1000.0, record=["plant.y2"])
         tail = np.max(np.abs(run["plant.y2"][-2000:]))
         assert (tail > 1e-2) == grows, (alpha, tail)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("outer", ["fuzzy", "mpc"])
-def test_predicted_bound_agrees_with_the_co_simulation_sweep(outer, native_dir, tmp_path):
+def test_predicted_bound_agrees_with_the_co_simulation_sweep(outer, native_dir, tmp_path, request):
     """The sweep on the native set (the Python MpcPrefilter in the IDOB-MPC loop): what is
-    compared is the analysis and the co-simulation, which the FMU sets share to 1e-10."""
+    compared is the analysis and the co-simulation, which the FMU sets share to 1e-10.
+
+    The test's own prediction is the one other tests check (a session fixture, the same
+    function at the sweep's step); both batches of the sweep run on one Dask cluster of one
+    worker (conftest.py: dask_scheduler)."""
     from scenarios.studies import alpha_sweep
-    predicted = alpha_sweep.predicted_bound(outer)
+    assert alpha_sweep.STEP == 0.1           # the step of the fixtures' predictions
+    predicted = request.getfixturevalue(f"{outer}_predicted_alpha_min")
     alphas = alpha_sweep.window(predicted, 1, 2)
-    summary = alpha_sweep.run_sweep(tmp_path, native_dir, alphas, (alpha_sweep.SMALL,), workers=2,
-                                    progress=False, outers=(outer,), traces=True)
+    scheduler = request.getfixturevalue("dask_scheduler")     # started after the prediction
+    summary = alpha_sweep.run_sweep(tmp_path, native_dir, alphas, (alpha_sweep.SMALL,),
+                                    scheduler=scheduler, progress=False, outers=(outer,),
+                                    traces=True)
     assert set(summary) == {"grid_ratio", "step_size", "stop_time", "small_amplitude",
                             "large_amplitude", outer}
     part = summary[outer]
@@ -152,9 +173,10 @@ def test_predicted_bound_agrees_with_the_co_simulation_sweep(outer, native_dir, 
 @pytest.mark.parametrize("outer, equal", [
     ("fuzzy", False), ("fuzzy", True),
     pytest.param("mpc", False, marks=pytest.mark.slow), pytest.param("mpc", True, marks=pytest.mark.slow)])
-def test_recommendation_respects_every_bound(outer, equal):
+def test_recommendation_respects_every_bound(outer, equal, recommendation):
+    """The table is :func:`recommend_alpha`'s (a session fixture: test_schemes checks one too)."""
     from components.analysis.recommend import OUTER_LOOPS
-    table = recommend_alpha(outer=outer, equal=equal)
+    table = recommendation(outer, equal)
     for r in table:
         assert r.alpha >= r.robust_bound and r.alpha >= r.noise_bound
         assert r.alpha >= 1.5 * r.coupled_bound - 1e-9

@@ -1,6 +1,9 @@
 """A one-repetition smoke of the benchmark: every case runs and every ratio is reported.
 
 Timings are not asserted: benchmarks measure ratios side by side, tests do not time.
+The C FMUs of the benchmark are built through the compiler cache
+(:func:`scenarios.bench.cases.build_c`), as the smoke builds them: the quick
+tests here fill it, the slow smoke then finds them built.
 """
 
 from __future__ import annotations
@@ -42,13 +45,19 @@ def test_benchmark_smoke_writes_every_ratio(fmu_dir, tmp_path):
     assert set(saved["targets"]) == set(saved["ratios"]) - diagnostics
     assert all(math.isfinite(v) and v > 0 for v in saved["ratios"].values())
     assert set(saved["met"]) == set(saved["targets"]) and saved["smoke"] is True
-    assert {"master_gauss_seidel", "libcosim", "reference", "bare_loop",
-            "Idob_fmu_per_step", "Idob_core_per_step", "native_master_gauss_seidel",
-            "native_libcosim", "libcosim_serial", "native_libcosim_serial", "c_floor",
-            "native_idob_call_per_step", "kernel_native", "kernel_python",
-            "monte_carlo_native_samples_per_s", "native_mpc_call_per_step",
-            "python_mpc_call_per_step", "monte_carlo_n", "monte_carlo_10n",
-            "bare_sample_run", "c_work"} <= set(saved["medians_s"])
+    medians = {"master_gauss_seidel", "libcosim", "reference", "bare_loop",
+               "Idob_fmu_per_step", "Idob_core_per_step", "native_master_gauss_seidel",
+               "native_libcosim", "libcosim_serial", "native_libcosim_serial", "c_floor",
+               "native_idob_call_per_step", "kernel_native", "kernel_python",
+               "monte_carlo_native_samples_per_s", "native_mpc_call_per_step",
+               "python_mpc_call_per_step", "monte_carlo_n", "monte_carlo_10n",
+               "bare_sample_run", "c_work"}
+    assert medians <= set(saved["medians_s"])
+    assert all(math.isfinite(saved["medians_s"][k]) and saved["medians_s"][k] > 0
+               for k in medians)
+    # every case ran once: one counted time of each, and no warm-up round
+    assert saved["repeat"] == 1
+    assert all(len(times) == 1 for times in saved["samples_s"].values())
     assert saved["targets"]["monte_carlo_1000_vs_100"] == "in [8, 12]"
     assert "| master_vs_reference |" in benchmark.table(result)
     assert "| native_libcosim_serial_vs_pool |" in benchmark.table(result)
@@ -58,8 +67,9 @@ def test_benchmark_smoke_writes_every_ratio(fmu_dir, tmp_path):
 def test_trivial_floor_loop_makes_the_masters_calls(tmp_path, kind):
     """The bare loop and the master give the same numbers on the trivial FMUs."""
     from components.cosim.master import simulate
-    from components.native.build import build_trivial
-    build = floor.build_trivial_fmus if kind == "python" else build_trivial
+    from scenarios.bench.cases import build_c
+    build = floor.build_trivial_fmus if kind == "python" else \
+        (lambda dest: build_c("trivial", dest, cached=True))
     system, unzipped, descriptions = floor.floor_system(build(tmp_path / "trivial"),
                                                                   tmp_path / "u")
     bare = floor.bare_loop(system, unzipped, 50, 0.1, descriptions)
@@ -75,8 +85,9 @@ def test_trivial_c_fmus_have_the_native_fmus_variables(tmp_path, native_dir):
     """Generated from the same tables: same variables, value references and dependencies."""
     from fmpy import read_model_description
 
-    from components.native.build import MODELS, build_trivial
-    trivial = build_trivial(tmp_path / "trivial")
+    from components.native.build import MODELS
+    from scenarios.bench.cases import build_c
+    trivial = build_c("trivial", tmp_path / "trivial", cached=True)
     for name in MODELS:
         ours, theirs = (read_model_description(str(folder / f"{name}.fmu"))
                         for folder in (trivial, native_dir))
@@ -92,12 +103,11 @@ def test_the_c_work_loop_is_the_fig6_loop(tmp_path, native_dir):
     saves) beside the Excitation gives the native Fig. 6 loop's outputs."""
     from components.cosim.description import loop_system
     from components.cosim.master import simulate
-    from components.native.build import build_c_work
     from components.system import FIG6_EXCITATION, loop_parameters
-    from scenarios.bench.cases import c_work_system
+    from scenarios.bench.cases import build_c, c_work_system
     parameters = loop_parameters(excitation=FIG6_EXCITATION)
-    c_work = simulate(c_work_system(build_c_work(tmp_path / "c_work"), native_dir, parameters),
-                      0.1, 300.0)
+    c_work = simulate(c_work_system(build_c("c_work", tmp_path / "c_work", cached=True),
+                                    native_dir, parameters), 0.1, 300.0)
     fig6 = simulate(loop_system(native_dir, parameters), 0.1, 300.0)
     for name in ("y1", "y2", "u1", "u2", "d_hat1", "d_hat2"):
         source = {"y": "plant.", "u": "idob", "d": "idob"}[name[0]]

@@ -193,10 +193,10 @@ def test_ecos_runs_the_fmi3_ssp_like_the_fmi2_one(native_dir, fmi3_dir, tmp_path
 @pytest.mark.slow
 @pytest.mark.parametrize("name", NATIVE)
 def test_random_call_sequences_on_the_fmi3_state_machine(fmi3, request, name):
-    from fmi_fuzz import fuzz, report
+    from fmi_fuzz import fair_jobs, fuzz, report
     sequences = request.config.getoption("--fuzz-sequences")
-    out = fuzz(name, fmi3[name][1], seed=3, sequences=sequences, jobs=2, timeout=60.0,
-               shrink=10.0)
+    out = fuzz(name, fmi3[name][1], seed=3, sequences=sequences, jobs=fair_jobs(2),
+               timeout=60.0, shrink=10.0)
     text = report(out)
     print(text)
     assert out["sequences"] == sequences

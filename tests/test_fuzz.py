@@ -1,19 +1,18 @@
 """Seeded random FMI call sequences against the five FMUs (issues 9 and 22, see fmi_fuzz.py).
 
 Per FMU ``--fuzz-sequences`` sequences (default 500, seed 1), split over
-fork-server workers on all cores: no crash, no hang (a call silent for 60 s;
-the verdict never depends on the speed or load of the machine), no fmi2Fatal,
-no call the validity model knows to be invalid answered with fmi2OK, no
-non-finite output read with fmi2OK, no call spending more work units than the
-bound of its FMU (``components.runtime.work.call_bound``, counted by the FMU,
-not timed), and a refused call never changes a later result (twin instances
-compared bit for bit). Run with ``-s`` to see the counts and the slowest call.
+fork-server workers on this pytest worker's cores (``fmi_fuzz.fair_jobs``): no
+crash, no hang (a call silent for 60 s; the verdict never depends on the speed or
+load of the machine), no fmi2Fatal, no call the validity model knows to be invalid
+answered with fmi2OK, no non-finite output read with fmi2OK, no call spending more
+work units than the bound of its FMU (``components.runtime.work.call_bound``,
+counted by the FMU, not timed), and a refused call never changes a later result
+(twin instances compared bit for bit). Run with ``-s`` to see the counts and the slowest call.
 """
 
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -21,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from components.runtime.work import call_bound
-from fmi_fuzz import MODELS, fuzz, report
+from fmi_fuzz import MODELS, fair_jobs, fuzz, report
 
 SEED = 1
 
@@ -30,8 +29,7 @@ SEED = 1
 @pytest.mark.parametrize("name", MODELS)
 def test_random_call_sequences(extracted, request, name):
     sequences = request.config.getoption("--fuzz-sequences")
-    jobs = max(2, min(4, os.cpu_count() or 1))
-    out = fuzz(name, extracted[name][1], seed=SEED, sequences=sequences, jobs=jobs,
+    out = fuzz(name, extracted[name][1], seed=SEED, sequences=sequences, jobs=fair_jobs(4),
                timeout=60.0, shrink=10.0)
     text = report(out)
     print(text)

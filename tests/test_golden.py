@@ -69,10 +69,10 @@ def test_claim_verdicts_and_metrics_are_the_golden_ones(native_dir, tmp_path):
                     for n in SCENARIOS]:
             job.result()
     # the bound claims need the boundaries (the MPC's for both step sizes): the grid
-    # around each prediction
+    # point below each prediction and the one above
     loops = ("fuzzy", "mpc")
-    windows = {o: alpha_sweep.window(alpha_sweep.predicted_bound(o), 1, 1) for o in loops}
-    alpha_sweep.run_sweep(tmp_path, native_dir, windows, progress=False, outers=loops)
+    alpha_sweep.run_sweep(tmp_path, native_dir, progress=False, outers=loops,
+                          windows={o: (1, 1) for o in loops})
     now = snapshot(tmp_path)
     assert now["verdicts"] == golden["verdicts"]
     assert set(now["metrics"]) == set(golden["metrics"])

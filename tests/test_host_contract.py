@@ -252,6 +252,12 @@ def test_integer_bounds_are_in_the_model_description(extracted):
 # -- Ctrl-C stops the run; it is not an FMU failure -----------------------------
 @pytest.mark.parametrize("delay", [0.31, 0.57, 0.83])
 def test_an_interrupt_stops_the_master_and_keeps_the_results(fmu_dir, delay):
+    """A real signal raises KeyboardInterrupt ``delay`` s into a 1500 s run of the Python
+    FMUs (15001 points): the master stops with the rows so far, and the same master, run
+    again cleanly to 10 points past them, gives those very rows (the clean run repeats
+    only the points compared, not all 15001; the stop time changes no row). A 1 s run
+    first loads what the FMUs import (about 0.3 s of CPU), so the delay is not spent in
+    that first set-up: on a busy machine it ended there, before any row."""
     system = loop_system(fmu_dir, loop_parameters(excitation=FIG6_EXCITATION))
 
     def interrupt(signum, frame):
@@ -259,16 +265,18 @@ def test_an_interrupt_stops_the_master_and_keeps_the_results(fmu_dir, delay):
     previous = signal.signal(signal.SIGALRM, interrupt)
     try:
         with Master(system) as master:
+            master.simulate(0.1, 1.0)
             signal.setitimer(signal.ITIMER_REAL, delay)
             with pytest.raises(SimulationInterrupted) as info:
                 master.simulate(0.1, 1500.0)
-            clean = master.simulate(0.1, 1500.0)
+            partial = info.value.results
+            assert 0 < len(partial) < 15001
+            clean = master.simulate(0.1, (len(partial) + 10) * 0.1)
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0.0)
         signal.signal(signal.SIGALRM, previous)
     assert str(info.value).startswith("interrupted at t = ")
-    partial = info.value.results
-    assert 0 < len(partial) < len(clean)
+    assert len(clean) == len(partial) + 11
     for name in partial.dtype.names:
         assert np.array_equal(partial[name], clean[name][:len(partial)]), name
 

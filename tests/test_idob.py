@@ -211,15 +211,18 @@ def test_interface_declares_feedthrough():
 
 
 def analytic_response(p, t_grid, u_of_step, H):
-    """Plant output by superposing analytic step responses (independent of DelayedLTI)."""
+    """Plant output by superposing analytic step responses (independent of DelayedLTI).
+
+    The input held at ``u_k`` from ``k H`` on is the sum of steps ``u_k - u_(k-1)`` at
+    ``k H`` (``u_(-1) = 0``): ``y(t) = sum_k (u_k - u_(k-1)) step(t - k H)``, one matrix
+    of step responses (a row per time, a column per step) times the changes.
+    """
     from conftest import sopdt_step
-    y = np.zeros(len(t_grid))
-    previous = 0.0
-    for k, u in enumerate(u_of_step):
-        if u != previous:
-            y += (u - previous) * sopdt_step(p, t_grid - k * H)
-            previous = u
-    return y
+    t_grid = np.asarray(t_grid, float)
+    changes = np.diff(np.asarray(u_of_step, float), prepend=0.0)
+    if not changes.size:
+        return np.zeros(len(t_grid))
+    return sopdt_step(p, t_grid[:, None] - np.arange(changes.size) * H) @ changes
 
 
 @pytest.mark.parametrize("name, H", [("g11", 0.1), ("g22", 0.37)])

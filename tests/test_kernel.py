@@ -42,13 +42,15 @@ def folder(request, fmu_dir, native_dir):
 @pytest.mark.parametrize("mode", ["gauss-seidel", "jacobi"])
 def test_every_scenario_case_gives_the_same_bits_with_the_kernel(native_dir, name, mode):
     """On the native set, where the kernel does most; the Python set's Fig. 6 is the test
-    below."""
+    below. The runs take the FMUs extracted and loaded once for the process (``reuse``, as
+    a study's worker does: fresh instances every run, no number depends on it); extracting,
+    loading and removing them for every run cost more CPU than the runs themselves."""
     scenario = importlib.import_module(f"scenarios.paper.{name}").build()
     for case in scenario.cases:           # the first 100 s of each, at the scenario's step
         system = loop_system(native_dir, case.parameters, case.topology)
         step = scenario.setup.step_size
-        _same_bits(simulate(system, step, 100.0, mode=mode, kernel=True),
-                   simulate(system, step, 100.0, mode=mode, kernel=False))
+        _same_bits(simulate(system, step, 100.0, mode=mode, kernel=True, reuse=True),
+                   simulate(system, step, 100.0, mode=mode, kernel=False, reuse=True))
 
 
 def test_fig6_in_both_modes_gives_the_same_bits_with_the_kernel(folder):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 import json
+import logging
 from pathlib import Path
 
 
@@ -28,21 +29,34 @@ def test_plant_draws_are_seeded_per_sample():
 @pytest.mark.slow
 def test_two_workers_give_the_per_sample_results_of_one_and_failures_are_kept(native_dir,
                                                                             tmp_path):
-    """All four schemes on the native set: the workers, the reuse and the failure record."""
+    """All four schemes on the native set: the workers, the reuse and the failure record.
+
+    The two-worker runs share one cluster (the command line's ``--scheduler``), the
+    one-worker run starts its own (``--workers 1``): each worker process costs about
+    1.5 s of CPU to start. The runs are 100 s long: no property depends on the length.
+    """
+    from dask.distributed import LocalCluster
     runs = {}
-    for workers in (2, 1):
+
+    def study(workers: int, *where: str) -> dict:
         out = tmp_path / f"w{workers}"
-        monte_carlo.main(["--samples", "8", "--workers", str(workers), "--stop-time", "300",
+        monte_carlo.main(["--samples", "8", *where, "--stop-time", "100",
                           "--invalid-sample", "3", "--out", str(out), "--fmus", str(native_dir)])
         runs[workers] = json.loads((out / "monte_carlo" / "samples.json").read_text())
-        summary = json.loads((out / "monte_carlo" / "metrics.json").read_text())
         assert (out / "monte_carlo" / "monte_carlo_iae.png").is_file()
         assert (out / "monte_carlo" / "samples.csv").is_file()
+        return json.loads((out / "monte_carlo" / "metrics.json").read_text())
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                      silence_logs=logging.getLogger("distributed").getEffectiveLevel()) as cluster:
+        study(2, "--scheduler", cluster.scheduler_address)
+        # each worker extracting the FMUs for every run, and keeping every trace
+        monte_carlo.run_monte_carlo(8, out=tmp_path / "fresh", fmus=native_dir,
+                                    scheduler=cluster.scheduler_address, stop=100.0,
+                                    invalid_samples=(3,), progress=False, traces=True,
+                                    reuse=False)
+    summary = study(1, "--workers", "1")
     assert runs[2] == runs[1]
-    # each worker extracting the FMUs for every run, and keeping every trace: the same numbers
-    monte_carlo.run_monte_carlo(8, out=tmp_path / "fresh", fmus=native_dir, workers=2,
-                                stop=300.0, invalid_samples=(3,), progress=False,
-                                traces=True, reuse=False)
     fresh = tmp_path / "fresh" / "monte_carlo"
     assert json.loads((fresh / "samples.json").read_text()) == runs[1]
     assert len(list((fresh / "runs").glob("*.csv"))) == 32 == len(list((fresh / "runs").glob("*.ssp")))

@@ -113,16 +113,23 @@ def test_mpc_loop_model_refuses_bad_arguments(call, error, message):
 
 
 @pytest.mark.slow
-def test_predicted_mpc_bound_separates_decaying_and_growing_runs():
-    """One grid step (1.25) either side of the bound: small output steps grow, or decay."""
-    predicted = mpc_loop.predicted_alpha_min(0.1)
+def test_predicted_mpc_bound_separates_decaying_and_growing_runs(mpc_predicted_alpha_min):
+    """One grid step (1.25) either side of the bound: small output steps grow, or decay.
+
+    The bound is ``mpc_loop.predicted_alpha_min(0.1)`` (a session fixture: the alpha sweep's
+    test checks it too). 1000 s suffice: the radius per MPC period (5 s) is 1.039 or 0.961
+    there, a factor of about 2 per 100 s, so in the last 200 s the growing run has reached
+    about 4 (400 x the 1e-2 it must pass) and the decaying one about 1.5e-5 (its transient
+    never reaches 1e-2 at all).
+    """
+    predicted = mpc_predicted_alpha_min
     small = {"d_out1_step_amplitude": 1e-3, "d_out1_step_time": 50.0,
              "d_out2_step_amplitude": 1e-3, "d_out2_step_time": 50.0}
     for alpha, grows in ((predicted / 1.25, True), (predicted * 1.25, False)):
         assert (mpc_loop.spectral_radius((alpha, alpha)) > 1.0) == grows
         run = reference(loop_parameters(alpha=(alpha, alpha), excitation=small,
                                         topology=MPC_LOOP),
-                        0.1, 2000.0, record=["plant.y1", "plant.y2"], topology=MPC_LOOP)
+                        0.1, 1000.0, record=["plant.y1", "plant.y2"], topology=MPC_LOOP)
         tail = max(np.max(np.abs(run[y][-2000:])) for y in ("plant.y1", "plant.y2"))
         assert (tail > 1e-2) == grows, (alpha, tail)
         assert math.isfinite(tail)

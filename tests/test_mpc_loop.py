@@ -19,6 +19,7 @@ from components.reference import simulate as reference
 from components.system import MPC_LOOP, loop_parameters
 
 H, STOP = 0.5, 300.0
+ENGINE_STOP = 150.0      # libcosim and ecos: past every event of EXCITATION
 EXCITATION = {"r1_step_amplitude": 0.05, "r1_step_time": 10.0,
               "d_in1_sine_amplitude": 0.1, "d_in1_sine_frequency": 0.01,
               "d_in2_step_amplitude": 0.1, "d_in2_step_time": 100.0}
@@ -45,13 +46,16 @@ def test_reference_equals_the_gauss_seidel_master_on_the_mpc_loop(mpc_system):
 
 
 def test_libcosim_and_ecos_equal_the_jacobi_master_on_the_mpc_loop(mpc_system, tmp_path):
+    """Over ENGINE_STOP (150 s): both events of EXCITATION (the set-point step at 10 s, the
+    input step at 100 s) and 50 s after; most of the test's time is the start-up of the
+    two engine processes, not the length."""
     _, system = mpc_system
-    archive = write_ssp(tmp_path / "mpc.ssp", system, Experiment(0.0, STOP, H))
-    jacobi = simulate(system, H, STOP, mode="jacobi")
-    cosim = libcosim.run_ssp(archive, H, STOP, SIGNALS, isolated=True)
+    archive = write_ssp(tmp_path / "mpc.ssp", system, Experiment(0.0, ENGINE_STOP, H))
+    jacobi = simulate(system, H, ENGINE_STOP, mode="jacobi")
+    cosim = libcosim.run_ssp(archive, H, ENGINE_STOP, SIGNALS, isolated=True)
     for name in SIGNALS:
         assert np.max(np.abs(cosim[name] - jacobi[name][1:])) <= 1e-9, name
-    ecos = run_ssp(archive, H, STOP, ("plant.y1", "plant.y2"), isolated=True)
+    ecos = run_ssp(archive, H, ENGINE_STOP, ("plant.y1", "plant.y2"), isolated=True)
     for name in ("plant.y1", "plant.y2"):
         assert np.max(np.abs(ecos[name] - jacobi[name])) <= 1e-9, name
 

@@ -80,7 +80,8 @@ def test_model_description_equals_the_python_one(extracted, native, name):
     assert (md.modelName, md.description, md.coSimulation.modelIdentifier) == \
         (python.modelName, python.description, python.coSimulation.modelIdentifier)
     header = (native[name][1] / "sources" / "model_interface.h").read_text()
-    assert f'#define MODEL_GUID "{md.guid}"' in header          # one GUID, generated
+    guid = (native[name][1] / "sources" / "model_guid.h").read_text()
+    assert f'#define MODEL_GUID "{md.guid}"' in guid and "MODEL_GUID" not in header  # one GUID
     for p in COMPONENTS[name].parameters:                         # defaults from the table
         assert f'X("{p.name}", ' in header
 

@@ -200,10 +200,10 @@ def test_ecos_runs_the_native_ssp_like_the_jacobi_master(native_loop):
 # -- the FMI call fuzzer ------------------------------------------------------------------------
 @pytest.mark.parametrize("name", NATIVE)
 def test_random_call_sequences_on_the_native_fmus(native, request, name):
-    from fmi_fuzz import fuzz, report
+    from fmi_fuzz import fair_jobs, fuzz, report
     sequences = request.config.getoption("--fuzz-sequences")
-    out = fuzz(name, native[name][1], seed=2, sequences=sequences, jobs=2, timeout=60.0,
-               shrink=10.0)
+    out = fuzz(name, native[name][1], seed=2, sequences=sequences, jobs=fair_jobs(2),
+               timeout=60.0, shrink=10.0)
     print(report(out))
     assert out["sequences"] == sequences
     assert out["failures"] == 0, "\n" + report(out)

@@ -2,26 +2,59 @@
 
 from __future__ import annotations
 
+import json
 import math
+import re
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
-from components.reference import fig6_iae, simulate
+from components.reference import simulate
 from components.runtime.errors import SimulationError
 from components.runtime.timing import number_of_steps
 from components.system import loop_parameters
 
 
+#: ``python -m components.reference`` as the interpreter runs it (runpy, the module as
+#: ``__main__``), with every peak that ``fig6_iae`` measures (``components.metrics.
+#: peak_deviation``, which it imports when called) written to stderr as JSON at the end
+RUN_AS_MAIN_RECORDING_PEAKS = """
+import json, runpy, sys
+import components.metrics as metrics
+peaks, peak_deviation = [], metrics.peak_deviation
+def recorded(e):
+    peaks.append(peak_deviation(e))
+    return peaks[-1]
+metrics.peak_deviation = recorded
+try:
+    runpy.run_module("components.reference", run_name="__main__", alter_sys=True)
+finally:
+    print("peaks " + json.dumps(peaks), file=sys.stderr)
+"""
+
+
 def test_fig6_defaults_keep_both_schemes_stable_and_print_iae():
-    result = subprocess.run([sys.executable, "-m", "components.reference"],
+    """The module's command prints both schemes' IAE; the defaults keep both stable.
+
+    The values checked are those of the command's own two Fig. 6 runs (not a second pair
+    in this process): the IAE it prints and the peaks its ``fig6_iae`` measured, in its
+    order (IDOB-FUZZY y1, y2, then FUZZY y1, y2).
+    """
+    result = subprocess.run([sys.executable, "-c", RUN_AS_MAIN_RECORDING_PEAKS],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     lines = [line for line in result.stdout.splitlines() if "IAE y1" in line]
     assert [line.split(":")[0].strip() for line in lines] == ["IDOB-FUZZY", "FUZZY"]
-    values = fig6_iae()
+    peaks = iter(json.loads(result.stderr.rsplit("peaks ", 1)[1]))
+    values = {}
+    for line in lines:
+        scheme, printed = line.split(":", 1)
+        iae = dict(re.findall(r"IAE (y[12]) = ([^,\s]+)", printed))
+        assert sorted(iae) == ["y1", "y2"], line
+        values[scheme.strip()] = {y: {"IAE": float(iae[y]), "peak": next(peaks)} for y in ("y1", "y2")}
+    assert next(peaks, None) is None                 # the four outputs' peaks, no more
     for scheme in ("IDOB-FUZZY", "FUZZY"):
         for output in ("y1", "y2"):
             assert math.isfinite(values[scheme][output]["IAE"])

@@ -243,11 +243,12 @@ def test_the_report_names_a_file_it_cannot_read(tmp_path):
         report.write_report(tmp_path, ["step_output_disturbance"])
 
 
-def test_a_claim_whose_case_is_missing_is_an_error_naming_it(fmu_dir, tmp_path):
+def test_a_claim_whose_case_is_missing_is_an_error_naming_it(native_dir, tmp_path):
     from scenarios.paper import claims, step_output_disturbance
     scenario = step_output_disturbance.build()
     scenario.cases = [c for c in scenario.cases if c.key != "idob_fuzzy_alpha40"]
-    run_scenario(scenario, tmp_path, fmu_dir, stop_time=120.0, verbose=False)
+    scenario.plot = None          # the claims are read from the metrics, not the figures
+    run_scenario(scenario, tmp_path, native_dir, stop_time=120.0, verbose=False)
     results = report.load_all(tmp_path, ["step_output_disturbance"])
     by_text = {c.text: (m, h) for c, m, h in claims.verdicts(results)}
     measured, holds = by_text["a smaller alpha speeds up rejection but gives a larger, "

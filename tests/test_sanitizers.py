@@ -2,7 +2,10 @@
 
 Each native FMU is built again from its own ``sources/`` (the files its
 modelDescription lists) with ``-fsanitize=address,undefined
--fno-sanitize-recover=undefined -O1``; then
+-fno-sanitize-recover=undefined -O1`` when a test first needs it, and kept in
+``build/sanitized/`` by a hash of its inputs (every file of the FMU, the compiler
+and the flags; an object whose preprocessed source another FMU compiled already is
+reused), as is the C test host: the pytest workers and later runs share them; then
 
 - the C test host (``tests/c_host/native_host.c``, sanitized too) runs its
   reload mode (an instance across a ``dlclose``/``dlopen``), its state mode
@@ -26,17 +29,23 @@ modelDescription lists) with ``-fsanitize=address,undefined
 - ``gcc -fanalyzer`` on each model's staged sources reports nothing.
 
 Everything here is marked slow (CI runs it); the fuzz workers run one FMU at a
-time. The long campaign, on the FMUs of ``fmus/native/``::
+time, one a core of the pytest worker. The long campaign, on the FMUs of
+``fmus/native/``::
 
     python tests/test_sanitizers.py --model Idob --sequences 5000 [--seed 1] [--jobs 2]
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import hashlib
 import os
 import re
 import shutil
 import subprocess
+from concurrent.futures import ThreadPoolExecutor
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -76,6 +85,11 @@ def _cc() -> list[str]:
     return os.environ.get("CC", "cc").split()
 
 
+#: the sanitized builds, kept by a hash of their inputs (never committed): every pytest
+#: worker and every later run with the same inputs reuses them (see :func:`_cached`)
+BUILD = ROOT / "build" / "sanitized"
+
+
 def _runtime() -> Path:
     """gcc's AddressSanitizer runtime (skips if there is none)."""
     path = subprocess.run(["gcc", "-print-file-name=libasan.so"], capture_output=True,
@@ -85,23 +99,129 @@ def _runtime() -> Path:
     return Path(path)
 
 
+#: what the fuzz workers' environment adds (:func:`fuzz_environment`): never the compiler's
+RUNTIME = ("LD_PRELOAD", "PYTHONMALLOC", "ASAN_OPTIONS", "UBSAN_OPTIONS", "LSAN_OPTIONS",
+           "IDOBFUZZY_SANITIZED")
+
+
+def _tool(command: list[str], cwd: Path, **options) -> subprocess.CompletedProcess:
+    """``command`` run in ``cwd`` without the sanitizer runtime's variables."""
+    env = {k: v for k, v in os.environ.items() if k not in RUNTIME}
+    return subprocess.run(command, cwd=cwd, capture_output=True, env=env, **options)
+
+
 def _compile(command: list[str], cwd: Path) -> None:
-    result = subprocess.run(command, cwd=cwd, capture_output=True, text=True)
+    result = _tool(command, cwd, text=True)
     assert result.returncode == 0 and not result.stderr, result.stderr
+
+
+@cache
+def _toolchain(compiler: tuple[str, ...]) -> bytes:
+    """What identifies a compiler: its command, the file it runs and its version."""
+    version = _tool([*compiler, "--version"], ROOT).stdout
+    found = shutil.which(compiler[0])
+    return b"\0".join([" ".join(compiler).encode(), str(Path(found).resolve() if found else "")
+                       .encode(), version])
+
+
+def _digest(*parts: bytes) -> str:
+    sha = hashlib.sha256()
+    for part in parts:
+        sha.update(len(part).to_bytes(8, "little") + part)
+    return sha.hexdigest()[:20]
+
+
+@contextlib.contextmanager
+def _locked(path: Path):
+    """An exclusive file lock on ``path`` (the other pytest workers wait on it)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        yield
+
+
+def _cached(kind: str, key: str, make, keep: int = 3) -> Path:
+    """``BUILD/<kind>-<key>``, made by ``make(folder)`` if it is not there yet.
+
+    The folder is made under a lock (a second pytest worker waits and reuses it),
+    beside its final name and renamed when complete; of a kind, the ``keep``
+    folders used last are kept, the older ones removed.
+    """
+    final = BUILD / f"{kind}-{key}"
+    with _locked(BUILD / f"{kind}.lock"):
+        if not final.is_dir():
+            part = BUILD / f".{final.name}.{os.getpid()}"
+            shutil.rmtree(part, ignore_errors=True)
+            try:
+                make(part)
+            except BaseException:
+                shutil.rmtree(part, ignore_errors=True)
+                raise
+            part.rename(final)
+        os.utime(final)                              # used now: kept
+        others = sorted((p for p in BUILD.glob(f"{kind}-*") if p.is_dir() and p != final),
+                        key=lambda p: p.stat().st_mtime)
+        for old in others[:max(0, len(others) - (keep - 1))]:
+            shutil.rmtree(old, ignore_errors=True)
+    return final
+
+
+def _tree(folder: Path) -> list[bytes]:
+    """Every file of ``folder``: its relative path and its bytes."""
+    return [p.relative_to(folder).as_posix().encode() + b"\0" + p.read_bytes()
+            for p in sorted(folder.rglob("*")) if p.is_file()]
+
+
+def _object(sources: Path, source: str) -> Path:
+    """``source`` of the folder ``sources`` compiled with the sanitizers: one object per
+    preprocessed text (the helpers the FMUs share, support.c, lti.c, ..., compile once)."""
+    flags = [*_cc(), "-std=c99", "-Wall", "-Wextra", "-Werror", *SANITIZE, "-fPIC", "-I."]
+    pre = _tool([*flags, "-E", "-fno-working-directory", source], sources)  # no folder in it
+    assert pre.returncode == 0, pre.stderr.decode(errors="replace")
+    text = pre.stdout
+    key = _digest(_toolchain(tuple(_cc())), " ".join(flags[len(_cc()):]).encode(),
+                  source.encode(), text)
+    stem = Path(source).stem
+    obj = BUILD / "objects" / f"{stem}-{key}.o"
+    with _locked(BUILD / "objects" / f"{stem}.lock"):
+        if not obj.is_file():
+            part = obj.with_name(f".{obj.name}.{os.getpid()}")
+            # the debug information names the file as in the FMU (sources/...), not the
+            # folder it was compiled in first
+            _compile([*flags, f"-fdebug-prefix-map={sources}=sources", "-c", source, "-o",
+                      str(part)], sources)
+            part.replace(obj)
+            for old in sorted(obj.parent.glob(f"{stem}-*.o"), key=lambda p: p.stat().st_mtime,
+                              reverse=True)[16:]:
+                old.unlink(missing_ok=True)
+        os.utime(obj)
+    return obj
 
 
 def sanitized_copy(unzipdir: Path, folder: Path) -> Path:
     """A copy of the extracted native FMU ``unzipdir`` in ``folder``, its linux64 binary
-    built with the sanitizers from its own ``sources/`` (those its modelDescription lists)."""
+    built with the sanitizers from its own ``sources/`` (those its modelDescription lists;
+    an object file whose preprocessed source another FMU already compiled is reused)."""
     from xml.etree import ElementTree as ET
     folder = Path(shutil.copytree(unzipdir, folder))
     md = ET.parse(folder / "modelDescription.xml").getroot()
     sources = [f.get("name") for f in md.iter("File")]
     name = md.find("CoSimulation").get("modelIdentifier")
     binary = folder / "binaries" / "linux64" / f"{name}.so"
-    _compile([*_cc(), "-std=c99", "-Wall", "-Wextra", "-Werror", *SANITIZE, "-shared",
-              "-fPIC", "-I.", *sources, "-o", str(binary), "-lm"], folder / "sources")
+    objects = [str(_object(folder / "sources", source)) for source in sources]
+    _compile([*_cc(), *SANITIZE, "-shared", "-fPIC", *objects, "-o", str(binary), "-lm"],
+             folder / "sources")
     return folder
+
+
+def sanitized_build(unzipdir: Path) -> Path:
+    """:func:`sanitized_copy` of ``unzipdir`` in ``build/sanitized/``, made once per set of
+    inputs (every file of the FMU, the compiler, the flags) and reused after."""
+    from xml.etree import ElementTree as ET
+    md = ET.parse(unzipdir / "modelDescription.xml").getroot()
+    name = md.find("CoSimulation").get("modelIdentifier")
+    key = _digest(_toolchain(tuple(_cc())), " ".join(SANITIZE).encode(), *_tree(unzipdir))
+    return _cached(f"fmu-{name}", key, lambda part: sanitized_copy(unzipdir, part))
 
 
 def fuzz_environment(folder: Path) -> dict[str, str]:
@@ -114,23 +234,42 @@ def fuzz_environment(folder: Path) -> dict[str, str]:
             "IDOBFUZZY_SANITIZED": "1"}
 
 
+class _Builds(dict):
+    """model -> its sanitized FMU, built (or found in build/sanitized/) when first asked for:
+    a pytest worker builds only the FMUs of the tests it runs."""
+
+    def __init__(self, native):
+        super().__init__()
+        self.native = native
+
+    def __missing__(self, name):
+        self[name] = sanitized_build(self.native[name][1])
+        return self[name]
+
+
 @pytest.fixture(scope="module")
-def sanitized(native, tmp_path_factory):
+def sanitized(native):
     """model -> extracted FMU whose linux64 binary is built sanitized from its sources/."""
     _runtime()
-    return {name: sanitized_copy(native[name][1], tmp_path_factory.mktemp(f"asan_{name}")
-                                 / name) for name in NATIVE}
+    return _Builds(native)
 
 
 @pytest.fixture(scope="module")
-def hosts(tmp_path_factory):
-    """(plain, sanitized) builds of tests/c_host/native_host.c."""
-    folder = tmp_path_factory.mktemp("hosts")
+def hosts():
+    """(plain, sanitized) builds of tests/c_host/native_host.c (kept in build/sanitized/)."""
     source = ROOT / "tests" / "c_host" / "native_host.c"
     base = [*_cc(), "-std=c99", "-D_DEFAULT_SOURCE", "-Wall", "-Wextra", "-Werror", "-I",
             str(fmi_include()), str(source)]
-    _compile([*base, "-O1", "-o", str(folder / "plain"), "-ldl"], folder)
-    _compile([*base, *SANITIZE, "-o", str(folder / "sanitized"), "-ldl"], folder)
+    variants = {"plain": ["-O1"], "sanitized": SANITIZE}
+
+    def make(folder):
+        folder.mkdir(parents=True)
+        for name, flags in variants.items():
+            _compile([*base, *flags, "-o", str(folder / name), "-ldl"], folder)
+
+    key = _digest(_toolchain(tuple(_cc())), repr(variants).encode(),
+                  *_tree(source.parent), *_tree(fmi_include()))
+    folder = _cached("hosts", key, make)
     return folder / "plain", folder / "sanitized"
 
 
@@ -166,22 +305,31 @@ def test_c_host_reload_state_and_stale_handles_sanitized(sanitized, native, host
 @pytest.mark.parametrize("name", NATIVE)
 def test_fuzzer_on_the_sanitized_fmus_with_leak_checks(sanitized, request, monkeypatch,
                                                        tmp_path, name):
-    from fmi_fuzz import fuzz, report
+    from fmi_fuzz import fair_jobs, fuzz, report
+    folder = sanitized[name]                # built (if it must be) before the variables
     for key, value in fuzz_environment(tmp_path).items():
         monkeypatch.setenv(key, value)      # for the fuzz workers only (read at their exec)
     sequences = request.config.getoption("--fuzz-sequences")
-    out = fuzz(name, sanitized[name], seed=3, sequences=sequences, jobs=2, timeout=120.0,
-               shrink=10.0)
+    out = fuzz(name, folder, seed=3, sequences=sequences, jobs=fair_jobs(2),
+               timeout=120.0, shrink=10.0)
     print(report(out))
     assert out["sequences"] == sequences
     assert out["failures"] == 0, "\n" + report(out)
     assert out["parsed"] > 0
 
 
+#: the analyzer's command (and, with -E, the text it analyses)
+ANALYZE = ["gcc", "-std=c99", "-fanalyzer", "-I."]
+
+
 def test_the_analyzer_finds_nothing(tmp_path):
     """``gcc -fanalyzer`` on every model's staged sources (those that do not include the
-    model's generated header once)."""
+    model's generated header once), as many at once as this pytest worker has cores. A
+    file whose preprocessed text this gcc found nothing in before is not analysed again
+    (``build/sanitized/analyzed/``: a mark per clean text, its key the compiler, the flags
+    and the text)."""
     from components.native.build import COMMON_C, MODELS, stage_sources
+    from fmi_fuzz import fair_jobs
     alike = {"support.c", "lti.c", "element.c", "qp.c"}    # no model_interface.h in them
     if shutil.which("gcc") is None:
         pytest.skip("gcc is not installed")
@@ -193,10 +341,27 @@ def test_the_analyzer_finds_nothing(tmp_path):
             key = c if c in alike else f"{name}/{c}"
             if key not in seen:
                 seen.add(key)
-                jobs.append((key, subprocess.Popen(
-                    ["gcc", "-std=c99", "-fanalyzer", "-I.", "-c", c, "-o", os.devnull],
-                    cwd=folder, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)))
-    found = {key: job.communicate()[0] for key, job in jobs}
+                jobs.append((key, folder, c))
+    marks = BUILD / "analyzed"
+
+    def analyze(job):
+        key, folder, c = job
+        pre = subprocess.run([*ANALYZE, "-E", "-fno-working-directory", c], cwd=folder,
+                             capture_output=True)
+        clean = marks / _digest(_toolchain(("gcc",)), " ".join(ANALYZE).encode(), c.encode(),
+                                pre.stdout)
+        if pre.returncode == 0 and clean.is_file():
+            clean.touch()
+            return key, ""
+        proc = subprocess.run([*ANALYZE, "-c", c, "-o", os.devnull], cwd=folder,
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        if proc.returncode == 0 and not proc.stdout:
+            marks.mkdir(parents=True, exist_ok=True)
+            clean.touch()
+        return key, proc.stdout or (f"exit status {proc.returncode}" if proc.returncode else "")
+
+    with ThreadPoolExecutor(fair_jobs()) as pool:
+        found = dict(pool.map(analyze, jobs))
     assert set(found) == {c if c in alike else f"{name}/{c}" for name, (own, _) in MODELS.items()
                           for c in (*COMMON_C, *own)}
     assert all(not text for text in found.values()), found

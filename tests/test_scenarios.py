@@ -105,13 +105,15 @@ def test_figures_are_labelled_with_signals_units_and_schemes(short_runs, name):
             legend = [t.get_text() for t in ax.get_legend().get_texts()]
             assert any(label in text for text in legend for label in labels), legend
         assert figure.axes[-1].get_xlabel() == "time (s)"
-    plots.save(figures, short_runs[0] / name)
+    for figure in figures.values():      # the scenario run saved these figures (files tested above)
+        plots.pyplot().close(figure)
 
 
 def test_report_holds_the_claim_table_and_the_headline_of_both_loops(short_runs):
     out, _ = short_runs
     text = report.write_report(out, list(SCENARIOS)).read_text()
     assert "| source | scheme | claim | measured | verdict |" in text
+    assert "## Design analysis (components/analysis)" in text and "Recommended alpha" in text
     for claim in claims.CLAIMS:
         assert claim.text in text
     rows = [line for line in text.splitlines() if line.startswith("| ") and " | " in line
@@ -139,5 +141,7 @@ def test_the_report_of_runs_cut_short_before_their_events_has_no_ratio(native_di
     loaded = report.load_all(tmp_path, ["step_output_disturbance"])
     lines = report.headline(loaded)
     assert lines and all("IAE(" in line for line in lines)
-    text = report.write_report(tmp_path, ["step_output_disturbance"]).read_text()
+    # the design analysis does not depend on the runs (the report above holds it)
+    text = report.write_report(tmp_path, ["step_output_disturbance"], analysis=False).read_text()
     assert "| source | scheme | claim | measured | verdict |" in text
+    assert "## Design analysis" not in text

@@ -64,9 +64,10 @@ def test_every_paper_scenario_runs_both_outer_loops_and_the_span2_variant(name):
 
 
 @pytest.mark.slow
-def test_the_mpc_loops_alpha_is_the_analysis_recommendation_rounded_up():
-    from components.analysis.recommend import recommend_alpha
-    alphas = {r.alpha for r in recommend_alpha(outer="mpc", equal=True)}
+def test_the_mpc_loops_alpha_is_the_analysis_recommendation_rounded_up(recommendation):
+    """The table is ``recommend_alpha(outer="mpc", equal=True)`` (a session fixture:
+    tests/test_analysis.py checks its bounds)."""
+    alphas = {r.alpha for r in recommendation("mpc", True)}
     assert len(alphas) == 1                       # one alpha for both loops
     (recommended,) = alphas
     digits = 10 ** (math.floor(math.log10(recommended)) - 1)

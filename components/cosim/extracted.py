@@ -25,10 +25,31 @@ from fmpy import platform_tuple as fmpy_platform_tuple
 
 from ..tempdirs import make_temp, remove_folder
 
-__all__ = ["needed_to_run", "extract_fmu", "SHARED"]
+__all__ = ["needed_to_run", "model_description", "extract_fmu", "SHARED"]
 
 #: prefix of the process-wide extraction folder in the system temp folder
 SHARED_PREFIX = "idobfuzzy_fmus_"
+#: how many parsed modelDescriptions :func:`model_description` keeps (the oldest go first)
+DESCRIPTIONS_KEPT = 64
+_descriptions: dict[tuple, object] = {}
+
+
+def model_description(path: Path):
+    """FMPy's ``ModelDescription`` of the FMU file ``path``, parsed once per file version.
+
+    A scenario's runs and their SSP archives read the same few FMUs again and
+    again (eight parses of about 10 ms per case); the parse is kept by the
+    file's resolved path, size and modification time, so a rebuilt FMU is read
+    again. The object is shared: treat it as read-only.
+    """
+    path = Path(path).resolve()
+    stat = path.stat()
+    key = (str(path), stat.st_size, stat.st_mtime_ns)
+    if key not in _descriptions:
+        while len(_descriptions) >= DESCRIPTIONS_KEPT:
+            del _descriptions[next(iter(_descriptions))]
+        _descriptions[key] = read_model_description(str(path))
+    return _descriptions[key]
 
 
 def needed_to_run(member: str) -> bool:
@@ -46,7 +67,7 @@ def extract_fmu(path: Path, folder: Path) -> tuple[str, object]:
     ValueError
         If it is not a co-simulation FMU.
     """
-    md = read_model_description(str(path))
+    md = model_description(path)
     if md.coSimulation is None:
         raise ValueError(f"{Path(path).name} is not a co-simulation FMU")
     return extract(str(path), unzipdir=str(folder), include=needed_to_run), md

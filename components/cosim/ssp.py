@@ -30,10 +30,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from fmpy import read_model_description
-
 from ..atomic import atomic_zip
 from .description import System
+from .extracted import model_description
 
 __all__ = ["Experiment", "LIBCOSIM_SERIAL", "PARAMETER_SET", "write_ssp", "fmpy_parameter_set"]
 
@@ -113,7 +112,7 @@ def write_ssp(path: Path, system: System, experiment: Experiment = Experiment(),
     for instance, fmu in system.components.items():
         fmu = Path(fmu).resolve()
         if fmu not in descriptions:
-            descriptions[fmu] = read_model_description(str(fmu))
+            descriptions[fmu] = model_description(fmu)
             taken = set(sources.values())       # two files of one name (FMI 2 and FMI 3)
             sources[fmu] = f"resources/{fmu.name}" if f"resources/{fmu.name}" not in taken \
                 else f"resources/{len(sources)}_{fmu.name}"

@@ -33,7 +33,7 @@ import zipfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from .generate import guid_for, interface_header, model_description
+from .generate import guid_for, guid_header, interface_header, model_description
 from .toolchain import CACHE, TARGETS, compile_target
 
 __all__ = ["MODELS", "TRIVIAL", "C_WORK", "SOURCES", "fmi_headers", "stage_sources", "checked",
@@ -119,7 +119,8 @@ def stage_sources(name: str, folder: Path, models: dict = MODELS,
     files.update({n: (fmi_headers() / n).read_bytes() for n in headers})
     interface = _interface(name)
     guid = guid_for(name, interface, files)
-    files["model_interface.h"] = interface_header(name, interface, guid).encode()
+    files["model_interface.h"] = interface_header(name, interface).encode()
+    files["model_guid.h"] = guid_header(name, guid).encode()
     folder.mkdir(parents=True, exist_ok=True)
     for file_name, data in files.items():
         (folder / file_name).write_bytes(data)

@@ -28,6 +28,7 @@
 #include <string.h>
 
 #include "fmi_core.h"
+#include "model_guid.h"
 
 #define N_VARIABLES (N_INPUTS + N_OUTPUTS + N_PARAMETERS)
 #define VR_TIME N_VARIABLES /* the independent variable, where the layer declares it */

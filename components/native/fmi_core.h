@@ -6,10 +6,11 @@
  * Every native FMU is fmi_core.c + one of the two layers + support.c + its
  * model file(s) + the header model_interface.h that components/native/build.py
  * generates from the block's interface table (components.system.COMPONENTS),
- * the same table the Python FMU is registered from.  That header defines
+ * the same table the Python FMU is registered from, and model_guid.h (MODEL_GUID,
+ * the modelDescription's guid or FMI 3's instantiationToken, read by fmi_core.c
+ * alone).  model_interface.h defines
  *
- *   MODEL_IDENTIFIER, MODEL_GUID          strings of the modelDescription (the
- *                                         guid, or FMI 3's instantiationToken)
+ *   MODEL_IDENTIFIER                      the modelIdentifier
  *   N_INPUTS, N_OUTPUTS, N_PARAMETERS     counts; value references are
  *                                         inputs, outputs, parameters, in
  *                                         table order, from 0

@@ -87,7 +87,7 @@ def loop_generated(spec: LoopSpec, models: dict, n_outputs: int,
     """
     files = {"loop_plan.h": _plan_header(spec, n_outputs, rollback)}
     for kind in sorted(set(spec.topology.instances.values())):
-        files[f"{kind}_interface.h"] = interface_header(kind, COMPONENTS[kind], "")
+        files[f"{kind}_interface.h"] = interface_header(kind, COMPONENTS[kind])
         files[f"loop_{kind}.c"] = _wrapper(kind, models[kind][0][-1])
     return {name: text.encode() for name, text in files.items()}
 

@@ -7,9 +7,18 @@ runs that a ratio compares take turns, so the ratio compares runs made
 seconds apart on the same machine, never timings from another run.
 
 Writes ``results/benchmark.json`` (``ratios``, ``targets``, raw medians) and
-prints a table. ``--smoke`` runs everything once, briefly (for CI). The
-native FMUs are those in ``<fmus>/native``; the trivial C FMUs of the call
-floor are built into a temporary folder.
+prints a table. The native FMUs are those in ``<fmus>/native``; the trivial C
+FMUs of the call floor are built into a temporary folder.
+
+``--smoke`` (for CI, ``tests/test_benchmark.py``) is a miniature of the same run
+that writes every ratio and times nothing worth comparing: every case runs once
+(one counted round, no warm-up round, no pause between runs), briefly (5 s of
+simulated time, 50 steps of each block, 100 calls (10 with an MPC sample each),
+10 fuzzy inferences, 2 Dask samples, 1 Monte Carlo plant: 1 and 10 in the
+scale study); its C FMUs come through the compiler cache (``build/native-cache/``),
+its trivial Python FMUs take the bridge the project's FMUs carry instead of
+compiling it, and its three Dask cases share one cluster, started with one
+worker and scaled to two (:mod:`scenarios.bench.clusters`).
 
     python -m scenarios.bench.benchmark [--repeat 5] [--smoke] [--out results]
 """
@@ -33,6 +42,8 @@ from components.system import COMPONENTS
 
 from ..api import DEFAULT_FMUS, DEFAULT_RESULTS, ensure_fmus
 from .cases import dask_case, fig6_case, floor_case, fuzzy_case, per_block_case
+from .clusters import Clusters
+from .floor import project_bridge
 from .native import block_call_case, monte_carlo_case, monte_carlo_scale_case
 
 #: ratio -> (target or None, numerator, denominator): medians of runs that took turns.
@@ -94,43 +105,52 @@ def _target_text(target: tuple) -> str:
 
 def run(out_dir: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, repeat: int = 5,
         smoke: bool = False) -> dict:
-    """Run every case and write ``benchmark.json``; returns its content."""
+    """Run every case and write ``benchmark.json``; returns its content.
+
+    ``smoke``: every case once, briefly (see the module's docstring).
+    """
     ensure_fmus(fmus)
     native = Path(fmus) / "native"
     ensure_fmus(native)
-    size = {"fig6_stop": 20.0 if smoke else 1500.0, "floor_stop": 20.0 if smoke else 1500.0,
-            "fuzzy_inferences": 50 if smoke else 400, "block_steps": 200 if smoke else 3000,
-            "call_steps": 200 if smoke else 20000,
-            "dask_samples": 2 if smoke else 8, "dask_stop": 10.0 if smoke else 300.0,
-            "mc_samples": 1 if smoke else 6, "mc_stop": 10.0 if smoke else 1500.0,
-            "mc_scale_samples": 2 if smoke else 100, "mc_scale_stop": 10.0 if smoke else 1500.0}
+    size = {"fig6_stop": 5.0 if smoke else 1500.0, "floor_stop": 5.0 if smoke else 1500.0,
+            "fuzzy_inferences": 10 if smoke else 400, "block_steps": 50 if smoke else 3000,
+            "call_steps": 100 if smoke else 20000,
+            "dask_samples": 2 if smoke else 8, "dask_stop": 5.0 if smoke else 300.0,
+            "mc_samples": 1 if smoke else 6, "mc_stop": 5.0 if smoke else 1500.0,
+            "mc_scale_samples": 1 if smoke else 100, "mc_scale_stop": 5.0 if smoke else 1500.0}
     repeat = 1 if smoke else repeat
     few = max(1, min(repeat, 3))      # the studies' rounds
+    # the smoke: no warm-up round, one Dask cluster for the three Dask cases
+    warmup, clusters = (0, Clusters(shared=True)) if smoke else (1, Clusters())
     medians = {}
-    with tempfile.TemporaryDirectory(prefix="idobfuzzy_bench_") as tmp:
+    with tempfile.TemporaryDirectory(prefix="idobfuzzy_bench_") as tmp, clusters:
         work = Path(tmp)
+        bridge = project_bridge(fmus, work / "bridge") if smoke else None
         cases = {
-            "fig6": lambda: fig6_case(fmus, native, size["fig6_stop"], repeat, work),
+            "fig6": lambda: fig6_case(fmus, native, size["fig6_stop"], repeat, work, warmup,
+                                      cached=smoke),
             # a 0.25 s run whose spread here is as wide as its target's margin: 3 x the rounds
             "floor": lambda: floor_case(size["floor_stop"], 3 * repeat if not smoke else 1,
-                                        work),
-            "fuzzy": lambda: fuzzy_case(size["fuzzy_inferences"], repeat),
-            "per_block": lambda: per_block_case(fmus, size["block_steps"], repeat, work),
+                                        work, warmup, bridge),
+            "fuzzy": lambda: fuzzy_case(size["fuzzy_inferences"], repeat, warmup),
+            "per_block": lambda: per_block_case(fmus, size["block_steps"], repeat, work, warmup),
             "idob_call": lambda: block_call_case("Idob", "idob", fmus, native,
-                                                 size["call_steps"], repeat, work),
+                                                 size["call_steps"], repeat, work, warmup=warmup),
             # the default parameters (T = 5 s: 49 of 50 calls hold), and, as a diagnostic,
             # a sample at every call (sample_time = H: the free response over 6326 samples)
             "mpc_call": lambda: block_call_case("MpcPrefilter", "mpc", fmus, native,
-                                                size["call_steps"], repeat, work),
+                                                size["call_steps"], repeat, work, warmup=warmup),
             "mpc_sample_call": lambda: block_call_case(
                 "MpcPrefilter", "mpc_sample", fmus, native, size["call_steps"] // 10, repeat,
-                work, {"sample_time": 0.1}),
-            "dask": lambda: dask_case(fmus, size["dask_samples"], size["dask_stop"], few, work),
+                work, {"sample_time": 0.1}, warmup),
+            "dask": lambda: dask_case(fmus, size["dask_samples"], size["dask_stop"], few, work,
+                                      warmup, clusters),
             "monte_carlo": lambda: monte_carlo_case(fmus, native, size["mc_samples"],
-                                                    size["mc_stop"], few, work),
+                                                    size["mc_stop"], few, work, warmup, clusters),
             # 100 and 1,000 samples of 1,500 s: about 4 minutes a round
             "monte_carlo_scale": lambda: monte_carlo_scale_case(
-                native, size["mc_scale_samples"], size["mc_scale_stop"], min(few, 2), work)}
+                native, size["mc_scale_samples"], size["mc_scale_stop"], min(few, 2), work,
+                warmup, clusters)}
         with Progress(len(cases), "benchmark") as progress:
             for name, case in cases.items():
                 medians.update(case())
@@ -195,7 +215,8 @@ def main(argv=None, prog: str = "python -m scenarios.bench.benchmark") -> int:
     parser.add_argument("--out", type=Path, default=DEFAULT_RESULTS)
     parser.add_argument("--fmus", type=Path, default=DEFAULT_FMUS)
     parser.add_argument("--repeat", type=int, default=5)
-    parser.add_argument("--smoke", action="store_true", help="one short repetition (CI)")
+    parser.add_argument("--smoke", action="store_true",
+                        help="every case once, briefly, no warm-up (CI)")
     args = parser.parse_args(argv)
     quiet(args.verbose)
     result = run(args.out, args.fmus, args.repeat, args.smoke)

@@ -17,7 +17,11 @@
 5. Monte Carlo samples on Dask with 1 and 2 workers.
 
 The native-against-Python cases of one block and of the Monte Carlo study
-are in :mod:`scenarios.bench.native`.
+are in :mod:`scenarios.bench.native`. Every case takes ``warmup`` uncounted
+rounds first (the smoke: none); in the smoke the C FMUs come through the
+compiler cache (:func:`build_c`), the trivial Python FMUs take the bridge the
+project's FMUs carry (:func:`scenarios.bench.floor.project_bridge`) and the Dask
+cases share one cluster (:mod:`scenarios.bench.clusters`).
 """
 
 from __future__ import annotations
@@ -32,21 +36,25 @@ from components.cosim import libcosim
 from components.cosim.description import System, loop_system
 from components.cosim.master import Master
 from components.cosim.ssp import LIBCOSIM_SERIAL, Experiment, write_ssp
-from components.native.build import build_c_work, build_trivial
+from components.native.build import C_WORK, TRIVIAL, build_c_work, build_native, build_trivial
 from components.reference import BLOCKS
 from components.reference import simulate as reference_simulate
 from components.runtime.fuzzy_rules import PI_RULES, PI_SYSTEM, PI_TERMS
 from components.system import COMPONENTS, FIG6_EXCITATION, loop_parameters
 
+from .clusters import Clusters
 from .floor import bare_loop, build_trivial_fmus, floor_system
 from .timing import call_loop, extracted, interleaved, median_time
 
-__all__ = ["fig6_case", "c_work_system", "floor_case", "fuzzy_case", "per_block_case", "dask_case"]
+__all__ = ["fig6_case", "build_c", "c_work_system", "floor_case", "fuzzy_case",
+           "per_block_case", "dask_case"]
 
 
 # -- case 1 ----------------------------------------------------------------------------
-def fig6_case(fmus: Path, native: Path, stop: float, repeat: int, work: Path) -> dict:
-    """The Fig. 6 loop (default parameters) in every engine, on both FMU sets, and its C floor."""
+def fig6_case(fmus: Path, native: Path, stop: float, repeat: int, work: Path,
+              warmup: int = 1, cached: bool = False) -> dict:
+    """The Fig. 6 loop (default parameters) in every engine, on both FMU sets, and its C floor
+    (its C FMUs built by :func:`build_c`, through the compiler cache if ``cached``)."""
     parameters = loop_parameters(excitation=FIG6_EXCITATION)
     system, native_system = loop_system(fmus, parameters), loop_system(native, parameters)
     # each FMU set as libcosim runs it by default (a worker pool) and as the scenarios
@@ -55,10 +63,10 @@ def fig6_case(fmus: Path, native: Path, stop: float, repeat: int, work: Path) ->
                                               Experiment(0.0, stop, 0.1, threads))
                 for label, chosen in (("libcosim", system), ("native_libcosim", native_system))
                 for suffix, threads in (("", None), ("_serial", LIBCOSIM_SERIAL))}
-    floor, unzipped, descriptions = floor_system(build_trivial(work / "trivial_c"),
+    floor, unzipped, descriptions = floor_system(build_c("trivial", work / "trivial_c", cached),
                                                  work / "trivial_c_unzipped")
     steps = int(round(stop / 0.1))
-    c_work = c_work_system(build_c_work(work / "c_work"), native, parameters)
+    c_work = c_work_system(build_c("c_work", work / "c_work", cached), native, parameters)
     # "master_*": the master's Python loop (the round before the kernel); "kernel_*": the same
     # master with its C kernel (the default)
     with Master(system, kernel=False) as gauss_seidel, \
@@ -78,7 +86,22 @@ def fig6_case(fmus: Path, native: Path, stop: float, repeat: int, work: Path) ->
             "master_jacobi": lambda: jacobi.simulate(0.1, stop, progress=False),
             **{key: (lambda path=path: libcosim.run_ssp(path, 0.1, stop))
                for key, path in archives.items()},
-        }, repeat)
+        }, repeat, warmup=warmup)
+
+
+def build_c(kind: str, dest: Path, cached: bool = False) -> Path:
+    """The trivial C FMUs (``"trivial"``: :func:`build_trivial`) or the C-work FMUs
+    (``"c_work"``: :func:`build_c_work`), built into ``dest``.
+
+    ``cached`` (the smoke, the tests): the same build (linux64, not validated) through
+    the native FMUs' compiler cache (``build/native-cache/``, by a hash of every
+    source, the command and the compiler), so that a second build costs nothing.
+    """
+    if not cached:
+        return {"trivial": build_trivial, "c_work": build_c_work}[kind](dest)
+    build_native(dest, validate=False, verbose=False, platforms=("linux64",),
+                 models={"trivial": TRIVIAL, "c_work": C_WORK}[kind])
+    return Path(dest)
 
 
 def c_work_system(c_work: Path, native: Path, parameters: dict) -> System:
@@ -90,20 +113,22 @@ def c_work_system(c_work: Path, native: Path, parameters: dict) -> System:
                   {"excitation": dict(parameters["excitation"])})
 
 
-def floor_case(stop: float, repeat: int, work: Path) -> dict:
-    """Trivial Python FMUs: this master against the hand-inlined bare loop."""
-    system, unzipped, descriptions = floor_system(build_trivial_fmus(work / "trivial"),
+def floor_case(stop: float, repeat: int, work: Path, warmup: int = 1,
+               bridge: Path | None = None) -> dict:
+    """Trivial Python FMUs: this master against the hand-inlined bare loop (the FMUs
+    with the compiled ``bridge`` if given, see :func:`build_trivial_fmus`)."""
+    system, unzipped, descriptions = floor_system(build_trivial_fmus(work / "trivial", bridge),
                                                   work / "trivial_unzipped")
     steps = int(round(stop / 0.1))
     with Master(system) as master:
         return interleaved({
             "master_trivial": lambda: master.simulate(0.1, stop, progress=False),
             "bare_loop": lambda: bare_loop(system, unzipped, steps, 0.1, descriptions),
-        }, repeat)
+        }, repeat, warmup=warmup)
 
 
 # -- case 3 ----------------------------------------------------------------------------
-def fuzzy_case(count: int, repeat: int) -> dict:
+def fuzzy_case(count: int, repeat: int, warmup: int = 1) -> dict:
     import skfuzzy
     from skfuzzy import control as ctrl
     universe = np.linspace(-1.0, 1.0, 2001)
@@ -130,14 +155,14 @@ def fuzzy_case(count: int, repeat: int) -> dict:
         import warnings
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            t_theirs = median_time(theirs, repeat)
-    t_ours = median_time(ours, repeat)
+            t_theirs = median_time(theirs, repeat, warmup)
+    t_ours = median_time(ours, repeat, warmup)
     return {"project_per_inference": (t_ours[0] / count, [t / count for t in t_ours[1]]),
             "skfuzzy_per_inference": (t_theirs[0] / count, [t / count for t in t_theirs[1]])}
 
 
 # -- case 4 ----------------------------------------------------------------------------
-def per_block_case(fmus: Path, steps: int, repeat: int, work: Path) -> dict:
+def per_block_case(fmus: Path, steps: int, repeat: int, work: Path, warmup: int = 1) -> dict:
     """Per step: set, get and doStep of each FMU against evaluate and do_step of its core."""
     out = {}
     rng = np.random.default_rng(1)
@@ -154,26 +179,31 @@ def per_block_case(fmus: Path, steps: int, repeat: int, work: Path) -> dict:
             return time.perf_counter() - start
 
         for label, run in (("fmu", lambda: call_loop(unzipdir, md, itf, table)), ("core", core)):
-            run()
+            for _ in range(warmup):
+                run()
             samples = [run() / steps for _ in range(repeat)]
             out[f"{kind}_{label}_per_step"] = (statistics.median(samples), samples)
     return out
 
 
 # -- case 5 ----------------------------------------------------------------------------
-def dask_case(fmus: Path, samples: int, stop: float, repeat: int, work: Path) -> dict:
-    from dask.distributed import Client, LocalCluster
+def dask_case(fmus: Path, samples: int, stop: float, repeat: int, work: Path,
+              warmup: int = 1, clusters: Clusters | None = None) -> dict:
+    """Samples per second of ``samples`` IDOB-FUZZY runs on 1 and on 2 Dask workers
+    (the clusters from ``clusters``: a fresh one for each by default)."""
+    from dask.distributed import Client
 
     from ..studies import monte_carlo
     from ..parallel import run_case_task, run_tasks
     out = {}
+    clusters = Clusters() if clusters is None else clusters
     for workers in (1, 2):
-        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                          dashboard_address=None) as cluster, Client(cluster) as client:
+        with clusters(workers) as cluster, Client(cluster) as client:
             items = [{"case": monte_carlo.case(i, monte_carlo.draw_plant(1, i, 0.1), "idob_fuzzy"),
                       "experiment": monte_carlo.experiment(stop), "folder": str(work / "mc"),
                       "fmus": str(fmus.resolve())} for i in range(samples)]
-            run_tasks(run_case_task, items[:workers], client=client, progress=False)  # warm up
+            for _ in range(warmup):
+                run_tasks(run_case_task, items[:workers], client=client, progress=False)
             elapsed = []
             for _ in range(repeat):
                 start = time.perf_counter()

@@ -7,7 +7,9 @@ same interface tables as the native FMUs, with the shared FMI layer). :func:`bar
 hand-inlined copy of the master's calls (instantiate, Gauss-Seidel
 set/get/doStep as the master binds them, :mod:`components.cosim.calls`,
 free): it is the floor, so it does not use the project's FMU session or
-plan executor on purpose.
+plan executor on purpose. The benchmark's smoke builds the trivial Python FMUs
+with the bridge the project's FMUs carry (:func:`project_bridge`) instead of
+compiling it again.
 """
 
 from __future__ import annotations
@@ -22,7 +24,8 @@ from components.cosim.description import System
 from components.schedule import gauss_seidel_schedule
 from components.system import COMPONENTS, CONNECTIONS, INSTANCES
 
-__all__ = ["TRIVIAL_TEMPLATE", "build_trivial_fmus", "floor_system", "describe", "bare_loop"]
+__all__ = ["TRIVIAL_TEMPLATE", "build_trivial_fmus", "project_bridge", "floor_system",
+           "describe", "bare_loop"]
 
 TRIVIAL_TEMPLATE = '''
 """Trivial {name}: outputs copied from inputs at each step (benchmark only)."""
@@ -70,8 +73,12 @@ class {name}(Fmi2Slave):
 '''
 
 
-def build_trivial_fmus(dest: Path) -> Path:
-    """Trivial FMUs with the variables of the project's four, into ``dest``."""
+def build_trivial_fmus(dest: Path, bridge: Path | None = None) -> Path:
+    """Trivial FMUs with the variables of the project's four, into ``dest``.
+
+    ``bridge``: the compiled bridge to install (:func:`project_bridge`); by default
+    :func:`components.fmu.native.install_bridge` compiles it.
+    """
     from pythonfmu import FmuBuilder
 
     from components.fmu.native import install_bridge
@@ -87,8 +94,30 @@ def build_trivial_fmus(dest: Path) -> Path:
                                                   variables=variables, copies=copies))
         fmu = Path(FmuBuilder.build_FMU(source, dest=dest))
         sys.modules.pop(source.stem, None)
-        install_bridge(fmu)
+        install_bridge(fmu, bridge_library=bridge)
     return dest
+
+
+def project_bridge(fmus: Path, work: Path) -> Path | None:
+    """The bridge library in the project's Python FMUs of ``fmus``, copied into ``work``.
+
+    That of the running sources and Python (the name
+    :func:`components.fmu.native.bridge_file_name` gives), which the trivial FMUs
+    would otherwise compile again; they load it anyway in a process that has loaded a
+    project FMU, the loader finding a loaded bridge by its name. None if the FMUs
+    hold another bridge (built from other sources).
+    """
+    import zipfile
+
+    from components.fmu.native import bridge_file_name
+    member = f"binaries/linux64/{bridge_file_name()}"
+    with zipfile.ZipFile(Path(fmus) / f"{next(iter(COMPONENTS))}.fmu") as fmu:
+        if member not in fmu.namelist():
+            return None
+        path = Path(work) / bridge_file_name()
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(fmu.read(member))
+    return path
 
 
 def floor_system(trivial: Path, work: Path) -> tuple:

@@ -11,7 +11,9 @@
    FMUs extracted and loaded once, as a study's worker has them), taking turns.
 
 The Fig. 6 loop on both sets, libcosim on both and the C call floor are in
-:func:`scenarios.bench.cases.fig6_case`.
+:func:`scenarios.bench.cases.fig6_case`. Every case takes ``warmup`` uncounted
+rounds first (the smoke: none) and its Dask clusters from ``clusters``
+(:mod:`scenarios.bench.clusters`: a fresh one per case; the smoke: one shared).
 """
 
 from __future__ import annotations
@@ -23,13 +25,14 @@ import numpy as np
 
 from components.system import COMPONENTS
 
+from .clusters import Clusters
 from .timing import call_loop, extracted, interleaved
 
 __all__ = ["block_call_case", "monte_carlo_case", "monte_carlo_scale_case"]
 
 
 def block_call_case(kind: str, label: str, fmus: Path, native: Path, steps: int, repeat: int,
-                    work: Path, parameters: dict | None = None) -> dict:
+                    work: Path, parameters: dict | None = None, warmup: int = 1) -> dict:
     """Seconds per step of set, doStep and get on one ``kind`` instance (H = 0.1 s, the
     ``parameters`` set before the start), Python and native FMU:
     ``python_<label>_call_per_step``, ``native_<label>_call_per_step``."""
@@ -41,20 +44,19 @@ def block_call_case(kind: str, label: str, fmus: Path, native: Path, steps: int,
               for fmu_set, where in (("python", fmus), ("native", native))}
     times = interleaved({f"{fmu_set}_{label}_call": (lambda u=u, md=md: call_loop(
                             u, md, itf, table, parameters))
-                         for fmu_set, (u, md) in opened.items()}, repeat, self_timed=True)
+                         for fmu_set, (u, md) in opened.items()}, repeat, self_timed=True,
+                        warmup=warmup)
     return {f"{key}_per_step": (median / steps, [t / steps for t in samples])
             for key, (median, samples) in times.items()}
 
 
 def monte_carlo_case(fmus: Path, native: Path, samples: int, stop: float, repeat: int,
-                     work: Path) -> dict:
+                     work: Path, warmup: int = 1, clusters: Clusters | None = None) -> dict:
     """Samples per second of the Monte Carlo study on each FMU set (two Dask workers)."""
-    from dask.distributed import LocalCluster
-
     from ..studies.monte_carlo import run_monte_carlo
     out = {}
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster:
+    clusters = Clusters() if clusters is None else clusters
+    with clusters(2) as cluster:
         address = cluster.scheduler_address
 
         def study(label: str, folder: Path):
@@ -69,7 +71,8 @@ def monte_carlo_case(fmus: Path, native: Path, samples: int, stop: float, repeat
                                    f"{summary['failed_samples']}")
 
         times = interleaved({f"monte_carlo_{label}": (lambda label=label, f=f: study(label, f))
-                             for label, f in (("python", fmus), ("native", native))}, repeat)
+                             for label, f in (("python", fmus), ("native", native))}, repeat,
+                            warmup=warmup)
     for label in ("python", "native"):
         median, elapsed = times[f"monte_carlo_{label}"]
         out[f"monte_carlo_{label}"] = (median, elapsed)
@@ -79,7 +82,7 @@ def monte_carlo_case(fmus: Path, native: Path, samples: int, stop: float, repeat
 
 
 def monte_carlo_scale_case(native: Path, samples: int, stop: float, repeat: int,
-                           work: Path) -> dict:
+                           work: Path, warmup: int = 1, clusters: Clusters | None = None) -> dict:
     """The native study of ``samples`` and ``10 samples`` plants (four schemes, two workers)
     and one bare run of a sample, taking turns.
 
@@ -87,8 +90,6 @@ def monte_carlo_scale_case(native: Path, samples: int, stop: float, repeat: int,
     time, cluster start excluded, times its two workers, over ``samples``);
     ``bare_sample_run`` the four schemes of one sample, simulated alone.
     """
-    from dask.distributed import LocalCluster
-
     from components.cosim.description import loop_system
     from components.cosim.master import simulate
 
@@ -101,8 +102,8 @@ def monte_carlo_scale_case(native: Path, samples: int, stop: float, repeat: int,
             simulate(loop_system(native, case.parameters, case.topology), 0.1, stop,
                      progress=False, reuse=True)
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster:
+    clusters = Clusters() if clusters is None else clusters
+    with clusters(2) as cluster:
         def study(count: int):
             with tempfile.TemporaryDirectory(prefix="mc_scale_", dir=work) as results:
                 summary = monte_carlo.run_monte_carlo(
@@ -113,7 +114,7 @@ def monte_carlo_scale_case(native: Path, samples: int, stop: float, repeat: int,
 
         times = interleaved({"monte_carlo_n": lambda: study(samples),
                              "monte_carlo_10n": lambda: study(10 * samples),
-                             "bare_sample_run": bare}, repeat)
+                             "bare_sample_run": bare}, repeat, warmup=warmup)
     median, elapsed = times["monte_carlo_n"]
     return {**times, "monte_carlo_sample_s": (2 * median / samples,
                                               [2 * e / samples for e in elapsed])}

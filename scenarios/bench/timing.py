@@ -3,6 +3,9 @@
 :func:`interleaved` takes the compared runs in turns, :func:`median_time`
 repeats one run, and :func:`call_loop` times the FMI calls of one FMU
 instance, made as the master makes them (:mod:`components.cosim.calls`).
+Both take ``warmup`` uncounted rounds first: one in the benchmark, none in
+its smoke (``--smoke``), which runs every case once and, timing nothing it
+compares, without the pause and the garbage collection before each run.
 """
 
 from __future__ import annotations
@@ -15,10 +18,11 @@ from pathlib import Path
 __all__ = ["interleaved", "median_time", "call_loop", "extracted"]
 
 
-def interleaved(runs: dict, repeat: int, self_timed: bool = False) -> dict:
+def interleaved(runs: dict, repeat: int, self_timed: bool = False, warmup: int = 1,
+                settle: bool | None = None) -> dict:
     """Median wall time of each ``runs[label]()``, the runs taking turns.
 
-    One warm-up round first; then ``repeat`` rounds in which every run goes
+    ``warmup`` uncounted rounds first; then ``repeat`` rounds in which every run goes
     once, so that a slow spell of the machine hits all of them alike. Before
     each run the garbage of the previous one is collected and its threads
     (libcosim's pool) get a moment to finish.
@@ -32,6 +36,11 @@ def interleaved(runs: dict, repeat: int, self_timed: bool = False) -> dict:
     self_timed : bool
         Each run returns the seconds to count (its own timed part) instead
         of being timed whole.
+    warmup : int
+        Uncounted rounds first (the benchmark: one; its smoke: none).
+    settle : bool, optional
+        Collect the garbage and pause before each run; by default if ``warmup``
+        (the smoke's single round is no measurement: its runs follow each other).
 
     Returns
     -------
@@ -39,14 +48,16 @@ def interleaved(runs: dict, repeat: int, self_timed: bool = False) -> dict:
         Label -> (median, every counted time).
     """
     times = {label: [] for label in runs}
-    for round_ in range(repeat + 1):
+    settle = warmup > 0 if settle is None else settle
+    for round_ in range(warmup + repeat):
         for label, run in runs.items():
-            gc.collect()        # the previous run's garbage and threads settle first
-            time.sleep(0.2)
+            if settle:          # the previous run's garbage and threads settle first
+                gc.collect()
+                time.sleep(0.2)
             start = time.perf_counter()
             result = run()
             elapsed = result if self_timed else time.perf_counter() - start
-            if round_:
+            if round_ >= warmup:
                 times[label].append(elapsed)
     return {label: (statistics.median(t), t) for label, t in times.items()}
 

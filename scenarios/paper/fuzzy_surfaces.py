@@ -13,19 +13,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from components.analysis.sampled_loop import fuzzy_gradient
+from components.atomic import atomic_path
+from components.commands import Parser, quiet
+from components.runtime.fuzzy_engine import INFERENCES
+from components.runtime.fuzzy_rules import PI_SYSTEMS, mode_name, pi_system
 
-from components.analysis.sampled_loop import fuzzy_gradient  # noqa: E402
-from components.atomic import atomic_path  # noqa: E402
-from components.commands import Parser, quiet  # noqa: E402
-from components.runtime.fuzzy_engine import INFERENCES  # noqa: E402
-from components.runtime.fuzzy_rules import PI_SYSTEMS, mode_name, pi_system  # noqa: E402
-
-from ..api import DEFAULT_RESULTS  # noqa: E402
+from ..api import DEFAULT_RESULTS
+from ..plots import pyplot
 
 __all__ = ["MODES", "surface", "draw", "write_all", "main"]
 
@@ -47,6 +44,7 @@ def draw(output_span: int, inference: int, path, points: int = 41) -> Path:
     E, DE, F = surface(output_span, inference, points)
     system = pi_system(output_span, inference)
     slope = fuzzy_gradient(system)[0]
+    plt = pyplot()
     fig = plt.figure(figsize=(11, 4.6))
     fig.suptitle(f"fuzzy PI surface: output_span {output_span}, inference {inference} "
                  f"({INFERENCES[inference]})")

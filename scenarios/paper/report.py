@@ -169,8 +169,12 @@ def load_all(results: Path, scenarios: list[str]) -> dict:
             if (m := load_results(results, name)) is not None}
 
 
-def write_report(results: Path, scenarios: list[str]) -> Path:
-    """Write ``results/REPORT.md`` from the scenarios' metrics and figures."""
+def write_report(results: Path, scenarios: list[str], analysis: bool = True) -> Path:
+    """Write ``results/REPORT.md`` from the scenarios' metrics and figures.
+
+    ``analysis=False`` leaves out the design analysis, which does not depend on the
+    runs and costs about ten seconds (the coupled loops' bounds of both outer loops).
+    """
     results = Path(results)
     all_metrics = load_all(results, scenarios)
     lines = ["# IDOB-FUZZY reproduction report", "",
@@ -197,7 +201,8 @@ def write_report(results: Path, scenarios: list[str]) -> Path:
         cells = [claim.source, SCHEMES[claim.scheme].label, claim.text, measured, verdict]
         lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
     lines.append("")
-    lines += _analysis_section(all_metrics)
+    if analysis:
+        lines += _analysis_section(all_metrics)
     for name, scenario in all_metrics.items():
         if name in ("alpha_sweep", "monte_carlo"):
             continue

@@ -171,9 +171,8 @@ def boundary(runs: list[dict]) -> float | None:
 
 def plot(runs: list[dict], predicted: float, folder: Path, outer: str = "fuzzy") -> Path:
     """The figure of one outer loop: ``alpha_sweep.png`` (fuzzy), ``alpha_sweep_<outer>.png``."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ..plots import pyplot
+    plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
     fig.suptitle(f"alpha sweep: real plant, {SCHEMES[outer].label}, step output disturbances")
     panels = [("IAE", "IAE of y1 + y2"), ("settling_time", "settling time (s)"),
@@ -201,7 +200,8 @@ def plot(runs: list[dict], predicted: float, folder: Path, outer: str = "fuzzy")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
     axes[-1].set_xlabel("alpha, both loops (s)")
-    fig.tight_layout()
+    # fixed margins: what tight_layout finds for these panels, without its extra draw
+    fig.subplots_adjust(left=0.1, right=0.98, top=0.95, bottom=0.06, hspace=0.08)
     path = folder / (f"{NAME}.png" if outer == "fuzzy" else f"{NAME}_{outer}.png")
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
@@ -209,18 +209,19 @@ def plot(runs: list[dict], predicted: float, folder: Path, outer: str = "fuzzy")
     return path
 
 
-def _alphas_of(outer: str, alphas, predicted: float) -> list[float]:
+def _alphas_of(outer: str, alphas, predicted: float, windows: dict) -> list[float]:
     if isinstance(alphas, dict):
         alphas = alphas.get(outer)
     if alphas is not None:
         return list(alphas)
-    return grid() if WINDOWS[outer] is None else window(predicted, *WINDOWS[outer])
+    return grid() if windows[outer] is None else window(predicted, *windows[outer])
 
 
 def run_sweep(out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, alphas=None,
               amplitudes=(SMALL, LARGE), workers: int = 2, scheduler: str | None = None,
               stop: float = STOP, progress: bool | None = None,
-              outers=OUTER_LOOPS, traces: bool = False, reuse: bool = True) -> dict:
+              outers=OUTER_LOOPS, traces: bool = False, reuse: bool = True,
+              windows: dict | None = None) -> dict:
     """Run the sweep of each outer loop in ``outers`` and write ``results/alpha_sweep/``.
 
     Parameters
@@ -228,6 +229,10 @@ def run_sweep(out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, alphas=Non
     alphas : sequence or mapping, optional
         The grid of every outer loop, or outer -> grid; by default the whole
         grid for ``fuzzy`` and the :data:`WINDOWS` around the prediction.
+    windows : mapping, optional
+        Outer loop -> ``(below, above)`` grid steps around its prediction
+        (:func:`window`) or None for the whole grid, in place of :data:`WINDOWS`
+        for the loops it names (where ``alphas`` gives no grid).
     outers : sequence of str
         Keys of :data:`OUTER_LOOPS` (default all: what ``run_all`` runs; the
         command line's default is ``fuzzy`` alone); all their points run in one
@@ -251,7 +256,8 @@ def run_sweep(out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, alphas=Non
     if failed:
         raise ValueError(f"the predicted bound failed: {failed[0].get('error')}")
     predicted = {b["outer"]: b["predicted"] for b in bounds}
-    grids = {o: _alphas_of(o, alphas, predicted[o]) for o in outers}
+    windows = {**WINDOWS, **(windows or {})}
+    grids = {o: _alphas_of(o, alphas, predicted[o], windows) for o in outers}
     folder = fresh_folder(out, NAME)
     try:
         points = [(o, a, amp) for o in outers for amp in amplitudes for a in grids[o]]

@@ -139,9 +139,8 @@ def _write_csv(path: Path, samples: list[dict], schemes) -> None:
 
 
 def plot(samples: list[dict], folder: Path) -> Path:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ..plots import pyplot
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     fig.suptitle(f"Monte Carlo, Fig. 6 case, {len(samples)} plants: IAE of the stable runs")
     for ax, output in zip(axes, ("IAE_y1", "IAE_y2")):
@@ -153,7 +152,8 @@ def plot(samples: list[dict], folder: Path) -> Path:
         ax.set_xlabel(f"IAE of {output[-2:]}")
         ax.set_ylabel("number of plants")
         ax.legend(fontsize=8)
-    fig.tight_layout()
+    # fixed margins: what tight_layout finds for these panels, without its extra draw
+    fig.subplots_adjust(left=0.07, right=0.985, top=0.89, bottom=0.13, wspace=0.22)
     path = folder / f"{NAME}_iae.png"
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")

@@ -23,29 +23,8 @@
  * <values...>" (%.17g), "unloaded: yes|no", "done".  Exit code: 0 done, 2
  * fmi3InstantiateCoSimulation returned NULL, 3 a call failed, 1 usage or load error.
  */
-#ifdef _WIN32
-#include <windows.h>
-typedef HMODULE Library;
-#define OPEN(path) LoadLibraryA(path)
-#define SYMBOL(lib, name) ((void *)GetProcAddress(lib, name))
-#define CLOSE(lib) FreeLibrary(lib)
-#define LOAD_ERROR() "LoadLibrary failed"
-#else
-#include <dlfcn.h>
-typedef void *Library;
-#define OPEN(path) dlopen(path, RTLD_NOW | RTLD_LOCAL)
-#define SYMBOL(lib, name) dlsym(lib, name)
-#define CLOSE(lib) dlclose(lib)
-#define LOAD_ERROR() dlerror()
-#endif
-
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-
 #include "fmi3Functions.h"
-
-#define MAX_VARS 64
+#include "host_args.h"
 
 typedef struct {
     Library lib;
@@ -66,17 +45,6 @@ typedef struct {
     fmi3DeserializeFMUStateTYPE *DeserializeFMUState;
 } Api;
 
-typedef struct {
-    char type; /* 'R', 'I' or 'B' */
-    fmi3ValueReference vr;
-    double value;
-} Setting;
-
-static Setting g_set[MAX_VARS];
-static int g_nset = 0;
-static fmi3ValueReference g_out[MAX_VARS];
-static size_t g_nout = 0;
-static const char *g_token = NULL;
 
 /* the instance's name is its environment */
 static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category,
@@ -90,16 +58,8 @@ static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String ca
 static int load(Api *api, const char *path)
 {
     memset(api, 0, sizeof *api);
-    api->lib = OPEN(path);
-    if (!api->lib) {
-        printf("cannot load %s: %s\n", path, LOAD_ERROR());
-        return -1;
-    }
-#define SYM(name)                                                        \
-    if (!(*(void **)&api->name = SYMBOL(api->lib, "fmi3" #name))) {      \
-        printf("missing fmi3" #name "\n");                               \
-        return -1;                                                       \
-    }
+    if (open_library(&api->lib, path)) return -1;
+#define SYM(name) LOAD_SYMBOL(api, "fmi3", name)
     SYM(InstantiateCoSimulation) SYM(FreeInstance) SYM(EnterInitializationMode)
     SYM(ExitInitializationMode) SYM(SetFloat64) SYM(SetInt32) SYM(SetBoolean) SYM(GetFloat64)
     SYM(DoStep) SYM(GetFMUState) SYM(SetFMUState) SYM(FreeFMUState) SYM(SerializedFMUStateSize)
@@ -111,25 +71,12 @@ static int load(Api *api, const char *path)
 /* Unload, report whether the binary is really unmapped, load it again. */
 static int reload(Api *api, const char *path)
 {
-    CLOSE(api->lib);
-#ifdef _WIN32
-    printf("unloaded: %s\n", GetModuleHandleA(path) ? "no" : "yes");
-#else
-    void *probe = dlopen(path, RTLD_NOW | RTLD_NOLOAD);
-    printf("unloaded: %s\n", probe ? "no" : "yes");
-    if (probe) dlclose(probe);
-#endif
+    close_and_probe(api->lib, path);
     return load(api, path);
 }
 
 /* -1 (and a "status" line) for a status above fmi3Warning, else 0. */
-static int check(const char *what, fmi3Status st)
-{
-    if (st <= fmi3Warning) return 0;
-    printf("status %s = %d\n", what, (int)st);
-    fflush(stdout);
-    return -1;
-}
+static int check(const char *what, fmi3Status st) { return host_check(what, (int)st); }
 
 /* Instantiate, initialise with the settings of -s (start time 0, no stop time). */
 static fmi3Instance start(const Api *api, const char *name)
@@ -243,63 +190,8 @@ static int run_mode(const char *path, const char *mode, int steps, double h)
     return 0;
 }
 
-/* "-s T:VR=VALUE" with T = R, I or B. */
-static int parse_setting(const char *arg)
-{
-    char type;
-    unsigned vr;
-    double value;
-    if (g_nset >= MAX_VARS || sscanf(arg, "%c:%u=%lf", &type, &vr, &value) != 3 ||
-        (type != 'R' && type != 'I' && type != 'B'))
-        return -1;
-    g_set[g_nset].type = type;
-    g_set[g_nset].vr = (fmi3ValueReference)vr;
-    g_set[g_nset++].value = value;
-    return 0;
-}
-
-/* "-o VR,VR,...": the Float64 outputs printed after every step. */
-static int parse_outputs(const char *arg)
-{
-    const char *p = arg;
-    while (*p) {
-        char *end;
-        unsigned long vr = strtoul(p, &end, 10);
-        if (end == p || g_nout >= MAX_VARS || (*end && *end != ',')) return -1;
-        g_out[g_nout++] = (fmi3ValueReference)vr;
-        p = *end ? end + 1 : end;
-    }
-    return 0;
-}
-
 int main(int argc, char **argv)
 {
-    const char *mode = "single";
-    int steps = 30;
-    double h = 1.0;
-    if (argc < 3) {
-        fprintf(stderr, "usage: fmi3_host LIBRARY TOKEN [-m single|reload|state] [-n STEPS] "
-                        "[-H STEP] [-s T:VR=VALUE]... [-o VR,...]\n");
-        return 1;
-    }
-    g_token = argv[2];
-    for (int i = 3; i + 1 < argc; i += 2) {
-        const char *opt = argv[i], *arg = argv[i + 1];
-        if (strcmp(opt, "-m") == 0) mode = arg;
-        else if (strcmp(opt, "-n") == 0) steps = atoi(arg);
-        else if (strcmp(opt, "-H") == 0) h = atof(arg);
-        else if ((strcmp(opt, "-s") == 0 && parse_setting(arg)) ||
-                 (strcmp(opt, "-o") == 0 && parse_outputs(arg))) {
-            fprintf(stderr, "bad %s %s\n", opt, arg);
-            return 1;
-        }
-    }
-    int rc = run_mode(argv[1], mode, steps, h);
-    if (rc < 0) {
-        fprintf(stderr, "unknown mode %s\n", mode);
-        return 1;
-    }
-    if (rc == 0) printf("done\n");
-    fflush(stdout);
-    return rc;
+    return host_main(argc, argv, "fmi3_host LIBRARY TOKEN [-m single|reload|state] [-n STEPS] "
+                     "[-H STEP] [-s T:VR=VALUE]... [-o VR,...]", run_mode);
 }

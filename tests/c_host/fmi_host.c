@@ -81,7 +81,7 @@ int main(int argc, char **argv)
         return 1;
     }
     const char *library = argv[optind], *unzipdir = argv[optind + 1];
-    g_guid = argv[optind + 2];
+    g_token = argv[optind + 2];
     static char uri[8192]; /* file:// URI, percent-encoded */
     size_t n = (size_t)snprintf(uri, sizeof uri, "file://");
     for (const char *p = unzipdir; *p && n + 16 < sizeof uri; p++) {
@@ -94,13 +94,6 @@ int main(int argc, char **argv)
     snprintf(uri + n, sizeof uri - n, "/resources");
     g_resources_uri = uri;
 
-    int rc = strcmp(mode, "stale") == 0 ? run_stale(library, h)
-                                        : run_mode(library, mode, steps, h);
-    if (rc < 0) {
-        fprintf(stderr, "unknown mode %s\n", mode);
-        return 1;
-    }
-    if (rc == 0) printf("done\n");
-    fflush(stdout);
-    return rc;
+    return host_exit(strcmp(mode, "stale") == 0 ? run_stale(library, h)
+                                                : run_mode(library, mode, steps, h), mode);
 }

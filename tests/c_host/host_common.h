@@ -1,11 +1,10 @@
 /*
- * host_common.h -- what the two C test hosts share (fmi_host.c, native_host.c).
+ * host_common.h -- what the two FMI 2.0 C test hosts share (fmi_host.c, native_host.c),
+ * beside what every host shares (host_args.h: the library, the command line).
  *
- * Loading an FMU binary and its fmi2 functions (dlopen, or LoadLibrary on
- * Windows), a printf logger, the "-s T:VR=VALUE" settings and "-o VR,..."
- * outputs of the command line, initialisation with those settings, one
- * step with its outputs printed, the unload/reload probe, and the modes both
- * hosts run (run_mode):
+ * An FMU binary's fmi2 functions, a printf logger, initialisation with the
+ * settings of -s, one step with the outputs of -o printed, the unload/reload,
+ * and the modes both hosts run (run_mode):
  *   single   one instance A: set up, STEPS steps, free
  *   reload   A instantiated and initialised, the library unloaded and loaded
  *            again, B instantiated; both stepped through the reloaded
@@ -30,30 +29,10 @@
 #ifndef HOST_COMMON_H
 #define HOST_COMMON_H
 
-#ifdef _WIN32
-#include <windows.h>
-typedef HMODULE Library;
-#define OPEN(path) LoadLibraryA(path)
-#define SYMBOL(lib, name) ((void *)GetProcAddress(lib, name))
-#define CLOSE(lib) FreeLibrary(lib)
-#define LOAD_ERROR() "LoadLibrary failed"
-#else
-#include <dlfcn.h>
-typedef void *Library;
-#define OPEN(path) dlopen(path, RTLD_NOW | RTLD_LOCAL)
-#define SYMBOL(lib, name) dlsym(lib, name)
-#define CLOSE(lib) dlclose(lib)
-#define LOAD_ERROR() dlerror()
-#endif
-
 #include <stdarg.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
 
 #include "fmi2Functions.h"
-
-#define MAX_VARS 64
+#include "host_args.h"
 
 typedef struct {
     Library lib;
@@ -77,18 +56,7 @@ typedef struct {
     fmi2ResetTYPE *Reset;
 } Api;
 
-typedef struct {
-    char type; /* 'R', 'I' or 'B' */
-    fmi2ValueReference vr;
-    double value;
-} Setting;
-
-static Setting g_set[MAX_VARS];
-static int g_nset = 0;
-static fmi2ValueReference g_out[MAX_VARS];
-static size_t g_nout = 0;
 static const char *g_resources_uri = NULL;
-static const char *g_guid = NULL;
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
                    fmi2String category, fmi2String message, ...)
@@ -108,16 +76,8 @@ static const fmi2CallbackFunctions g_callbacks = {logger, calloc, free, NULL, NU
 static int load(Api *api, const char *path)
 {
     memset(api, 0, sizeof *api);
-    api->lib = OPEN(path);
-    if (!api->lib) {
-        printf("cannot load %s: %s\n", path, LOAD_ERROR());
-        return -1;
-    }
-#define SYM(name)                                                        \
-    if (!(*(void **)&api->name = SYMBOL(api->lib, "fmi2" #name))) {      \
-        printf("missing fmi2" #name "\n");                               \
-        return -1;                                                       \
-    }
+    if (open_library(&api->lib, path)) return -1;
+#define SYM(name) LOAD_SYMBOL(api, "fmi2", name)
     SYM(Instantiate) SYM(FreeInstance) SYM(SetupExperiment) SYM(EnterInitializationMode)
     SYM(ExitInitializationMode) SYM(SetReal) SYM(SetInteger) SYM(SetBoolean) SYM(GetReal)
     SYM(DoStep) SYM(GetFMUstate) SYM(SetFMUstate) SYM(FreeFMUstate) SYM(SerializedFMUstateSize)
@@ -129,29 +89,16 @@ static int load(Api *api, const char *path)
 /* Unload, report whether the binary is really unmapped, load it again. */
 static int reload(Api *api, const char *path)
 {
-    CLOSE(api->lib);
-#ifdef _WIN32
-    printf("unloaded: %s\n", GetModuleHandleA(path) ? "no" : "yes");
-#else
-    void *probe = dlopen(path, RTLD_NOW | RTLD_NOLOAD);
-    printf("unloaded: %s\n", probe ? "no" : "yes");
-    if (probe) dlclose(probe);
-#endif
+    close_and_probe(api->lib, path);
     return load(api, path);
 }
 
 /* -1 (and a "status" line) for a status above fmi2Warning, else 0. */
-static int check(const char *what, fmi2Status st)
-{
-    if (st <= fmi2Warning) return 0;
-    printf("status %s = %d\n", what, (int)st);
-    fflush(stdout);
-    return -1;
-}
+static int check(const char *what, fmi2Status st) { return host_check(what, (int)st); }
 
 static fmi2Component instantiate(const Api *api, const char *name)
 {
-    fmi2Component c = api->Instantiate(name, fmi2CoSimulation, g_guid, g_resources_uri,
+    fmi2Component c = api->Instantiate(name, fmi2CoSimulation, g_token, g_resources_uri,
                                        &g_callbacks, fmi2False, fmi2False);
     if (!c) printf("fmi2Instantiate = NULL\n");
     fflush(stdout);
@@ -198,35 +145,6 @@ static int step_and_print(const Api *api, fmi2Component c, const char *name, int
     printf("OUT %s %d %.17g", name, k + 1, (double)(k + 1) * h);
     for (size_t i = 0; i < g_nout; i++) printf(" %.17g", values[i]);
     printf("\n");
-    return 0;
-}
-
-/* "-s T:VR=VALUE" with T = R, I or B. */
-static int parse_setting(const char *arg)
-{
-    char type;
-    unsigned vr;
-    double value;
-    if (g_nset >= MAX_VARS || sscanf(arg, "%c:%u=%lf", &type, &vr, &value) != 3 ||
-        (type != 'R' && type != 'I' && type != 'B'))
-        return -1;
-    g_set[g_nset].type = type;
-    g_set[g_nset].vr = (fmi2ValueReference)vr;
-    g_set[g_nset++].value = value;
-    return 0;
-}
-
-/* "-o VR,VR,...": the Real outputs printed after every step. */
-static int parse_outputs(const char *arg)
-{
-    const char *p = arg;
-    while (*p) {
-        char *end;
-        unsigned long vr = strtoul(p, &end, 10);
-        if (end == p || g_nout >= MAX_VARS || (*end && *end != ',')) return -1;
-        g_out[g_nout++] = (fmi2ValueReference)vr;
-        p = *end ? end + 1 : end;
-    }
     return 0;
 }
 

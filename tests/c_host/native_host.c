@@ -20,33 +20,6 @@
 
 int main(int argc, char **argv)
 {
-    const char *mode = "single";
-    int steps = 30;
-    double h = 1.0;
-    if (argc < 3) {
-        fprintf(stderr, "usage: native_host LIBRARY GUID [-m single|reload|state|handles] "
-                        "[-n STEPS] [-H STEP] [-s T:VR=VALUE]... [-o VR,...]\n");
-        return 1;
-    }
-    const char *library = argv[1];
-    g_guid = argv[2];
-    for (int i = 3; i + 1 < argc; i += 2) {
-        const char *opt = argv[i], *arg = argv[i + 1];
-        if (strcmp(opt, "-m") == 0) mode = arg;
-        else if (strcmp(opt, "-n") == 0) steps = atoi(arg);
-        else if (strcmp(opt, "-H") == 0) h = atof(arg);
-        else if ((strcmp(opt, "-s") == 0 && parse_setting(arg)) ||
-                 (strcmp(opt, "-o") == 0 && parse_outputs(arg))) {
-            fprintf(stderr, "bad %s %s\n", opt, arg);
-            return 1;
-        }
-    }
-    int rc = run_mode(library, mode, steps, h);
-    if (rc < 0) {
-        fprintf(stderr, "unknown mode %s\n", mode);
-        return 1;
-    }
-    if (rc == 0) printf("done\n");
-    fflush(stdout);
-    return rc;
+    return host_main(argc, argv, "native_host LIBRARY GUID [-m single|reload|state|handles] "
+                     "[-n STEPS] [-H STEP] [-s T:VR=VALUE]... [-o VR,...]", run_mode);
 }
