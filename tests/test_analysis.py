@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 import scipy.signal
 
+from components.analysis.inner_loop import EXOGENOUS
 from components.analysis.ise import predicted_ise
+from components.analysis.mpc_loop import MpcLoopModel
 from components.analysis.recommend import format_table, recommend_alpha
 from components.analysis.robustness import robust_alpha_min, robust_norm
 from components.analysis.sampled_loop import LoopModel, fuzzy_gradient, spectral_radius
@@ -256,3 +258,23 @@ def test_span_2_product_sum_loop_is_the_linear_incremental_pi():
     assert np.array_equal(model.monodromy(), hand.monodromy())
     assert spectral_radius((5.0, 5.0), gains=gains, output_span=2, inference=1) == \
         spectral_radius((5.0, 5.0), gains=gains, gradient=(1.0, 1.0))
+
+
+@pytest.mark.parametrize("make", [
+    lambda: LoopModel((15.0, 7.0)),
+    lambda: LoopModel((5.0, 5.0), output_span=2, inference=1),
+    lambda: MpcLoopModel((15.0, 7.0), 0.1),
+], ids=["fuzzy", "fuzzy-span2", "mpc"])
+@pytest.mark.parametrize("sample", [False, True])
+def test_the_step_matrices_are_the_step_of_each_unit_state_bit_for_bit(make, sample):
+    """``step_matrix`` and ``matrices`` step every unit state in one call: the same bits as
+    stepping each column of the identity (state and exogenous inputs) on its own."""
+    model = make()
+    n, m = model.size, len(EXOGENOUS)
+    columns = [model._evaluate(v[:n], v[n:], sample) for v in np.eye(n + m)]
+    state = np.column_stack([c[0] for c in columns])
+    signals = np.column_stack([c[1] for c in columns])
+    phi, gamma, c, d = model.matrices(sample)
+    assert np.array_equal(phi, state[:, :n]) and np.array_equal(gamma, state[:, n:])
+    assert np.array_equal(c, signals[:, :n]) and np.array_equal(d, signals[:, n:])
+    assert np.array_equal(model.step_matrix(sample), phi)

@@ -147,7 +147,11 @@ class SampledLoop:
         self.size = start
 
     def _evaluate(self, z: np.ndarray, w: np.ndarray, sample: bool):
-        """``(z', s)``: the state after one step and the signals at ``t_k``."""
+        """``(z', s)``: the state after one step and the signals at ``t_k``.
+
+        ``z`` (and ``w``) may hold one state per column: the step is linear, so the
+        columns of the identity give the step's matrices in one call.
+        """
         s = self.slices
         out = np.zeros_like(z)
         x = dict(zip(EXOGENOUS, w))
@@ -167,31 +171,32 @@ class SampledLoop:
             return u[channel] if lag == 0 else z[s["h", channel]][lag - 1]
 
         for key, e in self.elements.items():
-            out[s["x", key]] = e.phi @ z[s["x", key]] + e.gamma_old * delayed(e.channel, e.lag + 1) \
-                + e.gamma_new * delayed(e.channel, e.lag)
+            out[s["x", key]] = e.phi @ z[s["x", key]] \
+                + _times(e.gamma_old, delayed(e.channel, e.lag + 1)) \
+                + _times(e.gamma_new, delayed(e.channel, e.lag))
         for i in (1, 2):
             model = self.models[i]
-            out[s["m", i]] = model.phi @ z[s["m", i]] + model.gamma_old * delayed(i, model.lag + 1) \
-                + model.gamma_new * delayed(i, model.lag)
+            out[s["m", i]] = model.phi @ z[s["m", i]] \
+                + _times(model.gamma_old, delayed(i, model.lag + 1)) \
+                + _times(model.gamma_new, delayed(i, model.lag))
             phi_f, gamma_f, _, _ = self.filters[i]
-            out[s["f", i]] = phi_f @ z[s["f", i]] + gamma_f * residual[i]
+            out[s["f", i]] = phi_f @ z[s["f", i]] + _times(gamma_f, residual[i])
         for j in (1, 2):
             history = z[s["h", j]]
             out[s["h", j]] = np.concatenate(([u[j]], history[:-1]))
-        signals = np.array([y[1], y[2], u[1], u[2], u0[1], u0[2], d_hat[1], d_hat[2]], float)
+        signals = np.array(np.broadcast_arrays(y[1], y[2], u[1], u[2], u0[1], u0[2], d_hat[1],
+                                               d_hat[2]), float)
         return out, signals
 
     def step_matrix(self, sample: bool) -> np.ndarray:
-        """``Phi``: the one-step transition matrix (built column by column)."""
-        eye, w = np.eye(self.size), np.zeros(len(EXOGENOUS))
-        return np.column_stack([self._evaluate(eye[:, k], w, sample)[0] for k in range(self.size)])
+        """``Phi``: the one-step transition matrix (the step of every unit state at once)."""
+        return self._evaluate(np.eye(self.size), np.zeros(len(EXOGENOUS)), sample)[0]
 
     def matrices(self, sample: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(Phi, Gamma, C, D)`` of one step: ``z' = Phi z + Gamma w``, ``s = C z + D w``."""
-        n, m = self.size, len(EXOGENOUS)
-        columns = [self._evaluate(v[:n], v[n:], sample) for v in np.eye(n + m)]
-        state = np.column_stack([c[0] for c in columns])
-        signals = np.column_stack([c[1] for c in columns])
+        n = self.size
+        unit = np.eye(n + len(EXOGENOUS))
+        state, signals = self._evaluate(unit[:n], unit[n:], sample)
         return state[:, :n], state[:, n:], signals[:, :n], signals[:, n:]
 
     def monodromy(self) -> np.ndarray:
@@ -227,6 +232,11 @@ class SampledLoop:
             out[k] = c @ z + d @ w_k
             z = phi @ z + gamma @ w_k
         return out
+
+
+def _times(gain: np.ndarray, value) -> np.ndarray:
+    """``gain * value`` for a scalar ``value``, one column per entry of a vector ``value``."""
+    return np.multiply.outer(gain, value)
 
 
 def transition_radius(model: SampledLoop) -> float:
