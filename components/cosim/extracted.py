@@ -34,6 +34,13 @@ DESCRIPTIONS_KEPT = 64
 _descriptions: dict[tuple, object] = {}
 
 
+def file_version(path: Path) -> tuple[str, int, int]:
+    """``(resolved path, size, modification time)``: what tells a rebuilt FMU file apart."""
+    path = Path(path).resolve()
+    stat = path.stat()
+    return str(path), stat.st_size, stat.st_mtime_ns
+
+
 def model_description(path: Path):
     """FMPy's ``ModelDescription`` of the FMU file ``path``, parsed once per file version.
 
@@ -42,13 +49,11 @@ def model_description(path: Path):
     file's resolved path, size and modification time, so a rebuilt FMU is read
     again. The object is shared: treat it as read-only.
     """
-    path = Path(path).resolve()
-    stat = path.stat()
-    key = (str(path), stat.st_size, stat.st_mtime_ns)
+    key = file_version(path)
     if key not in _descriptions:
         while len(_descriptions) >= DESCRIPTIONS_KEPT:
             del _descriptions[next(iter(_descriptions))]
-        _descriptions[key] = read_model_description(str(path))
+        _descriptions[key] = read_model_description(key[0])
     return _descriptions[key]
 
 
@@ -84,9 +89,8 @@ class SharedExtractions:
 
     def get(self, path: Path) -> tuple[str, object]:
         """``(unzipdir, modelDescription)`` of ``path``, extracted on first use."""
-        path = Path(path).resolve()
-        stat = path.stat()
-        key = (str(path), stat.st_size, stat.st_mtime_ns)
+        key = file_version(path)
+        path = Path(key[0])
         if self._pid != os.getpid():          # a forked child: its own folder
             self.__init__()
         if key not in self._done:

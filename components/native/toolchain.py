@@ -42,6 +42,7 @@ import struct
 import subprocess
 import sys
 import tempfile
+import threading
 from pathlib import Path
 
 __all__ = ["TARGETS", "FMI3_TARGETS", "CACHE", "STRICT_FLAGS", "WIN_CRT", "compile_target",
@@ -162,12 +163,18 @@ def _cached_object(step: list[str], folder: Path, objects: Path, version: str,
     cached = objects / f"{Path(target).stem}-{key.hexdigest()[:24]}{Path(target).suffix}"
     if not cached.is_file():
         _run(step, folder, env, target)
-        objects.mkdir(parents=True, exist_ok=True)
-        part = cached.with_name(cached.name + f".{os.getpid()}.{id(step)}.tmp")
-        shutil.copyfile(folder / target, part)
-        os.replace(part, cached)
+        _store(cached, (folder / target).read_bytes())
     else:
         shutil.copyfile(cached, folder / target)
+
+
+def _store(cached: Path, data: bytes) -> None:
+    """Write ``data`` to the cache file ``cached`` atomically (a part file, then a rename),
+    so a concurrent build reads a whole file or none."""
+    cached.parent.mkdir(parents=True, exist_ok=True)
+    part = cached.with_name(f"{cached.name}.{os.getpid()}.{threading.get_ident()}.tmp")
+    part.write_bytes(data)
+    os.replace(part, cached)
 
 
 def _run(command: list[str], folder: Path, env: dict, what: str) -> None:
@@ -249,10 +256,7 @@ def compile_target(platform: str, identifier: str, folder: Path, sources: list[s
                   for t, c in zip(zig_targets or (None,), commands)]
     data = slices[0][1] if len(slices) == 1 else fat_macho(slices)
     if cached is not None:
-        cached.parent.mkdir(parents=True, exist_ok=True)
-        part = cached.with_suffix(cached.suffix + f".{os.getpid()}.tmp")
-        part.write_bytes(data)
-        os.replace(part, cached)
+        _store(cached, data)
     return data
 
 
