@@ -56,10 +56,19 @@ sys.exit(scenario_main(build, ["--out", sys.argv[1], "--fmus", sys.argv[2]]))
 ALL = {f"case{k}" for k in range(4)}
 
 
+def _interruptible() -> None:
+    """In the child before exec: SIGINT back to its default action, so the child's Python
+    raises KeyboardInterrupt. A shell without job control starts its background jobs with
+    SIGINT ignored, and an ignored SIGINT is inherited: the test suite started that way
+    (`bash .ci/run &`) would otherwise send Ctrl-C to runs that cannot hear it."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(out: Path, fmus: Path, tmp: Path, cases: int = 4) -> subprocess.Popen:
     env = {**os.environ, "TMPDIR": str(tmp), "PYTHONPATH": str(ROOT)}
     return subprocess.Popen([sys.executable, "-c", SCRIPT, str(out), str(fmus), str(cases)],
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_interruptible)
 
 
 def _check_whole(out: Path) -> set[str]:

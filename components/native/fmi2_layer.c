@@ -164,46 +164,8 @@ FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference v
 
 /* -- FMU state functions ----------------------------------------------------------------- */
 
-FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
-{
-    ENTER(c, "fmi2GetFMUstate");
-    return (fmi2Status)core_get_state(m, FMUstate, "fmi2GetFMUstate");
-}
-
-FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
-{
-    ENTER(c, "fmi2SetFMUstate");
-    return (fmi2Status)core_set_state(m, FMUstate, "fmi2SetFMUstate");
-}
-
-FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
-{
-    ENTER(c, "fmi2FreeFMUstate");
-    return (fmi2Status)core_free_state(m, FMUstate, "fmi2FreeFMUstate");
-}
-
-FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate,
-                                                  size_t *size)
-{
-    ENTER(c, "fmi2SerializedFMUstateSize");
-    return (fmi2Status)core_state_size(m, FMUstate, size, "fmi2SerializedFMUstateSize");
-}
-
-FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
-                                             fmi2Byte serializedState[], size_t size)
-{
-    ENTER(c, "fmi2SerializeFMUstate");
-    return (fmi2Status)core_serialize(m, FMUstate, (unsigned char *)serializedState, size,
-                                      "fmi2SerializeFMUstate");
-}
-
-FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[],
-                                               size_t size, fmi2FMUstate *FMUstate)
-{
-    ENTER(c, "fmi2DeSerializeFMUstate");
-    return (fmi2Status)core_deserialize(m, (const unsigned char *)serializedState, size,
-                                        FMUstate, "fmi2DeSerializeFMUstate");
-}
+CORE_STATE_ENTRY_POINTS(FMI2_Export, fmi2, fmi2Component, fmi2FMUstate, fmi2Byte, FMUstate,
+                        DeSerialize)
 
 /* -- unsupported ---------------------------------------------------------------------- */
 
@@ -264,47 +226,25 @@ FMI2_Export fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fm
     return fmi2Discard;
 }
 
-static fmi2Status unavailable(const Instance *m, const char *call, int kind)
-{
-    char text[200];
-    snprintf(text, sizeof text, "%s: status kind %d is not available", call, kind);
-    core_say(m, ST_DISCARD, text);
-    return fmi2Discard;
-}
-
-FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
-{
-    ENTER(c, "fmi2GetRealStatus");
-    if (s == fmi2LastSuccessfulTime && value) {
-        *value = m->time;
-        return fmi2OK;
+/* fmi2Get<Type>Status: the one kind it knows (`known`, then *value = `answer`), and
+ * fmi2Discard naming the call for every other kind. */
+#define STATUS_GETTER(Type, known, answer)                                                    \
+    FMI2_Export fmi2Status fmi2Get##Type##Status(fmi2Component c, const fmi2StatusKind s,      \
+                                                 fmi2##Type *value)                           \
+    {                                                                                         \
+        ENTER(c, "fmi2Get" #Type "Status");                                                   \
+        if ((known) && value) {                                                               \
+            *value = (answer);                                                                \
+            return fmi2OK;                                                                    \
+        }                                                                                     \
+        char text[200];                                                                       \
+        snprintf(text, sizeof text, "fmi2Get" #Type "Status: status kind %d is not available", \
+                 (int)s);                                                                     \
+        core_say(m, ST_DISCARD, text);                                                        \
+        return fmi2Discard;                                                                   \
     }
-    return unavailable(m, "fmi2GetRealStatus", (int)s);
-}
 
-FMI2_Export fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s,
-                                            fmi2Integer *value)
-{
-    ENTER(c, "fmi2GetIntegerStatus");
-    (void)value;
-    return unavailable(m, "fmi2GetIntegerStatus", (int)s);
-}
-
-FMI2_Export fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s,
-                                            fmi2Boolean *value)
-{
-    ENTER(c, "fmi2GetBooleanStatus");
-    if (s == fmi2Terminated && value) { /* a step is never discarded */
-        *value = fmi2False;
-        return fmi2OK;
-    }
-    return unavailable(m, "fmi2GetBooleanStatus", (int)s);
-}
-
-FMI2_Export fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s,
-                                           fmi2String *value)
-{
-    ENTER(c, "fmi2GetStringStatus");
-    (void)value;
-    return unavailable(m, "fmi2GetStringStatus", (int)s);
-}
+STATUS_GETTER(Real, s == fmi2LastSuccessfulTime, m->time)
+STATUS_GETTER(Integer, 0, 0)
+STATUS_GETTER(Boolean, s == fmi2Terminated, fmi2False) /* a step is never discarded */
+STATUS_GETTER(String, 0, NULL)

@@ -310,46 +310,8 @@ FMI3_Export fmi3Status fmi3GetVariableDependencies(fmi3Instance c, fmi3ValueRefe
 
 /* -- FMU states ------------------------------------------------------------------------- */
 
-FMI3_Export fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *FMUState)
-{
-    ENTER(c, "fmi3GetFMUState");
-    return (fmi3Status)core_get_state(m, FMUState, "fmi3GetFMUState");
-}
-
-FMI3_Export fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState FMUState)
-{
-    ENTER(c, "fmi3SetFMUState");
-    return (fmi3Status)core_set_state(m, FMUState, "fmi3SetFMUState");
-}
-
-FMI3_Export fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *FMUState)
-{
-    ENTER(c, "fmi3FreeFMUState");
-    return (fmi3Status)core_free_state(m, FMUState, "fmi3FreeFMUState");
-}
-
-FMI3_Export fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState FMUState,
-                                                  size_t *size)
-{
-    ENTER(c, "fmi3SerializedFMUStateSize");
-    return (fmi3Status)core_state_size(m, FMUState, size, "fmi3SerializedFMUStateSize");
-}
-
-FMI3_Export fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState FMUState,
-                                             fmi3Byte serializedState[], size_t size)
-{
-    ENTER(c, "fmi3SerializeFMUState");
-    return (fmi3Status)core_serialize(m, FMUState, serializedState, size,
-                                      "fmi3SerializeFMUState");
-}
-
-FMI3_Export fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte serializedState[],
-                                               size_t size, fmi3FMUState *FMUState)
-{
-    ENTER(c, "fmi3DeserializeFMUState");
-    return (fmi3Status)core_deserialize(m, serializedState, size, FMUState,
-                                        "fmi3DeserializeFMUState");
-}
+CORE_STATE_ENTRY_POINTS(FMI3_Export, fmi3, fmi3Instance, fmi3FMUState, fmi3Byte, FMUState,
+                        Deserialize)
 
 /* -- what this FMU does not have -------------------------------------------------------- */
 

@@ -170,4 +170,42 @@ int core_serialize(Instance *m, void *handle, unsigned char *bytes, size_t size,
 int core_deserialize(Instance *m, const unsigned char *bytes, size_t size, void **handle,
                      const char *call);
 
+/* The six FMU-state entry points of a layer, written once for both standards: each one
+ * the layer's ENTER and its core call, under the standard's names.  E is the export
+ * macro, P the prefix (fmi2, fmi3), I, S, B the instance, FMU-state and byte types,
+ * State the spelling of "FMUstate" and Deserialize that of "DeSerialize". */
+#define CORE_STATE_ENTRY_POINTS(E, P, I, S, B, State, Deserialize)                           \
+    E P##Status P##Get##State(I c, S *state)                                                 \
+    {                                                                                        \
+        ENTER(c, #P "Get" #State);                                                           \
+        return (P##Status)core_get_state(m, state, #P "Get" #State);                         \
+    }                                                                                        \
+    E P##Status P##Set##State(I c, S state)                                                  \
+    {                                                                                        \
+        ENTER(c, #P "Set" #State);                                                           \
+        return (P##Status)core_set_state(m, state, #P "Set" #State);                         \
+    }                                                                                        \
+    E P##Status P##Free##State(I c, S *state)                                                \
+    {                                                                                        \
+        ENTER(c, #P "Free" #State);                                                          \
+        return (P##Status)core_free_state(m, state, #P "Free" #State);                       \
+    }                                                                                        \
+    E P##Status P##Serialized##State##Size(I c, S state, size_t *size)                      \
+    {                                                                                        \
+        ENTER(c, #P "Serialized" #State "Size");                                             \
+        return (P##Status)core_state_size(m, state, size, #P "Serialized" #State "Size");    \
+    }                                                                                        \
+    E P##Status P##Serialize##State(I c, S state, B bytes[], size_t size)                    \
+    {                                                                                        \
+        ENTER(c, #P "Serialize" #State);                                                     \
+        return (P##Status)core_serialize(m, state, (unsigned char *)bytes, size,             \
+                                         #P "Serialize" #State);                             \
+    }                                                                                        \
+    E P##Status P##Deserialize##State(I c, const B bytes[], size_t size, S *state)           \
+    {                                                                                        \
+        ENTER(c, #P #Deserialize #State);                                                    \
+        return (P##Status)core_deserialize(m, (const unsigned char *)bytes, size, state,     \
+                                           #P #Deserialize #State);                          \
+    }
+
 #endif

@@ -68,124 +68,67 @@ static int load(Api *api, const char *path)
     return 0;
 }
 
-/* Unload, report whether the binary is really unmapped, load it again. */
-static int reload(Api *api, const char *path)
-{
-    close_and_probe(api->lib, path);
-    return load(api, path);
-}
+/* FMI 3.0's words for host_modes.h */
+typedef fmi3Instance HostInstance;
+typedef fmi3FMUState HostState;
+typedef fmi3Byte HostByte;
+typedef fmi3Float64 HostReal;
+typedef fmi3Int32 HostInt;
+typedef fmi3Boolean HostBool;
+#define HOST_PREFIX "fmi3"
+#define HOST_N(n) , n
+#define SET_REAL SetFloat64
+#define SET_INT SetInt32
+#define SET_BOOL SetBoolean
+#define GET_REAL GetFloat64
+#define GET_STATE GetFMUState
+#define SET_STATE SetFMUState
+#define FREE_STATE FreeFMUState
+#define STATE_SIZE SerializedFMUStateSize
+#define SERIALIZE SerializeFMUState
+#define DESERIALIZE DeserializeFMUState
 
-/* -1 (and a "status" line) for a status above fmi3Warning, else 0. */
-static int check(const char *what, fmi3Status st) { return host_check(what, (int)st); }
-
-/* Instantiate, initialise with the settings of -s (start time 0, no stop time). */
-static fmi3Instance start(const Api *api, const char *name)
+static fmi3Instance instantiate(const Api *api, const char *name)
 {
     fmi3Instance c = api->InstantiateCoSimulation(name, g_token, NULL, fmi3False, fmi3False,
                                                   fmi3False, fmi3False, NULL, 0, (void *)name,
                                                   logger, NULL);
-    if (!c) {
-        printf("fmi3InstantiateCoSimulation = NULL\n");
-        return NULL;
-    }
-    if (check("fmi3EnterInitializationMode",
-              api->EnterInitializationMode(c, fmi3False, 0.0, 0.0, fmi3False, 0.0)))
-        return NULL;
-    for (int i = 0; i < g_nset; i++) {
-        const Setting *s = &g_set[i];
-        fmi3Status st;
-        if (s->type == 'R') {
-            fmi3Float64 v = s->value;
-            st = api->SetFloat64(c, &s->vr, 1, &v, 1);
-        } else if (s->type == 'I') {
-            fmi3Int32 v = (fmi3Int32)s->value;
-            st = api->SetInt32(c, &s->vr, 1, &v, 1);
-        } else {
-            fmi3Boolean v = s->value != 0.0;
-            st = api->SetBoolean(c, &s->vr, 1, &v, 1);
-        }
-        if (check("fmi3Set*", st)) return NULL;
-    }
-    return check("fmi3ExitInitializationMode", api->ExitInitializationMode(c)) ? NULL : c;
+    if (!c) printf("fmi3InstantiateCoSimulation = NULL\n");
+    return c;
 }
 
-/* Step k (t = k h, from the integer count), check its flags, print the outputs of -o. */
-static int step_and_print(const Api *api, fmi3Instance c, const char *name, int k, double h)
+/* Initialization mode with the experiment: start time 0, no stop time. */
+static int enter_initialization(const Api *api, fmi3Instance c)
 {
-    fmi3Float64 values[MAX_VARS], last = -1.0;
+    return HOST_CALL(EnterInitializationMode, c, fmi3False, 0.0, 0.0, fmi3False, 0.0);
+}
+
+/* Step k (t = k h, from the integer count) and check its flags. */
+static int do_step(const Api *api, fmi3Instance c, int k, double h)
+{
+    fmi3Float64 last = -1.0;
     fmi3Boolean event = fmi3True, terminate = fmi3True, early = fmi3True;
-    if (check("fmi3DoStep", api->DoStep(c, (double)k * h, h, fmi3True, &event, &terminate,
-                                         &early, &last)))
+    if (HOST_CALL(DoStep, c, (double)k * h, h, fmi3True, &event, &terminate, &early, &last))
         return -1;
     if (event || terminate || early || last != (double)k * h + h) {
         printf("flags %d %d %d %.17g at step %d\n", event, terminate, early, last, k);
         return -1;
     }
-    if (g_nout && check("fmi3GetFloat64", api->GetFloat64(c, g_out, g_nout, values, g_nout)))
-        return -1;
-    printf("OUT %s %d %.17g", name, k + 1, (double)(k + 1) * h);
-    for (size_t i = 0; i < g_nout; i++) printf(" %.17g", values[i]);
-    printf("\n");
     return 0;
 }
 
-static int steps_and_print(const Api *api, fmi3Instance c, const char *name, int from, int to,
-                           double h)
-{
-    for (int k = from; k < to; k++)
-        if (step_and_print(api, c, name, k, h)) return 3;
-    return 0;
-}
-
-static int run_state(Api *api, const char *path, int steps, double h)
-{
-    int half = steps / 2;
-    fmi3Instance a = start(api, "A"), b;
-    fmi3FMUState s = NULL, restored = NULL;
-    size_t size = 0;
-    if (!a) return 2;
-    if (steps_and_print(api, a, "A", 0, half, h)) return 3;
-    if (check("fmi3GetFMUState", api->GetFMUState(a, &s)) ||
-        check("fmi3SerializedFMUStateSize", api->SerializedFMUStateSize(a, s, &size)))
-        return 3;
-    fmi3Byte *bytes = (fmi3Byte *)malloc(size ? size : 1);
-    if (!bytes || check("fmi3SerializeFMUState", api->SerializeFMUState(a, s, bytes, size)))
-        return 3;
-    if (steps_and_print(api, a, "A", half, steps, h) || reload(api, path)) return 3;
-    if (check("fmi3SetFMUState", api->SetFMUState(a, s)) ||
-        steps_and_print(api, a, "R", half, steps, h))
-        return 3;
-    if (!(b = start(api, "B"))) return 2;
-    if (check("fmi3DeserializeFMUState", api->DeserializeFMUState(b, bytes, size, &restored)) ||
-        check("fmi3SetFMUState", api->SetFMUState(b, restored)) ||
-        steps_and_print(api, b, "B", half, steps, h) ||
-        check("fmi3FreeFMUState", api->FreeFMUState(b, &restored)))
-        return 3;
-    free(bytes);
-    api->FreeInstance(a); /* with its state s */
-    api->FreeInstance(b);
-    CLOSE(api->lib);
-    return 0;
-}
+#include "host_modes.h"
 
 static int run_mode(const char *path, const char *mode, int steps, double h)
 {
     Api api;
+    fmi3Instance a = NULL, b = NULL;
     if (load(&api, path)) return 1;
-    if (strcmp(mode, "state") == 0) return run_state(&api, path, steps, h);
-    int two = strcmp(mode, "reload") == 0;
-    if (!two && strcmp(mode, "single") != 0) return -1;
-    fmi3Instance a = start(&api, "A"), b = NULL;
-    if (!a) return 2;
-    if (two) {
-        if (reload(&api, path)) return 1;
-        if (!(b = start(&api, "B"))) return 2;
-    }
-    for (int k = 0; k < steps; k++)
-        if (step_and_print(&api, a, "A", k, h) || (b && step_and_print(&api, b, "B", k, h)))
-            return 3;
-    api.FreeInstance(a);
-    if (b) api.FreeInstance(b);
+    if (strcmp(mode, "state") != 0) return run_single_or_reload(&api, path, mode, steps, h);
+    int rc = run_state_pair(&api, path, steps, h, &a, &b);
+    if (rc) return rc;
+    api.FreeInstance(a); /* with its state */
+    api.FreeInstance(b);
     CLOSE(api.lib);
     return 0;
 }

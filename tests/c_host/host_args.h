@@ -115,6 +115,12 @@ static int host_check(const char *what, int status)
     return -1;
 }
 
+#define HOST_STR_(x) #x
+#define HOST_STR(x) HOST_STR_(x)
+/* api->F(...) checked by host_check under its FMI name, HOST_PREFIX F (the includer's
+ * HOST_PREFIX is "fmi2" or "fmi3") */
+#define HOST_CALL(F, ...) host_check(HOST_PREFIX HOST_STR(F), (int)api->F(__VA_ARGS__))
+
 /* The exit code of a run that returned rc: "done" after 0, 1 with "unknown mode" for a
  * negative rc (no such mode), else rc. */
 static int host_exit(int rc, const char *mode)

@@ -2,9 +2,9 @@
  * host_common.h -- what the two FMI 2.0 C test hosts share (fmi_host.c, native_host.c),
  * beside what every host shares (host_args.h: the library, the command line).
  *
- * An FMU binary's fmi2 functions, a printf logger, initialisation with the
- * settings of -s, one step with the outputs of -o printed, the unload/reload,
- * and the modes both hosts run (run_mode):
+ * An FMU binary's fmi2 functions, a printf logger, FMI 2.0's words for what every
+ * host runs (host_modes.h: initialisation with the settings of -s, a step with the
+ * outputs of -o printed, the unload/reload), and the modes both hosts run (run_mode):
  *   single   one instance A: set up, STEPS steps, free
  *   reload   A instantiated and initialised, the library unloaded and loaded
  *            again, B instantiated; both stepped through the reloaded
@@ -56,6 +56,26 @@ typedef struct {
     fmi2ResetTYPE *Reset;
 } Api;
 
+/* FMI 2.0's words for host_modes.h */
+typedef fmi2Component HostInstance;
+typedef fmi2FMUstate HostState;
+typedef fmi2Byte HostByte;
+typedef fmi2Real HostReal;
+typedef fmi2Integer HostInt;
+typedef fmi2Boolean HostBool;
+#define HOST_PREFIX "fmi2"
+#define HOST_N(n)
+#define SET_REAL SetReal
+#define SET_INT SetInteger
+#define SET_BOOL SetBoolean
+#define GET_REAL GetReal
+#define GET_STATE GetFMUstate
+#define SET_STATE SetFMUstate
+#define FREE_STATE FreeFMUstate
+#define STATE_SIZE SerializedFMUstateSize
+#define SERIALIZE SerializeFMUstate
+#define DESERIALIZE DeSerializeFMUstate
+
 static const char *g_resources_uri = NULL;
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
@@ -86,16 +106,6 @@ static int load(Api *api, const char *path)
     return 0;
 }
 
-/* Unload, report whether the binary is really unmapped, load it again. */
-static int reload(Api *api, const char *path)
-{
-    close_and_probe(api->lib, path);
-    return load(api, path);
-}
-
-/* -1 (and a "status" line) for a status above fmi2Warning, else 0. */
-static int check(const char *what, fmi2Status st) { return host_check(what, (int)st); }
-
 static fmi2Component instantiate(const Api *api, const char *name)
 {
     fmi2Component c = api->Instantiate(name, fmi2CoSimulation, g_token, g_resources_uri,
@@ -105,98 +115,42 @@ static fmi2Component instantiate(const Api *api, const char *name)
     return c;
 }
 
-/* setupExperiment(t0 = 0), initialization mode with the settings of -s. */
-static int initialise(const Api *api, fmi2Component c)
+/* setupExperiment(t0 = 0), then initialization mode. */
+static int enter_initialization(const Api *api, fmi2Component c)
 {
-    if (check("fmi2SetupExperiment", api->SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0)))
-        return -1;
-    if (check("fmi2EnterInitializationMode", api->EnterInitializationMode(c))) return -1;
-    for (int i = 0; i < g_nset; i++) {
-        const Setting *s = &g_set[i];
-        fmi2Status st;
-        if (s->type == 'R') {
-            fmi2Real v = s->value;
-            st = api->SetReal(c, &s->vr, 1, &v);
-        } else if (s->type == 'I') {
-            fmi2Integer v = (fmi2Integer)s->value;
-            st = api->SetInteger(c, &s->vr, 1, &v);
-        } else {
-            fmi2Boolean v = s->value != 0.0;
-            st = api->SetBoolean(c, &s->vr, 1, &v);
-        }
-        if (check("fmi2Set*", st)) return -1;
-    }
-    return check("fmi2ExitInitializationMode", api->ExitInitializationMode(c));
+    return HOST_CALL(SetupExperiment, c, fmi2False, 0.0, 0.0, fmi2False, 0.0) ||
+           HOST_CALL(EnterInitializationMode, c);
 }
 
-/* Instantiate and initialise; NULL (with the failing call printed) on failure. */
-static fmi2Component start(const Api *api, const char *name)
+/* Step k (t = k h, from the integer count). */
+static int do_step(const Api *api, fmi2Component c, int k, double h)
 {
-    fmi2Component c = instantiate(api, name);
-    return c && initialise(api, c) == 0 ? c : NULL;
+    return HOST_CALL(DoStep, c, (double)k * h, h, fmi2True);
 }
 
-/* Step k (t = k h, from the integer count) and print the outputs of -o. */
-static int step_and_print(const Api *api, fmi2Component c, const char *name, int k, double h)
-{
-    fmi2Real values[MAX_VARS];
-    if (check("fmi2DoStep", api->DoStep(c, (double)k * h, h, fmi2True))) return -1;
-    if (g_nout && check("fmi2GetReal", api->GetReal(c, g_out, g_nout, values))) return -1;
-    printf("OUT %s %d %.17g", name, k + 1, (double)(k + 1) * h);
-    for (size_t i = 0; i < g_nout; i++) printf(" %.17g", values[i]);
-    printf("\n");
-    return 0;
-}
-
-/* Steps `from` to `to` of instance c, printed as instance `name`; 0 or 3. */
-static int steps_and_print(const Api *api, fmi2Component c, const char *name, int from, int to,
-                           double h)
-{
-    for (int k = from; k < to; k++)
-        if (step_and_print(api, c, name, k, h)) return 3;
-    return 0;
-}
+#include "host_modes.h"
 
 static int run_state(Api *api, const char *path, int steps, double h)
 {
-    int half = steps / 2;
-    fmi2Component a = start(api, "A"), b;
-    fmi2FMUstate s = NULL, more[3] = {NULL, NULL, NULL}, restored = NULL;
-    size_t size = 0;
-    if (!a) return 2;
-    if (steps_and_print(api, a, "A", 0, half, h)) return 3;
-    if (check("fmi2GetFMUstate", api->GetFMUstate(a, &s)) ||
-        check("fmi2SerializedFMUstateSize", api->SerializedFMUstateSize(a, s, &size)))
-        return 3;
-    fmi2Byte *bytes = (fmi2Byte *)malloc(size ? size : 1);
-    if (!bytes || check("fmi2SerializeFMUstate", api->SerializeFMUstate(a, s, bytes, size)))
-        return 3;
-    if (steps_and_print(api, a, "A", half, steps, h) || reload(api, path)) return 3;
-    if (check("fmi2SetFMUstate", api->SetFMUstate(a, s)) ||
-        steps_and_print(api, a, "R", half, steps, h))
-        return 3;
-    if (!(b = start(api, "B"))) return 2;
-    if (check("fmi2DeSerializeFMUstate", api->DeSerializeFMUstate(b, bytes, size, &restored)) ||
-        check("fmi2SetFMUstate", api->SetFMUstate(b, restored)) ||
-        steps_and_print(api, b, "B", half, steps, h))
-        return 3;
-    free(bytes);
+    fmi2Component a = NULL, b = NULL;
+    fmi2FMUstate more[3] = {NULL, NULL, NULL};
+    int rc = run_state_pair(api, path, steps, h, &a, &b);
+    if (rc) return rc;
     for (int k = 0; k < 3; k++)
-        if (check("fmi2GetFMUstate", api->GetFMUstate(a, &more[k]))) return 3;
-    if (check("fmi2FreeFMUstate", api->FreeFMUstate(b, &restored))) return 3;
+        if (HOST_CALL(GetFMUstate, a, &more[k])) return 3;
     api->FreeInstance(a); /* with its states s and more[]: nothing may leak */
     api->FreeInstance(b);
     fmi2Component c = start(api, "C"), d = start(api, "D");
     if (!c || !d) return 2;
     more[0] = more[1] = more[2] = NULL; /* freed with A: new states are asked for with NULL */
     for (int k = 0; k < 3; k++) /* three states, fmi2Terminate, fmi2FreeInstance */
-        if (check("fmi2GetFMUstate", api->GetFMUstate(c, &more[k]))) return 3;
-    if (check("fmi2Terminate", api->Terminate(c))) return 3;
+        if (HOST_CALL(GetFMUstate, c, &more[k])) return 3;
+    if (HOST_CALL(Terminate, c)) return 3;
     api->FreeInstance(c);
     more[0] = more[1] = NULL;
-    if (check("fmi2GetFMUstate", api->GetFMUstate(d, &more[0])) || /* and across fmi2Reset */
-        check("fmi2Reset", api->Reset(d)) ||
-        check("fmi2GetFMUstate", api->GetFMUstate(d, &more[1])))
+    if (HOST_CALL(GetFMUstate, d, &more[0]) || /* and across fmi2Reset */
+        HOST_CALL(Reset, d) ||
+        HOST_CALL(GetFMUstate, d, &more[1]))
         return 3;
     api->FreeInstance(d);
     CLOSE(api->lib);
@@ -236,10 +190,10 @@ static int run_handles(Api *api)
     fmi2FMUstate s1 = NULL, s2 = NULL, t = NULL, copy;
     unsigned char head[64];
     if (!a || !b) return 2;
-    if (check("fmi2GetFMUstate", api->GetFMUstate(a, &s1))) return 3;
+    if (HOST_CALL(GetFMUstate, a, &s1)) return 3;
     copy = s1;
-    if (check("fmi2FreeFMUstate", api->FreeFMUstate(a, &s1)) ||
-        check("fmi2GetFMUstate", api->GetFMUstate(a, &s2)))
+    if (HOST_CALL(FreeFMUstate, a, &s1) ||
+        HOST_CALL(GetFMUstate, a, &s2))
         return 3;
     show("new state is the freed handle", copy == s2 ? fmi2Error : fmi2OK);
     show("fmi2SetFMUstate(freed state)", api->SetFMUstate(a, copy));
@@ -247,7 +201,7 @@ static int run_handles(Api *api)
     show("fmi2SetFMUstate(new state)", api->SetFMUstate(a, s2));
     show("fmi2SetFMUstate(B, A's state)", api->SetFMUstate(b, s2));
     show("fmi2SetFMUstate(NULL state)", api->SetFMUstate(a, NULL));
-    if (check("fmi2GetFMUstate", api->GetFMUstate(b, &t))) return 3;
+    if (HOST_CALL(GetFMUstate, b, &t)) return 3;
     memcpy(head, a, sizeof head); /* the first bytes of a live instance */
     api->FreeInstance(a);         /* with s2 */
     int reused = reuse(a, head, sizeof head);
@@ -268,21 +222,7 @@ static int run_mode(const char *path, const char *mode, int steps, double h)
     if (load(&api, path)) return 1;
     if (strcmp(mode, "state") == 0) return run_state(&api, path, steps, h);
     if (strcmp(mode, "handles") == 0) return run_handles(&api);
-    int two = strcmp(mode, "reload") == 0;
-    if (!two && strcmp(mode, "single") != 0) return -1;
-    fmi2Component a = start(&api, "A"), b = NULL;
-    if (!a) return 2;
-    if (two) {
-        if (reload(&api, path)) return 1;
-        if (!(b = start(&api, "B"))) return 2;
-    }
-    for (int k = 0; k < steps; k++)
-        if (step_and_print(&api, a, "A", k, h) || (b && step_and_print(&api, b, "B", k, h)))
-            return 3;
-    api.FreeInstance(a);
-    if (b) api.FreeInstance(b);
-    CLOSE(api.lib);
-    return 0;
+    return run_single_or_reload(&api, path, mode, steps, h);
 }
 
 #endif
