@@ -101,7 +101,7 @@ def test_built_with_four_binaries_and_sources_and_valid(fmi3, name):
     (configuration,) = read_build_description(str(fmu))
     (files,) = configuration.sourceFileSets
     assert configuration.modelIdentifier == name and files.language == "C99"
-    assert files.sourceFiles[:3] == ["fmi3_layer.c", "fmi_core.c", "support.c"]
+    assert files.sourceFiles[:4] == ["fmi3_layer.c", "fmi_core.c", "model_table.c", "support.c"]
     assert all((unzipdir / "sources" / f).is_file() for f in files.sourceFiles)
 
 

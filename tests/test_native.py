@@ -86,6 +86,31 @@ def test_model_description_equals_the_python_one(extracted, native, name):
         assert f'X("{p.name}", ' in header
 
 
+#: the C files that hold nothing of a model: one object per target for every native FMU
+MODEL_FREE = ("fmi2_layer.c", "fmi_core.c", "support.c", "lti.c", "element.c", "qp.c")
+
+
+def test_only_the_model_table_and_the_model_files_include_the_model(native):
+    """The core, the layer and the numerics include neither the model's interface nor its
+    GUID, and read the same bytes in every FMU: the object cache compiles each of them
+    once per target (components/native/toolchain.py)."""
+    from components.native.toolchain import _included
+    model_own = {"model_interface.h", "model_guid.h"}
+    closures: dict[str, set] = {}
+    for name in NATIVE:
+        folder = native[name][1] / "sources"
+        assert model_own <= _included(folder, "model_table.c", set())
+        for c_file in MODEL_FREE:
+            if (folder / c_file).is_file():
+                seen = _included(folder, c_file, set())
+                assert not seen & model_own, (name, c_file, seen & model_own)
+                closures.setdefault(c_file, set()).add(
+                    tuple((n, (folder / n).read_bytes()) for n in sorted(seen)))
+    assert set(closures) == set(MODEL_FREE)
+    assert all(len(variants) == 1 for variants in closures.values()), \
+        {c: len(v) for c, v in closures.items()}
+
+
 def _readelf(*args) -> str:
     if shutil.which("readelf") is None:
         pytest.skip("readelf (binutils) is not installed")

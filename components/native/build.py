@@ -5,7 +5,8 @@ Each FMU holds
 - ``modelDescription.xml`` and ``sources/model_interface.h``, both generated
   from the block's interface table (:mod:`components.native.generate`);
 - ``sources/``: the FMI 2.0 entry points (``fmi2_layer.c``) over the core they share
-  with the FMI 3.0 editions (``fmi_core.c``, :mod:`components.native.fmi3`), the
+  with the FMI 3.0 editions (``fmi_core.c``, :mod:`components.native.fmi3`; the model's
+  variables and GUID as its data in ``model_table.c``), the
   helpers (``support.c``), the block's model code (and ``lti.c`` where it needs the
   delayed LTI primitive), their headers and the FMI 2.0 headers (from FMPy's
   ``c-code``), so that ``cc -std=c99 -Wall -Wextra -Werror`` builds the FMU from
@@ -33,7 +34,7 @@ import zipfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from .generate import guid_for, guid_header, interface_header, model_description
+from .generate import guid_for, guid_header, interface_header, model_description, work_header
 from .toolchain import CACHE, TARGETS, compile_target
 
 __all__ = ["MODELS", "TRIVIAL", "C_WORK", "SOURCES", "fmi_headers", "stage_sources", "checked",
@@ -42,7 +43,7 @@ __all__ = ["MODELS", "TRIVIAL", "C_WORK", "SOURCES", "fmi_headers", "stage_sourc
 #: folder of the C sources
 SOURCES = Path(__file__).resolve().parent
 #: the C files every FMI 2.0 FMU shares (an FMI 3.0 edition has fmi3_layer.c for fmi2_layer.c)
-COMMON_C = ("fmi2_layer.c", "fmi_core.c", "support.c")
+COMMON_C = ("fmi2_layer.c", "fmi_core.c", "model_table.c", "support.c")
 COMMON_H = ("fmi_core.h", "model.h", "support.h")
 #: model name -> its own C files (beside the common ones) and extra headers
 MODELS = {
@@ -117,6 +118,7 @@ def stage_sources(name: str, folder: Path, models: dict = MODELS,
              if n not in generated}
     files.update(generated)
     files.update({n: (fmi_headers() / n).read_bytes() for n in headers})
+    files["work_bounds.h"] = work_header().encode()
     interface = _interface(name)
     guid = guid_for(name, interface, files)
     files["model_interface.h"] = interface_header(name, interface).encode()

@@ -6,7 +6,7 @@ table, the same state bytes. It holds
 
 - ``modelDescription.xml`` (:func:`~components.native.generate.model_description_fmi3`)
   and ``sources/model_interface.h``, both generated from the block's interface table;
-- ``sources/``: ``fmi3_layer.c``, ``fmi_core.c``, ``support.c``, the model files,
+- ``sources/``: ``fmi3_layer.c``, ``fmi_core.c``, ``model_table.c``, ``support.c``, the model files,
   their headers and FMPy's FMI 3.0 headers, with the standard
   ``sources/buildDescription.xml`` that lists the C files
   (:func:`~components.native.generate.build_description`), so that a host compiles

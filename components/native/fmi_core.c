@@ -28,28 +28,22 @@
 #include <string.h>
 
 #include "fmi_core.h"
-#include "model_guid.h"
+
+/* the model's table (model_table.c), in the words of model_interface.h */
+#define N_INPUTS MODEL_TABLE.n_inputs
+#define N_OUTPUTS MODEL_TABLE.n_outputs
+#define N_PARAMETERS MODEL_TABLE.n_parameters
+#define INPUT_NAMES MODEL_TABLE.input_names
+#define FEEDTHROUGH MODEL_TABLE.feedthrough
+#define OUTPUT_NAMES MODEL_TABLE.output_names
+#define PARAMS MODEL_TABLE.params
+#define MODEL_GUID MODEL_TABLE.guid
 
 #define N_VARIABLES (N_INPUTS + N_OUTPUTS + N_PARAMETERS)
-#define VR_TIME N_VARIABLES /* the independent variable, where the layer declares it */
+#define VR_TIME ((unsigned)N_VARIABLES) /* the independent variable, where the layer declares it */
 #define MAGIC 0x1D0BF0221D0BF022ULL
 #define IS_INPUT(vr) is_input(vr)
 #define IS_OUTPUT(vr) is_output(vr)
-
-typedef struct {
-    const char *name;
-    char type, tunable;
-    double start, min, max;
-} Param;
-
-#define INPUT_NAME(name, ft) name,
-#define INPUT_FT(name, ft) ft,
-#define OUTPUT_NAME(name) name,
-#define PARAM_ROW(name, type, tunable, start, min, max) {name, type, tunable, start, min, max},
-static const char *const INPUT_NAMES[] = {MODEL_INPUTS(INPUT_NAME) NULL};
-static const int FEEDTHROUGH[] = {MODEL_INPUTS(INPUT_FT) 0};
-static const char *const OUTPUT_NAMES[] = {MODEL_OUTPUTS(OUTPUT_NAME) NULL};
-static const Param PARAMS[] = {MODEL_PARAMETERS(PARAM_ROW){NULL, 0, 0, 0.0, 0.0, 0.0}};
 
 /* through variables: N_INPUTS may be 0, and `vr < 0` would warn (-Wtype-limits) */
 static int is_input(unsigned vr)
@@ -445,7 +439,7 @@ static int by_name(const void *p, const void *q)
 static int apply_inputs(Instance *m, const int *index, const double *value, size_t n)
 {
     int changed = 0, feedthrough = 0;
-    double trial[ROOM(N_INPUTS)];
+    double trial[CORE_MAX_INPUTS];
     memcpy(trial, m->inputs, sizeof trial);
     for (size_t i = 0; i < n; i++)
         if (value[i] != m->inputs[index[i]]) { /* against the inputs before the call */
@@ -458,7 +452,7 @@ static int apply_inputs(Instance *m, const int *index, const double *value, size
     if (b && feedthrough) {
         Err err;
         ERR_INIT(err);
-        double out[ROOM(N_OUTPUTS)];
+        double out[CORE_MAX_OUTPUTS];
         if (counted(m, &err, evaluate(b, trial, out, &err))) return refused(m, &err);
         memcpy(m->outputs, out, sizeof out);
         m->outputs_valid = 1;
@@ -479,8 +473,8 @@ int core_set(Instance *m, const unsigned *vr, size_t n, char array, const void *
                                       : ST_OK;
     if (check_references(m, vr, n, type, type_of(type)) != ST_OK) return ST_ERROR;
     if (m->state == TERMINATED) return refuse(m, "cannot set values: the FMU is terminated");
-    double params[ROOM(N_PARAMETERS)];
-    int touched[ROOM(N_PARAMETERS)] = {0}, any = 0;
+    double params[CORE_MAX_PARAMETERS];
+    int touched[CORE_MAX_PARAMETERS] = {0}, any = 0;
     memcpy(params, m->params, sizeof params);
     int *index = (int *)malloc(n * sizeof *index);
     double *value = (double *)malloc(n * sizeof *value);
@@ -520,7 +514,7 @@ int core_set(Instance *m, const unsigned *vr, size_t n, char array, const void *
         ERR_INIT(err);
         if (m->state == STEP_COMPLETE &&
             counted(m, &err, !checked_block(m, &err) || model_tune(m->block, params, &err))) {
-            int names[ROOM(N_PARAMETERS)], count = 0;
+            int names[CORE_MAX_PARAMETERS], count = 0;
             for (int k = 0; k < N_PARAMETERS; k++)
                 if (touched[k]) names[count++] = k;
             qsort(names, (size_t)count, sizeof *names, by_name);
@@ -608,8 +602,8 @@ static int restore(Instance *into, const unsigned char *data, size_t size, Err *
     Reader r = {data + head, (size_t)payload, 0, err};
     long long state, v;
     int has_stop = 0, has_block;
-    double start, stop = 0.0, now, inputs[ROOM(N_INPUTS)], params[ROOM(N_PARAMETERS)];
-    double outputs[ROOM(N_OUTPUTS)];
+    double start, stop = 0.0, now, inputs[CORE_MAX_INPUTS], params[CORE_MAX_PARAMETERS];
+    double outputs[CORE_MAX_OUTPUTS];
     memset(inputs, 0, sizeof inputs); /* the dummy slot of a block without inputs too */
     memset(outputs, 0, sizeof outputs);
     if (r_int(&r, INSTANTIATED, TERMINATED, &state, "fmi_state") ||

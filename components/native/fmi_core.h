@@ -4,11 +4,13 @@
  * FMI 3.0) give it and take from it.
  *
  * Every native FMU is fmi_core.c + one of the two layers + support.c + its
- * model file(s) + the header model_interface.h that components/native/build.py
- * generates from the block's interface table (components.system.COMPONENTS),
- * the same table the Python FMU is registered from, and model_guid.h (MODEL_GUID,
- * the modelDescription's guid or FMI 3's instantiationToken, read by fmi_core.c
- * alone).  model_interface.h defines
+ * model file(s) + model_table.c, which turns the header model_interface.h that
+ * components/native/build.py generates from the block's interface table
+ * (components.system.COMPONENTS, the same table the Python FMU is registered from)
+ * and model_guid.h (MODEL_GUID, the modelDescription's guid or FMI 3's
+ * instantiationToken) into the data MODEL_TABLE.  Nothing else of the core includes
+ * them, so the core and the layers compile once for every model.
+ * model_interface.h defines
  *
  *   MODEL_IDENTIFIER                      the modelIdentifier
  *   N_INPUTS, N_OUTPUTS, N_PARAMETERS     counts; value references are
@@ -50,13 +52,35 @@
 #include <stddef.h>
 
 #include "model.h"
-#include "model_interface.h"
 
 #define STATE_MAGIC_TEXT "IDOBFUZZ"
 #define STATE_FORMAT 2
 #define STATE_FORMAT_WITH_STOP 1 /* the earlier format, read */
 
-#define ROOM(n) ((n) > 0 ? (n) : 1)
+/* the room for a model's variables (model_table.c refuses to compile a model with more) */
+#define CORE_MAX_INPUTS 32
+#define CORE_MAX_OUTPUTS 32
+#define CORE_MAX_PARAMETERS 256
+
+/* A parameter of the interface table: type 'R' | 'I' | 'B'; min, max bound Integers. */
+typedef struct {
+    const char *name;
+    char type, tunable;
+    double start, min, max;
+} Param;
+
+/* The model's variables and GUID (model_table.c, from model_interface.h and model_guid.h):
+ * value references are inputs, outputs, parameters, in table order, from 0. */
+typedef struct {
+    const char *guid;
+    int n_inputs, n_outputs, n_parameters;
+    const char *const *input_names;
+    const int *feedthrough; /* per input: some output depends on it at once */
+    const char *const *output_names;
+    const Param *params;
+} ModelTable;
+
+extern const ModelTable MODEL_TABLE;
 
 /* the statuses, numbered as fmi2Status and fmi3Status both are */
 enum { ST_OK = 0, ST_WARNING = 1, ST_DISCARD = 2, ST_ERROR = 3 };
@@ -99,7 +123,7 @@ typedef struct {
     void *env;
     int logging_on, state, has_stop, outputs_valid;
     double start_time, stop_time, time;
-    double inputs[ROOM(N_INPUTS)], params[ROOM(N_PARAMETERS)], outputs[ROOM(N_OUTPUTS)];
+    double inputs[CORE_MAX_INPUTS], params[CORE_MAX_PARAMETERS], outputs[CORE_MAX_OUTPUTS];
     ModelBlock *block;
     unsigned long long work; /* since instantiation or reset: idobfuzzy_work */
     /* the instance's live FMU states, owned by it: freed by the FreeFMUstate call or

@@ -9,8 +9,8 @@
 #ifndef IDOBFUZZY_LTI_H
 #define IDOBFUZZY_LTI_H
 
-#include "model_interface.h"
 #include "support.h"
+#include "work_bounds.h"
 
 #define LTI_MAX_STATES 10 /* Idob F_y: order 8 plus the zero factor */
 #define LTI_MAX_COEFFS (LTI_MAX_STATES + 1)

@@ -22,11 +22,12 @@ the compiler command and version and every source file's name and bytes, so a
 second build (the test fixture, the main job) costs nothing. Each C file is
 compiled to an object of its own, cached under ``build/native-cache/objects/`` by
 the compile command, the compiler's version and the bytes of the file and of
-every header it includes (``#include "..."``, followed through the headers): an
-FMU's FMI 3.0 edition shares every object but ``fmi_core.c`` and its layer with
-its FMI 2.0 one (the GUID is in ``model_guid.h``, which only ``fmi_core.c``
-includes), and ``support.c`` and ``qp.c`` compile once for all the FMUs, which
-takes a third off a build from cold caches.
+every header it includes (``#include "..."``, followed through the headers). The
+core (``fmi_core.c``), the layers, ``lti.c``, ``element.c``, ``support.c`` and ``qp.c``
+include nothing of a model (its variables and GUID are data in ``model_table.c``), so
+they compile once per target for all the FMUs, one thread compiling while the others
+wait for its object; an FMU's FMI 3.0 edition compiles only ``model_table.c`` (the GUID)
+and its layer beyond its FMI 2.0 one.
 Standard library only.
 """
 
@@ -138,6 +139,12 @@ def _steps(zig_target: str | None, identifier: str, sources: list[str]) -> list[
         [*cc, "-shared", *objects, "-Wl,-z,defs", "-lm"]]
 
 
+#: object file name -> the lock its compile holds: the build's threads compile the same
+#: model-independent file (``fmi_core.c``, ``lti.c`` ...) for many FMUs at once, and one of
+#: them compiles it while the others wait and copy it
+_IN_FLIGHT: dict[str, threading.Lock] = {}
+_IN_FLIGHT_LOCK = threading.Lock()
+
 _INCLUDE = re.compile(rb'^[ \t]*#[ \t]*include[ \t]*"([^"]+)"', re.MULTILINE)
 
 
@@ -161,11 +168,14 @@ def _cached_object(step: list[str], folder: Path, objects: Path, version: str,
     for name in sorted(_included(folder, source, set())):
         key.update(name.encode() + b"\0" + (folder / name).read_bytes() + b"\0")
     cached = objects / f"{Path(target).stem}-{key.hexdigest()[:24]}{Path(target).suffix}"
-    if not cached.is_file():
-        _run(step, folder, env, target)
-        _store(cached, (folder / target).read_bytes())
-    else:
-        shutil.copyfile(cached, folder / target)
+    with _IN_FLIGHT_LOCK:          # one compile per object: the build's threads wait for it
+        lock = _IN_FLIGHT.setdefault(cached.name, threading.Lock())
+    with lock:
+        if not cached.is_file():
+            _run(step, folder, env, target)
+            _store(cached, (folder / target).read_bytes())
+            return
+    shutil.copyfile(cached, folder / target)
 
 
 def _store(cached: Path, data: bytes) -> None:

@@ -164,13 +164,13 @@ static void show(const char *what, fmi2Status st)
     fflush(stdout);
 }
 
-/* The host's own allocations until one lands on `where` (then it holds `bytes`);
- * every other one is freed.  1 if one did. */
+/* The host's own allocations, none smaller than the n bytes it copies, until one lands
+ * on `where` (then it holds `bytes`); every other one is freed.  1 if one did. */
 static int reuse(const void *where, const unsigned char *bytes, size_t n)
 {
     void *held[512];
     int count = 0, hit = 0;
-    for (size_t size = 16; size <= 8192 && count < 512 && !hit; size += 16) {
+    for (size_t size = (n + 15) / 16 * 16; size <= 8192 && count < 512 && !hit; size += 16) {
         unsigned char *p = (unsigned char *)malloc(size);
         if (!p) break;
         if ((void *)p == where) {
