@@ -257,25 +257,37 @@ def test_an_interrupt_stops_the_master_and_keeps_the_results(fmu_dir, delay):
     again cleanly to 10 points past them, gives those very rows (the clean run repeats
     only the points compared, not all 15001; the stop time changes no row). A 1 s run
     first loads what the FMUs import (about 0.3 s of CPU), so the delay is not spent in
-    that first set-up: on a busy machine it ended there, before any row."""
+    that first set-up: on a busy machine it ended there, before any row.
+
+    The signal repeats every 50 ms until the master has stopped: CPython runs a signal
+    handler in whatever Python code runs, and a KeyboardInterrupt raised inside a garbage
+    collector's callback (a weak reference's, say) is printed as unraisable and lost, as
+    a real Ctrl-C there would be (seen once on a loaded machine)."""
     system = loop_system(fmu_dir, loop_parameters(excitation=FIG6_EXCITATION))
+    armed = [True]
 
     def interrupt(signum, frame):
-        raise KeyboardInterrupt
+        if armed[0]:
+            raise KeyboardInterrupt
     previous = signal.signal(signal.SIGALRM, interrupt)
     try:
         with Master(system) as master:
             master.simulate(0.1, 1.0)
-            signal.setitimer(signal.ITIMER_REAL, delay)
-            with pytest.raises(SimulationInterrupted) as info:
+            signal.setitimer(signal.ITIMER_REAL, delay, 0.05)
+            try:
                 master.simulate(0.1, 1500.0)
-            partial = info.value.results
+                raise AssertionError("the run was not interrupted")
+            except SimulationInterrupted as stopped:
+                armed[0] = False
+                error = stopped
+            signal.setitimer(signal.ITIMER_REAL, 0.0)
+            partial = error.results
             assert 0 < len(partial) < 15001
             clean = master.simulate(0.1, (len(partial) + 10) * 0.1)
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0.0)
         signal.signal(signal.SIGALRM, previous)
-    assert str(info.value).startswith("interrupted at t = ")
+    assert str(error).startswith("interrupted at t = ")
     assert len(clean) == len(partial) + 11
     for name in partial.dtype.names:
         assert np.array_equal(partial[name], clean[name][:len(partial)]), name
