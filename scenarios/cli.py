@@ -3,7 +3,7 @@
     idobfuzzy build                 build the FMUs into fmus/ (pythonfmu, native C)
     idobfuzzy run                   the main job: every scenario, the sweeps, REPORT.md
     idobfuzzy scenario NAME         one of the paper's scenarios
-    idobfuzzy design                the recommended alpha of each loop
+    idobfuzzy design [PLANT.toml]   the Idob design of each loop, the recommended alpha
     idobfuzzy sweep                 the alpha sweep against the predicted bound
     idobfuzzy montecarlo            the Monte Carlo robustness study
     idobfuzzy tune                  the fuzzy PI gains by the tuning procedure
@@ -28,7 +28,7 @@ COMMANDS = {
     "build": ("build_fmus", "build the FMUs into fmus/ (pythonfmu and native C)"),
     "run": ("scenarios.run_all", "the main job: every scenario, the sweeps, results/REPORT.md"),
     "scenario": ("scenarios.paper", "one of the paper's scenarios: idobfuzzy scenario NAME"),
-    "design": ("components.analysis.recommend", "the recommended alpha of each loop"),
+    "design": ("components.design", "the Idob design of each loop of a plant file"),
     "sweep": ("scenarios.studies.alpha_sweep", "the alpha sweep against the predicted bound"),
     "montecarlo": ("scenarios.studies.monte_carlo", "the Monte Carlo robustness study"),
     "tune": ("scenarios.studies.tune_gains", "the fuzzy PI gains by the tuning procedure"),

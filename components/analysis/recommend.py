@@ -30,7 +30,8 @@ from . import mpc_loop, sampled_loop
 from .bisection import boundary
 from .robustness import FREQUENCIES, robust_alpha_min
 
-__all__ = ["OUTER_LOOPS", "Recommendation", "recommend_alpha", "format_table"]
+__all__ = ["OUTER_LOOPS", "Recommendation", "recommend_alpha", "format_table",
+           "print_recommendations"]
 
 #: outer loop -> the spectral radius of its sampled loop, ``f(alpha, step, **kwargs)``
 OUTER_LOOPS = {"fuzzy": sampled_loop.spectral_radius, "mpc": mpc_loop.spectral_radius}
@@ -116,6 +117,23 @@ def format_table(recommendations) -> str:
     return "\n".join(lines)
 
 
+def print_recommendations(outers=("fuzzy", "mpc")) -> list[Recommendation]:
+    """Print the SISO robust bounds and the table of each outer loop of ``outers`` (with
+    the one alpha both loops may share) for the paper's plant; the first loop's table."""
+    bounds = [robust_alpha_min(NOMINAL[f"g{i}{i}"], plants=[REAL[f"g{i}{i}"]]) for i in (1, 2)]
+    print("SISO robust bounds without margin: " + ", ".join(f"{b:.3g} s" for b in bounds))
+    tables = []
+    for name in outers:
+        title = {"fuzzy": "IDOB-FUZZY", "mpc": "IDOB-MPC"}[name]
+        print(f"\n{title} (outer = {name!r}), H = 0.1 s")
+        tables.append(recommend_alpha(outer=name))
+        print(format_table(tables[-1]))
+        shared = recommend_alpha(outer=name, equal=True)
+        print(f"one alpha for both loops (coupled bound on the diagonal "
+              f"{shared[0].coupled_bound:.3g} s): {max(r.alpha for r in shared):.3g} s")
+    return tables[0]
+
+
 def main(argv=None, prog: str = "python -m components.analysis.recommend") -> int:
     """Print the recommended alpha of both loops under both outer loops."""
     from components.commands import Parser, quiet
@@ -125,15 +143,7 @@ def main(argv=None, prog: str = "python -m components.analysis.recommend") -> in
                         help="the outer loops (default both)")
     args = parser.parse_args(argv)
     quiet(args.verbose)
-    bounds = [robust_alpha_min(NOMINAL[f"g{i}{i}"], plants=[REAL[f"g{i}{i}"]]) for i in (1, 2)]
-    print("SISO robust bounds without margin: " + ", ".join(f"{b:.3g} s" for b in bounds))
-    for name in args.outer:
-        title = {"fuzzy": "IDOB-FUZZY", "mpc": "IDOB-MPC"}[name]
-        print(f"\n{title} (outer = {name!r}), H = 0.1 s")
-        print(format_table(recommend_alpha(outer=name)))
-        shared = recommend_alpha(outer=name, equal=True)
-        print(f"one alpha for both loops (coupled bound on the diagonal "
-              f"{shared[0].coupled_bound:.3g} s): {max(r.alpha for r in shared):.3g} s")
+    print_recommendations(args.outer)
     return 0
 
 

@@ -1,0 +1,121 @@
+"""The Idob design of a process from its plant file (DESIGN 13), and its loop analysis.
+
+For each loop ``i`` it prints the nominal diagonal element ``g_ii``, its right-half-plane
+zeros, relative degree and low-pass order, the loop direction (the sign of ``g_ii(0)``)
+and Eq. (1)'s filters ``q`` and ``F_y`` as polynomials at an alpha. For the paper's
+grinding circuit (the file's nominal and real matrices are the paper's) it first prints
+the recommendation tables of :mod:`components.analysis.recommend` (the robust, coupled
+sampled-loop and noise bounds, and the recommended alpha with its reason), and the
+filters are shown at the recommended alpha of the first outer loop asked for.
+
+For any other plant the loop analysis is not computed, and the command says so and exits
+with status 3: the coupled bound needs that plant's own outer-loop settings (fuzzy gains
+from the tuning procedure, loop directions from the gain signs, the MPC's model from
+``g_n``), and the grinding circuit's are never reused. The filters are then shown at the
+default alpha, and the output says so.
+
+    python -m components.design plants/wood_berry.toml
+    idobfuzzy design plants/grinding_circuit.toml --outer mpc
+"""
+
+from __future__ import annotations
+
+import textwrap
+
+from .plant_file import DEFAULT_PLANT, Element, Plant, PlantFileError, load_plant
+from .runtime.idob_design import DEFAULT_ALPHA, IdobDesign, design_eq1
+from .runtime.plant import NOMINAL, REAL
+
+__all__ = ["polynomial", "idob_lines", "is_paper_plant", "main"]
+
+#: the exit status when the Idob design is printed but the loop analysis is not available
+NOT_ANALYSED = 3
+
+
+def polynomial(coefficients, variable: str = "s") -> str:
+    """``[24, 21.2, 1]`` as ``"24 s^2 + 21.2 s + 1"`` (6 significant digits)."""
+    c = [float(v) for v in coefficients]
+    terms = []
+    for k, value in enumerate(c):
+        power = len(c) - 1 - k
+        if value == 0.0 and len(c) > 1:
+            continue
+        digits = f"{abs(value):.6g}"
+        monomial = "" if power == 0 else variable if power == 1 else f"{variable}^{power}"
+        body = monomial if digits == "1" and monomial else f"{digits} {monomial}".strip()
+        sign = "-" if value < 0.0 else "+"
+        terms.append((sign, body))
+    if not terms:
+        return "0"
+    first_sign, first = terms[0]
+    text = ("-" if first_sign == "-" else "") + first
+    return text + "".join(f" {sign} {body}" for sign, body in terms[1:])
+
+
+def _ratio(num, den, delay: float = 0.0) -> str:
+    dead = f" e^(-{delay:g} s)" if delay else ""
+    return f"({polynomial(num)}){dead} / ({polynomial(den)})"
+
+
+def idob_lines(name: str, element: Element, alpha: float, why: str) -> list[str]:
+    """The printed design of the Idob on ``element`` (``name``, e.g. ``"g11"``) at ``alpha``."""
+    design: IdobDesign = design_eq1(element.num, element.den, element.delay, alpha, name=name)
+    degree = len(design.denominator) - len(design.numerator)
+    zeros = ", ".join(f"{z:.6g}" for z in design.rhp_zeros) or "none"
+    direction = "+1" if element.gain > 0 else "-1"
+    return [f"  {name} = {_ratio(element.num, element.den, element.delay)}",
+            f"  RHP zeros: {zeros}; relative degree {degree}; order {design.order}"
+            f"{' (the relative degree)' if design.order == max(1, degree) else ''}",
+            f"  loop direction {direction} (the sign of {name}(0) = {element.gain:.6g})",
+            f"  at alpha = {alpha:.4g} s ({why}):",
+            f"    q   = {_ratio(design.fu_num, design.fu_den, design.delay)}",
+            f"    F_y = {_ratio(design.fy_num, design.fy_den)}"]
+
+
+def is_paper_plant(plant: Plant) -> bool:
+    """Whether the file's nominal and real matrices are exactly the paper's (``NOMINAL``,
+    ``REAL``): the only plant whose outer-loop settings are derived so far."""
+    return plant.paper_parameters("nominal") == NOMINAL and plant.paper_parameters("real") == REAL
+
+
+def main(argv=None, prog: str = "python -m components.design") -> int:
+    """Print the Idob design of the plant file's loops, and for the paper's plant its
+    recommendation tables; 0, or :data:`NOT_ANALYSED` when the loop analysis is not
+    available for the plant."""
+    from .commands import Parser, quiet
+    parser = Parser(prog, "the Idob design of each loop of a plant file, with the recommended "
+                    "alpha", f"{prog} plants/wood_berry.toml")
+    parser.add_argument("plant", nargs="?", default=str(DEFAULT_PLANT.relative_to(
+        DEFAULT_PLANT.parents[1])), help="the plant file (default: %(default)s)")
+    parser.add_argument("--outer", nargs="+", choices=("fuzzy", "mpc"), default=["fuzzy", "mpc"],
+                        help="the outer loops of the analysis (default both)")
+    args = parser.parse_args(argv)
+    quiet(args.verbose)
+    try:
+        plant = load_plant(args.plant)
+    except PlantFileError as error:
+        parser.error(str(error))
+    print(f"{plant.title} ({plant.path})")
+    alphas, why, status = {}, "the default alpha: no analysis for this plant", NOT_ANALYSED
+    if is_paper_plant(plant):
+        from .analysis.recommend import print_recommendations
+        first = print_recommendations(args.outer)
+        alphas = {r.loop: r.alpha for r in first}
+        why, status = f"recommended for the {args.outer[0]} outer loop", 0
+    for i in (1, 2):
+        name = f"g{i}{i}"
+        print(f"\nloop {i}: {plant.inputs[i - 1].name} -> {plant.outputs[i - 1].name}")
+        print("\n".join(idob_lines(name, plant.nominal[name], alphas.get(i, DEFAULT_ALPHA), why)))
+    if status:
+        print("\n" + textwrap.fill(
+            "loop analysis (robust, coupled and noise bounds, recommended alpha): not "
+            "computed for this plant. Its coupled sampled loop needs this plant's own "
+            "outer-loop settings (fuzzy gains from the tuning procedure, loop directions "
+            "from the gain signs, the MPC's model from g_n), which are derived only for "
+            "the paper's grinding circuit so far; the grinding circuit's settings are "
+            "never reused for another plant.", 88))
+    return status
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

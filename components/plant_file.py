@@ -1,0 +1,255 @@
+"""A process described in one TOML file: its signals, its nominal 2x2 model and, optionally,
+the "real" plant of the mismatch study and the Monte Carlo spread (DESIGN 13).
+
+Each element ``g11 g12 g21 g22`` is written in one of two forms:
+
+- section 5's ``K, zero, T1, T2, delay``: ``K (zero s + 1) e^{-delay s} / ((T1 s + 1)(T2 s + 1))``
+  (``zero``, ``T1``, ``T2`` default to 0, ``delay`` too);
+- DESIGN 13's ``num, den, delay``: ``N(s) e^{-delay s} / D(s)``, highest power first as in
+  ``scipy.signal``, ``deg N <= deg D <= 8``.
+
+The rule that picks the form: a table with ``num`` or ``den`` is in coefficient form and
+must have both and none of ``K zero T1 T2``; any other table is in section 5's form and
+must have ``K``. A table that names keys of both forms is refused, naming one key of each.
+
+Every element must be stable (every root of ``D`` in the open left half-plane) and one of
+relative degree 0 needs a delay (section 4). The diagonal nominal elements are the Idobs'
+models: ``K != 0`` and Eq. (1)'s rules (no zero on the imaginary axis), checked by
+:func:`~components.runtime.idob_design.design_eq1`. An off-diagonal element may be zero
+(``K = 0``, or ``num = [0]``): a SISO process is the 2x2 with both off-diagonal elements
+zero. Without a ``[real]`` table the real plant is the nominal one.
+
+A malformed file raises :class:`PlantFileError`, naming the file, the key and the rule.
+Standard library (``tomllib``) and numpy only.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .runtime.idob_design import MAX_DEGREE, design_eq1
+from .runtime.plant import ELEMENTS, ElementParameters
+
+__all__ = ["PlantFileError", "Element", "Signal", "Plant", "load_plant", "PLANTS",
+           "DEFAULT_PLANT"]
+
+#: the shipped plant files
+PLANTS = Path(__file__).resolve().parents[1] / "plants"
+#: the paper's grinding circuit, the default everywhere
+DEFAULT_PLANT = PLANTS / "grinding_circuit.toml"
+
+_TOP = ("name", "title", "source", "signals", "nominal", "real", "monte_carlo")
+_PAPER_FORM = ("K", "zero", "T1", "T2", "delay")
+_COEFFICIENT_FORM = ("num", "den", "delay")
+
+
+class PlantFileError(ValueError):
+    """A plant file that breaks a rule; the message names the file, the key and the rule."""
+
+
+@dataclass(frozen=True)
+class Element:
+    """One element ``N(s) e^{-delay s} / D(s)``; ``parameters`` when given in section 5's form."""
+
+    num: tuple[float, ...]
+    den: tuple[float, ...]
+    delay: float
+    parameters: ElementParameters | None = None
+
+    @property
+    def is_zero(self) -> bool:
+        """Whether the element is identically zero (no coupling)."""
+        return not any(self.num)
+
+    @property
+    def gain(self) -> float:
+        """``g(0) = N(0) / D(0)``: its sign is the loop's direction."""
+        return self.num[-1] / self.den[-1]
+
+
+@dataclass(frozen=True)
+class Signal:
+    name: str
+    unit: str = ""
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class Plant:
+    """A plant file, read and checked: ``nominal`` and ``real`` map ``g11 .. g22`` to elements."""
+
+    path: Path
+    name: str
+    title: str
+    source: str
+    inputs: tuple[Signal, Signal]
+    outputs: tuple[Signal, Signal]
+    nominal: dict[str, Element]
+    real: dict[str, Element]
+    spread: float | None
+
+    def paper_parameters(self, which: str = "nominal") -> dict[str, ElementParameters] | None:
+        """``{g11: ElementParameters ...}`` if every element of ``which`` is in section 5's
+        form (what the plant and Idob FMUs take today), else ``None``."""
+        elements = getattr(self, which)
+        found = {k: e.parameters for k, e in elements.items()}
+        return found if all(p is not None for p in found.values()) else None
+
+
+def _number(where: str, key: str, value, low: float | None = None) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise PlantFileError(f"{where} {key}: must be a finite number, got {value!r}")
+    if low is not None and value < low:
+        raise PlantFileError(f"{where} {key}: must be >= {low:g}, got {value!r}")
+    return float(value)
+
+
+def _coefficients(where: str, key: str, value) -> np.ndarray:
+    if not isinstance(value, list) or not value:
+        raise PlantFileError(f"{where} {key}: must be a list of numbers, highest power first "
+                             f"(as scipy.signal), got {value!r}")
+    c = np.trim_zeros(np.array([_number(where, f"{key}[{k}]", v)
+                                for k, v in enumerate(value)]), "f")
+    return c if c.size else np.zeros(1)
+
+
+def _element(where: str, table, diagonal: bool, nominal: bool) -> Element:
+    """The element of the table at ``where`` (e.g. ``"x.toml [nominal.g11]"``), checked."""
+    if not isinstance(table, dict):
+        raise PlantFileError(f"{where}: must be a table of {', '.join(_PAPER_FORM)} or of "
+                             f"{', '.join(_COEFFICIENT_FORM)}")
+    coefficient = [k for k in ("num", "den") if k in table]
+    paper = [k for k in ("K", "zero", "T1", "T2") if k in table]
+    if coefficient and paper:
+        raise PlantFileError(f"{where}: {paper[0]!r} and {coefficient[0]!r} are both given: an "
+                             f"element is either K, zero, T1, T2, delay or num, den, delay")
+    allowed = _COEFFICIENT_FORM if coefficient else _PAPER_FORM
+    unknown = sorted(set(table) - set(allowed))
+    if unknown:
+        raise PlantFileError(f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(allowed)})")
+    delay = _number(where, "delay", table.get("delay", 0.0), 0.0)
+    parameters = None
+    if coefficient:
+        missing = [k for k in ("num", "den") if k not in table]
+        if missing:
+            raise PlantFileError(f"{where}: {missing[0]!r} is missing (num and den go together)")
+        num, den = (_coefficients(where, k, table[k]) for k in ("num", "den"))
+    else:
+        if "K" not in table:
+            raise PlantFileError(f"{where}: 'K' is missing (or give num, den, delay)")
+        values = {k: _number(where, k, table.get(k, 0.0), 0.0 if k in ("T1", "T2") else None)
+                  for k in ("K", "zero", "T1", "T2")}
+        parameters = ElementParameters(values["K"], values["zero"], values["T1"], values["T2"],
+                                       delay)
+        num = np.trim_zeros(np.array([values["K"] * values["zero"], values["K"]]), "f")
+        den = np.trim_zeros(np.polymul([values["T1"], 1.0], [values["T2"], 1.0]), "f")
+        num = num if num.size else np.zeros(1)
+    if not np.any(den):
+        raise PlantFileError(f"{where} den: must not be zero")
+    if den.size - 1 > MAX_DEGREE or num.size > den.size:
+        raise PlantFileError(f"{where}: needs deg N <= deg D <= {MAX_DEGREE}, got deg N = "
+                             f"{num.size - 1}, deg D = {den.size - 1}")
+    element = Element(tuple(map(float, num)), tuple(map(float, den)), delay, parameters)
+    if element.is_zero:
+        if diagonal and nominal:
+            raise PlantFileError(f"{where}: a diagonal nominal element must not be zero: the "
+                                 f"Idob divides by it (F_y = q / g_n)")
+        return element
+    for pole in np.roots(den):
+        if not pole.real < 0.0:
+            raise PlantFileError(f"{where}: the pole {complex(pole):.6g} is not in the open left "
+                                 f"half-plane: only stable plants are supported (DESIGN 13)")
+    if num.size == den.size and delay == 0.0:
+        raise PlantFileError(f"{where}: an element of relative degree 0 needs delay > 0 "
+                             f"(DESIGN 4: no algebraic loop through the plant)")
+    if diagonal and nominal:
+        try:
+            design_eq1(num, den, delay, name=where)
+        except ValueError as error:
+            raise PlantFileError(str(error)) from None
+    return element
+
+
+def _signals(where: str, value) -> tuple[Signal, Signal]:
+    if not isinstance(value, list) or len(value) != 2 or not all(isinstance(s, dict) for s in value):
+        raise PlantFileError(f"{where}: must be a list of two tables {{name, unit, description}}")
+    out = []
+    for k, item in enumerate(value):
+        unknown = sorted(set(item) - {"name", "unit", "description"})
+        if unknown:
+            raise PlantFileError(f"{where}[{k}]: unknown key {unknown[0]!r} "
+                                 f"(allowed: name, unit, description)")
+        if not isinstance(item.get("name"), str) or not item["name"]:
+            raise PlantFileError(f"{where}[{k}] name: must be a non-empty string")
+        out.append(Signal(item["name"], str(item.get("unit", "")),
+                          str(item.get("description", ""))))
+    return out[0], out[1]
+
+
+def _matrix(file: str, data: dict, which: str) -> dict[str, Element]:
+    table = data[which]
+    if not isinstance(table, dict):
+        raise PlantFileError(f"{file} [{which}]: must be a table of the elements {ELEMENTS}")
+    unknown = sorted(set(table) - set(ELEMENTS))
+    if unknown:
+        raise PlantFileError(f"{file} [{which}]: unknown element {unknown[0]!r} "
+                             f"(allowed: {', '.join(ELEMENTS)})")
+    missing = [e for e in ELEMENTS if e not in table]
+    if missing:
+        raise PlantFileError(f"{file} [{which}]: the element {missing[0]!r} is missing (give "
+                             f"every element of the 2x2; K = 0 for no coupling)")
+    return {e: _element(f"{file} [{which}.{e}]", table[e], e[1] == e[2], which == "nominal")
+            for e in ELEMENTS}
+
+
+def load_plant(path=DEFAULT_PLANT) -> Plant:
+    """Read and check the plant file ``path``.
+
+    Raises
+    ------
+    PlantFileError
+        If the file is missing, is not TOML, or breaks a rule of the module docstring;
+        the message names the file, the key and the rule.
+    """
+    path = Path(path)
+    file = str(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise PlantFileError(f"{file}: no such plant file") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+        raise PlantFileError(f"{file}: not a TOML file: {error}") from None
+    unknown = sorted(set(data) - set(_TOP))
+    if unknown:
+        raise PlantFileError(f"{file}: unknown key {unknown[0]!r} (allowed: {', '.join(_TOP)})")
+    for key in ("name", "signals", "nominal"):
+        if key not in data:
+            raise PlantFileError(f"{file}: {key!r} is missing")
+    name = data["name"]
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_-]+", name):
+        raise PlantFileError(f"{file} name: must be letters, digits, '_' or '-' (it names the "
+                             f"results folder), got {name!r}")
+    signals = data["signals"]
+    if not isinstance(signals, dict) or sorted(signals) != ["inputs", "outputs"]:
+        raise PlantFileError(f"{file} [signals]: must have exactly 'inputs' and 'outputs'")
+    nominal = _matrix(file, data, "nominal")
+    real = _matrix(file, data, "real") if "real" in data else dict(nominal)
+    spread = None
+    if "monte_carlo" in data:
+        table = data["monte_carlo"]
+        if not isinstance(table, dict) or sorted(table) != ["spread"]:
+            raise PlantFileError(f"{file} [monte_carlo]: must have exactly 'spread'")
+        spread = _number(f"{file} [monte_carlo]", "spread", table["spread"], 0.0)
+        if not spread < 1.0:
+            raise PlantFileError(f"{file} [monte_carlo] spread: must be in [0, 1) (every "
+                                 f"parameter times U[1 - spread, 1 + spread]), got {spread}")
+    return Plant(path, name, str(data.get("title", name)), str(data.get("source", "")),
+                 _signals(f"{file} [signals] inputs", signals["inputs"]),
+                 _signals(f"{file} [signals] outputs", signals["outputs"]),
+                 nominal, real, spread)

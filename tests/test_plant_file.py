@@ -1,0 +1,154 @@
+"""Plant files (components/plant_file.py) and the design command (components/design.py):
+the shipped plants read as published, both element forms give one model, every bad file
+is refused naming the file, the key and the rule, and the paper's plant gives today's
+recommendation table while another plant's loop analysis is said to be missing."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from components.design import NOT_ANALYSED, main, polynomial
+from components.plant_file import PLANTS, PlantFileError, load_plant
+from components.runtime.idob_design import design_eq1, design_idob
+from components.runtime.plant import NOMINAL, REAL
+
+#: Wood and Berry (1973), as the issue states it: K, T1, delay per element
+WOOD_BERRY = {"g11": (12.8, 16.7, 1.0), "g12": (-18.9, 21.0, 3.0),
+              "g21": (6.6, 10.9, 7.0), "g22": (-19.4, 14.4, 3.0)}
+
+
+def test_the_grinding_circuit_file_is_the_papers_two_matrices():
+    plant = load_plant(PLANTS / "grinding_circuit.toml")
+    assert plant.paper_parameters("nominal") == NOMINAL
+    assert plant.paper_parameters("real") == REAL
+    assert plant.spread == 0.1 and plant.name == "grinding_circuit"
+
+
+@pytest.mark.parametrize("element, values", WOOD_BERRY.items())
+def test_the_wood_berry_file_is_the_published_column(element, values):
+    K, T1, delay = values
+    e = load_plant(PLANTS / "wood_berry.toml").nominal[element]
+    assert (e.num, e.den, e.delay) == ((K,), (T1, 1.0), delay)
+    assert e.gain == K
+
+
+def test_the_third_file_needs_the_coefficient_form():
+    plant = load_plant(PLANTS / "complex_rhp_third_order.toml")
+    g11, g22 = plant.nominal["g11"], plant.nominal["g22"]
+    assert g11.parameters is None and g22.parameters is None
+    zeros = np.roots(g11.num)
+    assert np.all(zeros.real > 0) and np.all(zeros.imag != 0)         # a complex RHP pair
+    assert len(g11.den) == len(g22.den) == 4                             # third-order lags
+    assert np.all(np.roots(g22.den).real < 0) and np.any(np.roots(g22.den).imag != 0)
+
+
+@pytest.mark.parametrize("name", ["g11", "g22"])
+def test_both_forms_of_the_papers_elements_give_the_same_filters(tmp_path, name):
+    p = NOMINAL[name]
+    num = np.polymul([p.K * p.zero, p.K], [1.0])
+    den = np.polymul([p.T1, 1.0], [p.T2, 1.0])
+    text = (PLANTS / "grinding_circuit.toml").read_text()
+    start = text.index(f"[nominal.{name}]")
+    end = text.index("\n\n", start)
+    text = text[:start] + (f"[nominal.{name}]\nnum = {num.tolist()}\nden = {den.tolist()}\n"
+                           f"delay = {p.delay}") + text[end:]
+    (tmp_path / "coefficients.toml").write_text(text)
+    e = load_plant(tmp_path / "coefficients.toml").nominal[name]
+    a = design_eq1(e.num, e.den, e.delay, 7.0)
+    b = design_idob(p.K, p.zero, p.T1, p.T2, p.delay, 7.0)
+    for field in ("fy_num", "fy_den", "fu_num", "fu_den"):
+        np.testing.assert_allclose(getattr(a, field), getattr(b, field), rtol=1e-12, atol=0)
+
+
+GOOD = (PLANTS / "wood_berry.toml").read_text()
+
+
+def _swap(old: str, new: str) -> str:
+    assert old in GOOD
+    return GOOD.replace(old, new, 1)
+
+
+#: a bad file (an edit of wood_berry.toml) -> what the message must name
+BAD = [
+    ("unstable pole", _swap("K = 12.8\nT1 = 16.7", "num = [12.8]\nden = [-16.7, 1.0]"),
+     ["[nominal.g11]", "pole", "left half-plane"]),
+    ("imaginary-axis zero", _swap("K = 12.8\nT1 = 16.7", "num = [1.0, 0.0, 4.0]\nden = [1.0, 3.0, 3.0, 1.0]"),
+     ["[nominal.g11]", "imaginary axis"]),
+    ("zero at the origin", _swap("K = 12.8\nT1 = 16.7", "num = [12.8, 0.0]\nden = [16.7, 1.0, 1.0]"),
+     ["[nominal.g11]"]),
+    ("missing element", _swap("[nominal.g21]\nK = 6.6\nT1 = 10.9\ndelay = 7.0\n", ""),
+     ["[nominal]", "'g21' is missing"]),
+    ("wrong top-level key", "colour = 'red'\n" + GOOD, ["unknown key 'colour'"]),
+    ("wrong element key", _swap("K = 12.8\nT1 = 16.7", "K = 12.8\nT3 = 16.7"),
+     ["[nominal.g11]", "unknown key 'T3'"]),
+    ("unknown element", GOOD + "\n[nominal.g33]\nK = 1.0\n", ["unknown element 'g33'"]),
+    ("both forms", _swap("K = 12.8\nT1 = 16.7", "K = 12.8\nT1 = 16.7\nnum = [12.8]"),
+     ["[nominal.g11]", "'K'", "'num'", "both"]),
+    ("num without den", _swap("K = 12.8\nT1 = 16.7", "num = [12.8]"),
+     ["[nominal.g11]", "'den' is missing"]),
+    ("zero diagonal element", _swap("K = 12.8\nT1 = 16.7", "K = 0.0\nT1 = 16.7"),
+     ["[nominal.g11]", "must not be zero"]),
+    ("relative degree 0 without delay",
+     _swap("K = 6.6\nT1 = 10.9\ndelay = 7.0", "num = [1.0, 1.0]\nden = [2.0, 1.0]"),
+     ["[nominal.g21]", "relative degree 0"]),
+    ("degree above 8", _swap("K = 12.8\nT1 = 16.7", "num = [1.0]\nden = " + str([1.0] * 10)),
+     ["[nominal.g11]", "deg D <= 8"]),
+    ("negative time constant", _swap("T1 = 16.7", "T1 = -16.7"), ["[nominal.g11] T1", ">= 0"]),
+    ("spread of 1", _swap("spread = 0.1", "spread = 1.0"), ["[monte_carlo] spread"]),
+    ("a name with a slash", _swap('name = "wood_berry"', 'name = "../x"'), ["name"]),
+    ("not TOML", GOOD + "\n[[[", ["not a TOML file"]),
+]
+
+
+@pytest.mark.parametrize("what, text, named", BAD, ids=[b[0] for b in BAD])
+def test_a_bad_plant_file_is_refused_naming_the_file_and_the_key(tmp_path, what, text, named):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(PlantFileError) as info:
+        load_plant(path)
+    message = str(info.value)
+    assert str(path) in message, message
+    for part in named:
+        assert part in message, (what, message)
+
+
+def test_a_missing_plant_file_is_named(tmp_path):
+    with pytest.raises(PlantFileError, match="no such plant file"):
+        load_plant(tmp_path / "absent.toml")
+
+
+@pytest.mark.parametrize("coefficients, text", [
+    ([24.0, 21.2, 1.0], "24 s^2 + 21.2 s + 1"), ([1.1, -0.5], "1.1 s - 0.5"),
+    ([-6.0, 0.0, 1.5], "-6 s^2 + 1.5"), ([1.0, 0.0], "s"), ([12.8], "12.8"), ([0.0], "0")])
+def test_polynomials_print_as_written(coefficients, text):
+    assert polynomial(coefficients) == text
+
+
+def test_the_papers_plant_gives_todays_recommendation_table(capsys, recommendation):
+    from components.analysis.recommend import format_table
+    assert main([str(PLANTS / "grinding_circuit.toml"), "--outer", "fuzzy"]) == 0
+    out = capsys.readouterr().out
+    table = recommendation("fuzzy", False)
+    assert format_table(table) in out
+    assert f"at alpha = {table[0].alpha:.4g} s (recommended for the fuzzy outer loop)" in out
+    assert "RHP zeros: 0.454545; relative degree 1; order 1" in out     # g11: 1/2.2
+
+
+def test_another_plant_gets_its_idob_design_and_no_borrowed_analysis(capsys):
+    assert main([str(PLANTS / "complex_rhp_third_order.toml")]) == NOT_ANALYSED
+    out = " ".join(capsys.readouterr().out.split())
+    assert "RHP zeros: 0.1+0.2j, 0.1-0.2j; relative degree 1; order 1" in out
+    assert "RHP zeros: 0.25; relative degree 2; order 2" in out
+    assert "not computed for this plant" in out and "never reused" in out
+    assert "coupled loop stability" not in out           # no grinding-circuit table
+
+
+def test_a_bad_plant_file_is_one_line_not_a_traceback(tmp_path, capsys):
+    path = tmp_path / "bad.toml"
+    path.write_text(BAD[0][1])
+    with pytest.raises(SystemExit) as info:
+        main([str(path)])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and str(path) in err and "pole" in err
