@@ -16,15 +16,23 @@ default alpha, and the output says so.
 
     python -m components.design plants/wood_berry.toml
     idobfuzzy design plants/grinding_circuit.toml --outer mpc
+    idobfuzzy design --from-step-test step_test.csv     # identify, write step_test.toml, design
+
+``--from-step-test`` fits each element (:mod:`components.step_test`), prints the chosen
+structure, the parameters and the step-response errors, writes the plant file and
+designs on it as on any other plant.
 """
 
 from __future__ import annotations
 
+import re
 import textwrap
+from pathlib import Path
 
 from .plant_file import DEFAULT_PLANT, Element, Plant, PlantFileError, load_plant
 from .runtime.idob_design import DEFAULT_ALPHA, IdobDesign, design_eq1
 from .runtime.plant import NOMINAL, REAL
+from .step_test import StepTestError
 
 __all__ = ["polynomial", "idob_lines", "is_paper_plant", "main"]
 
@@ -78,6 +86,26 @@ def is_paper_plant(plant: Plant) -> bool:
     return plant.paper_parameters("nominal") == NOMINAL and plant.paper_parameters("real") == REAL
 
 
+def _identified(csv_path: Path, plant_path: Path | None) -> Path:
+    """Fit the step test ``csv_path``, print each element's fit, write the plant file
+    (``plant_path``, default the CSV's name with ``.toml``); its path."""
+    from .atomic import write_text
+    from .step_test import identify, plant_toml, read_step_test
+    fits = identify(read_step_test(csv_path))
+    name = re.sub(r"[^A-Za-z0-9_-]", "_", csv_path.stem) or "identified"
+    plant_path = plant_path or csv_path.with_suffix(".toml")
+    print(f"identified from {csv_path}:")
+    for element, fit in fits.items():
+        p = fit.parameters
+        print(f"  {element}: {fit.structure:<10} K = {p.K:.6g}, zero = {p.zero:.6g}, T1 = "
+              f"{p.T1:.6g}, T2 = {p.T2:.6g}, delay = {p.delay:.6g}; RMS error {fit.rms:.3g}, "
+              f"largest {fit.max_error:.3g} ({100 * fit.max_error / abs(fit.final):.2g} % "
+              f"of the final value)")
+    write_text(plant_path, plant_toml(name, fits, str(csv_path)))
+    print(f"wrote {plant_path}\n")
+    return plant_path
+
+
 def main(argv=None, prog: str = "python -m components.design") -> int:
     """Print the Idob design of the plant file's loops, and for the paper's plant its
     recommendation tables; 0, or :data:`NOT_ANALYSED` when the loop analysis is not
@@ -85,15 +113,26 @@ def main(argv=None, prog: str = "python -m components.design") -> int:
     from .commands import Parser, quiet
     parser = Parser(prog, "the Idob design of each loop of a plant file, with the recommended "
                     "alpha", f"{prog} plants/wood_berry.toml")
-    parser.add_argument("plant", nargs="?", default=str(DEFAULT_PLANT.relative_to(
-        DEFAULT_PLANT.parents[1])), help="the plant file (default: %(default)s)")
+    parser.add_argument("plant", nargs="?", default=None,
+                        help="the plant file (default: plants/grinding_circuit.toml)")
+    parser.add_argument("--from-step-test", type=Path, metavar="CSV",
+                        help="identify the plant from a step test (columns time, u1, u2, y1, "
+                             "y2; components/step_test.py), write it as a plant file, design "
+                             "on it")
+    parser.add_argument("--write", type=Path, metavar="PLANT.toml",
+                        help="where --from-step-test writes the plant file (default: the CSV's "
+                             "name with .toml)")
     parser.add_argument("--outer", nargs="+", choices=("fuzzy", "mpc"), default=["fuzzy", "mpc"],
                         help="the outer loops of the analysis (default both)")
     args = parser.parse_args(argv)
     quiet(args.verbose)
+    if args.from_step_test is not None and args.plant is not None:
+        parser.error("give a plant file or --from-step-test, not both")
     try:
-        plant = load_plant(args.plant)
-    except PlantFileError as error:
+        path = (_identified(args.from_step_test, args.write) if args.from_step_test
+                else args.plant or DEFAULT_PLANT)
+        plant = load_plant(path)
+    except (PlantFileError, StepTestError) as error:
         parser.error(str(error))
     print(f"{plant.title} ({plant.path})")
     alphas, why, status = {}, "the default alpha: no analysis for this plant", NOT_ANALYSED

@@ -1,0 +1,134 @@
+"""A 2x2 plant identified from a step test, written as a plant file (issue 17).
+
+A step test is a CSV file with the columns ``time, u1, u2, y1, y2`` (a header row, then
+one row per sample, time strictly increasing): each input steps once, in turn, and the
+other input stays constant meanwhile. The step of an input is taken at the first row
+with its new value. Element ``g_ij`` (output ``i``, input ``j``) is fitted
+(:func:`components.identification.fit_element`) to ``(y_i - y_i before the first step)
+/ du_j`` after input ``j``'s step; for the input that steps second, the first input's
+fitted response is subtracted first (the plant is linear: superposition).
+
+Refused, with the reason (:class:`StepTestError`): a missing column, a non-finite value
+(its row and column named), time not increasing, an input that never steps or steps more
+than once, both inputs stepping in the same row, no sample before the first step, and a
+record too short after a step: shorter than :data:`MIN_SAMPLES` samples, or than the
+fitted element's delay plus :data:`SETTLE_LAGS` times its slowest lag (its final value
+was not seen).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .identification import Fit, fit_element, step_model
+from .runtime.plant import ELEMENTS
+
+__all__ = ["StepTestError", "COLUMNS", "MIN_SAMPLES", "SETTLE_LAGS", "read_step_test",
+           "identify", "plant_toml"]
+
+COLUMNS = ("time", "u1", "u2", "y1", "y2")
+#: fewest samples after a step
+MIN_SAMPLES = 20
+#: the record after a step must last the delay plus this many of the slowest lag (98 %)
+SETTLE_LAGS = 4.0
+
+
+class StepTestError(ValueError):
+    """Step-test data that cannot be identified; the message says why."""
+
+
+def read_step_test(path) -> dict[str, np.ndarray]:
+    """The columns of the step-test CSV file ``path``, checked (the module docstring)."""
+    path = Path(path)
+    try:
+        with open(path, newline="", encoding="utf-8") as handle:
+            rows = list(csv.reader(handle))
+    except FileNotFoundError:
+        raise StepTestError(f"{path}: no such step-test file") from None
+    if not rows:
+        raise StepTestError(f"{path}: empty: needs a header {','.join(COLUMNS)} and rows")
+    header = [h.strip() for h in rows[0]]
+    missing = [c for c in COLUMNS if c not in header]
+    if missing:
+        raise StepTestError(f"{path}: no column {missing[0]!r} (needs {', '.join(COLUMNS)})")
+    data = {}
+    for column in COLUMNS:
+        k = header.index(column)
+        values = []
+        for row, fields in enumerate(rows[1:], start=2):
+            try:
+                value = float(fields[k])
+            except (IndexError, ValueError):
+                raise StepTestError(f"{path} row {row}: {column} is not a number") from None
+            if not math.isfinite(value):
+                raise StepTestError(f"{path} row {row}: {column} = {value} is not finite")
+            values.append(value)
+        data[column] = np.array(values)
+    if not np.all(np.diff(data["time"]) > 0.0):
+        row = int(np.argmin(np.diff(data["time"]) > 0.0)) + 3
+        raise StepTestError(f"{path} row {row}: time must increase strictly")
+    return data
+
+
+def _step_row(u: np.ndarray, name: str) -> int:
+    changes = np.flatnonzero(np.diff(u) != 0.0) + 1
+    if changes.size == 0:
+        raise StepTestError(f"{name} never steps: step each input once, in turn")
+    if changes.size > 1:
+        raise StepTestError(f"{name} changes {changes.size} times: a step test steps each "
+                            f"input once")
+    return int(changes[0])
+
+
+def identify(data: dict[str, np.ndarray]) -> dict[str, Fit]:
+    """Every element ``g11 .. g22`` fitted to the step test ``data`` (columns of
+    :data:`COLUMNS`, as :func:`read_step_test` returns them)."""
+    t = data["time"]
+    rows = {j: _step_row(data[f"u{j}"], f"u{j}") for j in (1, 2)}
+    if rows[1] == rows[2]:
+        raise StepTestError(f"u1 and u2 step at the same time t = {t[rows[1]]:g}: step them "
+                            f"in turn, each while the other is constant")
+    first, second = sorted((1, 2), key=rows.get)
+    ends = {first: rows[second], second: len(t)}
+    base = {i: float(np.mean(data[f"y{i}"][:rows[first]])) for i in (1, 2)}
+    steps = {j: float(data[f"u{j}"][rows[j]] - data[f"u{j}"][rows[j] - 1]) for j in (1, 2)}
+    fits = {}
+    for j in (first, second):
+        k, end, du = rows[j], ends[j], steps[j]
+        if end - k < MIN_SAMPLES:
+            raise StepTestError(f"too short a record after the u{j} step: {end - k} samples "
+                                f"(at least {MIN_SAMPLES})")
+        tau = t[k:end] - t[k]
+        for i in (1, 2):
+            y = data[f"y{i}"][k:end] - base[i]
+            if j == second:       # the first input's response goes on: subtract its model
+                earlier = fits[f"g{i}{first}"].parameters
+                y = y - steps[first] * step_model(earlier, t[k:end] - t[rows[first]])
+            chosen, _ = fit_element(tau, y / du)
+            p = chosen.parameters
+            settle = p.delay + SETTLE_LAGS * max(p.T1, p.T2)
+            if tau[-1] < settle:
+                raise StepTestError(f"too short a record after the u{j} step: {tau[-1]:g} s, "
+                                    f"but the fitted g{i}{j} settles only after about "
+                                    f"{settle:.3g} s (its delay + {SETTLE_LAGS:g} lags)")
+            fits[f"g{i}{j}"] = chosen
+    return {e: fits[e] for e in ELEMENTS}
+
+
+def plant_toml(name: str, fits: dict[str, Fit], source: str) -> str:
+    """A plant file (components/plant_file.py) of the fitted elements."""
+    lines = [f"# Identified from a step test: {source}", f'name = "{name}"',
+             f'title = "{name} (identified from a step test)"',
+             f'source = "{source}"', "", "[signals]",
+             'inputs = [{ name = "u1" }, { name = "u2" }]',
+             'outputs = [{ name = "y1" }, { name = "y2" }]']
+    for element, fit in fits.items():
+        p = fit.parameters
+        lines += ["", f"# {fit.structure}: RMS error {fit.rms:.3g}, largest {fit.max_error:.3g}",
+                  f"[nominal.{element}]"]
+        lines += [f"{field} = {getattr(p, field)!r}" for field in ("K", "zero", "T1", "T2", "delay")]
+    return "\n".join(lines) + "\n"

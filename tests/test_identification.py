@@ -1,0 +1,141 @@
+"""Identification from a step test (components/identification.py, components/step_test.py):
+the analytic step responses against the exact LTI ones, the paper's nominal plant found
+again from noisy step data, and bad data refused with its reason."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from components.identification import fit_element, step_model
+from components.plant_file import load_plant
+from components.runtime.mpc_design import step_response
+from components.runtime.plant import NOMINAL, REAL, ElementParameters
+from components.step_test import StepTestError, identify, read_step_test
+
+H = 0.1
+#: the step test: u1 steps at 10 s, u2 at 210 s (each by 1), 410 s in all
+STEPS = {1: 10.0, 2: 210.0}
+STOP = 410.0
+NOISE = 1e-3
+#: the structure each of the paper's nominal elements has
+TRUE_STRUCTURE = {"g11": "SOPDT+zero", "g12": "SOPDT+zero", "g21": "SOPDT", "g22": "SOPDT+zero"}
+
+
+@pytest.mark.parametrize("p", [*NOMINAL.values(), *REAL.values(),
+                               ElementParameters(2.0, 0.0, 5.0, 0.0, 1.0),      # FOPDT
+                               ElementParameters(-1.0, 0.0, 4.0, 4.0, 0.5),     # repeated lag
+                               ElementParameters(1.5, 3.0, 0.0, 2.0, 0.3)])     # one lag, a zero
+def test_the_analytic_step_response_is_the_exact_one(p):
+    t = np.arange(1500) * H
+    exact = step_response(p, H, len(t) - 1)
+    assert np.max(np.abs(step_model(p, t) - exact)) <= 1e-11 * abs(p.K)
+
+
+def simulated(noise=NOISE, seed=1, steps=STEPS, stop=STOP, amplitude=(1.0, 1.0)):
+    """The step test of the paper's nominal plant, with measurement noise of std ``noise``."""
+    t = np.arange(round(stop / H) + 1) * H
+    rng = np.random.default_rng(seed)
+    data = {"time": t}
+    for j in (1, 2):
+        data[f"u{j}"] = np.where(t >= steps[j] - 1e-9, amplitude[j - 1], 0.0)
+    for i in (1, 2):
+        y = np.zeros_like(t)
+        for j in (1, 2):
+            k = int(round(steps[j] / H))
+            y[k:] += amplitude[j - 1] * step_response(NOMINAL[f"g{i}{j}"], H, len(t) - 1 - k)
+        data[f"y{i}"] = y + rng.normal(scale=noise, size=len(t))
+    return data
+
+
+def write_csv(path, data):
+    columns = ("time", "u1", "u2", "y1", "y2")
+    rows = [",".join(columns)] + [",".join(repr(float(data[c][k])) for c in columns)
+                                  for k in range(len(data["time"]))]
+    path.write_text("\n".join(rows) + "\n")
+    return path
+
+
+@pytest.fixture(scope="module")
+def identified(tmp_path_factory):
+    path = write_csv(tmp_path_factory.mktemp("step_test") / "grinding.csv", simulated())
+    return identify(read_step_test(path))
+
+
+@pytest.mark.parametrize("element", NOMINAL)
+def test_the_papers_nominal_plant_is_found_again_from_noisy_step_data(identified, element):
+    fit, truth = identified[element], NOMINAL[element]
+    p = fit.parameters
+    assert fit.structure == TRUE_STRUCTURE[element]
+    assert abs(p.K - truth.K) <= 0.05 * abs(truth.K)
+    for found, true in zip(sorted((p.T1, p.T2)), sorted((truth.T1, truth.T2))):
+        assert abs(found - true) <= 0.05 * true, (element, p)
+    assert abs(p.zero - truth.zero) <= 0.05 * abs(truth.zero) or truth.zero == p.zero == 0.0
+    assert abs(p.delay - truth.delay) <= 0.2
+
+
+@pytest.mark.parametrize("element", NOMINAL)
+def test_the_fitted_step_response_is_within_one_percent_of_the_final_value(identified, element):
+    t = np.arange(2000) * H
+    truth = step_response(NOMINAL[element], H, len(t) - 1)
+    error = np.max(np.abs(step_model(identified[element].parameters, t) - truth))
+    assert error <= 0.01 * abs(NOMINAL[element].K), (element, error)
+
+
+def test_a_noiseless_fopdt_is_chosen_as_fopdt():
+    t = np.arange(1000) * H
+    p = ElementParameters(3.0, 0.0, 7.0, 0.0, 2.3)
+    chosen, fits = fit_element(t, step_model(p, t))
+    assert chosen.structure == "FOPDT" and set(fits) == {"FOPDT", "SOPDT", "SOPDT+zero"}
+    assert chosen.parameters.delay == pytest.approx(2.3, abs=1e-3)
+
+
+def test_the_design_command_writes_the_identified_plant_file(tmp_path, capsys):
+    from components.design import NOT_ANALYSED, main
+    csv = write_csv(tmp_path / "my_mill.csv", simulated(noise=0.0))
+    out = tmp_path / "my_mill.toml"
+    assert main(["--from-step-test", str(csv), "--write", str(out)]) == NOT_ANALYSED
+    text = capsys.readouterr().out
+    assert f"wrote {out}" in text and "g21: SOPDT " in text
+    plant = load_plant(out)
+    assert plant.name == "my_mill"
+    for element, truth in NOMINAL.items():
+        assert plant.nominal[element].parameters.K == pytest.approx(truth.K, rel=1e-3)
+
+
+def _edited(edit):
+    data = simulated()
+    edit(data)
+    return data
+
+
+BAD = [
+    ("no step", lambda d: d.update(u2=np.zeros_like(d["u2"])), "u2 never steps"),
+    ("both at once", lambda d: d.update(u2=d["u1"].copy()), "u1 and u2 step at the same time"),
+    ("a second step", lambda d: d["u1"].__setitem__(slice(3000, None), 2.0), "u1 changes 2 times"),
+    ("too short", lambda d: [d.__setitem__(c, d[c][:2400]) for c in list(d)],
+     "too short a record after the u2 step"),
+    ("too few samples", lambda d: [d.__setitem__(c, d[c][:2110]) for c in list(d)],
+     "too short a record after the u2 step: 10 samples"),
+]
+
+
+@pytest.mark.parametrize("what, edit, reason", BAD, ids=[b[0] for b in BAD])
+def test_step_data_that_cannot_be_identified_is_refused_with_its_reason(what, edit, reason):
+    with pytest.raises(StepTestError, match=reason.replace("(", r"\(")):
+        identify(_edited(edit))
+
+
+@pytest.mark.parametrize("what, text, reason", [
+    ("non-finite", "time,u1,u2,y1,y2\n0,0,0,0,0\n0.1,1,0,nan,0\n", "row 3: y1 = nan is not finite"),
+    ("missing column", "time,u1,u2,y1\n0,0,0,0\n", "no column 'y2'"),
+    ("not a number", "time,u1,u2,y1,y2\n0,0,0,x,0\n", "row 2: y1 is not a number"),
+    ("time backwards", "time,u1,u2,y1,y2\n0,0,0,0,0\n0.2,0,0,0,0\n0.1,0,0,0,0\n",
+     "row 4: time must increase"),
+])
+def test_a_bad_step_test_file_is_refused_naming_the_row(tmp_path, what, text, reason):
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    with pytest.raises(StepTestError, match=reason) as info:
+        read_step_test(path)
+    assert str(path) in str(info.value)
