@@ -17,6 +17,7 @@ default alpha, and the output says so.
     python -m components.design plants/wood_berry.toml
     idobfuzzy design plants/grinding_circuit.toml --outer mpc
     idobfuzzy design --from-step-test step_test.csv     # identify, write step_test.toml, design
+    idobfuzzy design --from-fmu Plant.fmu --write plants/mine.toml   # the steps run on an FMU
 
 ``--from-step-test`` fits each element (:mod:`components.step_test`), prints the chosen
 structure, the parameters and the step-response errors, writes the plant file and
@@ -86,22 +87,32 @@ def is_paper_plant(plant: Plant) -> bool:
     return plant.paper_parameters("nominal") == NOMINAL and plant.paper_parameters("real") == REAL
 
 
-def _identified(csv_path: Path, plant_path: Path | None) -> Path:
-    """Fit the step test ``csv_path``, print each element's fit, write the plant file
-    (``plant_path``, default the CSV's name with ``.toml``); its path."""
+def _identified(source: Path, plant_path: Path | None, fmu_options=None) -> Path:
+    """Fit the step test of ``source`` (a CSV file, or with ``fmu_options`` a plant FMU run
+    by :func:`components.step_test.run_on_fmu`, its record kept as ``<plant>.csv``), print
+    each element's fit, write the plant file (``plant_path``, default the source's name with
+    ``.toml``); its path."""
     from .atomic import write_text
-    from .step_test import identify, plant_toml, read_step_test
-    fits = identify(read_step_test(csv_path))
-    name = re.sub(r"[^A-Za-z0-9_-]", "_", csv_path.stem) or "identified"
-    plant_path = plant_path or csv_path.with_suffix(".toml")
-    print(f"identified from {csv_path}:")
+    from .step_test import COLUMNS, identify, plant_toml, read_step_test, run_on_fmu
+    plant_path = plant_path or source.with_suffix(".toml")
+    if fmu_options is None:
+        data = read_step_test(source)
+    else:
+        data = run_on_fmu(source, **fmu_options)
+        rows = [",".join(COLUMNS)] + [",".join(repr(float(v)) for v in row)
+                                      for row in zip(*(data[c] for c in COLUMNS))]
+        write_text(plant_path.with_suffix(".csv"), "\n".join(rows) + "\n")
+        print(f"ran the step test on {source}: {plant_path.with_suffix('.csv')}")
+    fits = identify(data)
+    name = re.sub(r"[^A-Za-z0-9_-]", "_", source.stem) or "identified"
+    print(f"identified from {source}:")
     for element, fit in fits.items():
         p = fit.parameters
         print(f"  {element}: {fit.structure:<10} K = {p.K:.6g}, zero = {p.zero:.6g}, T1 = "
               f"{p.T1:.6g}, T2 = {p.T2:.6g}, delay = {p.delay:.6g}; RMS error {fit.rms:.3g}, "
               f"largest {fit.max_error:.3g} ({100 * fit.max_error / abs(fit.final):.2g} % "
               f"of the final value)")
-    write_text(plant_path, plant_toml(name, fits, str(csv_path)))
+    write_text(plant_path, plant_toml(name, fits, str(source)))
     print(f"wrote {plant_path}\n")
     return plant_path
 
@@ -119,18 +130,34 @@ def main(argv=None, prog: str = "python -m components.design") -> int:
                         help="identify the plant from a step test (columns time, u1, u2, y1, "
                              "y2; components/step_test.py), write it as a plant file, design "
                              "on it")
+    parser.add_argument("--from-fmu", type=Path, metavar="PLANT.fmu",
+                        help="run the step test on this FMI co-simulation plant FMU, then as "
+                             "--from-step-test (the record is kept beside the plant file)")
+    parser.add_argument("--fmu-names", nargs=4, metavar=("U1", "U2", "Y1", "Y2"),
+                        default=["u1", "u2", "y1", "y2"],
+                        help="the FMU's variables for u1 u2 y1 y2 (default: those names)")
+    parser.add_argument("--step-sizes", nargs=2, type=float, metavar=("DU1", "DU2"),
+                        default=[1.0, 1.0], help="the steps of u1 and u2 (default 1 1)")
+    parser.add_argument("--horizon", type=float, default=200.0, metavar="S",
+                        help="seconds recorded after each step (default 200)")
     parser.add_argument("--write", type=Path, metavar="PLANT.toml",
-                        help="where --from-step-test writes the plant file (default: the CSV's "
-                             "name with .toml)")
+                        help="where --from-step-test or --from-fmu writes the plant file "
+                             "(default: the source's name with .toml)")
     parser.add_argument("--outer", nargs="+", choices=("fuzzy", "mpc"), default=["fuzzy", "mpc"],
                         help="the outer loops of the analysis (default both)")
     args = parser.parse_args(argv)
     quiet(args.verbose)
-    if args.from_step_test is not None and args.plant is not None:
-        parser.error("give a plant file or --from-step-test, not both")
+    sources = [s for s in (args.plant, args.from_step_test, args.from_fmu) if s is not None]
+    if len(sources) > 1:
+        parser.error("give one of a plant file, --from-step-test and --from-fmu")
     try:
-        path = (_identified(args.from_step_test, args.write) if args.from_step_test
-                else args.plant or DEFAULT_PLANT)
+        if args.from_fmu is not None:
+            path = _identified(args.from_fmu, args.write, {
+                "names": args.fmu_names, "sizes": args.step_sizes, "horizon": args.horizon})
+        elif args.from_step_test is not None:
+            path = _identified(args.from_step_test, args.write)
+        else:
+            path = args.plant or DEFAULT_PLANT
         plant = load_plant(path)
     except (PlantFileError, StepTestError) as error:
         parser.error(str(error))

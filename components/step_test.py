@@ -28,7 +28,7 @@ from .identification import Fit, fit_element, step_model
 from .runtime.plant import ELEMENTS
 
 __all__ = ["StepTestError", "COLUMNS", "MIN_SAMPLES", "SETTLE_LAGS", "read_step_test",
-           "identify", "plant_toml"]
+           "identify", "plant_toml", "run_on_fmu"]
 
 COLUMNS = ("time", "u1", "u2", "y1", "y2")
 #: fewest samples after a step
@@ -132,3 +132,53 @@ def plant_toml(name: str, fits: dict[str, Fit], source: str) -> str:
                   f"[nominal.{element}]"]
         lines += [f"{field} = {getattr(p, field)!r}" for field in ("K", "zero", "T1", "T2", "delay")]
     return "\n".join(lines) + "\n"
+
+
+def run_on_fmu(fmu, names=("u1", "u2", "y1", "y2"), sizes=(1.0, 1.0), horizon: float = 200.0,
+               step: float = 0.1, lead: float = 10.0) -> dict[str, np.ndarray]:
+    """The step test run on the FMI 2.0 (or 3.0) co-simulation FMU ``fmu``.
+
+    ``names`` are the FMU's variables for u1, u2, y1, y2. At rest (every input at its
+    start value) for ``lead`` s, u1 steps by ``sizes[0]``, ``horizon`` s later u2 by
+    ``sizes[1]``, and the record ends ``horizon`` s after that: ``time`` from the integer
+    step count, every output read before the step from it (the one FMU session,
+    :class:`components.cosim.session.FmuSession`).
+
+    Raises
+    ------
+    StepTestError
+        If a name is not an input (u1, u2) or an output (y1, y2) of the FMU, or a size is
+        zero; the FMU's own failures as FMPy raises them.
+    """
+    import tempfile
+
+    from .cosim.extracted import extract_fmu
+    from .cosim.session import FmuSession
+    if not all(math.isfinite(s) and s != 0.0 for s in sizes):
+        raise StepTestError(f"the step sizes must be finite and nonzero, got {tuple(sizes)}")
+    with tempfile.TemporaryDirectory(prefix="step_test_") as folder:
+        unzipdir, md = extract_fmu(Path(fmu), Path(folder))
+        causality = {v.name: v.causality for v in md.modelVariables}
+        for role, name in zip(("u1", "u2", "y1", "y2"), names):
+            wanted = "input" if role[0] == "u" else "output"
+            if causality.get(name) != wanted:
+                offered = [n for n, c in causality.items() if c == wanted]
+                raise StepTestError(f"{Path(fmu).name} has no {wanted} {name!r} for {role} "
+                                    f"(its {wanted}s: {', '.join(offered)})")
+        session = FmuSession(unzipdir, md, name="plant")
+        try:
+            session.start(0.0)
+            n = round((lead + 2 * horizon) / step)
+            onsets = (round(lead / step), round((lead + horizon) / step))
+            rows = np.empty((n + 1, 5))
+            base = session.get(names[0], names[1])
+            for k in range(n + 1):
+                t = k * step
+                u = [base[j] + (sizes[j] if k >= onsets[j] else 0.0) for j in (0, 1)]
+                session.set(**{names[0]: u[0], names[1]: u[1]})
+                rows[k] = (t, *u, *session.get(names[2], names[3]))
+                if k < n:
+                    session.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
+        finally:
+            session.close()
+    return dict(zip(COLUMNS, rows.T))

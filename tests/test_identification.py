@@ -139,3 +139,42 @@ def test_a_bad_step_test_file_is_refused_naming_the_row(tmp_path, what, text, re
     with pytest.raises(StepTestError, match=reason) as info:
         read_step_test(path)
     assert str(path) in str(info.value)
+
+
+@pytest.fixture(scope="module")
+def from_fmu(native_dir):
+    from components.step_test import run_on_fmu
+    return identify(run_on_fmu(native_dir / "GrindingCircuit.fmu"))
+
+
+@pytest.mark.parametrize("element", REAL)
+def test_the_step_test_on_the_plant_fmu_finds_its_parameters(from_fmu, element):
+    """The native GrindingCircuit FMU at its defaults is the paper's perturbed plant (REAL):
+    noiseless, the fit finds it to round-off (lags in order: T1 >= T2)."""
+    truth, p = REAL[element], from_fmu[element].parameters
+    assert from_fmu[element].structure == ("SOPDT" if truth.zero == 0.0 else "SOPDT+zero")
+    assert (p.K, p.zero, p.delay) == pytest.approx((truth.K, truth.zero, truth.delay), rel=1e-6)
+    assert (p.T1, p.T2) == pytest.approx(tuple(sorted((truth.T1, truth.T2), reverse=True)),
+                                         rel=1e-6)
+
+
+def test_the_design_command_runs_the_step_test_on_a_plant_fmu(native_dir, tmp_path, capsys):
+    from components.design import NOT_ANALYSED, main
+    out = tmp_path / "mill.toml"
+    assert main(["--from-fmu", str(native_dir / "GrindingCircuit.fmu"), "--horizon", "150",
+                 "--step-sizes", "0.5", "-2", "--write", str(out)]) == NOT_ANALYSED
+    data = read_step_test(out.with_suffix(".csv"))          # the record is kept
+    assert data["time"][-1] == pytest.approx(310.0) and set(data["u2"]) == {0.0, -2.0}
+    assert load_plant(out).nominal["g21"].parameters.K == pytest.approx(REAL["g21"].K, rel=1e-6)
+    assert "g21: SOPDT " in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("names, reason", [
+    (("u1", "y1", "y1", "y2"), "no input 'y1' for u2"),
+    (("u1", "u2", "y1", "nothing"), "no output 'nothing' for y2"),
+])
+def test_a_step_test_on_an_fmu_refuses_names_it_does_not_have(native_dir, names, reason):
+    from components.step_test import run_on_fmu
+    with pytest.raises(StepTestError, match=reason) as info:
+        run_on_fmu(native_dir / "GrindingCircuit.fmu", names=names)
+    assert "its inputs:" in str(info.value) or "its outputs:" in str(info.value)
