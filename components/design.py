@@ -42,7 +42,19 @@ NOT_ANALYSED = 3
 
 
 def polynomial(coefficients, variable: str = "s") -> str:
-    """``[24, 21.2, 1]`` as ``"24 s^2 + 21.2 s + 1"`` (6 significant digits)."""
+    """A polynomial as text, e.g. ``[24, 21.2, 1]`` as ``"24 s^2 + 21.2 s + 1"``.
+
+    Parameters
+    ----------
+    coefficients : sequence of float
+        Highest power first; zero terms are left out (6 significant digits each).
+    variable : str
+        The variable's name.
+
+    Returns
+    -------
+    str
+    """
     c = [float(v) for v in coefficients]
     terms = []
     for k, value in enumerate(c):
@@ -67,7 +79,25 @@ def _ratio(num, den, delay: float = 0.0) -> str:
 
 
 def idob_lines(name: str, element: Element, alpha: float, why: str) -> list[str]:
-    """The printed design of the Idob on ``element`` (``name``, e.g. ``"g11"``) at ``alpha``."""
+    """The printed design of the Idob on one element.
+
+    Parameters
+    ----------
+    name : str
+        The element's name (``"g11"``), also in any error message.
+    element : Element
+        The nominal element the Idob is designed on.
+    alpha : float
+        The low-pass time constant in s.
+    why : str
+        Where ``alpha`` came from, printed beside it.
+
+    Returns
+    -------
+    list of str
+        The lines: the element, its RHP zeros, relative degree and order, the loop
+        direction, ``q`` and ``F_y``.
+    """
     design: IdobDesign = design_eq1(element.num, element.den, element.delay, alpha, name=name)
     degree = len(design.denominator) - len(design.numerator)
     zeros = ", ".join(f"{z:.6g}" for z in design.rhp_zeros) or "none"
@@ -93,15 +123,14 @@ def _identified(source: Path, plant_path: Path | None, fmu_options=None) -> Path
     each element's fit, write the plant file (``plant_path``, default the source's name with
     ``.toml``); its path."""
     from .atomic import write_text
-    from .step_test import COLUMNS, identify, plant_toml, read_step_test, run_on_fmu
+    from .plant_file import plant_from_text
+    from .step_test import identify, plant_toml, read_step_test, run_on_fmu, write_step_test
     plant_path = plant_path or source.with_suffix(".toml")
     if fmu_options is None:
         data = read_step_test(source)
-    else:
+    else:                                   # the record is kept even if the fit fails
         data = run_on_fmu(source, **fmu_options)
-        rows = [",".join(COLUMNS)] + [",".join(repr(float(v)) for v in row)
-                                      for row in zip(*(data[c] for c in COLUMNS))]
-        write_text(plant_path.with_suffix(".csv"), "\n".join(rows) + "\n")
+        write_step_test(plant_path.with_suffix(".csv"), data)
         print(f"ran the step test on {source}: {plant_path.with_suffix('.csv')}")
     fits = identify(data)
     name = re.sub(r"[^A-Za-z0-9_-]", "_", source.stem) or "identified"
@@ -110,9 +139,11 @@ def _identified(source: Path, plant_path: Path | None, fmu_options=None) -> Path
         p = fit.parameters
         print(f"  {element}: {fit.structure:<10} K = {p.K:.6g}, zero = {p.zero:.6g}, T1 = "
               f"{p.T1:.6g}, T2 = {p.T2:.6g}, delay = {p.delay:.6g}; RMS error {fit.rms:.3g}, "
-              f"largest {fit.max_error:.3g} ({100 * fit.max_error / abs(fit.final):.2g} % "
-              f"of the final value)")
-    write_text(plant_path, plant_toml(name, fits, str(source)))
+              f"largest {fit.max_error:.3g}" + (f" ({100 * fit.max_error / abs(fit.final):.2g} % "
+                                                f"of the final value)" if fit.final else ""))
+    text = plant_toml(name, fits, str(source))
+    plant_from_text(text, plant_path)        # the rules of any plant file, before writing
+    write_text(plant_path, text)
     print(f"wrote {plant_path}\n")
     return plant_path
 
@@ -134,11 +165,10 @@ def main(argv=None, prog: str = "python -m components.design") -> int:
                         help="run the step test on this FMI co-simulation plant FMU, then as "
                              "--from-step-test (the record is kept beside the plant file)")
     parser.add_argument("--fmu-names", nargs=4, metavar=("U1", "U2", "Y1", "Y2"),
-                        default=["u1", "u2", "y1", "y2"],
                         help="the FMU's variables for u1 u2 y1 y2 (default: those names)")
     parser.add_argument("--step-sizes", nargs=2, type=float, metavar=("DU1", "DU2"),
-                        default=[1.0, 1.0], help="the steps of u1 and u2 (default 1 1)")
-    parser.add_argument("--horizon", type=float, default=200.0, metavar="S",
+                        help="the steps of u1 and u2 (default 1 1)")
+    parser.add_argument("--horizon", type=float, metavar="S",
                         help="seconds recorded after each step (default 200)")
     parser.add_argument("--write", type=Path, metavar="PLANT.toml",
                         help="where --from-step-test or --from-fmu writes the plant file "
@@ -150,10 +180,18 @@ def main(argv=None, prog: str = "python -m components.design") -> int:
     sources = [s for s in (args.plant, args.from_step_test, args.from_fmu) if s is not None]
     if len(sources) > 1:
         parser.error("give one of a plant file, --from-step-test and --from-fmu")
+    fmu_options = {"names": args.fmu_names, "sizes": args.step_sizes, "horizon": args.horizon}
+    if args.from_fmu is None:
+        given = [f"--{k.replace('_', '-')}" for k in ("fmu_names", "step_sizes", "horizon")
+                 if getattr(args, k) is not None]
+        if given:
+            parser.error(f"{given[0]} belongs to --from-fmu")
+    if args.write is not None and args.from_fmu is None and args.from_step_test is None:
+        parser.error("--write belongs to --from-step-test or --from-fmu")
     try:
         if args.from_fmu is not None:
             path = _identified(args.from_fmu, args.write, {
-                "names": args.fmu_names, "sizes": args.step_sizes, "horizon": args.horizon})
+                k: v for k, v in fmu_options.items() if v is not None})
         elif args.from_step_test is not None:
             path = _identified(args.from_step_test, args.write)
         else:

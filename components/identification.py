@@ -47,13 +47,39 @@ class Fit:
     rms: float            # RMS error of the step response (output units)
     max_error: float      # largest error of the step response
     final: float          # the step's final value in the data (output units)
+    converged: bool       # least_squares met a tolerance (not its evaluation limit)
 
 
 def step_model(p: ElementParameters, t: np.ndarray) -> np.ndarray:
-    """Response of ``p`` to a unit step at ``t = 0``, analytic (zero before the delay)."""
+    """Response of ``p`` to a unit step at ``t = 0``, analytic (zero before the delay).
+
+    The fit needs it at any sample times, so it is written out here rather than taken
+    from :func:`components.runtime.mpc_design.step_response` (exact, at multiples of a
+    sample time); tests/test_identification.py checks the two agree.
+
+    Parameters
+    ----------
+    p : ElementParameters
+        The element (a lag of 0 drops its factor; without lags it must have no zero).
+    t : array_like
+        Times in s after the step.
+
+    Returns
+    -------
+    ndarray
+        The response at ``t``.
+
+    Raises
+    ------
+    ValueError
+        For a zero without a lag (an improper element: its step response has an impulse).
+    """
     tau = np.maximum(np.asarray(t, dtype=float) - p.delay, 0.0)
     T1, T2, z = max(p.T1, p.T2), min(p.T1, p.T2), p.zero
     if T1 == 0.0:                        # a gain and a delay
+        if z != 0.0:
+            raise ValueError(f"zero = {z} without a lag is improper (an impulse in the step "
+                             f"response)")
         shape = np.where(tau > 0.0, 1.0, 0.0)
     elif T2 == 0.0:
         shape = 1.0 - (1.0 - z / T1) * np.exp(-tau / T1)
@@ -93,13 +119,27 @@ def _starts(structure: str, t: np.ndarray, y: np.ndarray):
 
 
 def fit_structure(structure: str, t, y) -> Fit:
-    """The best fit of ``structure`` (a key of :data:`STRUCTURES`) to the unit-step response
-    ``y`` at times ``t`` (the step at ``t = 0``)."""
+    """The best fit of one structure to a unit-step response, over the starts of the data.
+
+    Parameters
+    ----------
+    structure : str
+        A key of :data:`STRUCTURES`.
+    t, y : array_like
+        Times after the step (s) and the response per unit step.
+
+    Returns
+    -------
+    Fit
+        The lags are bounded below by ``1e-6`` of the record (so a zero never stands
+        without a lag).
+    """
     from scipy.optimize import least_squares
     t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
     names = STRUCTURES[structure]
     span = max(float(t[-1]), 1e-9)
-    low = [-np.inf if n in ("K", "zero") else 0.0 for n in names]
+    low = [-np.inf if n in ("K", "zero") else 1e-6 * span if n in ("T1", "T2") else 0.0
+           for n in names]
     high = [np.inf if n != "delay" else span for n in names]
     best = None
     for start in _starts(structure, t, y):
@@ -113,7 +153,7 @@ def fit_structure(structure: str, t, y) -> Fit:
     error = step_model(p, t) - y
     final = float(np.mean(y[-max(1, len(y) // 10):]))
     return Fit(structure, p, float(math.sqrt(np.mean(error ** 2))), float(np.max(np.abs(error))),
-               final)
+               final, bool(best.status > 0))
 
 
 def fit_element(t, y) -> tuple[Fit, dict[str, Fit]]:
@@ -122,6 +162,16 @@ def fit_element(t, y) -> tuple[Fit, dict[str, Fit]]:
     The chosen one is the smallest structure whose RMS error is at most
     ``(1 + RMS_TOLERANCE)`` times the best RMS error of all, or at most
     ``ABSOLUTE_TOLERANCE`` times the final value.
+
+    Parameters
+    ----------
+    t, y : array_like
+        Times after the step (s) and the response per unit step.
+
+    Raises
+    ------
+    ValueError
+        If the chosen structure's fit did not converge.
 
     Returns
     -------
@@ -134,5 +184,8 @@ def fit_element(t, y) -> tuple[Fit, dict[str, Fit]]:
     for name in STRUCTURES:
         fit = fits[name]
         if fit.rms <= (1.0 + RMS_TOLERANCE) * best or fit.rms <= ABSOLUTE_TOLERANCE * abs(fit.final):
+            if not fit.converged:
+                raise ValueError(f"the {name} fit did not converge (least_squares stopped at "
+                                 f"its evaluation limit); the data may not be a step response")
             return fit, fits
     raise AssertionError("unreachable: the best structure is within its own tolerance")

@@ -34,10 +34,10 @@ from pathlib import Path
 import numpy as np
 
 from .runtime.idob_design import MAX_DEGREE, design_eq1
-from .runtime.plant import ELEMENTS, ElementParameters
+from .runtime.plant import ELEMENTS, ElementParameters, element_transfer_function
 
-__all__ = ["PlantFileError", "Element", "Signal", "Plant", "load_plant", "PLANTS",
-           "DEFAULT_PLANT"]
+__all__ = ["PlantFileError", "Element", "Signal", "Plant", "load_plant", "plant_from_text",
+           "PLANTS", "DEFAULT_PLANT"]
 
 #: the shipped plant files
 PLANTS = Path(__file__).resolve().parents[1] / "plants"
@@ -75,6 +75,8 @@ class Element:
 
 @dataclass(frozen=True)
 class Signal:
+    """An input or output of the process: its name, unit and what it is."""
+
     name: str
     unit: str = ""
     description: str = ""
@@ -103,8 +105,13 @@ class Plant:
 
 
 def _number(where: str, key: str, value, low: float | None = None) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise PlantFileError(f"{where} {key}: must be a finite number, got {value!r}")
+    try:
+        number = float(value) if isinstance(value, (int, float)) else math.nan
+    except OverflowError:                # an integer beyond a double
+        number = math.inf
+    if isinstance(value, bool) or not math.isfinite(number):
+        raise PlantFileError(f"{where} {key}: must be a finite number, got {str(value)[:40]}")
+    value = number
     if low is not None and value < low:
         raise PlantFileError(f"{where} {key}: must be >= {low:g}, got {value!r}")
     return float(value)
@@ -147,8 +154,8 @@ def _element(where: str, table, diagonal: bool, nominal: bool) -> Element:
                   for k in ("K", "zero", "T1", "T2")}
         parameters = ElementParameters(values["K"], values["zero"], values["T1"], values["T2"],
                                        delay)
-        num = np.trim_zeros(np.array([values["K"] * values["zero"], values["K"]]), "f")
-        den = np.trim_zeros(np.polymul([values["T1"], 1.0], [values["T2"], 1.0]), "f")
+        num, den, _ = element_transfer_function(parameters)
+        num, den = np.trim_zeros(num, "f"), np.trim_zeros(den, "f")
         num = num if num.size else np.zeros(1)
     if not np.any(den):
         raise PlantFileError(f"{where} den: must not be zero")
@@ -187,8 +194,12 @@ def _signals(where: str, value) -> tuple[Signal, Signal]:
                                  f"(allowed: name, unit, description)")
         if not isinstance(item.get("name"), str) or not item["name"]:
             raise PlantFileError(f"{where}[{k}] name: must be a non-empty string")
-        out.append(Signal(item["name"], str(item.get("unit", "")),
-                          str(item.get("description", ""))))
+        for key in ("unit", "description"):
+            if not isinstance(item.get(key, ""), str):
+                raise PlantFileError(f"{where}[{k}] {key}: must be a string")
+        out.append(Signal(item["name"], item.get("unit", ""), item.get("description", "")))
+    if out[0].name == out[1].name:
+        raise PlantFileError(f"{where}: both are named {out[0].name!r}")
     return out[0], out[1]
 
 
@@ -218,12 +229,28 @@ def load_plant(path=DEFAULT_PLANT) -> Plant:
         the message names the file, the key and the rule.
     """
     path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise PlantFileError(f"{path}: no such plant file") from None
+    except UnicodeDecodeError as error:
+        raise PlantFileError(f"{path}: not a TOML file: {error}") from None
+    return plant_from_text(text, path)
+
+
+def plant_from_text(text: str, path) -> Plant:
+    """The plant file ``text`` (named ``path`` in its messages and kept as its path), checked.
+
+    Raises
+    ------
+    PlantFileError
+        As :func:`load_plant`.
+    """
+    path = Path(path)
     file = str(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise PlantFileError(f"{file}: no such plant file") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
         raise PlantFileError(f"{file}: not a TOML file: {error}") from None
     unknown = sorted(set(data) - set(_TOP))
     if unknown:
@@ -249,7 +276,10 @@ def load_plant(path=DEFAULT_PLANT) -> Plant:
         if not spread < 1.0:
             raise PlantFileError(f"{file} [monte_carlo] spread: must be in [0, 1) (every "
                                  f"parameter times U[1 - spread, 1 + spread]), got {spread}")
-    return Plant(path, name, str(data.get("title", name)), str(data.get("source", "")),
+    for key in ("title", "source"):
+        if not isinstance(data.get(key, ""), str):
+            raise PlantFileError(f"{file} {key}: must be a string")
+    return Plant(path, name, data.get("title", name), data.get("source", ""),
                  _signals(f"{file} [signals] inputs", signals["inputs"]),
                  _signals(f"{file} [signals] outputs", signals["outputs"]),
                  nominal, real, spread)

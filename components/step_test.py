@@ -9,16 +9,17 @@ with its new value. Element ``g_ij`` (output ``i``, input ``j``) is fitted
 fitted response is subtracted first (the plant is linear: superposition).
 
 Refused, with the reason (:class:`StepTestError`): a missing column, a non-finite value
-(its row and column named), time not increasing, an input that never steps or steps more
-than once, both inputs stepping in the same row, no sample before the first step, and a
+(its line and column named), time not increasing, an input that never steps or steps more
+than once, both inputs stepping in the same row, a fit that did not converge, and a
 record too short after a step: shorter than :data:`MIN_SAMPLES` samples, or than the
 fitted element's delay plus :data:`SETTLE_LAGS` times its slowest lag (its final value
-was not seen).
+was not seen). The samples before the first step (at least one) give each output's
+baseline.
 """
 
 from __future__ import annotations
 
-import csv
+import json
 import math
 from pathlib import Path
 
@@ -28,7 +29,7 @@ from .identification import Fit, fit_element, step_model
 from .runtime.plant import ELEMENTS
 
 __all__ = ["StepTestError", "COLUMNS", "MIN_SAMPLES", "SETTLE_LAGS", "read_step_test",
-           "identify", "plant_toml", "run_on_fmu"]
+           "write_step_test", "identify", "plant_toml", "run_on_fmu"]
 
 COLUMNS = ("time", "u1", "u2", "y1", "y2")
 #: fewest samples after a step
@@ -42,36 +43,55 @@ class StepTestError(ValueError):
 
 
 def read_step_test(path) -> dict[str, np.ndarray]:
-    """The columns of the step-test CSV file ``path``, checked (the module docstring)."""
+    """The columns of the step-test CSV file ``path``, checked.
+
+    Parameters
+    ----------
+    path : str or Path
+        A CSV file with a header row naming at least :data:`COLUMNS` (read by
+        :func:`components.results.read_csv`, the project's one CSV reader).
+
+    Returns
+    -------
+    dict of str to ndarray
+        ``time, u1, u2, y1, y2``.
+
+    Raises
+    ------
+    StepTestError
+        If the file is missing or malformed, a column is missing, a value is not finite
+        (its row and column named) or time does not increase strictly.
+    """
+    from .results import read_csv
     path = Path(path)
     try:
-        with open(path, newline="", encoding="utf-8") as handle:
-            rows = list(csv.reader(handle))
+        table = read_csv(path)
     except FileNotFoundError:
         raise StepTestError(f"{path}: no such step-test file") from None
-    if not rows:
-        raise StepTestError(f"{path}: empty: needs a header {','.join(COLUMNS)} and rows")
-    header = [h.strip() for h in rows[0]]
-    missing = [c for c in COLUMNS if c not in header]
+    except ValueError as error:
+        raise StepTestError(str(error)) from None
+    missing = [c for c in COLUMNS if c not in table.dtype.names]
     if missing:
         raise StepTestError(f"{path}: no column {missing[0]!r} (needs {', '.join(COLUMNS)})")
-    data = {}
-    for column in COLUMNS:
-        k = header.index(column)
-        values = []
-        for row, fields in enumerate(rows[1:], start=2):
-            try:
-                value = float(fields[k])
-            except (IndexError, ValueError):
-                raise StepTestError(f"{path} row {row}: {column} is not a number") from None
-            if not math.isfinite(value):
-                raise StepTestError(f"{path} row {row}: {column} = {value} is not finite")
-            values.append(value)
-        data[column] = np.array(values)
+    data = {c: np.array(table[c]) for c in COLUMNS}
+    for column, values in data.items():
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            raise StepTestError(f"{path}, line {bad[0] + 2}: {column} = {values[bad[0]]} is not "
+                                f"finite")
     if not np.all(np.diff(data["time"]) > 0.0):
-        row = int(np.argmin(np.diff(data["time"]) > 0.0)) + 3
-        raise StepTestError(f"{path} row {row}: time must increase strictly")
+        line = int(np.argmin(np.diff(data["time"]) > 0.0)) + 3
+        raise StepTestError(f"{path}, line {line}: time must increase strictly")
     return data
+
+
+def write_step_test(path, data: dict[str, np.ndarray]) -> Path:
+    """Write the step test ``data`` (:data:`COLUMNS`) to ``path`` atomically, full precision."""
+    from .results import write_csv
+    table = np.zeros(len(data["time"]), dtype=[(c, float) for c in COLUMNS])
+    for c in COLUMNS:
+        table[c] = data[c]
+    return write_csv(Path(path), table)
 
 
 def _step_row(u: np.ndarray, name: str) -> int:
@@ -85,8 +105,23 @@ def _step_row(u: np.ndarray, name: str) -> int:
 
 
 def identify(data: dict[str, np.ndarray]) -> dict[str, Fit]:
-    """Every element ``g11 .. g22`` fitted to the step test ``data`` (columns of
-    :data:`COLUMNS`, as :func:`read_step_test` returns them)."""
+    """Every element ``g11 .. g22`` fitted to a step test.
+
+    Parameters
+    ----------
+    data : dict of str to ndarray
+        The columns :data:`COLUMNS`, as :func:`read_step_test` returns them.
+
+    Returns
+    -------
+    dict of str to Fit
+        The chosen fit of each element (:func:`components.identification.fit_element`).
+
+    Raises
+    ------
+    StepTestError
+        For data that cannot be identified (the module docstring).
+    """
     t = data["time"]
     rows = {j: _step_row(data[f"u{j}"], f"u{j}") for j in (1, 2)}
     if rows[1] == rows[2]:
@@ -108,7 +143,10 @@ def identify(data: dict[str, np.ndarray]) -> dict[str, Fit]:
             if j == second:       # the first input's response goes on: subtract its model
                 earlier = fits[f"g{i}{first}"].parameters
                 y = y - steps[first] * step_model(earlier, t[k:end] - t[rows[first]])
-            chosen, _ = fit_element(tau, y / du)
+            try:
+                chosen, _ = fit_element(tau, y / du)
+            except ValueError as error:
+                raise StepTestError(f"g{i}{j}: {error}") from None
             p = chosen.parameters
             settle = p.delay + SETTLE_LAGS * max(p.T1, p.T2)
             if tau[-1] < settle:
@@ -120,10 +158,27 @@ def identify(data: dict[str, np.ndarray]) -> dict[str, Fit]:
 
 
 def plant_toml(name: str, fits: dict[str, Fit], source: str) -> str:
-    """A plant file (components/plant_file.py) of the fitted elements."""
-    lines = [f"# Identified from a step test: {source}", f'name = "{name}"',
-             f'title = "{name} (identified from a step test)"',
-             f'source = "{source}"', "", "[signals]",
+    """The text of a plant file (components/plant_file.py) of the fitted elements.
+
+    Parameters
+    ----------
+    name : str
+        The plant's name (letters, digits, ``_`` and ``-``).
+    fits : dict of str to Fit
+        The element fits, as :func:`identify` returns them.
+    source : str
+        Where the data came from (a path), kept in the file.
+
+    Returns
+    -------
+    str
+    """
+    quoted = {key: json.dumps(value) for key, value in
+              (("name", name), ("title", f"{name} (identified from a step test)"),
+               ("source", source))}        # JSON's string escapes are TOML's basic ones
+    lines = ["# Identified from a step test (the source below)",
+             f"name = {quoted['name']}", f"title = {quoted['title']}",
+             f"source = {quoted['source']}", "", "[signals]",
              'inputs = [{ name = "u1" }, { name = "u2" }]',
              'outputs = [{ name = "y1" }, { name = "y2" }]']
     for element, fit in fits.items():
@@ -156,15 +211,19 @@ def run_on_fmu(fmu, names=("u1", "u2", "y1", "y2"), sizes=(1.0, 1.0), horizon: f
     from .cosim.session import FmuSession
     if not all(math.isfinite(s) and s != 0.0 for s in sizes):
         raise StepTestError(f"the step sizes must be finite and nonzero, got {tuple(sizes)}")
+    for what, value in (("horizon", horizon), ("step", step), ("lead", lead)):
+        if not (math.isfinite(value) and value > 0.0):
+            raise StepTestError(f"the {what} must be finite and > 0 s, got {value}")
     with tempfile.TemporaryDirectory(prefix="step_test_") as folder:
         unzipdir, md = extract_fmu(Path(fmu), Path(folder))
-        causality = {v.name: v.causality for v in md.modelVariables}
+        real = ("Real", "Float64")
+        causality = {v.name: v.causality for v in md.modelVariables if v.type in real}
         for role, name in zip(("u1", "u2", "y1", "y2"), names):
             wanted = "input" if role[0] == "u" else "output"
             if causality.get(name) != wanted:
                 offered = [n for n, c in causality.items() if c == wanted]
-                raise StepTestError(f"{Path(fmu).name} has no {wanted} {name!r} for {role} "
-                                    f"(its {wanted}s: {', '.join(offered)})")
+                raise StepTestError(f"{Path(fmu).name} has no Real {wanted} {name!r} for "
+                                    f"{role} (its Real {wanted}s: {', '.join(offered)})")
         session = FmuSession(unzipdir, md, name="plant")
         try:
             session.start(0.0)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import signal
+import sys
 import time
 
 import numpy as np
@@ -267,7 +268,8 @@ def test_an_interrupt_stops_the_master_and_keeps_the_results(fmu_dir, delay):
     armed = [True]
 
     def interrupt(signum, frame):
-        if armed[0]:
+        # not again while the master is already handling one (its own except clause)
+        if armed[0] and not isinstance(sys.exc_info()[1], KeyboardInterrupt):
             raise KeyboardInterrupt
     previous = signal.signal(signal.SIGALRM, interrupt)
     try:

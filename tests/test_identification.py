@@ -127,13 +127,14 @@ def test_step_data_that_cannot_be_identified_is_refused_with_its_reason(what, ed
 
 
 @pytest.mark.parametrize("what, text, reason", [
-    ("non-finite", "time,u1,u2,y1,y2\n0,0,0,0,0\n0.1,1,0,nan,0\n", "row 3: y1 = nan is not finite"),
+    ("non-finite", "time,u1,u2,y1,y2\n0,0,0,0,0\n0.1,1,0,nan,0\n", "line 3: y1 = nan is not finite"),
     ("missing column", "time,u1,u2,y1\n0,0,0,0\n", "no column 'y2'"),
-    ("not a number", "time,u1,u2,y1,y2\n0,0,0,x,0\n", "row 2: y1 is not a number"),
+    ("not a number", "time,u1,u2,y1,y2\n0,0,0,x,0\n", "line 2: not a number"),
+    ("short row", "time,u1,u2,y1,y2\n0,0,0,0\n", "line 2: 4 fields"),
     ("time backwards", "time,u1,u2,y1,y2\n0,0,0,0,0\n0.2,0,0,0,0\n0.1,0,0,0,0\n",
-     "row 4: time must increase"),
+     "line 4: time must increase"),
 ])
-def test_a_bad_step_test_file_is_refused_naming_the_row(tmp_path, what, text, reason):
+def test_a_bad_step_test_file_is_refused_naming_the_line(tmp_path, what, text, reason):
     path = tmp_path / "bad.csv"
     path.write_text(text)
     with pytest.raises(StepTestError, match=reason) as info:
@@ -170,11 +171,55 @@ def test_the_design_command_runs_the_step_test_on_a_plant_fmu(native_dir, tmp_pa
 
 
 @pytest.mark.parametrize("names, reason", [
-    (("u1", "y1", "y1", "y2"), "no input 'y1' for u2"),
-    (("u1", "u2", "y1", "nothing"), "no output 'nothing' for y2"),
+    (("u1", "y1", "y1", "y2"), "no Real input 'y1' for u2"),
+    (("u1", "u2", "y1", "nothing"), "no Real output 'nothing' for y2"),
 ])
 def test_a_step_test_on_an_fmu_refuses_names_it_does_not_have(native_dir, names, reason):
     from components.step_test import run_on_fmu
     with pytest.raises(StepTestError, match=reason) as info:
         run_on_fmu(native_dir / "GrindingCircuit.fmu", names=names)
-    assert "its inputs:" in str(info.value) or "its outputs:" in str(info.value)
+    assert "its Real inputs:" in str(info.value) or "its Real outputs:" in str(info.value)
+
+
+def test_an_uncoupled_element_and_an_awkward_path_still_give_a_loadable_plant_file(tmp_path, capsys):
+    """g12 = 0 (no response to u2 on y1: the fit's final value is 0) and a source path
+    with a backslash and a quote: the written file reads back with its source intact."""
+    from components.design import NOT_ANALYSED, main
+    data = simulated(noise=0.0)
+    k = int(round(STEPS[2] / H))
+    data["y1"][k:] = data["y1"][k:] - step_response(NOMINAL["g12"], H, len(data["y1"]) - 1 - k)
+    csv = write_csv(tmp_path / 'odd\\"name.csv', data)
+    out = tmp_path / "odd.toml"
+    assert main(["--from-step-test", str(csv), "--write", str(out)]) == NOT_ANALYSED
+    plant = load_plant(out)
+    assert plant.source == str(csv) and abs(plant.nominal["g12"].parameters.K) < 1e-9
+    assert "g12:" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, reason", [
+    (["--horizon", "10"], "--horizon belongs to --from-fmu"),
+    (["--step-sizes", "1", "2"], "--step-sizes belongs to --from-fmu"),
+    (["--write", "x.toml"], "--write belongs to"),
+    (["plants/wood_berry.toml", "--from-step-test", "x.csv"], "give one of"),
+])
+def test_options_that_would_be_ignored_are_refused(argv, reason, capsys):
+    from components.design import main
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 2 and reason in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("options, reason", [
+    ({"horizon": -1.0}, "horizon must be finite and > 0"),
+    ({"horizon": float("nan")}, "horizon must be finite and > 0"),
+    ({"sizes": (1.0, 0.0)}, "step sizes must be finite and nonzero"),
+])
+def test_a_step_test_on_an_fmu_refuses_bad_settings(native_dir, options, reason):
+    from components.step_test import run_on_fmu
+    with pytest.raises(StepTestError, match=reason):
+        run_on_fmu(native_dir / "GrindingCircuit.fmu", **options)
+
+
+def test_a_zero_without_a_lag_has_no_step_model():
+    with pytest.raises(ValueError, match="improper"):
+        step_model(ElementParameters(1.0, 2.0, 0.0, 0.0, 1.0), np.arange(5.0))

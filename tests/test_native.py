@@ -111,6 +111,26 @@ def test_only_the_model_table_and_the_model_files_include_the_model(native):
         {c: len(v) for c, v in closures.items()}
 
 
+@pytest.mark.parametrize("name", NATIVE)
+def test_an_fmi3_edition_compiles_only_its_table_and_its_layer_beyond_the_fmi2_one(
+        tmp_path, name):
+    """Every other C file reads the same bytes in both editions: the same object."""
+    from components.native.build import stage_sources
+    from components.native.toolchain import _included
+    staged = {}
+    for fmi in (2, 3):
+        folder = tmp_path / f"fmi{fmi}"
+        c_files, _ = stage_sources(name, folder, fmi=fmi)
+        staged[fmi] = {c: tuple((n, (folder / n).read_bytes())
+                                for n in sorted(_included(folder, c, set())))
+                       for c in c_files}
+    own = {"model_table.c", "fmi2_layer.c", "fmi3_layer.c"}
+    shared = set(staged[2]) - own
+    assert shared == set(staged[3]) - own and "fmi_core.c" in shared
+    assert all(staged[2][c] == staged[3][c] for c in shared)
+    assert staged[2]["model_table.c"] != staged[3]["model_table.c"]       # the GUIDs differ
+
+
 def _readelf(*args) -> str:
     if shutil.which("readelf") is None:
         pytest.skip("readelf (binutils) is not installed")

@@ -118,8 +118,19 @@ def format_table(recommendations) -> str:
 
 
 def print_recommendations(outers=("fuzzy", "mpc")) -> list[Recommendation]:
-    """Print the SISO robust bounds and the table of each outer loop of ``outers`` (with
-    the one alpha both loops may share) for the paper's plant; the first loop's table."""
+    """Print the paper's plant's SISO robust bounds and each outer loop's table.
+
+    Parameters
+    ----------
+    outers : sequence of str
+        Keys of :data:`OUTER_LOOPS`; each table is followed by the one alpha both loops
+        may share.
+
+    Returns
+    -------
+    list of Recommendation
+        The table of the first outer loop.
+    """
     bounds = [robust_alpha_min(NOMINAL[f"g{i}{i}"], plants=[REAL[f"g{i}{i}"]]) for i in (1, 2)]
     print("SISO robust bounds without margin: " + ", ".join(f"{b:.3g} s" for b in bounds))
     tables = []
