@@ -223,3 +223,56 @@ def test_a_step_test_on_an_fmu_refuses_bad_settings(native_dir, options, reason)
 def test_a_zero_without_a_lag_has_no_step_model():
     with pytest.raises(ValueError, match="improper"):
         step_model(ElementParameters(1.0, 2.0, 0.0, 0.0, 1.0), np.arange(5.0))
+
+
+FOREIGN_NAMES = ("ore_feed", "water", "particle_size", "circulating_load")
+
+
+@pytest.fixture(scope="module")
+def foreign_fmu(tmp_path_factory):
+    """tests/foreign_plant/: a hand-written FMI 2.0 CS plant FMU that shares no code with
+    ours (the paper's perturbed plant as sums of analytic step responses), built with cc."""
+    import shutil
+    import subprocess
+    import zipfile
+    from pathlib import Path
+
+    from components.native.build import fmi_headers
+    if shutil.which("cc") is None:
+        pytest.skip("no C compiler")
+    source = Path(__file__).parent / "foreign_plant"
+    folder = tmp_path_factory.mktemp("foreign")
+    library = folder / "ForeignPlant.so"
+    subprocess.run(["cc", "-std=c99", "-Wall", "-Werror", "-O2", "-fPIC", "-shared",
+                    f"-I{fmi_headers()}", "-o", str(library), str(source / "foreign_plant.c"),
+                    "-lm"], check=True, capture_output=True)
+    fmu = folder / "ForeignPlant.fmu"
+    with zipfile.ZipFile(fmu, "w") as archive:
+        archive.write(source / "modelDescription.xml", "modelDescription.xml")
+        archive.write(library, "binaries/linux64/ForeignPlant.so")
+        archive.write(source / "foreign_plant.c", "sources/foreign_plant.c")
+    return fmu
+
+
+def test_the_foreign_plant_fmu_answers_the_step_test_as_our_grinding_circuit(
+        foreign_fmu, native_dir):
+    from components.step_test import run_on_fmu
+    ours = run_on_fmu(native_dir / "GrindingCircuit.fmu")
+    theirs = run_on_fmu(foreign_fmu, names=FOREIGN_NAMES)
+    for column in ("time", "u1", "u2"):
+        assert np.array_equal(ours[column], theirs[column])
+    for column in ("y1", "y2"):
+        np.testing.assert_allclose(theirs[column], ours[column], rtol=0, atol=1e-12)
+
+
+def test_the_design_command_identifies_the_foreign_plant_fmu(foreign_fmu, tmp_path, capsys):
+    from components.design import NOT_ANALYSED, main
+    out = tmp_path / "foreign.toml"
+    assert main(["--from-fmu", str(foreign_fmu), "--fmu-names", *FOREIGN_NAMES,
+                 "--write", str(out)]) == NOT_ANALYSED
+    plant = load_plant(out)
+    for element, truth in REAL.items():
+        p = plant.nominal[element].parameters
+        assert (p.K, p.zero, p.delay) == pytest.approx((truth.K, truth.zero, truth.delay),
+                                                       rel=1e-6), element
+    assert "identified from" in capsys.readouterr().out
