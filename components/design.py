@@ -2,17 +2,18 @@
 
 For each loop ``i`` it prints the nominal diagonal element ``g_ii``, its right-half-plane
 zeros, relative degree and low-pass order, the loop direction (the sign of ``g_ii(0)``)
-and Eq. (1)'s filters ``q`` and ``F_y`` as polynomials at an alpha. For the paper's
-grinding circuit (the file's nominal and real matrices are the paper's) it first prints
-the recommendation tables of :mod:`components.analysis.recommend` (the robust, coupled
-sampled-loop and noise bounds, and the recommended alpha with its reason), and the
-filters are shown at the recommended alpha of the first outer loop asked for.
+and Eq. (1)'s filters ``q`` and ``F_y`` as polynomials at an alpha. For a plant whose
+elements are all in section 5's form it first prints the recommendation tables of
+:mod:`components.analysis.recommend` on that plant (the robust bound against its
+``[real]`` table, the coupled sampled-loop and noise bounds, and the recommended alpha
+with its reason), and the filters are shown at the recommended alpha of the first outer
+loop asked for. For a plant other than the paper's it says which settings the analysis
+took and from where (:data:`SETTINGS`): the MPC's model is that plant's nominal matrix,
+and the fuzzy loop's gains do not enter its small-signal bound.
 
-For any other plant the loop analysis is not computed, and the command says so and exits
-with status 3: the coupled bound needs that plant's own outer-loop settings (fuzzy gains
-from the tuning procedure, loop directions from the gain signs, the MPC's model from
-``g_n``), and the grinding circuit's are never reused. The filters are then shown at the
-default alpha, and the output says so.
+For a plant with an element in coefficient form the loop analysis is not computed (the
+sampled-loop analysis takes section 5's form only so far); the command says so, shows
+the filters at the default alpha and exits with status 3.
 
     python -m components.design plants/wood_berry.toml
     idobfuzzy design plants/grinding_circuit.toml --outer mpc
@@ -39,6 +40,13 @@ __all__ = ["polynomial", "idob_lines", "is_paper_plant", "main"]
 
 #: the exit status when the Idob design is printed but the loop analysis is not available
 NOT_ANALYSED = 3
+#: what the analysis of a plant other than the paper's takes, and from where
+SETTINGS = ("Settings of the analysis: the fuzzy outer loop enters through its linearisation "
+            "at the origin, which is zero for the paper's rule base, so its gains and loop "
+            "directions do not enter the small-signal bounds (large signals need the alpha "
+            "sweep); the MPC's model is this plant's nominal matrix, and its T = 5 s, Np = "
+            "60, Nc = 20 and weights WY = 2, WU = 4 are the paper's, not tuned for this "
+            "plant.")
 
 
 def polynomial(coefficients, variable: str = "s") -> str:
@@ -201,9 +209,15 @@ def main(argv=None, prog: str = "python -m components.design") -> int:
         parser.error(str(error))
     print(f"{plant.title} ({plant.path})")
     alphas, why, status = {}, "the default alpha: no analysis for this plant", NOT_ANALYSED
-    if is_paper_plant(plant):
+    nominal, real = plant.paper_parameters("nominal"), plant.paper_parameters("real")
+    if nominal is not None and real is not None:
         from .analysis.recommend import print_recommendations
-        first = print_recommendations(args.outer)
+        if not is_paper_plant(plant):
+            print(textwrap.fill(SETTINGS + (" The real plant is the file's [real] table."
+                                            if plant.real_given else
+                                            " No [real] table: the real plant is the "
+                                            "nominal one, so the robust bound is 0."), 88))
+        first = print_recommendations(args.outer, plant=real, nominal=nominal)
         alphas = {r.loop: r.alpha for r in first}
         why, status = f"recommended for the {args.outer[0]} outer loop", 0
     for i in (1, 2):
@@ -213,11 +227,9 @@ def main(argv=None, prog: str = "python -m components.design") -> int:
     if status:
         print("\n" + textwrap.fill(
             "loop analysis (robust, coupled and noise bounds, recommended alpha): not "
-            "computed for this plant. Its coupled sampled loop needs this plant's own "
-            "outer-loop settings (fuzzy gains from the tuning procedure, loop directions "
-            "from the gain signs, the MPC's model from g_n), which are derived only for "
-            "the paper's grinding circuit so far; the grinding circuit's settings are "
-            "never reused for another plant.", 88))
+            "computed for this plant: the sampled-loop analysis takes elements in section "
+            "5's form (K, zero, T1, T2, delay) only so far, and an element of this file is "
+            "in coefficient form. No other plant's settings are used instead.", 88))
     return status
 
 

@@ -95,6 +95,7 @@ class Plant:
     nominal: dict[str, Element]
     real: dict[str, Element]
     spread: float | None
+    real_given: bool = False        # False: no [real] table, the real plant is the nominal
 
     def paper_parameters(self, which: str = "nominal") -> dict[str, ElementParameters] | None:
         """``{g11: ElementParameters ...}`` if every element of ``which`` is in section 5's
@@ -282,4 +283,4 @@ def plant_from_text(text: str, path) -> Plant:
     return Plant(path, name, data.get("title", name), data.get("source", ""),
                  _signals(f"{file} [signals] inputs", signals["inputs"]),
                  _signals(f"{file} [signals] outputs", signals["outputs"]),
-                 nominal, real, spread)
+                 nominal, real, spread, "real" in data)

@@ -91,10 +91,10 @@ def test_a_noiseless_fopdt_is_chosen_as_fopdt():
 
 
 def test_the_design_command_writes_the_identified_plant_file(tmp_path, capsys):
-    from components.design import NOT_ANALYSED, main
+    from components.design import main
     csv = write_csv(tmp_path / "my_mill.csv", simulated(noise=0.0))
     out = tmp_path / "my_mill.toml"
-    assert main(["--from-step-test", str(csv), "--write", str(out)]) == NOT_ANALYSED
+    assert main(["--from-step-test", str(csv), "--write", str(out), "--outer", "fuzzy"]) == 0
     text = capsys.readouterr().out
     assert f"wrote {out}" in text and "g21: SOPDT " in text
     plant = load_plant(out)
@@ -160,10 +160,10 @@ def test_the_step_test_on_the_plant_fmu_finds_its_parameters(from_fmu, element):
 
 
 def test_the_design_command_runs_the_step_test_on_a_plant_fmu(native_dir, tmp_path, capsys):
-    from components.design import NOT_ANALYSED, main
+    from components.design import main
     out = tmp_path / "mill.toml"
     assert main(["--from-fmu", str(native_dir / "GrindingCircuit.fmu"), "--horizon", "150",
-                 "--step-sizes", "0.5", "-2", "--write", str(out)]) == NOT_ANALYSED
+                 "--step-sizes", "0.5", "-2", "--write", str(out), "--outer", "fuzzy"]) == 0
     data = read_step_test(out.with_suffix(".csv"))          # the record is kept
     assert data["time"][-1] == pytest.approx(310.0) and set(data["u2"]) == {0.0, -2.0}
     assert load_plant(out).nominal["g21"].parameters.K == pytest.approx(REAL["g21"].K, rel=1e-6)
@@ -184,13 +184,13 @@ def test_a_step_test_on_an_fmu_refuses_names_it_does_not_have(native_dir, names,
 def test_an_uncoupled_element_and_an_awkward_path_still_give_a_loadable_plant_file(tmp_path, capsys):
     """g12 = 0 (no response to u2 on y1: the fit's final value is 0) and a source path
     with a backslash and a quote: the written file reads back with its source intact."""
-    from components.design import NOT_ANALYSED, main
+    from components.design import main
     data = simulated(noise=0.0)
     k = int(round(STEPS[2] / H))
     data["y1"][k:] = data["y1"][k:] - step_response(NOMINAL["g12"], H, len(data["y1"]) - 1 - k)
     csv = write_csv(tmp_path / 'odd\\"name.csv', data)
     out = tmp_path / "odd.toml"
-    assert main(["--from-step-test", str(csv), "--write", str(out)]) == NOT_ANALYSED
+    assert main(["--from-step-test", str(csv), "--write", str(out), "--outer", "fuzzy"]) == 0
     plant = load_plant(out)
     assert plant.source == str(csv) and abs(plant.nominal["g12"].parameters.K) < 1e-9
     assert "g12:" in capsys.readouterr().out
@@ -266,10 +266,10 @@ def test_the_foreign_plant_fmu_answers_the_step_test_as_our_grinding_circuit(
 
 
 def test_the_design_command_identifies_the_foreign_plant_fmu(foreign_fmu, tmp_path, capsys):
-    from components.design import NOT_ANALYSED, main
+    from components.design import main
     out = tmp_path / "foreign.toml"
     assert main(["--from-fmu", str(foreign_fmu), "--fmu-names", *FOREIGN_NAMES,
-                 "--write", str(out)]) == NOT_ANALYSED
+                 "--write", str(out), "--outer", "fuzzy"]) == 0
     plant = load_plant(out)
     for element, truth in REAL.items():
         p = plant.nominal[element].parameters

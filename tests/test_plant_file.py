@@ -139,13 +139,28 @@ def test_the_papers_plant_gives_todays_recommendation_table(capsys, recommendati
     assert "RHP zeros: 0.454545; relative degree 1; order 1" in out     # g11: 1/2.2
 
 
-def test_another_plant_gets_its_idob_design_and_no_borrowed_analysis(capsys):
+def test_a_coefficient_form_plant_gets_its_idob_design_and_no_borrowed_analysis(capsys):
     assert main([str(PLANTS / "complex_rhp_third_order.toml")]) == NOT_ANALYSED
     out = " ".join(capsys.readouterr().out.split())
     assert "RHP zeros: 0.1+0.2j, 0.1-0.2j; relative degree 1; order 1" in out
     assert "RHP zeros: 0.25; relative degree 2; order 2" in out
-    assert "not computed for this plant" in out and "never reused" in out
+    assert "not computed for this plant" in out and "No other plant's settings" in out
     assert "coupled loop stability" not in out           # no grinding-circuit table
+
+
+def test_wood_berry_is_analysed_on_its_own_model_and_says_what_it_took(capsys):
+    """The MPC's model is the column's nominal matrix (it was the grinding circuit's, which
+    put the IDOB-MPC bound at about 3,900 s); the table is recommend_alpha's on the file."""
+    from components.analysis.recommend import format_table, recommend_alpha
+    assert main([str(PLANTS / "wood_berry.toml"), "--outer", "mpc"]) == 0
+    out = capsys.readouterr().out
+    column = load_plant(PLANTS / "wood_berry.toml").paper_parameters()
+    table = recommend_alpha(plant=column, nominal=column, outer="mpc")
+    assert format_table(table) in out
+    assert all(r.alpha < 10.0 and r.robust_bound == 0.0 for r in table)
+    text = " ".join(out.split())
+    assert "the MPC's model is this plant's nominal matrix" in text
+    assert "No [real] table: the real plant is the nominal one" in text
 
 
 def test_a_bad_plant_file_is_one_line_not_a_traceback(tmp_path, capsys):

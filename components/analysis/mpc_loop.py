@@ -37,9 +37,12 @@ __all__ = ["mpc_feedback", "MpcLoopModel", "spectral_radius", "predicted_alpha_m
            "mpc_alone_spectral_radius"]
 
 
-@lru_cache(maxsize=1)
-def _default_design() -> MpcDesign:
-    return design_mpc()
+@lru_cache(maxsize=4)
+def _default_design(nominal: tuple) -> MpcDesign:
+    """The paper's MPC settings (T = 5 s, Np = 60, Nc = 20, the weights) with the nominal
+    model ``nominal`` (``(name, ElementParameters)`` pairs) as the MPC's model (DESIGN 13:
+    the MPC's model is the nominal plant)."""
+    return design_mpc(dict(nominal))
 
 
 def mpc_feedback(design: MpcDesign) -> tuple[np.ndarray, np.ndarray]:
@@ -77,7 +80,7 @@ class MpcLoopModel(SampledLoop):
         False: MPC alone (``u = u0``, the Idobs keep estimating).
     design : MpcDesign, optional
         The MPC (default :func:`~components.runtime.mpc_design.design_mpc`
-        with the seed's values on the nominal model); its ``sample_time``
+        with the seed's values on ``nominal``, the MPC's model); its ``sample_time``
         must be a multiple of ``step``.
 
     Raises
@@ -89,7 +92,8 @@ class MpcLoopModel(SampledLoop):
     def __init__(self, alpha, step: float = 0.1, plant=REAL, nominal=NOMINAL,
                  order: int | None = None, idob_enabled: bool = True,
                  design: MpcDesign | None = None):
-        self.design = _default_design() if design is None else design
+        self.design = _default_design(tuple(sorted(dict(nominal).items()))) \
+            if design is None else design
         if not isinstance(self.design, MpcDesign):
             raise TypeError(f"design must be an MpcDesign, got {type(self.design).__name__}")
         self.period = steps_per_sample(self.design.sample_time, float(step), "the MPC sample_time")

@@ -117,29 +117,32 @@ def format_table(recommendations) -> str:
     return "\n".join(lines)
 
 
-def print_recommendations(outers=("fuzzy", "mpc")) -> list[Recommendation]:
-    """Print the paper's plant's SISO robust bounds and each outer loop's table.
+def print_recommendations(outers=("fuzzy", "mpc"), plant=REAL,
+                          nominal=NOMINAL) -> list[Recommendation]:
+    """Print the SISO robust bounds and each outer loop's table (default the paper's plant).
 
     Parameters
     ----------
     outers : sequence of str
         Keys of :data:`OUTER_LOOPS`; each table is followed by the one alpha both loops
         may share.
+    plant, nominal : mapping of str to ElementParameters
+        The real plant and the nominal model (:func:`recommend_alpha`).
 
     Returns
     -------
     list of Recommendation
         The table of the first outer loop.
     """
-    bounds = [robust_alpha_min(NOMINAL[f"g{i}{i}"], plants=[REAL[f"g{i}{i}"]]) for i in (1, 2)]
+    bounds = [robust_alpha_min(nominal[f"g{i}{i}"], plants=[plant[f"g{i}{i}"]]) for i in (1, 2)]
     print("SISO robust bounds without margin: " + ", ".join(f"{b:.3g} s" for b in bounds))
     tables = []
     for name in outers:
         title = {"fuzzy": "IDOB-FUZZY", "mpc": "IDOB-MPC"}[name]
         print(f"\n{title} (outer = {name!r}), H = 0.1 s")
-        tables.append(recommend_alpha(outer=name))
+        tables.append(recommend_alpha(plant=plant, nominal=nominal, outer=name))
         print(format_table(tables[-1]))
-        shared = recommend_alpha(outer=name, equal=True)
+        shared = recommend_alpha(plant=plant, nominal=nominal, outer=name, equal=True)
         print(f"one alpha for both loops (coupled bound on the diagonal "
               f"{shared[0].coupled_bound:.3g} s): {max(r.alpha for r in shared):.3g} s")
     return tables[0]
