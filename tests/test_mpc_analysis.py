@@ -133,3 +133,20 @@ def test_predicted_mpc_bound_separates_decaying_and_growing_runs(mpc_predicted_a
         tail = max(np.max(np.abs(run[y][-2000:])) for y in ("plant.y1", "plant.y2"))
         assert (tail > 1e-2) == grows, (alpha, tail)
         assert math.isfinite(tail)
+
+
+def test_the_mpc_model_of_the_loop_is_the_nominal_plant_given():
+    """DESIGN 13: the MPC's model is the nominal plant. For another plant (Wood-Berry) the
+    loop's MPC is designed on it, not on the grinding circuit (which put its IDOB-MPC bound
+    at about 3,900 s); for the paper's plant nothing changes."""
+    import numpy as np
+
+    from components.analysis.mpc_loop import MpcLoopModel
+    from components.plant_file import PLANTS, load_plant
+    from components.runtime.mpc_design import design_mpc
+    from components.runtime.plant import NOMINAL
+    column = load_plant(PLANTS / "wood_berry.toml").paper_parameters()
+    loop = MpcLoopModel((1.0, 1.0), plant=column, nominal=column)
+    assert np.array_equal(loop.design.gain, design_mpc(column).gain)
+    assert not np.array_equal(loop.design.gain, design_mpc(NOMINAL).gain)
+    assert np.array_equal(MpcLoopModel((20.0, 20.0)).design.gain, design_mpc(NOMINAL).gain)

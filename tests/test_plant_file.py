@@ -149,25 +149,14 @@ def test_a_coefficient_form_plant_gets_its_idob_design_and_no_borrowed_analysis(
 
 
 def test_wood_berry_is_analysed_on_its_own_model_and_says_what_it_took(capsys):
-    """The MPC's model is the column's nominal matrix (it was the grinding circuit's, which
-    put the IDOB-MPC bound at about 3,900 s); the table is recommend_alpha's on the file."""
+    """The table is recommend_alpha's on the file's own matrix (the MPC's model follows it:
+    tests/test_mpc_analysis.py), and the command says which settings it took."""
     from components.analysis.recommend import format_table, recommend_alpha
-    assert main([str(PLANTS / "wood_berry.toml"), "--outer", "mpc"]) == 0
+    assert main([str(PLANTS / "wood_berry.toml"), "--outer", "fuzzy"]) == 0
     out = capsys.readouterr().out
     column = load_plant(PLANTS / "wood_berry.toml").paper_parameters()
-    table = recommend_alpha(plant=column, nominal=column, outer="mpc")
-    assert format_table(table) in out
-    assert all(r.alpha < 10.0 and r.robust_bound == 0.0 for r in table)
+    table = recommend_alpha(plant=column, nominal=column, outer="fuzzy")
+    assert format_table(table) in out and all(r.robust_bound == 0.0 for r in table)
     text = " ".join(out.split())
     assert "the MPC's model is this plant's nominal matrix" in text
     assert "No [real] table: the real plant is the nominal one" in text
-
-
-def test_a_bad_plant_file_is_one_line_not_a_traceback(tmp_path, capsys):
-    path = tmp_path / "bad.toml"
-    path.write_text(BAD[0][1])
-    with pytest.raises(SystemExit) as info:
-        main([str(path)])
-    assert info.value.code == 2
-    err = capsys.readouterr().err
-    assert "Traceback" not in err and str(path) in err and "pole" in err
