@@ -102,28 +102,8 @@ FMI2_Export fmi2Status fmi2EnterInitializationMode(fmi2Component c)
     return (fmi2Status)core_enter_initialization(m, "fmi2EnterInitializationMode");
 }
 
-FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c)
-{
-    ENTER(c, "fmi2ExitInitializationMode");
-    return (fmi2Status)core_exit_initialization(m, "fmi2ExitInitializationMode");
-}
-
-FMI2_Export fmi2Status fmi2Terminate(fmi2Component c)
-{
-    ENTER(c, "fmi2Terminate");
-    if (core_require(m, "fmi2Terminate", STEP_COMPLETE, INITIALIZATION)) return fmi2Error;
-    m->state = TERMINATED;
-    return fmi2OK;
-}
-
-/* Back to fmi2Instantiate's state; the FMU states stay (the host may still set them)
- * until fmi2FreeFMUstate or fmi2FreeInstance. */
-FMI2_Export fmi2Status fmi2Reset(fmi2Component c)
-{
-    ENTER(c, "fmi2Reset");
-    core_reset(m);
-    return fmi2OK;
-}
+/* fmi2Terminate also from initialization mode, as FMI 2.0 allows */
+CORE_LIFECYCLE_ENTRY_POINTS(FMI2_Export, fmi2, fmi2Component, INITIALIZATION)
 
 /* -- getting and setting values ------------------------------------------------------- */
 

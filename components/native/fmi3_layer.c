@@ -155,32 +155,12 @@ FMI3_Export fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean t
     return (fmi3Status)core_enter_initialization(m, call);
 }
 
-FMI3_Export fmi3Status fmi3ExitInitializationMode(fmi3Instance c)
-{
-    ENTER(c, "fmi3ExitInitializationMode");
-    return (fmi3Status)core_exit_initialization(m, "fmi3ExitInitializationMode");
-}
+/* fmi3Terminate in Step Mode only, as the standard says */
+CORE_LIFECYCLE_ENTRY_POINTS(FMI3_Export, fmi3, fmi3Instance, STEP_COMPLETE)
 
 FMI3_Export fmi3Status fmi3EnterEventMode(fmi3Instance c)
 {
     return unsupported(c, "fmi3EnterEventMode", NO_EVENT_MODE);
-}
-
-FMI3_Export fmi3Status fmi3Terminate(fmi3Instance c)
-{
-    ENTER(c, "fmi3Terminate");
-    if (core_require(m, "fmi3Terminate", STEP_COMPLETE, STEP_COMPLETE)) return fmi3Error;
-    m->state = TERMINATED;
-    return fmi3OK;
-}
-
-/* Back to the state after instantiation; the FMU states stay until fmi3FreeFMUState
- * or fmi3FreeInstance. */
-FMI3_Export fmi3Status fmi3Reset(fmi3Instance c)
-{
-    ENTER(c, "fmi3Reset");
-    core_reset(m);
-    return fmi3OK;
 }
 
 /* -- getting and setting values ------------------------------------------------------- */

@@ -194,6 +194,31 @@ int core_serialize(Instance *m, void *handle, unsigned char *bytes, size_t size,
 int core_deserialize(Instance *m, const unsigned char *bytes, size_t size, void **handle,
                      const char *call);
 
+/* ExitInitializationMode, Terminate and Reset of a layer, written once for both
+ * standards: E the export macro, P the prefix (fmi2, fmi3), I the instance type, and
+ * TERMINABLE the state besides STEP_COMPLETE in which Terminate is allowed (FMI 2.0:
+ * INITIALIZATION; FMI 3.0 allows Step Mode only).  Reset goes back to the state after
+ * instantiation; the FMU states stay until they are freed or the instance is. */
+#define CORE_LIFECYCLE_ENTRY_POINTS(E, P, I, TERMINABLE)                                      \
+    E P##Status P##ExitInitializationMode(I c)                                               \
+    {                                                                                        \
+        ENTER(c, #P "ExitInitializationMode");                                               \
+        return (P##Status)core_exit_initialization(m, #P "ExitInitializationMode");          \
+    }                                                                                        \
+    E P##Status P##Terminate(I c)                                                            \
+    {                                                                                        \
+        ENTER(c, #P "Terminate");                                                            \
+        if (core_require(m, #P "Terminate", STEP_COMPLETE, TERMINABLE)) return P##Error;      \
+        m->state = TERMINATED;                                                               \
+        return P##OK;                                                                        \
+    }                                                                                        \
+    E P##Status P##Reset(I c)                                                                \
+    {                                                                                        \
+        ENTER(c, #P "Reset");                                                                \
+        core_reset(m);                                                                       \
+        return P##OK;                                                                        \
+    }
+
 /* The six FMU-state entry points of a layer, written once for both standards: each one
  * the layer's ENTER and its core call, under the standard's names.  E is the export
  * macro, P the prefix (fmi2, fmi3), I, S, B the instance, FMU-state and byte types,
