@@ -452,7 +452,7 @@ static int apply_inputs(Instance *m, const int *index, const double *value, size
     if (b && feedthrough) {
         Err err;
         ERR_INIT(err);
-        double out[CORE_MAX_OUTPUTS];
+        double out[CORE_MAX_OUTPUTS] = {0.0}; /* the room past N_OUTPUTS too: copied whole */
         if (counted(m, &err, evaluate(b, trial, out, &err))) return refused(m, &err);
         memcpy(m->outputs, out, sizeof out);
         m->outputs_valid = 1;
@@ -604,7 +604,8 @@ static int restore(Instance *into, const unsigned char *data, size_t size, Err *
     int has_stop = 0, has_block;
     double start, stop = 0.0, now, inputs[CORE_MAX_INPUTS], params[CORE_MAX_PARAMETERS];
     double outputs[CORE_MAX_OUTPUTS];
-    memset(inputs, 0, sizeof inputs); /* the dummy slot of a block without inputs too */
+    memset(inputs, 0, sizeof inputs); /* the room past the model's counts too: copied whole */
+    memset(params, 0, sizeof params);
     memset(outputs, 0, sizeof outputs);
     if (r_int(&r, INSTANTIATED, TERMINATED, &state, "fmi_state") ||
         r_real(&r, &start, "start_time"))
