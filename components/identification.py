@@ -101,9 +101,14 @@ def _parameters(structure: str, theta) -> ElementParameters:
                              values["delay"])
 
 
+def _final(y: np.ndarray) -> float:
+    """The step's final value: the mean of the last tenth of the record."""
+    return float(np.mean(y[-max(1, len(y) // 10):]))
+
+
 def _starts(structure: str, t: np.ndarray, y: np.ndarray):
     """Initial parameter vectors from the data (the module docstring)."""
-    final = float(np.mean(y[-max(1, len(y) // 10):]))
+    final = _final(y)
     moved = np.flatnonzero(np.abs(y) > 0.02 * abs(final))
     delay = float(t[moved[0]]) if moved.size else 0.0
     reached = np.flatnonzero((y - 0.63 * final) * np.sign(final) >= 0.0)
@@ -151,7 +156,7 @@ def fit_structure(structure: str, t, y) -> Fit:
             best = result
     p = _parameters(structure, best.x)
     error = step_model(p, t) - y
-    final = float(np.mean(y[-max(1, len(y) // 10):]))
+    final = _final(y)
     return Fit(structure, p, float(math.sqrt(np.mean(error ** 2))), float(np.max(np.abs(error))),
                final, bool(best.status > 0))
 

@@ -11,7 +11,7 @@ from components.identification import fit_element, step_model
 from components.plant_file import load_plant
 from components.runtime.mpc_design import step_response
 from components.runtime.plant import NOMINAL, REAL, ElementParameters
-from components.step_test import StepTestError, identify, read_step_test
+from components.step_test import StepTestError, identify, read_step_test, write_step_test
 
 H = 0.1
 #: the step test: u1 steps at 10 s, u2 at 210 s (each by 1), 410 s in all
@@ -48,17 +48,9 @@ def simulated(noise=NOISE, seed=1, steps=STEPS, stop=STOP, amplitude=(1.0, 1.0))
     return data
 
 
-def write_csv(path, data):
-    columns = ("time", "u1", "u2", "y1", "y2")
-    rows = [",".join(columns)] + [",".join(repr(float(data[c][k])) for c in columns)
-                                  for k in range(len(data["time"]))]
-    path.write_text("\n".join(rows) + "\n")
-    return path
-
-
 @pytest.fixture(scope="module")
 def identified(tmp_path_factory):
-    path = write_csv(tmp_path_factory.mktemp("step_test") / "grinding.csv", simulated())
+    path = write_step_test(tmp_path_factory.mktemp("step_test") / "grinding.csv", simulated())
     return identify(read_step_test(path))
 
 
@@ -92,7 +84,7 @@ def test_a_noiseless_fopdt_is_chosen_as_fopdt():
 
 def test_the_design_command_writes_the_identified_plant_file(tmp_path, capsys):
     from components.design import main
-    csv = write_csv(tmp_path / "my_mill.csv", simulated(noise=0.0))
+    csv = write_step_test(tmp_path / "my_mill.csv", simulated(noise=0.0))
     out = tmp_path / "my_mill.toml"
     assert main(["--from-step-test", str(csv), "--write", str(out), "--outer", "fuzzy"]) == 0
     text = capsys.readouterr().out
@@ -188,7 +180,7 @@ def test_an_uncoupled_element_and_an_awkward_path_still_give_a_loadable_plant_fi
     data = simulated(noise=0.0)
     k = int(round(STEPS[2] / H))
     data["y1"][k:] = data["y1"][k:] - step_response(NOMINAL["g12"], H, len(data["y1"]) - 1 - k)
-    csv = write_csv(tmp_path / 'odd\\"name.csv', data)
+    csv = write_step_test(tmp_path / 'odd\\"name.csv', data)
     out = tmp_path / "odd.toml"
     assert main(["--from-step-test", str(csv), "--write", str(out), "--outer", "fuzzy"]) == 0
     plant = load_plant(out)
