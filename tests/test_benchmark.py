@@ -22,6 +22,7 @@ def test_benchmark_smoke_writes_every_ratio(fmu_dir, tmp_path):
     result = benchmark.run(tmp_path, fmu_dir, smoke=True)
     saved = json.loads((tmp_path / "benchmark.json").read_text())
     assert set(saved["ratios"]) == {"master_vs_libcosim_pool", "master_vs_reference",
+                                    "master_python_loop_vs_libcosim_pool",
                                     "master_vs_bare_loop", "fuzzy_speedup_vs_skfuzzy",
                                     "dask_2_vs_1_workers", "native_master_vs_python_master",
                                     "native_master_vs_reference",
@@ -38,10 +39,13 @@ def test_benchmark_smoke_writes_every_ratio(fmu_dir, tmp_path):
                                     "native_mpc_call_vs_python_mpc_call",
                                     "monte_carlo_sample_vs_bare_run", "monte_carlo_1000_vs_100",
                                     "kernel_native_vs_c_work",
-                                    "native_mpc_sample_call_vs_python_mpc_sample_call"}
-    diagnostics = {"master_vs_libcosim_serial", "native_libcosim_vs_python_libcosim_pool",
+                                    "native_mpc_sample_call_vs_python_mpc_sample_call",
+                                    "native_mpc_ctypes_call_vs_python_mpc_ctypes_call"}
+    diagnostics = {"master_vs_libcosim_serial", "master_python_loop_vs_libcosim_pool",
+                   "native_libcosim_vs_python_libcosim_pool",
                    "native_libcosim_serial_vs_pool", "kernel_native_vs_c_floor",
-                   "native_mpc_sample_call_vs_python_mpc_sample_call"}
+                   "native_mpc_sample_call_vs_python_mpc_sample_call",
+                   "native_mpc_ctypes_call_vs_python_mpc_ctypes_call"}
     assert set(saved["targets"]) == set(saved["ratios"]) - diagnostics
     assert all(math.isfinite(v) and v > 0 for v in saved["ratios"].values())
     assert set(saved["met"]) == set(saved["targets"]) and saved["smoke"] is True
@@ -50,7 +54,8 @@ def test_benchmark_smoke_writes_every_ratio(fmu_dir, tmp_path):
                "native_libcosim", "libcosim_serial", "native_libcosim_serial", "c_floor",
                "native_idob_call_per_step", "kernel_native", "kernel_python",
                "monte_carlo_native_samples_per_s", "native_mpc_call_per_step",
-               "python_mpc_call_per_step", "monte_carlo_n", "monte_carlo_10n",
+               "python_mpc_call_per_step", "native_mpc_kernel_call_per_step",
+               "python_mpc_kernel_call_per_step", "monte_carlo_n", "monte_carlo_10n",
                "bare_sample_run", "c_work"}
     assert medians <= set(saved["medians_s"])
     assert all(math.isfinite(saved["medians_s"][k]) and saved["medians_s"][k] > 0

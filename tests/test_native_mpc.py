@@ -136,3 +136,30 @@ def test_the_native_mpc_equals_the_python_block_on_every_idob_mpc_case(native_di
     actual = np.column_stack([run["mpc.u01"], run["mpc.u02"]])
     assert np.ptp(actual) > 0.0
     assert np.max(np.abs(actual - expected)) <= 1e-10 * max(1.0, np.max(np.abs(expected)))
+
+
+@pytest.mark.parametrize("sample_time, Np, Nc", [(1.0, 60, 20), (0.3, 12, 4)])
+def test_the_native_free_response_kept_over_a_wrapped_ring_equals_the_python_sums(
+        native_dir, sample_time, Np, Nc):
+    """The native block updates its free response per sample; the Python block sums it over
+    every past move (numpy's correlate). Over more samples than the ring holds (1,000 s: the
+    ring of 633 / 2,110 moves wraps), driven by sines, both give the same u0 within 1e-10."""
+    from components.cosim.description import System
+    from components.system import FIG6_EXCITATION
+    parameters = {"sample_time": sample_time, "Np": Np, "Nc": Nc}
+    H, stop = 0.1, (1000.0 if sample_time == 1.0 else 700.0)
+    system = System({"excitation": native_dir / "Excitation.fmu",
+                     "mpc": native_dir / "MpcPrefilter.fmu"},
+                    [("excitation.d_in1", "mpc.y1"), ("excitation.d_in2", "mpc.y2")],
+                    {"excitation": dict(FIG6_EXCITATION), "mpc": parameters})
+    run = simulate(system, H, stop, progress=False)
+    block = Mpc.from_parameters(parameters)
+    assert stop / sample_time > block.design.settle          # the ring wraps
+    expected = np.empty((len(run), 2))
+    for k in range(len(run)):
+        inputs = [0.0, 0.0, run["excitation.d_in1"][k], run["excitation.d_in2"][k]]
+        expected[k] = block.evaluate(inputs)
+        block.do_step(k * H, H, inputs)
+    actual = np.column_stack([run["mpc.u01"], run["mpc.u02"]])
+    assert np.ptp(actual) > 0.0
+    assert np.max(np.abs(actual - expected)) <= 1e-10 * max(1.0, np.max(np.abs(expected)))

@@ -284,3 +284,26 @@ def test_a_sample_that_would_reach_the_limit_is_refused():
         clock.index_after(0.0)
     with pytest.raises(ValueError, match=r"next_index = 1 is outside \[0, 0\]"):
         SampleClock(0.0).from_state({"next_index": 1})
+
+
+def test_a_native_mpc_free_response_that_is_not_its_past_moves_is_refused(open_native):
+    """The native MpcPrefilter keeps the free response P(j) of its past moves and updates it
+    per sample (components/native/mpc.c): a restored P must be the moves' own within 1e-9
+    of their bound. The state as saved loads; one P(j) off by 1e-6 of itself is refused."""
+    from components.runtime.mpc import Mpc
+    o = open_native("MpcPrefilter")
+    o.start(0.0, {})
+    for k in range(60):                    # 22 s at H = 0.37: five samples at T = 5 s
+        o.set(r1=0.1, r2=-0.05, y1=0.02 * (k % 3), y2=-0.01 * (k % 4))
+        o.fmu.doStep(k * H, H)
+    data, entries = _native_items(o)
+    design = Mpc.from_parameters().design
+    first = _block_start("MpcPrefilter") + 2 + 2 * design.settle      # u0, then the moves
+    response = [native_state.bits_real(v) for _, v in entries[first:first + 2 * (design.Np + 1)]]
+    assert all(tag == ord("R") for tag, _ in entries[first:first + 2 * (design.Np + 1)])
+    assert min(abs(v) for v in response) > 0.0                          # moves were made
+    assert _load(o, data)
+    k = first + 2 * 7 + 1                                              # P(7), y2's row
+    off = response[15] * (1.0 + 1e-6)
+    text = _refusal(o, native_state.mutate(data, ["item", k, native_state.real_bits(off)]))
+    assert f"state mpc.free_response[7][1] = {off!r} is not the free response" in text, text

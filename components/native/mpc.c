@@ -11,7 +11,17 @@
  * the past moves, then du = K_mpc (R - Y0) without limits, or the moves of the
  * QP with limits (qp.c, the bound relaxed where the rate limit cannot reach it,
  * so the problem is always feasible), then u0 = u0(k-1) + du held to the next
- * sample.  Work is counted as the Python block counts it.
+ * sample.
+ *
+ * The free response is kept, not recomputed: P(j) = sum_{l=1..N} S(j+l) du(k-l),
+ * j = 0 .. Np (R - Y0 = R - y - (P(j) - P(0)), the Python block's correlation).  A
+ * committed move du(k) turns it into P'(j) = P(j+1) + S(j+1) du(k) - S(j+1+N) du(k-N)
+ * for j < Np, and P'(Np) is summed afresh: O(Np + N) a sample instead of O(Np N).
+ * Each P(j) is summed afresh at j = Np and updated at most Np times on its way to
+ * j = 0, so its rounding never accumulates beyond Np updates.  The state keeps P;
+ * a restored P must equal the sums of the restored moves within 1e-9 of their bound.
+ * Work is counted as the iterations this block makes (4 (Np + N) multiply-adds a
+ * sample; the Python block counts 4 N Np), within the same bound.
  */
 #include <math.h>
 #include <stdio.h>
@@ -43,6 +53,7 @@ struct ModelBlock {
     double *rows;     /* the QP's cumulative-sum rows, 2Nc x 2Nc */
     double *ring;     /* the realised moves: settle x 2, ring[head] = du(k-1) */
     int head;
+    double *free;     /* P(j)[a] at free[2 j + a], j = 0 .. Np: the past moves' response */
     double *scratch;  /* the QP's work and vectors */
 };
 
@@ -261,9 +272,11 @@ ModelBlock *model_new(const double *p, double t_start, Err *err)
         b->H = (double *)calloc((size_t)n * n, sizeof(double));
         b->rows = (double *)calloc((size_t)n * n, sizeof(double));
         b->ring = (double *)calloc((size_t)settle * 2, sizeof(double));
+        b->free = (double *)calloc((size_t)(Np + 1) * 2, sizeof(double));   /* no moves: 0 */
         b->scratch = (double *)calloc((size_t)qp_work_size(n, n) + 8 * (size_t)n, sizeof(double));
     }
-    if (!b || !b->S || !b->gain || !b->weighted || !b->H || !b->rows || !b->ring || !b->scratch) {
+    if (!b || !b->S || !b->gain || !b->weighted || !b->H || !b->rows || !b->ring || !b->free ||
+        !b->scratch) {
         model_free(b);
         err_set(err, "out of memory");
         return NULL;
@@ -299,32 +312,47 @@ void model_free(ModelBlock *b)
     free(b->H);
     free(b->rows);
     free(b->ring);
+    free(b->free);
     free(b->scratch);
     free(b);
+}
+
+/* P(j) row a = sum_{l=1..N} S(j+l) du(k-l), summed over the ring: past[l-1] = du(k-l) =
+ * ring[head - l + 1], then ring[N - 1 ...] after the wrap (no modulo in the inner loops) */
+static double past_response(const ModelBlock *b, int j, int a)
+{
+    const double *S0 = b->S + ((j + 1) * 2 + a) * 2;    /* S(j + l + 1) row a: S0[4 l] */
+    double s = 0.0;
+    int l = 0;
+    for (const double *du = b->ring + 2 * b->head; l <= b->head; l++, du -= 2)
+        s += S0[4 * l] * du[0] + S0[4 * l + 1] * du[1];
+    for (const double *du = b->ring + 2 * (b->settle - 1); l < b->settle; l++, du -= 2)
+        s += S0[4 * l] * du[0] + S0[4 * l + 1] * du[1];
+    return s;
+}
+
+/* The free response after the move `move` = du(k) enters the ring in place of `dropped` =
+ * du(k-N) (the ring already updated): P'(j) = P(j+1) + S(j+1) du(k) - S(j+1+N) du(k-N). */
+static void advance_free(ModelBlock *b, const double *move, const double *dropped, Err *err)
+{
+    int N = b->settle, Np = b->Np;
+    for (int j = 0; j < Np; j++)
+        for (int a = 0; a < 2; a++) {
+            const double *in = b->S + ((j + 1) * 2 + a) * 2, *out = b->S + ((j + 1 + N) * 2 + a) * 2;
+            b->free[2 * j + a] = b->free[2 * (j + 1) + a] + (in[0] * move[0] + in[1] * move[1]) -
+                                 (out[0] * dropped[0] + out[1] * dropped[1]);
+        }
+    for (int a = 0; a < 2; a++) b->free[2 * Np + a] = past_response(b, Np, a);
+    err->work += WORK_COST_MULTIPLY_ADD * 4ULL * (unsigned long long)(Np + N);
 }
 
 /* Mpc._error: R - Y0 (2Np, rows y1, y2 per sample): the set point minus the free response */
 static void prediction_error(const ModelBlock *b, const double *in, double *error, Err *err)
 {
-    int N = b->settle, Np = b->Np;
-    double sums[2][WORK_MAX_HORIZON + 1];
-    for (int a = 0; a < 2; a++)
-        for (int j = 0; j <= Np; j++) {
-            /* past[l] = du(k-1-l) = ring[head - l], then ring[N - 1 ...] after the wrap;
-             * S(j + l + 1) row a is S0[4 l], S0[4 l + 1] (no modulo in the inner loops) */
-            const double *S0 = b->S + ((j + 1) * 2 + a) * 2;
-            double s = 0.0;
-            int l = 0;
-            for (const double *du = b->ring + 2 * b->head; l <= b->head; l++, du -= 2)
-                s += S0[4 * l] * du[0] + S0[4 * l + 1] * du[1];
-            for (const double *du = b->ring + 2 * (N - 1); l < N; l++, du -= 2)
-                s += S0[4 * l] * du[0] + S0[4 * l + 1] * du[1];
-            sums[a][j] = s;
-        }
-    for (int j = 0; j < Np; j++)
+    for (int j = 0; j < b->Np; j++)
         for (int a = 0; a < 2; a++)
-            error[2 * j + a] = (in[a] - in[2 + a]) - (sums[a][j + 1] - sums[a][0]);
-    err->work += WORK_COST_MULTIPLY_ADD * 4ULL * (unsigned long long)N * (unsigned long long)Np;
+            error[2 * j + a] = (in[a] - in[2 + a]) - (b->free[2 * (j + 1) + a] - b->free[a]);
+    err->work += WORK_COST_MULTIPLY_ADD * 2ULL * (unsigned long long)b->Np;
 }
 
 static const char *named_inputs(const double *in, char *text, size_t size)
@@ -460,8 +488,10 @@ int model_step(ModelBlock *b, double t, double h, const double *in, Err *err)
         if (clock_index_after(&b->clock, t, &next, err))
             return err_prefix(err, "MpcPrefilter: the step from t = %s is refused: ", R(t));
         b->head = (b->head + 1) % b->settle;
-        b->ring[2 * b->head] = u0[0] - b->u0[0];
-        b->ring[2 * b->head + 1] = u0[1] - b->u0[1];
+        const double dropped[2] = {b->ring[2 * b->head], b->ring[2 * b->head + 1]};
+        b->ring[2 * b->head] = move[0];
+        b->ring[2 * b->head + 1] = move[1];
+        advance_free(b, move, dropped, err);
         b->u0[0] = u0[0];
         b->u0[1] = u0[1];
         b->clock.next_index = next;
@@ -488,6 +518,7 @@ void model_save(const ModelBlock *b, Writer *w)
         w_real(w, du[0]);
         w_real(w, du[1]);
     }
+    for (int k = 0; k < 2 * (b->Np + 1); k++) w_real(w, b->free[k]);
     w_real(w, b->time);
     clock_save(&b->clock, w);
     w_real(w, b->u_min);
@@ -509,6 +540,21 @@ int model_load(ModelBlock *b, Reader *r, double time)
     b->head = 0;
     if (!bounded(b, NULL))
         return err_set(r->err, "state mpc.past_moves: the free response they predict overflows");
+    for (int j = 0; j <= b->Np; j++)        /* P must be the moves' (to its rounding) */
+        for (int a = 0; a < 2; a++) {
+            double *kept = b->free + 2 * j + a, summed = past_response(b, j, a), scale = 0.0;
+            if (r_real(r, kept, "mpc.free_response[%d][%d]", j, a)) return -1;
+            for (int l = 0; l < b->settle; l++)
+                for (int c = 0; c < 2; c++)
+                    scale += fabs(b->S[((j + l + 1) * 2 + a) * 2 + c] *
+                                  b->ring[2 * ((b->settle - l) % b->settle) + c]);
+            if (!(fabs(*kept - summed) <= 1e-9 * scale))
+                return err_set(r->err, "state mpc.free_response[%d][%d] = %s is not the free "
+                                       "response of mpc.past_moves (%s)", j, a, R(*kept),
+                               R(summed));
+        }
+    r->err->work += WORK_COST_MULTIPLY_ADD * 8ULL * (unsigned long long)b->settle *
+                    (unsigned long long)(b->Np + 1);
     if (r_real(r, &now, "mpc.time") || clock_load(&b->clock, r, "mpc.clock")) return -1;
     for (int k = 0; k < 3; k++)
         if (r_real(r, &limits[k], "mpc.limits[%d]", k)) return -1;

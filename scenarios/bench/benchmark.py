@@ -13,9 +13,9 @@ FMUs of the call floor are built into a temporary folder.
 ``--smoke`` (for CI, ``tests/test_benchmark.py``) is a miniature of the same run
 that writes every ratio and times nothing worth comparing: every case runs once
 (one counted round, no warm-up round, no pause between runs), briefly (5 s of
-simulated time, 50 steps of each block, 100 calls (10 with an MPC sample each),
-10 fuzzy inferences, 2 Dask samples, 1 Monte Carlo plant: 1 and 10 in the
-scale study); its C FMUs come through the compiler cache (``build/native-cache/``),
+simulated time, 50 steps of each block, 100 calls (10 with an MPC sample each), 100
+kernel steps of the MPC alone, 10 fuzzy inferences, 2 Dask samples, 1 Monte Carlo
+plant: 1 and 10 in the scale study); its C FMUs come through the compiler cache (``build/native-cache/``),
 its trivial Python FMUs take the bridge the project's FMUs carry instead of
 compiling it, and its three Dask cases share one cluster, started with one
 worker and scaled to two (:mod:`scenarios.bench.clusters`).
@@ -44,15 +44,18 @@ from ..api import DEFAULT_FMUS, DEFAULT_RESULTS, ensure_fmus
 from .cases import dask_case, fig6_case, floor_case, fuzzy_case, per_block_case
 from .clusters import Clusters
 from .floor import project_bridge
-from .native import block_call_case, monte_carlo_case, monte_carlo_scale_case
+from .native import (block_call_case, kernel_call_case, monte_carlo_case,
+                     monte_carlo_scale_case)
 
 #: ratio -> (target or None, numerator, denominator): medians of runs that took turns.
 #: "libcosim" runs an archive without numWorkerThreads (libcosim's default worker
 #: pool), "libcosim_serial" the archive the scenarios write (numWorkerThreads = 0).
 RATIOS = {
     # named for what it compares since issue 19 ("master_vs_libcosim" before): libcosim's
-    # default worker pool; the serial archive is the diagnostic below it
-    "master_vs_libcosim_pool": (("<=", 0.3), "master_gauss_seidel", "libcosim"),
+    # default worker pool against the master as it runs by default (its C kernel, issue
+    # 19); the master's Python loop against the pool and the serial archive are diagnostics
+    "master_vs_libcosim_pool": (("<=", 0.3), "kernel_python", "libcosim"),
+    "master_python_loop_vs_libcosim_pool": (None, "master_gauss_seidel", "libcosim"),
     "master_vs_libcosim_serial": (None, "master_gauss_seidel", "libcosim_serial"),
     "master_vs_reference": (("<=", 1.5), "master_gauss_seidel", "reference"),
     "master_vs_bare_loop": (("<=", 1.2), "master_trivial", "bare_loop"),
@@ -80,8 +83,12 @@ RATIOS = {
     "kernel_python_vs_master_python": (("<=", 1.0), "kernel_python", "master_gauss_seidel"),
     "kernel_native_vs_c_floor": (None, "kernel_native", "c_floor"),
     "kernel_native_vs_c_work": (("<=", 3.0), "kernel_native", "c_work"),
-    "native_mpc_call_vs_python_mpc_call": (("<=", 0.1), "native_mpc_call_per_step",
-                                           "python_mpc_call_per_step"),
+    # a call as the master makes it (its C kernel, the default since issue 19); the same
+    # calls made from Python through FMPy's ctypes wrappers are the diagnostic after it
+    "native_mpc_call_vs_python_mpc_call": (("<=", 0.1), "native_mpc_kernel_call_per_step",
+                                           "python_mpc_kernel_call_per_step"),
+    "native_mpc_ctypes_call_vs_python_mpc_ctypes_call": (None, "native_mpc_call_per_step",
+                                                         "python_mpc_call_per_step"),
     "native_mpc_sample_call_vs_python_mpc_sample_call": (
         None, "native_mpc_sample_call_per_step", "python_mpc_sample_call_per_step"),
     # the study's cost per sample (worker-seconds) against a bare run of the sample
@@ -140,6 +147,8 @@ def run(out_dir: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, repeat: int 
             # a sample at every call (sample_time = H: the free response over 6326 samples)
             "mpc_call": lambda: block_call_case("MpcPrefilter", "mpc", fmus, native,
                                                 size["call_steps"], repeat, work, warmup=warmup),
+            "mpc_kernel_call": lambda: kernel_call_case("MpcPrefilter", "mpc", fmus, native,
+                                                        size["call_steps"], repeat, warmup),
             "mpc_sample_call": lambda: block_call_case(
                 "MpcPrefilter", "mpc_sample", fmus, native, size["call_steps"] // 10, repeat,
                 work, {"sample_time": 0.1}, warmup),
@@ -189,6 +198,9 @@ def table(result: dict) -> str:
         lines.append(f"| {kind} set/doStep/get, Python / native | "
                      f"{m[f'python_{label}_call_per_step'] * 1e6:.2f} us / "
                      f"{m[f'native_{label}_call_per_step'] * 1e6:.2f} us |")
+    lines.append(f"| MpcPrefilter (T = 5 s) stepped by the C kernel, Python / native | "
+                 f"{m['python_mpc_kernel_call_per_step'] * 1e6:.2f} us / "
+                 f"{m['native_mpc_kernel_call_per_step'] * 1e6:.2f} us |")
     lines.append(f"| project fuzzy inference | {m['project_per_inference'] * 1e6:.2f} us |")
     lines.append(f"| scikit-fuzzy compute() | {m['skfuzzy_per_inference'] * 1e6:.0f} us |")
     for kind in COMPONENTS:

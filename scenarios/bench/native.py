@@ -1,7 +1,10 @@
 """The benchmark cases of the native FMUs against the Python ones (see :mod:`scenarios.bench.benchmark`).
 
 6. One Idob and one MpcPrefilter instance: set inputs, doStep, get outputs,
-   native against Python, the two loops taking turns (only the calls are timed).
+   native against Python, the two loops taking turns (only the calls are timed),
+   made from Python through FMPy's ctypes wrappers (:func:`block_call_case`) and,
+   for the MpcPrefilter, made by the master's C kernel (:func:`kernel_call_case`):
+   the block stepped alone, the kernel's loop and the recording in both.
 7. The Monte Carlo study (:func:`scenarios.studies.monte_carlo.run_monte_carlo`) on
    each FMU set, the two studies taking turns on one running Dask cluster
    (so that no study pays the cluster's start).
@@ -28,7 +31,8 @@ from components.system import COMPONENTS
 from .clusters import Clusters
 from .timing import call_loop, extracted, interleaved
 
-__all__ = ["block_call_case", "monte_carlo_case", "monte_carlo_scale_case"]
+__all__ = ["block_call_case", "kernel_call_case", "monte_carlo_case",
+           "monte_carlo_scale_case"]
 
 
 def block_call_case(kind: str, label: str, fmus: Path, native: Path, steps: int, repeat: int,
@@ -46,6 +50,28 @@ def block_call_case(kind: str, label: str, fmus: Path, native: Path, steps: int,
                             u, md, itf, table, parameters))
                          for fmu_set, (u, md) in opened.items()}, repeat, self_timed=True,
                         warmup=warmup)
+    return {f"{key}_per_step": (median / steps, [t / steps for t in samples])
+            for key, (median, samples) in times.items()}
+
+
+def kernel_call_case(kind: str, label: str, fmus: Path, native: Path, steps: int,
+                     repeat: int, warmup: int = 1) -> dict:
+    """Seconds per step of one ``kind`` instance (default parameters) stepped alone by the
+    master's C kernel, Python and native FMU: ``python_<label>_kernel_call_per_step``,
+    ``native_<label>_kernel_call_per_step``. Its inputs keep their start values (the
+    MpcPrefilter's unconstrained sample does the same arithmetic for any values); the
+    kernel's loop and the recorded rows are in both, so the ratio is an upper bound of
+    the blocks' own."""
+    from components.cosim.description import System
+    from components.cosim.master import Master
+
+    stop = steps * 0.1
+    with Master(System({"block": fmus / f"{kind}.fmu"}, [])) as python, \
+            Master(System({"block": native / f"{kind}.fmu"}, [])) as compiled:
+        times = interleaved({f"python_{label}_kernel_call": lambda: python.simulate(
+                                 0.1, stop, progress=False),
+                             f"native_{label}_kernel_call": lambda: compiled.simulate(
+                                 0.1, stop, progress=False)}, repeat, warmup=warmup)
     return {f"{key}_per_step": (median / steps, [t / steps for t in samples])
             for key, (median, samples) in times.items()}
 
