@@ -123,3 +123,57 @@ def test_round_significant_refuses(value, digits, error, message):
 def test_objective_refuses_malformed_gains(gains, error):
     with pytest.raises(error, match="gains"):
         objective(gains, output_span=2, stop_time=SHORT)
+
+
+# -- another plant (issue 16: tune_gains --plant) ----------------------------------------
+@pytest.fixture(scope="module")
+def wood_berry():
+    from components.plant_file import PLANTS, load_plant
+    return load_plant(PLANTS / "wood_berry.toml").paper_parameters("nominal")
+
+
+def test_the_loop_directions_are_the_signs_of_the_plants_diagonal_gains(wood_berry):
+    assert loop_directions(wood_berry) == {1: 1.0, 2: -1.0}     # 12.8 and -19.4
+
+
+def test_the_paper_plants_file_gives_the_default_objective():
+    from components.plant_file import DEFAULT_PLANT, load_plant
+    nominal = load_plant(DEFAULT_PLANT).paper_parameters("nominal")
+    run = experiments(SHORT)[3]                              # IDOB-FUZZY, output steps
+    assert run_cost(SPAN2_GAINS, run, output_span=2, nominal=nominal) == \
+        run_cost(SPAN2_GAINS, run, output_span=2)
+
+
+def test_runs_on_another_plant_run_it_and_design_the_idobs_on_it(wood_berry, monkeypatch):
+    seen = []
+    real = tune_gains.simulate
+
+    def spy(parameters, *args):
+        seen.append(parameters)
+        return real(parameters, *args)
+
+    monkeypatch.setattr(tune_gains, "simulate", spy)
+    gains = {1: (1.0, 1.0, 0.01), 2: (1.0, 1.0, -0.01)}
+    run = experiments(SHORT)[2]                              # IDOB-FUZZY, set-point steps
+    cost = run_cost(gains, run, nominal=wood_berry)
+    assert math.isfinite(cost) and cost != run_cost(gains, run)
+    plant, idob1 = seen[0]["plant"], seen[0]["idob1"]
+    assert plant["g12_K"] == -18.9 and plant["g21_delay"] == 7.0
+    assert (idob1["K"], idob1["T1"], idob1["delay"]) == (12.8, 16.7, 1.0)
+
+
+def test_tune_on_another_plant_signs_gu_by_its_directions(wood_berry):
+    result = tune_gains.tune(stop_time=100.0, max_evaluations=2, nominal=wood_berry, log=None)
+    assert result["directions"] == {1: 1.0, 2: -1.0}
+    for key in ("optimum", "gains"):
+        assert result[key][1][2] > 0 > result[key][2][2]
+    assert result["optimum_objective"] <= result["start_objective"]
+
+
+def test_the_command_refuses_a_plant_in_coefficient_form(capsys, tmp_path):
+    from components.plant_file import PLANTS
+    output = tmp_path / "gains.json"
+    status = tune_gains.main(["--plant", str(PLANTS / "complex_rhp_third_order.toml"),
+                              "--output", str(output)])
+    assert status == tune_gains.NOT_TUNED == 3
+    assert "coefficient form" in capsys.readouterr().err and not output.exists()

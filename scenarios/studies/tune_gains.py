@@ -1,10 +1,12 @@
 """Tune the fuzzy PI gains (GE, GCE, GU of both loops) by the procedure of docs/studies.md.
 
     python -m scenarios.studies.tune_gains --output-span 2 --inference 0 [--start GE1 GCE1 GU1 GE2 GCE2 GU2]
+    python -m scenarios.studies.tune_gains --plant plants/wood_berry.toml --output wb.json
 
 What it minimises: the sum, over four runs of the reference simulator
 (:func:`components.reference.simulate`, no FMUs) on the **nominal** plant
-(:data:`components.runtime.plant.NOMINAL`), of the IAE
+(:data:`components.runtime.plant.NOMINAL`, or the nominal model of the plant file
+given with ``--plant``: the plant and the Idobs both take it), of the IAE
 (:func:`components.metrics.iae`) of both loop errors ``r_i - y_i`` (true
 outputs, no noise), each run's cost being
 
@@ -30,8 +32,12 @@ With a shorter ``stop_time`` every event time scales with it (the tests use
 that). All six gains are optimised jointly (the loops are coupled, g21 most,
 and the objective is one sum), by Nelder-Mead (:func:`scipy.optimize.minimize`)
 on ``log |gain|``: magnitudes stay positive and the sign of GU is fixed by the
-loop direction, the sign of the nominal ``g_ii`` gain (loop 1 negative). The
-initial simplex steps each log-gain by ``log 1.5``. The result is rounded to
+loop direction, the sign of the nominal ``g_ii`` gain (loop 1 negative for the paper's
+plant; :func:`loop_directions`). The search starts from the magnitudes of
+:data:`~components.runtime.fuzzy_pi.DEFAULT_GAINS` (or ``--start``) with those
+signs, and the initial simplex steps each log-gain by ``log 1.5``. A plant file
+whose elements are not all in section 5's form is refused with exit status 3
+(the reference simulator's plant takes that form only). The result is rounded to
 two significant digits (:func:`round_significant`, half away from zero) and
 evaluated again.
 """
@@ -44,14 +50,16 @@ if __name__ == "__main__" and not __package__:
 
 import json
 import math
+import sys
 import time
 from dataclasses import dataclass
-from decimal import ROUND_HALF_UP, Decimal
+from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
 from scipy.optimize import minimize
 
+from components.atomic import write_text
 from components.commands import Parser, quiet
 from components.metrics import iae, settling_time
 from components.reference import simulate
@@ -59,6 +67,9 @@ from components.runtime.errors import SimulationError
 from components.runtime.fuzzy_pi import DEFAULT_GAINS
 from components.runtime.plant import NOMINAL
 from components.system import loop_parameters
+
+from .gains import checked_gains as _checked_gains
+from .gains import round_gains, round_significant
 
 __all__ = ["Experiment", "experiments", "run_cost", "objective", "loop_directions",
            "round_significant", "round_gains", "tune", "main"]
@@ -71,6 +82,8 @@ DIVERGENCE_LIMIT = 10 * AMPLITUDE
 UNSTABLE_PENALTY = 1e4
 FAILED_RUN_COST = 1e5
 INITIAL_LOG_STEP = math.log(1.5)
+#: the exit status when the plant file cannot be tuned on (as ``idobfuzzy design``'s)
+NOT_TUNED = 3
 #: the scenarios' event times at their 1500-s horizon
 SETPOINT_TIMES = {"r1": 0.0, "r2": 750.0}
 DISTURBANCE_TIMES = {"d_out1": 100.0, "d_out2": 600.0}
@@ -127,7 +140,8 @@ def loop_directions(nominal=NOMINAL) -> dict[int, float]:
 
 
 def run_cost(gains: Mapping[int, Sequence[float]], experiment: Experiment, output_span: int = 1,
-             inference: int = 0, alpha: float = ALPHA, step_size: float = STEP_SIZE) -> float:
+             inference: int = 0, alpha: float = ALPHA, step_size: float = STEP_SIZE,
+             nominal: Mapping | None = None) -> float:
     """Cost of one run: its IAE, or the penalty of an unstable or failed run (module docstring).
 
     Parameters
@@ -142,14 +156,19 @@ def run_cost(gains: Mapping[int, Sequence[float]], experiment: Experiment, outpu
         Idob filter time constant (both loops) when the Idobs are enabled.
     step_size : float
         Communication step H in s.
+    nominal : mapping, optional
+        ``g11 .. g22`` -> ElementParameters: the plant run and the Idobs' model
+        (:data:`~components.runtime.plant.NOMINAL` by default).
 
     Returns
     -------
     float
         Always finite.
     """
+    nominal = NOMINAL if nominal is None else nominal
     parameters = loop_parameters(
-        alpha=(alpha, alpha), idob_enabled=experiment.idob_enabled, plant_elements=NOMINAL,
+        alpha=(alpha, alpha), idob_enabled=experiment.idob_enabled, plant_elements=nominal,
+        nominal=nominal,
         gains=gains, excitation=experiment.excitation,
         fuzzy_extra={"output_span": output_span, "inference": inference})
     record = ["excitation.r1", "excitation.r2", "plant.y1", "plant.y2"]
@@ -170,20 +189,9 @@ def run_cost(gains: Mapping[int, Sequence[float]], experiment: Experiment, outpu
     return total
 
 
-def _checked_gains(gains) -> dict[int, tuple[float, float, float]]:
-    if not isinstance(gains, Mapping) or set(gains) != {1, 2}:
-        raise TypeError(f"gains must map loops 1 and 2 to (GE, GCE, GU), got {gains!r}")
-    out = {}
-    for loop, values in gains.items():
-        if len(values) != 3:
-            raise ValueError(f"gains of loop {loop} must be (GE, GCE, GU), got {values!r}")
-        out[loop] = tuple(float(v) for v in values)
-    return out
-
-
 def objective(gains, output_span: int = 1, inference: int = 0, alpha: float = ALPHA,
               stop_time: float = STOP_TIME, step_size: float = STEP_SIZE,
-              runs: Sequence[Experiment] | None = None) -> float:
+              runs: Sequence[Experiment] | None = None, nominal: Mapping | None = None) -> float:
     """The tuning objective: the sum of :func:`run_cost` over the runs.
 
     Parameters
@@ -200,6 +208,8 @@ def objective(gains, output_span: int = 1, inference: int = 0, alpha: float = AL
         Communication step H in s.
     runs : sequence of Experiment, optional
         Replace :func:`experiments` ``(stop_time)``.
+    nominal : mapping, optional
+        The plant of the runs and the Idobs' model (:func:`run_cost`).
 
     Returns
     -------
@@ -210,43 +220,8 @@ def objective(gains, output_span: int = 1, inference: int = 0, alpha: float = AL
     runs = experiments(stop_time) if runs is None else tuple(runs)
     if not all(math.isfinite(v) for values in gains.values() for v in values):
         return FAILED_RUN_COST * len(runs)
-    return float(sum(run_cost(gains, run, output_span, inference, alpha, step_size) for run in runs))
-
-
-def round_significant(value: float, digits: int = 2) -> float:
-    """``value`` rounded to ``digits`` significant digits, halves away from zero.
-
-    The decimal shown by ``repr`` is rounded (so 0.125 -> 0.13, 125 -> 130).
-
-    Raises
-    ------
-    TypeError
-        If ``value`` is not a real number or ``digits`` not an int.
-    ValueError
-        If ``value`` is not finite or ``digits < 1``.
-    """
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise TypeError(f"value must be a real number, got {type(value).__name__}")
-    if isinstance(digits, bool) or not isinstance(digits, int):
-        raise TypeError(f"digits must be an int, got {type(digits).__name__}")
-    if digits < 1:
-        raise ValueError(f"digits must be at least 1, got {digits}")
-    if not math.isfinite(value):
-        raise ValueError(f"cannot round the non-finite value {value}")
-    if value == 0:
-        return 0.0
-    exact = Decimal(repr(float(value)))
-    quantum = Decimal(1).scaleb(exact.adjusted() - digits + 1)
-    rounded = exact.quantize(quantum, rounding=ROUND_HALF_UP)
-    if rounded.adjusted() > exact.adjusted():       # 9.96 -> 10.0: one digit too many
-        rounded = rounded.quantize(quantum.scaleb(1), rounding=ROUND_HALF_UP)
-    return float(rounded)
-
-
-def round_gains(gains, digits: int = 2) -> dict[int, tuple[float, float, float]]:
-    """Every gain of ``gains`` rounded by :func:`round_significant`."""
-    return {loop: tuple(round_significant(v, digits) for v in values)
-            for loop, values in _checked_gains(gains).items()}
+    return float(sum(run_cost(gains, run, output_span, inference, alpha, step_size, nominal)
+                     for run in runs))
 
 
 def _to_gains(log_magnitudes, directions) -> dict[int, tuple[float, float, float]]:
@@ -256,7 +231,7 @@ def _to_gains(log_magnitudes, directions) -> dict[int, tuple[float, float, float
 
 def tune(start=DEFAULT_GAINS, output_span: int = 1, inference: int = 0, alpha: float = ALPHA,
          stop_time: float = STOP_TIME, max_evaluations: int = 400, xatol: float = 0.01,
-         fatol: float = 0.01, log=print) -> dict:
+         fatol: float = 0.01, log=print, nominal: Mapping | None = None) -> dict:
     """Nelder-Mead on the six log-gains from ``start``, then round to two digits.
 
     Parameters
@@ -271,6 +246,9 @@ def tune(start=DEFAULT_GAINS, output_span: int = 1, inference: int = 0, alpha: f
         Nelder-Mead tolerances on the log-gains and on the objective.
     log : callable or None
         Receives one progress line per new best point.
+    nominal : mapping, optional
+        The plant of the runs and the Idobs' model (:func:`run_cost`); the loop
+        directions are the signs of its diagonal gains.
 
     Returns
     -------
@@ -282,14 +260,16 @@ def tune(start=DEFAULT_GAINS, output_span: int = 1, inference: int = 0, alpha: f
     start = _checked_gains(start)
     if any(v == 0 for values in start.values() for v in values):
         raise ValueError(f"start gains must be non-zero (the search is on log |gain|), got {start}")
-    directions = loop_directions()
+    nominal = NOMINAL if nominal is None else nominal
+    directions = loop_directions(nominal)
     x0 = np.log([abs(v) for loop in (1, 2) for v in start[loop]])
     simplex = np.vstack([x0] + [x0 + INITIAL_LOG_STEP * np.eye(6)[k] for k in range(6)])
     best = {"value": math.inf, "count": 0, "first": None}
     began = time.perf_counter()
 
     def cost(x):
-        value = objective(_to_gains(x, directions), output_span, inference, alpha, stop_time)
+        value = objective(_to_gains(x, directions), output_span, inference, alpha, stop_time,
+                          nominal=nominal)
         best["count"] += 1
         if best["first"] is None:
             best["first"] = value      # Nelder-Mead evaluates x0 first
@@ -308,7 +288,9 @@ def tune(start=DEFAULT_GAINS, output_span: int = 1, inference: int = 0, alpha: f
             "optimum": {k: [float(g) for g in v] for k, v in optimum.items()},
             "optimum_objective": float(result.fun),
             "gains": {k: list(v) for k, v in gains.items()},
-            "objective": objective(gains, output_span, inference, alpha, stop_time),
+            "objective": objective(gains, output_span, inference, alpha, stop_time,
+                                   nominal=nominal),
+            "directions": {k: float(v) for k, v in directions.items()},
             "evaluations": best["count"], "converged": bool(result.success),
             "message": str(result.message), "seconds": time.perf_counter() - began}
 
@@ -325,11 +307,29 @@ def main(argv=None, prog: str = "python -m scenarios.studies.tune_gains") -> int
     parser.add_argument("--stop-time", type=float, default=STOP_TIME, help="horizon in s (default 1500)")
     parser.add_argument("--max-evaluations", type=int, default=400)
     parser.add_argument("--output", help="write the result as JSON to this file")
+    parser.add_argument("--plant", type=Path, metavar="PLANT.toml",
+                        help="tune on this plant file's nominal model (default: the paper's)")
     args = parser.parse_args(argv)
     quiet(args.verbose)
+    nominal, plant_name = None, "grinding_circuit"
+    if args.plant is not None:
+        from components.plant_file import PlantFileError, load_plant
+        try:
+            plant = load_plant(args.plant)
+        except PlantFileError as error:
+            parser.error(str(error))
+        nominal, plant_name = plant.paper_parameters("nominal"), plant.name
+        if nominal is None:
+            print(f"{prog}: {args.plant}: the nominal model has elements in coefficient form; "
+                  "the reference simulator's plant takes section 5's form (K, zero, T1, T2, "
+                  "delay) only, so no gains are tuned", file=sys.stderr)
+            return NOT_TUNED
+        print(f"tuning on the nominal model of {plant.title} ({args.plant}); loop directions "
+              f"{loop_directions(nominal)}")
     start = DEFAULT_GAINS if args.start is None else {1: tuple(args.start[:3]), 2: tuple(args.start[3:])}
     result = tune(start, args.output_span, args.inference, args.alpha, args.stop_time,
-                  args.max_evaluations)
+                  args.max_evaluations, nominal=nominal)
+    result["plant"] = plant_name
     def shown(gains):
         return "; ".join(f"loop {k}: " + ", ".join(f"{g:.4g}" for g in v) for k, v in gains.items())
     print(f"output_span {args.output_span}, inference {args.inference}: "
@@ -338,8 +338,7 @@ def main(argv=None, prog: str = "python -m scenarios.studies.tune_gains") -> int
     print(f"optimum {shown(result['optimum'])}: objective {result['optimum_objective']:.5g}")
     print(f"rounded {shown(result['gains'])}: objective {result['objective']:.5g}")
     if args.output:
-        with open(args.output, "w", encoding="utf-8") as stream:
-            json.dump(result, stream, indent=2)
+        write_text(Path(args.output), json.dumps(result, indent=2))
     return 0
 
 
