@@ -19,6 +19,12 @@ the filters at the default alpha and exits with status 3.
     idobfuzzy design plants/grinding_circuit.toml --outer mpc
     idobfuzzy design --from-step-test step_test.csv     # identify, write step_test.toml, design
     idobfuzzy design --from-fmu Plant.fmu --write plants/mine.toml   # the steps run on an FMU
+    idobfuzzy design plants/wood_berry.toml --configure configured/ [--gains wb_gains.json]
+
+``--configure DIR`` writes each outer loop asked for at its recommended alphas as a
+parameter table and an ``.ssp`` per FMU set (:mod:`components.configure`); the fuzzy loop
+of a plant other than the paper's needs ``--gains`` tuned on it (``idobfuzzy tune --plant``)
+and is otherwise not written (exit status 3, with the reason).
 
 ``--from-step-test`` fits each element (:mod:`components.step_test`), prints the chosen
 structure, the parameters and the step-response errors, writes the plant file and
@@ -31,6 +37,7 @@ import re
 import textwrap
 from pathlib import Path
 
+from .configure import ConfigureError, read_gains
 from .plant_file import DEFAULT_PLANT, Element, Plant, PlantFileError, load_plant
 from .runtime.idob_design import DEFAULT_ALPHA, IdobDesign, design_eq1
 from .runtime.plant import NOMINAL, REAL
@@ -183,8 +190,18 @@ def main(argv=None, prog: str = "python -m components.design") -> int:
                              "(default: the source's name with .toml)")
     parser.add_argument("--outer", nargs="+", choices=("fuzzy", "mpc"), default=["fuzzy", "mpc"],
                         help="the outer loops of the analysis (default both)")
+    parser.add_argument("--configure", type=Path, metavar="DIR",
+                        help="write each outer loop at its recommended alphas: a parameter "
+                             "table and an .ssp per FMU set (components/configure.py)")
+    parser.add_argument("--gains", type=Path, metavar="JSON",
+                        help="the fuzzy gains of --configure: a result of idobfuzzy tune "
+                             "--plant on this plant (the paper's plant: DEFAULT_GAINS)")
+    parser.add_argument("--fmus", type=Path, default=Path("fmus"),
+                        help="the FMU folder of --configure (python: DIR, native: DIR/native)")
     args = parser.parse_args(argv)
     quiet(args.verbose)
+    if args.gains is not None and args.configure is None:
+        parser.error("--gains belongs to --configure")
     sources = [s for s in (args.plant, args.from_step_test, args.from_fmu) if s is not None]
     if len(sources) > 1:
         parser.error("give one of a plant file, --from-step-test and --from-fmu")
@@ -205,7 +222,8 @@ def main(argv=None, prog: str = "python -m components.design") -> int:
         else:
             path = args.plant or DEFAULT_PLANT
         plant = load_plant(path)
-    except (PlantFileError, StepTestError) as error:
+        gains = None if args.gains is None else read_gains(args.gains, load_plant(path))
+    except (PlantFileError, StepTestError, ConfigureError) as error:
         parser.error(str(error))
     print(f"{plant.title} ({plant.path})")
     alphas, why, status = {}, "the default alpha: no analysis for this plant", NOT_ANALYSED
@@ -217,8 +235,8 @@ def main(argv=None, prog: str = "python -m components.design") -> int:
                                             if plant.real_given else
                                             " No [real] table: the real plant is the "
                                             "nominal one, so the robust bound is 0."), 88))
-        first = print_recommendations(args.outer, plant=real, nominal=nominal)
-        alphas = {r.loop: r.alpha for r in first}
+        tables = print_recommendations(args.outer, plant=real, nominal=nominal)
+        alphas = {r.loop: r.alpha for r in tables[args.outer[0]]}
         why, status = f"recommended for the {args.outer[0]} outer loop", 0
     for i in (1, 2):
         name = f"g{i}{i}"
@@ -230,6 +248,38 @@ def main(argv=None, prog: str = "python -m components.design") -> int:
             "computed for this plant: the sampled-loop analysis takes elements in section "
             "5's form (K, zero, T1, T2, delay) only so far, and an element of this file is "
             "in coefficient form. No other plant's settings are used instead.", 88))
+        if args.configure is not None:
+            print(f"\nnothing written to {args.configure}: the FMUs take section 5's form only")
+    elif args.configure is not None:
+        status = _configure(args, plant, tables, gains)
+    return status
+
+
+def _configure(args, plant: Plant, tables: dict, gains) -> int:
+    """Write the configured loops of ``args.outer`` (:mod:`components.configure`); 0, or
+    :data:`NOT_ANALYSED` if a loop could not be configured (its reason printed)."""
+    from .configure import loop_settings, write_loop
+    status = 0
+    fmu_sets = {"python": args.fmus, "native": args.fmus / "native"}
+    for outer in args.outer:
+        alphas = {r.loop: r.alpha for r in tables[outer]}
+        try:
+            settings = loop_settings(plant, outer, alphas, is_paper_plant(plant), gains)
+            written = write_loop(args.configure, plant, outer, settings, fmu_sets)
+        except ConfigureError as error:
+            print(f"\n{textwrap.fill(str(error), 88)}")
+            status = NOT_ANALYSED
+            continue
+        except FileNotFoundError as error:
+            raise SystemExit(f"{error}") from None
+        source = "none" if outer == "mpc" else \
+            f"from {args.gains}" if gains else "the paper's DEFAULT_GAINS (tuned on it)"
+        print(f"\nIDOB-{outer.upper()} loop at alpha = {alphas[1]:.3g} s, {alphas[2]:.3g} s "
+              f"(recommended for it); fuzzy gains: {source}; wrote "
+              + ", ".join(str(p) for p in written))
+        for i in (1, 2):
+            print(f"  idob{i}: " + ", ".join(f"{k} = {v:g}" for k, v in settings[f"idob{i}"].items()
+                                             if not isinstance(v, bool)))
     return status
 
 

@@ -118,7 +118,7 @@ def format_table(recommendations) -> str:
 
 
 def print_recommendations(outers=("fuzzy", "mpc"), plant=REAL,
-                          nominal=NOMINAL) -> list[Recommendation]:
+                          nominal=NOMINAL) -> dict[str, list[Recommendation]]:
     """Print the SISO robust bounds and each outer loop's table (default the paper's plant).
 
     Parameters
@@ -131,21 +131,21 @@ def print_recommendations(outers=("fuzzy", "mpc"), plant=REAL,
 
     Returns
     -------
-    list of Recommendation
-        The table of the first outer loop.
+    dict of str to list of Recommendation
+        Each outer loop's table, in the order of ``outers``.
     """
     bounds = [robust_alpha_min(nominal[f"g{i}{i}"], plants=[plant[f"g{i}{i}"]]) for i in (1, 2)]
     print("SISO robust bounds without margin: " + ", ".join(f"{b:.3g} s" for b in bounds))
-    tables = []
+    tables = {}
     for name in outers:
         title = {"fuzzy": "IDOB-FUZZY", "mpc": "IDOB-MPC"}[name]
         print(f"\n{title} (outer = {name!r}), H = 0.1 s")
-        tables.append(recommend_alpha(plant=plant, nominal=nominal, outer=name))
-        print(format_table(tables[-1]))
+        tables[name] = recommend_alpha(plant=plant, nominal=nominal, outer=name)
+        print(format_table(tables[name]))
         shared = recommend_alpha(plant=plant, nominal=nominal, outer=name, equal=True)
         print(f"one alpha for both loops (coupled bound on the diagonal "
               f"{shared[0].coupled_bound:.3g} s): {max(r.alpha for r in shared):.3g} s")
-    return tables[0]
+    return tables
 
 
 def main(argv=None, prog: str = "python -m components.analysis.recommend") -> int:

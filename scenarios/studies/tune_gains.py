@@ -66,10 +66,10 @@ from components.reference import simulate
 from components.runtime.errors import SimulationError
 from components.runtime.fuzzy_pi import DEFAULT_GAINS
 from components.runtime.plant import NOMINAL
+from components.gains import checked_gains as _checked_gains
+from components.gains import loop_directions as _directions
+from components.gains import round_gains, round_significant
 from components.system import loop_parameters
-
-from .gains import checked_gains as _checked_gains
-from .gains import round_gains, round_significant
 
 __all__ = ["Experiment", "experiments", "run_cost", "objective", "loop_directions",
            "round_significant", "round_gains", "tune", "main"]
@@ -135,8 +135,9 @@ def experiments(stop_time: float = STOP_TIME) -> tuple[Experiment, ...]:
 
 
 def loop_directions(nominal=NOMINAL) -> dict[int, float]:
-    """Sign of GU per loop: the sign of the nominal diagonal element's gain."""
-    return {i: math.copysign(1.0, nominal[f"g{i}{i}"].K) for i in (1, 2)}
+    """Sign of GU per loop (:func:`components.gains.loop_directions`; the paper's plant by
+    default)."""
+    return _directions(nominal)
 
 
 def run_cost(gains: Mapping[int, Sequence[float]], experiment: Experiment, output_span: int = 1,

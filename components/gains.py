@@ -1,5 +1,6 @@
-"""Fuzzy gain sets ``{1: (GE, GCE, GU), 2: (...)}``: checked, and rounded to significant digits
-(the tuning procedure's last step, :mod:`scenarios.studies.tune_gains`)."""
+"""Fuzzy gain sets ``{1: (GE, GCE, GU), 2: (...)}``: checked, signed by the loop directions
+and rounded to significant digits (the tuning procedure's last step,
+:mod:`scenarios.studies.tune_gains`; the configured loops, :mod:`components.configure`)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,16 @@ from typing import Mapping
 
 import numpy as np
 
-__all__ = ["checked_gains", "round_significant", "round_gains"]
+__all__ = ["checked_gains", "loop_directions", "round_significant", "round_gains"]
+
+
+def loop_directions(nominal) -> dict[int, float]:
+    """Sign of GU per loop: the sign of the nominal diagonal element's gain.
+
+    ``nominal`` maps ``g11`` and ``g22`` to elements with a gain ``K``
+    (:class:`~components.runtime.plant.ElementParameters`).
+    """
+    return {i: math.copysign(1.0, nominal[f"g{i}{i}"].K) for i in (1, 2)}
 
 
 def checked_gains(gains) -> dict[int, tuple[float, float, float]]:

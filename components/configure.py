@@ -1,0 +1,155 @@
+"""The configured loops of a plant file: every instance's parameters at the recommended alphas,
+as the table a user types into their own tool and as an ``.ssp`` archive per FMU set.
+
+For each outer loop asked for (``fuzzy``: IDOB-FUZZY, ``mpc``: IDOB-MPC) the loop is the
+topology of :mod:`components.system` with
+
+- the Idobs designed on the file's nominal ``g11`` and ``g22`` at the alphas the design
+  analysis recommends for that outer loop (:mod:`components.analysis.recommend`);
+- the plant instance running the file's real plant (its nominal one without ``[real]``),
+  and the Excitation making set-point steps of 0.1 on r1 at 0 s and on r2 at half the
+  horizon (:func:`check_excitation`, the set-point scenario's test), so that a run of the
+  archive checks the design against the plant;
+- the MPC's model the nominal matrix (DESIGN 13), its other settings the paper's;
+- the fuzzy gains: for the paper's plant :data:`~components.runtime.fuzzy_pi.DEFAULT_GAINS`
+  (tuned on it); for any other plant only gains tuned on that plant, a JSON file of
+  ``idobfuzzy tune --plant FILE --output gains.json``, which must name the plant and sign
+  each GU by its loop direction. Without one the fuzzy loop is not configured
+  (:class:`ConfigureError` says how to get them): no other plant's gains are used.
+
+Each loop is written as ``<plant>_idob_<outer>_parameters.csv`` (instance, FMU type,
+parameter, value, description: the interface tables' own) and as
+``<plant>_idob_<outer>_<set>.ssp`` for the FMU sets given (the FMUs inside; the
+experiment's horizon and H = 0.1 s; libcosim steps it serially).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+from typing import Mapping
+
+from .atomic import write_text
+from .gains import checked_gains, loop_directions
+from .plant_file import Plant
+from .runtime.fuzzy_pi import DEFAULT_GAINS
+from .runtime.plant import ELEMENTS
+from .system import COMPONENTS, FUZZY_LOOP, MPC_LOOP, loop_parameters
+
+__all__ = ["ConfigureError", "STOP_TIME", "check_excitation", "read_gains", "loop_settings",
+           "parameter_rows", "write_loop"]
+
+_FIELDS = ("K", "zero", "T1", "T2", "delay")
+_TOPOLOGIES = {"fuzzy": FUZZY_LOOP, "mpc": MPC_LOOP}
+#: the horizon of the written archives in s (their H is 0.1 s)
+STOP_TIME = 1500.0
+
+
+def check_excitation(stop_time: float = STOP_TIME) -> dict[str, float]:
+    """The Excitation of a configured loop: steps of 0.1 on r1 at 0 and on r2 at
+    ``stop_time / 2``."""
+    return {"r1_step_amplitude": 0.1, "r1_step_time": 0.0,
+            "r2_step_amplitude": 0.1, "r2_step_time": stop_time / 2}
+
+
+class ConfigureError(ValueError):
+    """A loop that cannot be configured for the plant, with the reason."""
+
+
+def read_gains(path, plant: Plant) -> dict[int, tuple[float, float, float]]:
+    """The fuzzy gains of a ``tune_gains --plant`` result file, checked against ``plant``.
+
+    Raises
+    ------
+    ConfigureError
+        If the file cannot be read, is not such a result, names another plant, or a GU's
+        sign is not the loop direction of ``plant`` (the sign of its nominal ``g_ii``).
+    """
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+        gains = checked_gains({int(k): v for k, v in data["gains"].items()})
+    except (OSError, ValueError, TypeError, KeyError, AttributeError) as error:
+        raise ConfigureError(f"{path}: not a result of idobfuzzy tune --output "
+                             f"({type(error).__name__}: {error})") from None
+    if data.get("plant") != plant.name:
+        raise ConfigureError(f"{path}: the gains were tuned on the plant "
+                             f"{data.get('plant')!r}, not on {plant.name!r} ({plant.path})")
+    directions = loop_directions(plant.paper_parameters("nominal"))
+    for loop, (_, _, gu) in gains.items():
+        if gu * directions[loop] <= 0:
+            raise ConfigureError(f"{path}: GU of loop {loop} is {gu}, but the loop direction "
+                                 f"of {plant.name} is {directions[loop]:+g} (the sign of its "
+                                 f"nominal g{loop}{loop} gain)")
+    return gains
+
+
+def loop_settings(plant: Plant, outer: str, alphas: Mapping[int, float], paper: bool,
+                  gains: Mapping | None = None) -> dict[str, dict]:
+    """Every instance's parameters of the ``outer`` loop on ``plant`` (module docstring).
+
+    Parameters
+    ----------
+    plant : Plant
+        In section 5's form (:meth:`Plant.paper_parameters` not ``None``).
+    outer : {"fuzzy", "mpc"}
+    alphas : mapping
+        Loop (1, 2) -> the Idob's alpha.
+    paper : bool
+        Whether ``plant`` is the paper's (then the fuzzy gains default to ``DEFAULT_GAINS``).
+    gains : mapping, optional
+        Fuzzy gains tuned on ``plant`` (:func:`read_gains`).
+
+    Raises
+    ------
+    ConfigureError
+        For the fuzzy loop of a plant other than the paper's without ``gains``.
+    """
+    nominal, real = plant.paper_parameters("nominal"), plant.paper_parameters("real")
+    if nominal is None or real is None:
+        raise ConfigureError(f"{plant.path}: an element is in coefficient form; the FMUs' "
+                             "plant and Idob take section 5's form only so far")
+    if outer == "fuzzy" and gains is None and not paper:
+        raise ConfigureError(
+            f"the IDOB-FUZZY loop of {plant.name} is not configured: its fuzzy gains must be "
+            f"tuned on this plant (idobfuzzy tune --plant {plant.path} --output gains.json, "
+            "then --gains gains.json); the paper's gains are not used for another plant")
+    mpc_model = {f"{name}_{field}": float(getattr(nominal[name], field))
+                 for name in ELEMENTS for field in _FIELDS}
+    return loop_parameters(alpha=(alphas[1], alphas[2]), nominal=nominal, plant_elements=real,
+                           gains=gains if gains is not None else DEFAULT_GAINS,
+                           excitation=check_excitation(), topology=_TOPOLOGIES[outer],
+                           mpc_extra=mpc_model if outer == "mpc" else None)
+
+
+def parameter_rows(settings: Mapping[str, Mapping], outer: str) -> list[tuple]:
+    """``(instance, FMU type, parameter, value, description)`` of every set parameter
+    (Booleans written ``true`` and ``false``, as FMI writes them)."""
+    instances = _TOPOLOGIES[outer].instances
+    return [(instance, instances[instance], name,
+             str(value).lower() if isinstance(value, bool) else value,
+             COMPONENTS[instances[instance]].parameter(name).description)
+            for instance, values in settings.items() for name, value in values.items()]
+
+
+def write_loop(folder: Path, plant: Plant, outer: str, settings: Mapping[str, Mapping],
+               fmu_sets: Mapping[str, Path], stop_time: float = STOP_TIME) -> list[Path]:
+    """Write the loop's parameter table and an ``.ssp`` per FMU set into ``folder``;
+    the paths written."""
+    from .cosim.description import loop_system
+    from .cosim.ssp import LIBCOSIM_SERIAL, Experiment, write_ssp
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    stem = f"{plant.name}_idob_{outer}"
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(["instance", "fmu", "parameter", "value", "description"])
+    writer.writerows(parameter_rows(settings, outer))
+    written = [write_text(folder / f"{stem}_parameters.csv", text.getvalue())]
+    for label, fmus in fmu_sets.items():
+        system = loop_system(fmus, settings, _TOPOLOGIES[outer])
+        written.append(write_ssp(folder / f"{stem}_{label}.ssp", system,
+                                 Experiment(0.0, stop_time, 0.1, LIBCOSIM_SERIAL),
+                                 name=stem))
+    return written

@@ -1,0 +1,136 @@
+"""The configured loops of a plant file (issue 16: ``idobfuzzy design --configure``).
+
+- The paper's plant: the fuzzy loop at its recommended alphas with ``DEFAULT_GAINS``,
+  every parameter in the table, an archive per FMU set.
+- Wood-Berry: the MPC loop's Idobs and MPC model are its nominal elements at the MPC
+  loop's recommendation; the fuzzy loop is written only with gains tuned on that plant
+  (a file naming another plant, or with a GU against the loop direction, is refused).
+- A written archive reruns in libcosim as in the master, within 1e-9.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from components import design
+from components.analysis.recommend import recommend_alpha
+from components.configure import check_excitation, loop_settings
+from components.cosim import libcosim
+from components.cosim.description import loop_system
+from components.cosim.master import simulate
+from components.plant_file import DEFAULT_PLANT, PLANTS, load_plant
+from components.runtime.fuzzy_pi import DEFAULT_GAINS
+from components.runtime.plant import ELEMENTS
+from components.system import MPC_LOOP
+
+WOOD_BERRY = PLANTS / "wood_berry.toml"
+
+
+def _table(path) -> dict[tuple[str, str], str]:
+    with open(path, newline="") as handle:
+        return {(row["instance"], row["parameter"]): row["value"] for row in csv.DictReader(handle)}
+
+
+@pytest.fixture(scope="module")
+def wood_berry_mpc(tmp_path_factory):
+    """``design plants/wood_berry.toml --configure DIR --outer mpc``: (status, DIR)."""
+    folder = tmp_path_factory.mktemp("wb")
+    return design.main([str(WOOD_BERRY), "--outer", "mpc", "--configure", str(folder)]), folder
+
+
+def test_the_paper_plant_gets_its_fuzzy_loop_with_its_own_gains(fmu_dir, tmp_path, capsys,
+                                                                recommendation):
+    status = design.main([str(DEFAULT_PLANT), "--outer", "fuzzy", "--configure",
+                          str(tmp_path), "--fmus", str(fmu_dir)])
+    assert status == 0, capsys.readouterr().out
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == [f"grinding_circuit_idob_fuzzy_{k}"
+                     for k in ("native.ssp", "parameters.csv", "python.ssp")]
+    fuzzy = _table(tmp_path / "grinding_circuit_idob_fuzzy_parameters.csv")
+    for i, row in enumerate(recommendation("fuzzy", False), start=1):
+        assert float(fuzzy[(f"idob{i}", "alpha")]) == row.alpha
+        assert tuple(float(fuzzy[(f"fuzzy{i}", k)]) for k in ("GE", "GCE", "GU")) == \
+            DEFAULT_GAINS[i]
+    assert float(fuzzy[("excitation", "r2_step_time")]) == 750.0
+    assert "DEFAULT_GAINS (tuned on it)" in capsys.readouterr().out
+
+
+def test_wood_berry_s_mpc_loop_is_designed_on_its_nominal_model(wood_berry_mpc, capsys):
+    status, folder = wood_berry_mpc
+    assert status == 0
+    table = _table(folder / "wood_berry_idob_mpc_parameters.csv")
+    plant = load_plant(WOOD_BERRY).paper_parameters("nominal")
+    recommended = recommend_alpha(plant=plant, nominal=plant, outer="mpc")
+    for i, row in enumerate(recommended, start=1):
+        assert float(table[(f"idob{i}", "alpha")]) == row.alpha
+        assert float(table[(f"idob{i}", "K")]) == plant[f"g{i}{i}"].K
+    for name in ELEMENTS:
+        for field in ("K", "T1", "delay"):
+            value = getattr(plant[name], field)
+            assert float(table[("mpc", f"{name}_{field}")]) == value          # the model
+            assert float(table[("plant", f"{name}_{field}")]) == value        # no [real]
+
+
+def test_wood_berry_s_fuzzy_loop_needs_gains_tuned_on_it(tmp_path, capsys):
+    status = design.main([str(WOOD_BERRY), "--outer", "fuzzy", "--configure", str(tmp_path)])
+    assert status == design.NOT_ANALYSED
+    said = capsys.readouterr().out.replace("\n", " ")
+    assert "tune --plant" in said and "wood_berry.toml --output gains.json" in said
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("plant, gu, refusal", [
+    ("wood_berry", (0.01, -0.01), None),
+    ("grinding_circuit", (0.01, -0.01), "tuned on the plant 'grinding_circuit', not on "
+                                        "'wood_berry'"),
+    ("wood_berry", (-0.01, -0.01), "GU of loop 1 is -0.01, but the loop direction of "
+                                   "wood_berry is +1"),
+])
+def test_tuned_gains_must_be_the_plant_s(tmp_path, capsys, plant, gu, refusal):
+    gains = tmp_path / "gains.json"
+    gains.write_text(json.dumps({"plant": plant, "gains": {"1": [1.0, 2.0, gu[0]],
+                                                           "2": [3.0, 4.0, gu[1]]}}))
+    out = tmp_path / "out"
+    arguments = [str(WOOD_BERRY), "--outer", "fuzzy", "--configure", str(out), "--gains",
+                 str(gains)]
+    if refusal is None:
+        assert design.main(arguments) == 0
+        table = _table(out / "wood_berry_idob_fuzzy_parameters.csv")
+        assert float(table[("fuzzy2", "GCE")]) == 4.0 and float(table[("fuzzy1", "GU")]) == 0.01
+        return
+    with pytest.raises(SystemExit):
+        design.main(arguments)
+    assert refusal in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_coefficient_form_plant_is_not_configured(tmp_path, capsys):
+    status = design.main([str(PLANTS / "complex_rhp_third_order.toml"), "--configure",
+                          str(tmp_path / "out")])
+    assert status == design.NOT_ANALYSED
+    assert "nothing written" in capsys.readouterr().out and not (tmp_path / "out").exists()
+
+
+def test_a_written_archive_reruns_in_libcosim_as_in_the_master(wood_berry_mpc, native_dir):
+    pytest.importorskip("libcosimpy")
+    _, folder = wood_berry_mpc
+    plant = load_plant(WOOD_BERRY)
+    settings = loop_settings(plant, "mpc", {1: 3.0, 2: 2.0}, paper=False)
+    assert settings["excitation"] == check_excitation()
+    signals = ["plant.y1", "plant.y2", "idob1.u"]
+    stop = 800.0                                     # past the r2 step at 750 s
+    cosim = libcosim.run_ssp(folder / "wood_berry_idob_mpc_native.ssp", 0.1, stop, signals,
+                             isolated=True)
+    table = _table(folder / "wood_berry_idob_mpc_parameters.csv")
+    written = {instance: {} for instance in MPC_LOOP.instances}
+    for (instance, name), value in table.items():
+        written[instance][name] = value == "true" if value in ("true", "false") else float(value)
+    master = simulate(loop_system(native_dir, written, MPC_LOOP), 0.1, stop, mode="jacobi",
+                      progress=False)
+    for name in signals:
+        assert np.max(np.abs(cosim[name] - master[name][1:])) <= 1e-9, name
+    assert np.ptp(cosim["plant.y2"]) > 0.05
