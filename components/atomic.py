@@ -4,8 +4,9 @@ Every file goes to a temporary name in its own folder (``.<name>.<random>.tmp``)
 is flushed to disk and then renamed over its final name, so a run killed at
 any moment leaves the previous file or the new one, never part of one. The
 temporary name is chosen before the file is created, so Ctrl-C at any
-moment leaves no temporary file either. :func:`atomic_zip` writes a ZIP
-archive that way. Standard library only.
+moment leaves no temporary file either. The file gets the mode any new file
+gets (``0o666`` less the umask, usually ``rw-r--r--``), as ``open`` would give
+it. :func:`atomic_zip` writes a ZIP archive that way. Standard library only.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ def atomic_path(path):
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp"
     try:
-        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
+        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))  # less umask
         yield tmp
         with open(tmp, "rb+") as handle:
             os.fsync(handle.fileno())

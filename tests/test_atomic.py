@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import gc
+import os
+import stat
 import sys
 import zipfile
 
@@ -19,6 +21,19 @@ def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path):
             raise RuntimeError("half way")
     assert target.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["metrics.json"]
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077])
+def test_a_written_file_has_the_mode_the_umask_gives_a_new_file(tmp_path, umask):
+    old = os.umask(umask)
+    try:
+        written = write_text(tmp_path / "metrics.json", "{}")
+        with atomic_zip(tmp_path / "loop.ssp") as archive:
+            archive.writestr("a", "b")
+    finally:
+        os.umask(old)
+    for path in (written, tmp_path / "loop.ssp"):
+        assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
 
 
 def test_a_zip_is_renamed_into_place_only_when_complete(tmp_path):
