@@ -4,9 +4,10 @@ Every file goes to a temporary name in its own folder (``.<name>.<random>.tmp``)
 is flushed to disk and then renamed over its final name, so a run killed at
 any moment leaves the previous file or the new one, never part of one. The
 temporary name is chosen before the file is created, so Ctrl-C at any
-moment leaves no temporary file either. The file gets the mode any new file
+moment leaves no temporary file either. A new file gets the mode any new file
 gets (``0o666`` less the umask, usually ``rw-r--r--``), as ``open`` would give
-it. :func:`atomic_zip` writes a ZIP archive that way. Standard library only.
+it; a file written over keeps its mode. :func:`atomic_zip` writes a ZIP archive
+that way. Standard library only.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from __future__ import annotations
 import contextlib
 import os
 import secrets
+import stat
 import zipfile
 from pathlib import Path
 
@@ -36,6 +38,8 @@ def atomic_path(path):
         yield tmp
         with open(tmp, "rb+") as handle:
             os.fsync(handle.fileno())
+        with contextlib.suppress(FileNotFoundError):       # written over: keep its mode
+            os.chmod(tmp, stat.S_IMODE(path.stat().st_mode))
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)

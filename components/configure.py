@@ -13,9 +13,12 @@ topology of :mod:`components.system` with
 - the MPC's model the nominal matrix (DESIGN 13), its other settings the paper's;
 - the fuzzy gains: for the paper's plant :data:`~components.runtime.fuzzy_pi.DEFAULT_GAINS`
   (tuned on it); for any other plant only gains tuned on that plant, a JSON file of
-  ``idobfuzzy tune --plant FILE --output gains.json``, which must name the plant and sign
-  each GU by its loop direction. Without one the fuzzy loop is not configured
-  (:class:`ConfigureError` says how to get them): no other plant's gains are used.
+  ``idobfuzzy tune --plant FILE --output gains.json`` (:func:`read_gains`: it must name
+  the plant and its nominal model as the file has it now, have been tuned for the
+  configured fuzzy block, span 1 and min-max inference, and hold finite gains with GE,
+  GCE > 0 and each GU signed by its loop direction). Without one the fuzzy loop is not
+  configured (:class:`ConfigureError` says how to get them): no other plant's gains are
+  used.
 
 Each loop is written as ``<plant>_idob_<outer>_parameters.csv`` (instance, FMU type,
 parameter, value, description: the interface tables' own) and as
@@ -28,6 +31,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 from pathlib import Path
 from typing import Mapping
 
@@ -36,49 +40,95 @@ from .gains import checked_gains, loop_directions
 from .plant_file import Plant
 from .runtime.fuzzy_pi import DEFAULT_GAINS
 from .runtime.plant import ELEMENTS
+from .runtime.plant import FIELDS as _FIELDS
 from .system import COMPONENTS, FUZZY_LOOP, MPC_LOOP, loop_parameters
 
-__all__ = ["ConfigureError", "STOP_TIME", "check_excitation", "read_gains", "loop_settings",
-           "parameter_rows", "write_loop"]
+__all__ = ["ConfigureError", "STOP_TIME", "FUZZY_SETTINGS", "check_excitation", "read_gains",
+           "loop_settings", "parameter_rows", "check_fmu_sets", "write_loop"]
 
-_FIELDS = ("K", "zero", "T1", "T2", "delay")
 _TOPOLOGIES = {"fuzzy": FUZZY_LOOP, "mpc": MPC_LOOP}
 #: the horizon of the written archives in s (their H is 0.1 s)
 STOP_TIME = 1500.0
-
-
-def check_excitation(stop_time: float = STOP_TIME) -> dict[str, float]:
-    """The Excitation of a configured loop: steps of 0.1 on r1 at 0 and on r2 at
-    ``stop_time / 2``."""
-    return {"r1_step_amplitude": 0.1, "r1_step_time": 0.0,
-            "r2_step_amplitude": 0.1, "r2_step_time": stop_time / 2}
 
 
 class ConfigureError(ValueError):
     """A loop that cannot be configured for the plant, with the reason."""
 
 
+def check_excitation(stop_time: float = STOP_TIME) -> dict[str, float]:
+    """The Excitation of a configured loop.
+
+    Parameters
+    ----------
+    stop_time : float
+        The archive's horizon in s.
+
+    Returns
+    -------
+    dict
+        Steps of 0.1 on r1 at 0 and on r2 at ``stop_time / 2``.
+    """
+    return {"r1_step_amplitude": 0.1, "r1_step_time": 0.0,
+            "r2_step_amplitude": 0.1, "r2_step_time": stop_time / 2}
+
+
+#: the fuzzy block the configured loop runs (its defaults): what the gains must be tuned for
+FUZZY_SETTINGS = {"output_span": 1, "inference": 0}
+
+
 def read_gains(path, plant: Plant) -> dict[int, tuple[float, float, float]]:
     """The fuzzy gains of a ``tune_gains --plant`` result file, checked against ``plant``.
+
+    Parameters
+    ----------
+    path : path
+        The JSON file ``idobfuzzy tune --plant FILE --output`` wrote.
+    plant : Plant
+        The plant file the loop is configured for (in section 5's form).
+
+    Returns
+    -------
+    dict
+        Loop (1, 2) -> ``(GE, GCE, GU)``.
 
     Raises
     ------
     ConfigureError
-        If the file cannot be read, is not such a result, names another plant, or a GU's
-        sign is not the loop direction of ``plant`` (the sign of its nominal ``g_ii``).
+        If ``plant`` has an element in coefficient form, or the file cannot be read, is
+        not such a result, names another plant or another nominal model, was tuned for
+        another fuzzy block (:data:`FUZZY_SETTINGS`), holds a gain that is not finite, a
+        GE or GCE that is not > 0, or a GU whose sign is not the loop direction of
+        ``plant`` (the sign of its nominal ``g_ii`` gain).
     """
+    nominal = plant.paper_parameters("nominal")
+    if nominal is None:
+        raise ConfigureError(f"{plant.path}: an element is in coefficient form; no loop is "
+                             "configured for it (the FMUs take section 5's form only)")
     try:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
         gains = checked_gains({int(k): v for k, v in data["gains"].items()})
+        tuned_on = {name: [float(v) for v in values] for name, values in data["nominal"].items()}
+        settings = {key: data[key] for key in FUZZY_SETTINGS}
     except (OSError, ValueError, TypeError, KeyError, AttributeError) as error:
         raise ConfigureError(f"{path}: not a result of idobfuzzy tune --output "
                              f"({type(error).__name__}: {error})") from None
     if data.get("plant") != plant.name:
         raise ConfigureError(f"{path}: the gains were tuned on the plant "
                              f"{data.get('plant')!r}, not on {plant.name!r} ({plant.path})")
-    directions = loop_directions(plant.paper_parameters("nominal"))
-    for loop, (_, _, gu) in gains.items():
-        if gu * directions[loop] <= 0:
+    for name in ELEMENTS:
+        if tuned_on.get(name) != [float(getattr(nominal[name], f)) for f in _FIELDS]:
+            raise ConfigureError(f"{path}: the gains were tuned on another nominal {name} "
+                                 f"({tuned_on.get(name)}) than {plant.path} has now "
+                                 f"({[getattr(nominal[name], f) for f in _FIELDS]})")
+    if settings != FUZZY_SETTINGS:
+        raise ConfigureError(f"{path}: the gains were tuned for the fuzzy block with "
+                             f"{settings}; the configured loop runs {FUZZY_SETTINGS}")
+    directions = loop_directions(nominal)
+    for loop, (ge, gce, gu) in gains.items():
+        if not all(math.isfinite(g) for g in (ge, gce, gu)) or ge <= 0 or gce <= 0:
+            raise ConfigureError(f"{path}: loop {loop} has GE = {ge}, GCE = {gce}, GU = {gu}; "
+                                 "the gains must be finite and GE, GCE > 0")
+        if not gu * directions[loop] > 0:
             raise ConfigureError(f"{path}: GU of loop {loop} is {gu}, but the loop direction "
                                  f"of {plant.name} is {directions[loop]:+g} (the sign of its "
                                  f"nominal g{loop}{loop} gain)")
@@ -124,8 +174,20 @@ def loop_settings(plant: Plant, outer: str, alphas: Mapping[int, float], paper: 
 
 
 def parameter_rows(settings: Mapping[str, Mapping], outer: str) -> list[tuple]:
-    """``(instance, FMU type, parameter, value, description)`` of every set parameter
-    (Booleans written ``true`` and ``false``, as FMI writes them)."""
+    """The parameter table of a configured loop.
+
+    Parameters
+    ----------
+    settings : mapping
+        Instance -> {parameter: value} (:func:`loop_settings`).
+    outer : {"fuzzy", "mpc"}
+
+    Returns
+    -------
+    list of tuple
+        ``(instance, FMU type, parameter, value, description)`` of every set parameter
+        (Booleans written ``true`` and ``false``, as FMI writes them).
+    """
     instances = _TOPOLOGIES[outer].instances
     return [(instance, instances[instance], name,
              str(value).lower() if isinstance(value, bool) else value,
@@ -133,12 +195,50 @@ def parameter_rows(settings: Mapping[str, Mapping], outer: str) -> list[tuple]:
             for instance, values in settings.items() for name, value in values.items()]
 
 
+def check_fmu_sets(fmu_sets: Mapping[str, Path], outers) -> None:
+    """Raise ``FileNotFoundError`` naming the FMUs of the ``outers`` loops (``"fuzzy"``,
+    ``"mpc"``) that a set of ``fmu_sets`` (label -> folder) lacks: checked before the
+    first file of a configuration is written."""
+    from .cosim.description import loop_system
+    for outer in outers:
+        for fmus in fmu_sets.values():
+            loop_system(fmus, None, _TOPOLOGIES[outer])
+
+
 def write_loop(folder: Path, plant: Plant, outer: str, settings: Mapping[str, Mapping],
                fmu_sets: Mapping[str, Path], stop_time: float = STOP_TIME) -> list[Path]:
-    """Write the loop's parameter table and an ``.ssp`` per FMU set into ``folder``;
-    the paths written."""
+    """Write a configured loop's parameter table and an ``.ssp`` per FMU set.
+
+    Every FMU of every set is looked for before anything is written.
+
+    Parameters
+    ----------
+    folder : path
+        Where the files go (created if missing).
+    plant : Plant
+        Names the files (``<plant.name>_idob_<outer>_...``).
+    outer : {"fuzzy", "mpc"}
+    settings : mapping
+        Instance -> {parameter: value} (:func:`loop_settings`).
+    fmu_sets : mapping
+        Label (``python``, ``native``) -> the folder of that set's FMUs.
+    stop_time : float
+        The archives' horizon in s (H = 0.1 s).
+
+    Returns
+    -------
+    list of Path
+        The table, then the archives.
+
+    Raises
+    ------
+    FileNotFoundError
+        Naming the FMUs that a set lacks (nothing is written then).
+    """
     from .cosim.description import loop_system
     from .cosim.ssp import LIBCOSIM_SERIAL, Experiment, write_ssp
+    systems = {label: loop_system(fmus, settings, _TOPOLOGIES[outer])
+               for label, fmus in fmu_sets.items()}
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     stem = f"{plant.name}_idob_{outer}"
@@ -147,8 +247,7 @@ def write_loop(folder: Path, plant: Plant, outer: str, settings: Mapping[str, Ma
     writer.writerow(["instance", "fmu", "parameter", "value", "description"])
     writer.writerows(parameter_rows(settings, outer))
     written = [write_text(folder / f"{stem}_parameters.csv", text.getvalue())]
-    for label, fmus in fmu_sets.items():
-        system = loop_system(fmus, settings, _TOPOLOGIES[outer])
+    for label, system in systems.items():
         written.append(write_ssp(folder / f"{stem}_{label}.ssp", system,
                                  Experiment(0.0, stop_time, 0.1, LIBCOSIM_SERIAL),
                                  name=stem))

@@ -200,8 +200,8 @@ def main(argv=None, prog: str = "python -m components.design") -> int:
                         help="the FMU folder of --configure (python: DIR, native: DIR/native)")
     args = parser.parse_args(argv)
     quiet(args.verbose)
-    if args.gains is not None and args.configure is None:
-        parser.error("--gains belongs to --configure")
+    if args.gains is not None and (args.configure is None or "fuzzy" not in args.outer):
+        parser.error("--gains belongs to --configure of the fuzzy loop (--outer fuzzy)")
     sources = [s for s in (args.plant, args.from_step_test, args.from_fmu) if s is not None]
     if len(sources) > 1:
         parser.error("give one of a plant file, --from-step-test and --from-fmu")
@@ -258,9 +258,14 @@ def main(argv=None, prog: str = "python -m components.design") -> int:
 def _configure(args, plant: Plant, tables: dict, gains) -> int:
     """Write the configured loops of ``args.outer`` (:mod:`components.configure`); 0, or
     :data:`NOT_ANALYSED` if a loop could not be configured (its reason printed)."""
-    from .configure import loop_settings, write_loop
+    from .configure import check_fmu_sets, loop_settings, write_loop
+    from .cosim.description import FMU_SETS, fmu_folder
     status = 0
-    fmu_sets = {"python": args.fmus, "native": args.fmus / "native"}
+    fmu_sets = {fmu_set: fmu_folder(args.fmus, fmu_set) for fmu_set in FMU_SETS}
+    try:
+        check_fmu_sets(fmu_sets, args.outer)
+    except FileNotFoundError as error:
+        raise SystemExit(f"{args.configure}: nothing written: {error}") from None
     for outer in args.outer:
         alphas = {r.loop: r.alpha for r in tables[outer]}
         try:
@@ -270,8 +275,8 @@ def _configure(args, plant: Plant, tables: dict, gains) -> int:
             print(f"\n{textwrap.fill(str(error), 88)}")
             status = NOT_ANALYSED
             continue
-        except FileNotFoundError as error:
-            raise SystemExit(f"{error}") from None
+        except (FileNotFoundError, ValueError) as error:   # missing FMUs, a bad archive
+            raise SystemExit(f"{args.configure}: {error}") from None
         source = "none" if outer == "mpc" else \
             f"from {args.gains}" if gains else "the paper's DEFAULT_GAINS (tuned on it)"
         print(f"\nIDOB-{outer.upper()} loop at alpha = {alphas[1]:.3g} s, {alphas[2]:.3g} s "

@@ -16,14 +16,38 @@ __all__ = ["checked_gains", "loop_directions", "round_significant", "round_gains
 def loop_directions(nominal) -> dict[int, float]:
     """Sign of GU per loop: the sign of the nominal diagonal element's gain.
 
-    ``nominal`` maps ``g11`` and ``g22`` to elements with a gain ``K``
-    (:class:`~components.runtime.plant.ElementParameters`).
+    Parameters
+    ----------
+    nominal : mapping
+        ``g11`` and ``g22`` (at least) -> elements with a gain ``K``
+        (:class:`~components.runtime.plant.ElementParameters`).
+
+    Returns
+    -------
+    dict
+        Loop (1, 2) -> +1.0 or -1.0.
     """
     return {i: math.copysign(1.0, nominal[f"g{i}{i}"].K) for i in (1, 2)}
 
 
 def checked_gains(gains) -> dict[int, tuple[float, float, float]]:
-    """``gains`` as floats; ``TypeError``/``ValueError`` name what is wrong with it."""
+    """``gains`` as floats.
+
+    Parameters
+    ----------
+    gains : mapping
+        Loops 1 and 2 -> ``(GE, GCE, GU)``.
+
+    Returns
+    -------
+    dict
+        Loop -> the three gains as floats.
+
+    Raises
+    ------
+    TypeError, ValueError
+        Naming what is wrong with ``gains``.
+    """
     if not isinstance(gains, Mapping) or set(gains) != {1, 2}:
         raise TypeError(f"gains must map loops 1 and 2 to (GE, GCE, GU), got {gains!r}")
     out = {}

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from typing import Mapping
 
 from .runtime.interface import Interface, Parameter, Port
+from .runtime.plant import FIELDS
 from .system import COMPONENTS, FUZZY_LOOP, MPC_LOOP, Topology, loop_parameters
 
 __all__ = ["LoopSpec", "LoopPlan", "LOOPS", "IDOB_MPC_ALPHA", "kept_connections",
@@ -203,7 +204,7 @@ def loop_plan(spec: LoopSpec) -> LoopPlan:
 def _idob_parameters(values) -> dict[str, str]:
     out = {f"alpha{i}": f"idob{i}.alpha" for i in (1, 2)}
     for i in (1, 2):
-        for field in ("K", "zero", "T1", "T2", "delay"):
+        for field in FIELDS:
             out[f"nominal_g{i}{i}_{field}"] = f"idob{i}.{field}"
     return out
 

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from .runtime.idob_design import MAX_DEGREE, design_eq1
-from .runtime.plant import ELEMENTS, ElementParameters, element_transfer_function
+from .runtime.plant import ELEMENTS, FIELDS, ElementParameters, element_transfer_function
 
 __all__ = ["PlantFileError", "Element", "Signal", "Plant", "load_plant", "plant_from_text",
            "PLANTS", "DEFAULT_PLANT"]
@@ -45,7 +45,7 @@ PLANTS = Path(__file__).resolve().parents[1] / "plants"
 DEFAULT_PLANT = PLANTS / "grinding_circuit.toml"
 
 _TOP = ("name", "title", "source", "signals", "nominal", "real", "monte_carlo")
-_PAPER_FORM = ("K", "zero", "T1", "T2", "delay")
+_PAPER_FORM = FIELDS
 _COEFFICIENT_FORM = ("num", "den", "delay")
 
 

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from .identification import Fit, fit_element, step_model
-from .runtime.plant import ELEMENTS
+from .runtime.plant import ELEMENTS, FIELDS
 
 __all__ = ["StepTestError", "COLUMNS", "MIN_SAMPLES", "SETTLE_LAGS", "read_step_test",
            "write_step_test", "identify", "plant_toml", "run_on_fmu"]
@@ -185,7 +185,7 @@ def plant_toml(name: str, fits: dict[str, Fit], source: str) -> str:
         p = fit.parameters
         lines += ["", f"# {fit.structure}: RMS error {fit.rms:.3g}, largest {fit.max_error:.3g}",
                   f"[nominal.{element}]"]
-        lines += [f"{field} = {getattr(p, field)!r}" for field in ("K", "zero", "T1", "T2", "delay")]
+        lines += [f"{field} = {getattr(p, field)!r}" for field in FIELDS]
     return "\n".join(lines) + "\n"
 
 

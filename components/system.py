@@ -139,7 +139,7 @@ def loop_parameters(alpha=(idob.DEFAULT_ALPHA, idob.DEFAULT_ALPHA),
     params: dict[str, dict] = {name: {} for name in topology.instances}
     if plant_elements is not None:
         for element, p in plant_elements.items():
-            for field in ("K", "zero", "T1", "T2", "delay"):
+            for field in plant.FIELDS:
                 params["plant"][f"{element}_{field}"] = float(getattr(p, field))
     for i in (1, 2):
         g = nominal[f"g{i}{i}"]

@@ -31,6 +31,7 @@ from typing import Callable
 import numpy as np
 
 from components.atomic import write_text
+from components.cosim.description import FMU_SETS, fmu_folder
 from components.results import read_csv
 from components.runtime.errors import interrupt_behind
 from components.system import loop_parameters
@@ -89,8 +90,6 @@ class CaseResult:
     error: str | None = None
 
 
-#: FMU sets: the pythonfmu FMUs in ``fmus/``, the C ones in ``fmus/native/``
-FMU_SETS = ("python", "native")
 
 
 def add_fmu_options(parser, dask: bool = False) -> None:
@@ -105,12 +104,6 @@ def add_fmu_options(parser, dask: bool = False) -> None:
         parser.add_argument("--scheduler", default=None,
                             help="address of a running Dask scheduler (tcp://host:8786)")
 
-
-def fmu_folder(fmus: Path, fmu_set: str = "python") -> Path:
-    """The folder of ``fmu_set`` under the FMU folder ``fmus``."""
-    if fmu_set not in FMU_SETS:
-        raise ValueError(f"fmu_set must be one of {FMU_SETS}, got {fmu_set!r}")
-    return Path(fmus) / "native" if fmu_set == "native" else Path(fmus)
 
 
 def ensure_fmus(fmu_dir: Path = DEFAULT_FMUS) -> Path:

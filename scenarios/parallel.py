@@ -6,13 +6,15 @@ Results come back in the order of the items, whatever the number of
 workers. Many items go to the workers in batches (:func:`batch_size`): a
 Dask task costs the scheduler, the client and the worker a few milliseconds,
 about a tenth of a native Monte Carlo run's own time on two cores. A batch
-whose worker dies is run again item by item, one at a time, so the failure is
-recorded against the item that caused it alone.
+whose worker dies is run again item by item, one at a time (its items that had
+finished too: a task's results come back only with the whole batch), so the failure
+is recorded against the item that caused it alone.
 """
 
 from __future__ import annotations
 
 import logging
+import numbers
 from contextlib import nullcontext
 from pathlib import Path
 from typing import Callable, Sequence
@@ -59,8 +61,21 @@ def _run_batch(function: Callable[[dict], dict], batch: list[dict]) -> list[dict
 
 
 def batch_size(items: int, threads: int) -> int:
-    """Items per Dask task: 1 for few items, else enough batches to balance ``threads``
-    (at least :data:`BATCHES_PER_THREAD` a thread) and at most :data:`MAX_BATCH` items."""
+    """Items per Dask task.
+
+    Parameters
+    ----------
+    items : int
+        How many items the tasks run.
+    threads : int
+        Worker threads of the cluster (0 counts as 1).
+
+    Returns
+    -------
+    int
+        1 for few items, else enough batches to balance ``threads`` (at least
+        :data:`BATCHES_PER_THREAD` a thread) and at most :data:`MAX_BATCH` items.
+    """
     return max(1, min(MAX_BATCH, items // (BATCHES_PER_THREAD * max(1, threads))))
 
 
@@ -93,7 +108,8 @@ def run_tasks(function: Callable[[dict], dict], items: Sequence[dict], workers: 
 
     from components.commands import Progress
     items = list(items)
-    if batch is not None and (isinstance(batch, bool) or int(batch) != batch or batch < 1):
+    if batch is not None and (isinstance(batch, bool) or not isinstance(batch, numbers.Integral)
+                              or batch < 1):
         raise ValueError(f"batch must be a whole number >= 1, got {batch!r}")
     cluster, owned = None, client is None
     if client is not None:

@@ -24,7 +24,7 @@ def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path):
 
 
 @pytest.mark.parametrize("umask", [0o022, 0o077])
-def test_a_written_file_has_the_mode_the_umask_gives_a_new_file(tmp_path, umask):
+def test_a_new_file_has_the_umask_s_mode_and_one_written_over_keeps_its_own(tmp_path, umask):
     old = os.umask(umask)
     try:
         written = write_text(tmp_path / "metrics.json", "{}")
@@ -34,6 +34,12 @@ def test_a_written_file_has_the_mode_the_umask_gives_a_new_file(tmp_path, umask)
         os.umask(old)
     for path in (written, tmp_path / "loop.ssp"):
         assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
+        path.chmod(0o640)                                   # a mode chosen for the file
+    write_text(written, "{}")
+    with atomic_zip(tmp_path / "loop.ssp") as archive:
+        archive.writestr("a", "c")
+    for path in (written, tmp_path / "loop.ssp"):
+        assert stat.S_IMODE(path.stat().st_mode) == 0o640
 
 
 def test_a_zip_is_renamed_into_place_only_when_complete(tmp_path):

@@ -22,7 +22,7 @@ def test_benchmark_smoke_writes_every_ratio(fmu_dir, tmp_path):
     result = benchmark.run(tmp_path, fmu_dir, smoke=True)
     saved = json.loads((tmp_path / "benchmark.json").read_text())
     assert set(saved["ratios"]) == {"master_vs_libcosim_pool", "master_vs_reference",
-                                    "master_python_loop_vs_libcosim_pool",
+                                    "kernel_python_vs_libcosim_pool",
                                     "master_vs_bare_loop", "fuzzy_speedup_vs_skfuzzy",
                                     "dask_2_vs_1_workers", "native_master_vs_python_master",
                                     "native_master_vs_reference",
@@ -41,7 +41,7 @@ def test_benchmark_smoke_writes_every_ratio(fmu_dir, tmp_path):
                                     "kernel_native_vs_c_work",
                                     "native_mpc_sample_call_vs_python_mpc_sample_call",
                                     "native_mpc_ctypes_call_vs_python_mpc_ctypes_call"}
-    diagnostics = {"master_vs_libcosim_serial", "master_python_loop_vs_libcosim_pool",
+    diagnostics = {"master_vs_libcosim_serial", "master_vs_libcosim_pool",
                    "native_libcosim_vs_python_libcosim_pool",
                    "native_libcosim_serial_vs_pool", "kernel_native_vs_c_floor",
                    "native_mpc_sample_call_vs_python_mpc_sample_call",

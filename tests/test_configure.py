@@ -18,13 +18,13 @@ import pytest
 
 from components import design
 from components.analysis.recommend import recommend_alpha
-from components.configure import check_excitation, loop_settings
+from components.configure import check_excitation
 from components.cosim import libcosim
 from components.cosim.description import loop_system
 from components.cosim.master import simulate
 from components.plant_file import DEFAULT_PLANT, PLANTS, load_plant
 from components.runtime.fuzzy_pi import DEFAULT_GAINS
-from components.runtime.plant import ELEMENTS
+from components.runtime.plant import ELEMENTS, FIELDS
 from components.system import MPC_LOOP
 
 WOOD_BERRY = PLANTS / "wood_berry.toml"
@@ -36,10 +36,23 @@ def _table(path) -> dict[tuple[str, str], str]:
 
 
 @pytest.fixture(scope="module")
-def wood_berry_mpc(tmp_path_factory):
+def wood_berry_mpc(tmp_path_factory, fmu_dir):
     """``design plants/wood_berry.toml --configure DIR --outer mpc``: (status, DIR)."""
     folder = tmp_path_factory.mktemp("wb")
-    return design.main([str(WOOD_BERRY), "--outer", "mpc", "--configure", str(folder)]), folder
+    return design.main([str(WOOD_BERRY), "--outer", "mpc", "--configure", str(folder),
+                        "--fmus", str(fmu_dir)]), folder
+
+
+def _gains_file(folder, plant="wood_berry", gu=(0.01, -0.01), ge=1.0, **changes):
+    """A tune_gains result for Wood-Berry (its nominal model, span 1, min-max), changed."""
+    nominal = load_plant(WOOD_BERRY).paper_parameters("nominal")
+    data = {"plant": plant, "gains": {"1": [ge, 2.0, gu[0]], "2": [3.0, 4.0, gu[1]]},
+            "output_span": 1, "inference": 0,
+            "nominal": {n: [float(getattr(p, f)) for f in FIELDS] for n, p in nominal.items()},
+            **changes}
+    path = folder / "gains.json"
+    path.write_text(json.dumps(data))
+    return path
 
 
 def test_the_paper_plant_gets_its_fuzzy_loop_with_its_own_gains(fmu_dir, tmp_path, capsys,
@@ -75,52 +88,72 @@ def test_wood_berry_s_mpc_loop_is_designed_on_its_nominal_model(wood_berry_mpc, 
             assert float(table[("plant", f"{name}_{field}")]) == value        # no [real]
 
 
-def test_wood_berry_s_fuzzy_loop_needs_gains_tuned_on_it(tmp_path, capsys):
-    status = design.main([str(WOOD_BERRY), "--outer", "fuzzy", "--configure", str(tmp_path)])
+def test_wood_berry_s_fuzzy_loop_needs_gains_tuned_on_it(tmp_path, capsys, fmu_dir):
+    status = design.main([str(WOOD_BERRY), "--outer", "fuzzy", "--configure", str(tmp_path),
+                          "--fmus", str(fmu_dir)])
     assert status == design.NOT_ANALYSED
     said = capsys.readouterr().out.replace("\n", " ")
     assert "tune --plant" in said and "wood_berry.toml --output gains.json" in said
     assert not list(tmp_path.iterdir())
 
 
-@pytest.mark.parametrize("plant, gu, refusal", [
-    ("wood_berry", (0.01, -0.01), None),
-    ("grinding_circuit", (0.01, -0.01), "tuned on the plant 'grinding_circuit', not on "
-                                        "'wood_berry'"),
-    ("wood_berry", (-0.01, -0.01), "GU of loop 1 is -0.01, but the loop direction of "
-                                   "wood_berry is +1"),
-])
-def test_tuned_gains_must_be_the_plant_s(tmp_path, capsys, plant, gu, refusal):
-    gains = tmp_path / "gains.json"
-    gains.write_text(json.dumps({"plant": plant, "gains": {"1": [1.0, 2.0, gu[0]],
-                                                           "2": [3.0, 4.0, gu[1]]}}))
+def test_tuned_gains_of_the_plant_configure_its_fuzzy_loop(tmp_path, fmu_dir):
     out = tmp_path / "out"
-    arguments = [str(WOOD_BERRY), "--outer", "fuzzy", "--configure", str(out), "--gains",
-                 str(gains)]
-    if refusal is None:
-        assert design.main(arguments) == 0
-        table = _table(out / "wood_berry_idob_fuzzy_parameters.csv")
-        assert float(table[("fuzzy2", "GCE")]) == 4.0 and float(table[("fuzzy1", "GU")]) == 0.01
-        return
+    assert design.main([str(WOOD_BERRY), "--outer", "fuzzy", "--configure", str(out),
+                        "--gains", str(_gains_file(tmp_path)), "--fmus", str(fmu_dir)]) == 0
+    table = _table(out / "wood_berry_idob_fuzzy_parameters.csv")
+    assert float(table[("fuzzy2", "GCE")]) == 4.0 and float(table[("fuzzy1", "GU")]) == 0.01
+
+
+@pytest.mark.parametrize("changes, refusal", [
+    ({"plant": "grinding_circuit"}, "tuned on the plant 'grinding_circuit', not on 'wood_berry'"),
+    ({"gu": (-0.01, -0.01)}, "GU of loop 1 is -0.01, but the loop direction of wood_berry is +1"),
+    ({"gu": (float("nan"), -0.01)}, "the gains must be finite and GE, GCE > 0"),
+    ({"ge": -1.0}, "loop 1 has GE = -1.0"),
+    ({"output_span": 2}, "tuned for the fuzzy block with {'output_span': 2, 'inference': 0}"),
+    ({"nominal": {}}, "tuned on another nominal g11 (None)"),
+    ({"gains": {"1": [1.0, 2.0]}}, "not a result of idobfuzzy tune --output"),
+])
+def test_gains_not_tuned_on_the_plant_as_it_is_are_refused(tmp_path, capsys, changes, refusal):
+    out = tmp_path / "out"
     with pytest.raises(SystemExit):
-        design.main(arguments)
+        design.main([str(WOOD_BERRY), "--outer", "fuzzy", "--configure", str(out), "--gains",
+                     str(_gains_file(tmp_path, **changes))])
     assert refusal in capsys.readouterr().err
     assert not out.exists()
 
 
+def test_gains_for_the_mpc_loop_alone_and_missing_fmus_are_refused(tmp_path, capsys, fmu_dir):
+    gains = str(_gains_file(tmp_path))
+    with pytest.raises(SystemExit):
+        design.main([str(WOOD_BERRY), "--outer", "mpc", "--configure", str(tmp_path / "a"),
+                     "--gains", gains])
+    assert "--gains belongs to --configure of the fuzzy loop" in capsys.readouterr().err
+    python_only = tmp_path / "python_only"                  # no native/ folder
+    python_only.mkdir()
+    for fmu in fmu_dir.glob("*.fmu"):
+        (python_only / fmu.name).symlink_to(fmu)
+    with pytest.raises(SystemExit, match="nothing written: FMUs not found"):
+        design.main([str(WOOD_BERRY), "--outer", "mpc", "--configure", str(tmp_path / "b"),
+                     "--fmus", str(python_only)])
+    assert not (tmp_path / "b").exists()
+
+
 def test_a_coefficient_form_plant_is_not_configured(tmp_path, capsys):
-    status = design.main([str(PLANTS / "complex_rhp_third_order.toml"), "--configure",
-                          str(tmp_path / "out")])
+    plant = PLANTS / "complex_rhp_third_order.toml"
+    status = design.main([str(plant), "--configure", str(tmp_path / "out")])
     assert status == design.NOT_ANALYSED
     assert "nothing written" in capsys.readouterr().out and not (tmp_path / "out").exists()
+    gains = _gains_file(tmp_path, plant=load_plant(plant).name)
+    with pytest.raises(SystemExit):
+        design.main([str(plant), "--outer", "fuzzy", "--configure", str(tmp_path / "out"),
+                     "--gains", str(gains)])
+    assert "an element is in coefficient form" in capsys.readouterr().err
 
 
 def test_a_written_archive_reruns_in_libcosim_as_in_the_master(wood_berry_mpc, native_dir):
     pytest.importorskip("libcosimpy")
     _, folder = wood_berry_mpc
-    plant = load_plant(WOOD_BERRY)
-    settings = loop_settings(plant, "mpc", {1: 3.0, 2: 2.0}, paper=False)
-    assert settings["excitation"] == check_excitation()
     signals = ["plant.y1", "plant.y2", "idob1.u"]
     stop = 800.0                                     # past the r2 step at 750 s
     cosim = libcosim.run_ssp(folder / "wood_berry_idob_mpc_native.ssp", 0.1, stop, signals,
@@ -129,6 +162,7 @@ def test_a_written_archive_reruns_in_libcosim_as_in_the_master(wood_berry_mpc, n
     written = {instance: {} for instance in MPC_LOOP.instances}
     for (instance, name), value in table.items():
         written[instance][name] = value == "true" if value in ("true", "false") else float(value)
+    assert written["excitation"] == check_excitation()
     master = simulate(loop_system(native_dir, written, MPC_LOOP), 0.1, stop, mode="jacobi",
                       progress=False)
     for name in signals:

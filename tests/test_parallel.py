@@ -32,7 +32,7 @@ def test_batches_give_the_items_results_in_order_and_a_raising_item_alone(dask_s
                          batch=batch) == expected
 
 
-@pytest.mark.parametrize("batch", [0, -1, 1.5, True, "2"])
+@pytest.mark.parametrize("batch", [0, -1, 1.5, True, "2", float("nan"), float("inf")])
 def test_a_bad_batch_size_is_refused_before_anything_runs(batch):
     with pytest.raises((ValueError, TypeError), match="batch"):
         run_tasks(lambda item: item, [{}], scheduler="tcp://127.0.0.1:1", batch=batch)

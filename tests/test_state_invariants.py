@@ -286,24 +286,22 @@ def test_a_sample_that_would_reach_the_limit_is_refused():
         SampleClock(0.0).from_state({"next_index": 1})
 
 
-def test_a_native_mpc_free_response_that_is_not_its_past_moves_is_refused(open_native):
-    """The native MpcPrefilter keeps the free response P(j) of its past moves and updates it
-    per sample (components/native/mpc.c): a restored P must be the moves' own within 1e-9
-    of their bound. The state as saved loads; one P(j) off by 1e-6 of itself is refused."""
-    from components.runtime.mpc import Mpc
-    o = open_native("MpcPrefilter")
-    o.start(0.0, {})
-    for k in range(60):                    # 22 s at H = 0.37: five samples at T = 5 s
-        o.set(r1=0.1, r2=-0.05, y1=0.02 * (k % 3), y2=-0.01 * (k % 4))
-        o.fmu.doStep(k * H, H)
-    data, entries = _native_items(o)
-    design = Mpc.from_parameters().design
-    first = _block_start("MpcPrefilter") + 2 + 2 * design.settle      # u0, then the moves
-    response = [native_state.bits_real(v) for _, v in entries[first:first + 2 * (design.Np + 1)]]
-    assert all(tag == ord("R") for tag, _ in entries[first:first + 2 * (design.Np + 1)])
-    assert min(abs(v) for v in response) > 0.0                          # moves were made
-    assert _load(o, data)
-    k = first + 2 * 7 + 1                                              # P(7), y2's row
-    off = response[15] * (1.0 + 1e-6)
-    text = _refusal(o, native_state.mutate(data, ["item", k, native_state.real_bits(off)]))
-    assert f"state mpc.free_response[7][1] = {off!r} is not the free response" in text, text
+@pytest.mark.parametrize("limits", [{}, {"u_min": -0.3, "u_max": 0.3}])
+def test_the_native_mpc_takes_its_own_state_at_every_sample_and_replays_its_bits(open_native,
+                                                                                 limits):
+    """The native MpcPrefilter keeps its free response and updates it per move
+    (components/native/mpc.c); its state holds the last N + Np moves and a load replays the
+    updates. Saved at every sample of a loop that settles (T = H = 5 s, 260 samples: the
+    127 + 60 kept moves wrap, the newest ones 1e-7 of those that left), every state loads
+    into a second instance, which then steps to the same bits as the first."""
+    a, b = open_native("MpcPrefilter", "a"), open_native("MpcPrefilter", "b")
+    for o in (a, b):
+        o.start(0.0, {"sample_time": 5.0, **limits})
+    for k in range(260):
+        y = (0.0, 0.0) if k < 3 else (1.0, -1.0)
+        assert _load(b, _serialized(a)), (k, b.texts()[-2:])
+        for o in (a, b):
+            o.set(r1=1.0, r2=-1.0, y1=y[0], y2=y[1])
+            assert status_of(o.fmu.doStep, k * 5.0, 5.0) == fmi2OK
+        assert _outputs(a) == _outputs(b), k
+    assert _outputs(a) != (0.0, 0.0)

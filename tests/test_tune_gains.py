@@ -12,8 +12,10 @@ from components.runtime.errors import SimulationError
 from components.runtime.fuzzy_pi import DEFAULT_GAINS, SPAN2_GAINS
 from scenarios.paper import setpoint_tracking, step_output_disturbance
 from scenarios.studies import tune_gains
-from scenarios.studies.tune_gains import (FAILED_RUN_COST, UNSTABLE_PENALTY, experiments, loop_directions,
-                                  objective, round_gains, round_significant, run_cost)
+from components.gains import loop_directions, round_gains, round_significant
+from components.runtime.plant import NOMINAL
+from scenarios.studies.tune_gains import (FAILED_RUN_COST, UNSTABLE_PENALTY, experiments,
+                                          objective, run_cost)
 
 SHORT = 300.0   # s: a short horizon keeps the penalty tests fast
 MEDIUM = 600.0  # s: the shortest scaled horizon in which every tuned run settles
@@ -41,7 +43,7 @@ def test_span2_gains_stabilise_the_linearised_loop_where_the_defaults_do_not():
 
 def test_span2_gains_are_rounded_and_signed_by_the_loop_direction():
     assert round_gains(SPAN2_GAINS) == SPAN2_GAINS
-    directions = loop_directions()
+    directions = loop_directions(NOMINAL)
     assert directions == {1: -1.0, 2: 1.0}
     for loop, (GE, GCE, GU) in SPAN2_GAINS.items():
         assert GE > 0 and GCE > 0 and math.copysign(1.0, GU) == directions[loop]
@@ -167,7 +169,9 @@ def test_tune_on_another_plant_signs_gu_by_its_directions(wood_berry):
     assert result["directions"] == {1: 1.0, 2: -1.0}
     for key in ("optimum", "gains"):
         assert result[key][1][2] > 0 > result[key][2][2]
-    assert result["optimum_objective"] <= result["start_objective"]
+    # what `design --configure --gains` checks the file against
+    assert (result["output_span"], result["inference"], result["alpha"]) == (1, 0, 10.0)
+    assert result["nominal"]["g11"] == [12.8, 0.0, 16.7, 0.0, 1.0]
 
 
 def test_the_command_refuses_a_plant_in_coefficient_form(capsys, tmp_path):

@@ -13,7 +13,17 @@ from typing import Mapping
 
 from ..system import FUZZY_LOOP, Topology
 
-__all__ = ["System", "loop_system"]
+__all__ = ["System", "loop_system", "FMU_SETS", "fmu_folder"]
+
+#: FMU sets: the pythonfmu FMUs in ``fmus/``, the C ones in ``fmus/native/``
+FMU_SETS = ("python", "native")
+
+
+def fmu_folder(fmus: Path, fmu_set: str = "python") -> Path:
+    """The folder of ``fmu_set`` (one of :data:`FMU_SETS`) under the FMU folder ``fmus``."""
+    if fmu_set not in FMU_SETS:
+        raise ValueError(f"fmu_set must be one of {FMU_SETS}, got {fmu_set!r}")
+    return Path(fmus) / "native" if fmu_set == "native" else Path(fmus)
 
 
 @dataclass

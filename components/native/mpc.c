@@ -18,10 +18,11 @@
  * committed move du(k) turns it into P'(j) = P(j+1) + S(j+1) du(k) - S(j+1+N) du(k-N)
  * for j < Np, and P'(Np) is summed afresh: O(Np + N) a sample instead of O(Np N).
  * Each P(j) is summed afresh at j = Np and updated at most Np times on its way to
- * j = 0, so its rounding never accumulates beyond Np updates.  The state keeps P;
- * a restored P must equal the sums of the restored moves within 1e-9 of their bound.
- * Work is counted as the iterations this block makes (4 (Np + N) multiply-adds a
- * sample; the Python block counts 4 N Np), within the same bound.
+ * j = 0, so its rounding never accumulates beyond Np updates.  The ring keeps the last
+ * N + Np moves, all that P's arithmetic has used: the state holds the moves, not P, and
+ * loading replays the last Np updates from them, so a restored P has the same bits as
+ * the saved block's.  Work is counted as the iterations this block makes (4 (Np + N)
+ * multiply-adds a sample; the Python block counts 4 N Np), within the same bound.
  */
 #include <math.h>
 #include <stdio.h>
@@ -51,8 +52,8 @@ struct ModelBlock {
     double *weighted; /* A'WY, 2Nc x 2Np */
     double *H;        /* 2Nc x 2Nc */
     double *rows;     /* the QP's cumulative-sum rows, 2Nc x 2Nc */
-    double *ring;     /* the realised moves: settle x 2, ring[head] = du(k-1) */
-    int head;
+    double *ring;     /* the realised moves: kept x 2, ring[head] = du(k-1) */
+    int head, kept;   /* kept = settle + Np moves */
     double *free;     /* P(j)[a] at free[2 j + a], j = 0 .. Np: the past moves' response */
     double *scratch;  /* the QP's work and vectors */
 };
@@ -271,7 +272,7 @@ ModelBlock *model_new(const double *p, double t_start, Err *err)
         b->weighted = (double *)calloc((size_t)n * 2 * Np, sizeof(double));
         b->H = (double *)calloc((size_t)n * n, sizeof(double));
         b->rows = (double *)calloc((size_t)n * n, sizeof(double));
-        b->ring = (double *)calloc((size_t)settle * 2, sizeof(double));
+        b->ring = (double *)calloc((size_t)(settle + Np) * 2, sizeof(double));
         b->free = (double *)calloc((size_t)(Np + 1) * 2, sizeof(double));   /* no moves: 0 */
         b->scratch = (double *)calloc((size_t)qp_work_size(n, n) + 8 * (size_t)n, sizeof(double));
     }
@@ -284,6 +285,7 @@ ModelBlock *model_new(const double *p, double t_start, Err *err)
     b->Np = Np;
     b->Nc = Nc;
     b->settle = settle;
+    b->kept = settle + Np;
     b->T = T;
     b->t_start = b->time = t_start;
     b->u_min = p[P_u_min];
@@ -317,23 +319,33 @@ void model_free(ModelBlock *b)
     free(b);
 }
 
-/* P(j) row a = sum_{l=1..N} S(j+l) du(k-l), summed over the ring: past[l-1] = du(k-l) =
- * ring[head - l + 1], then ring[N - 1 ...] after the wrap (no modulo in the inner loops) */
-static double past_response(const ModelBlock *b, int j, int a)
+/* du(k-1-l): the move l samples before the newest (l = 0 .. kept - 1) */
+static const double *newest(const ModelBlock *b, int l)
+{
+    return b->ring + 2 * (((b->head - l) % b->kept + b->kept) % b->kept);
+}
+
+/* P(j) row a of the N moves from `offset` samples back (0: now):
+ * sum_{l=0..N-1} S(j+l+1) du(k-1-offset-l), over the ring newest first, then from its
+ * end after the wrap (no modulo in the inner loops; the same order of sums wherever the
+ * wrap falls, so a replay gives the same bits) */
+static double window_response(const ModelBlock *b, int j, int a, int offset)
 {
     const double *S0 = b->S + ((j + 1) * 2 + a) * 2;    /* S(j + l + 1) row a: S0[4 l] */
+    int start = (int)(newest(b, offset) - b->ring) / 2;
     double s = 0.0;
     int l = 0;
-    for (const double *du = b->ring + 2 * b->head; l <= b->head; l++, du -= 2)
+    for (const double *du = b->ring + 2 * start; l <= start && l < b->settle; l++, du -= 2)
         s += S0[4 * l] * du[0] + S0[4 * l + 1] * du[1];
-    for (const double *du = b->ring + 2 * (b->settle - 1); l < b->settle; l++, du -= 2)
+    for (const double *du = b->ring + 2 * (b->kept - 1); l < b->settle; l++, du -= 2)
         s += S0[4 * l] * du[0] + S0[4 * l + 1] * du[1];
     return s;
 }
 
-/* The free response after the move `move` = du(k) enters the ring in place of `dropped` =
- * du(k-N) (the ring already updated): P'(j) = P(j+1) + S(j+1) du(k) - S(j+1+N) du(k-N). */
-static void advance_free(ModelBlock *b, const double *move, const double *dropped, Err *err)
+/* P after the move `move` = du(k) enters and `dropped` = du(k-N) leaves the window:
+ * P'(j) = P(j+1) + S(j+1) du(k) - S(j+1+N) du(k-N), j < Np; P'(Np) summed afresh from the
+ * window `offset` samples back (0 once the ring holds du(k) as its newest) */
+static void shift_free(ModelBlock *b, const double *move, const double *dropped, int offset)
 {
     int N = b->settle, Np = b->Np;
     for (int j = 0; j < Np; j++)
@@ -342,8 +354,20 @@ static void advance_free(ModelBlock *b, const double *move, const double *droppe
             b->free[2 * j + a] = b->free[2 * (j + 1) + a] + (in[0] * move[0] + in[1] * move[1]) -
                                  (out[0] * dropped[0] + out[1] * dropped[1]);
         }
-    for (int a = 0; a < 2; a++) b->free[2 * Np + a] = past_response(b, Np, a);
-    err->work += WORK_COST_MULTIPLY_ADD * 4ULL * (unsigned long long)(Np + N);
+    for (int a = 0; a < 2; a++) b->free[2 * Np + a] = window_response(b, Np, a, offset);
+}
+
+/* P from the kept moves alone: P(Np) of the window Np samples back, then the Np updates
+ * the block made since, with the same arithmetic (model_load) */
+static void replay_free(ModelBlock *b, Err *err)
+{
+    int N = b->settle, Np = b->Np;
+    memset(b->free, 0, sizeof(double) * 2 * (size_t)(Np + 1));
+    for (int a = 0; a < 2; a++) b->free[2 * Np + a] = window_response(b, Np, a, Np);
+    for (int m = Np; m >= 1; m--)        /* the move du(k-m) enters, du(k-m-N) leaves */
+        shift_free(b, newest(b, m - 1), newest(b, m - 1 + N), m - 1);
+    err->work += WORK_COST_MULTIPLY_ADD * 4ULL * (unsigned long long)(Np + 1) *
+                 (unsigned long long)(Np + N);
 }
 
 /* Mpc._error: R - Y0 (2Np, rows y1, y2 per sample): the set point minus the free response */
@@ -371,9 +395,9 @@ static const char *named_inputs(const double *in, char *text, size_t size)
  * makes, model_load takes. */
 static int bounded(const ModelBlock *b, const double *move)
 {
-    const int oldest = (b->head + 1) % b->settle;
+    const int oldest = (b->head + 1) % b->kept;
     double reach[2] = {0.0, 0.0}, moved[2] = {0.0, 0.0};
-    for (int l = 0; l < b->settle; l++)
+    for (int l = 0; l < b->kept; l++)
         for (int c = 0; c < 2; c++)
             moved[c] += fabs(move && l == oldest ? move[c] : b->ring[2 * l + c]);
     for (int a = 0; a < 2; a++)
@@ -487,11 +511,11 @@ int model_step(ModelBlock *b, double t, double h, const double *in, Err *err)
         }
         if (clock_index_after(&b->clock, t, &next, err))
             return err_prefix(err, "MpcPrefilter: the step from t = %s is refused: ", R(t));
-        b->head = (b->head + 1) % b->settle;
-        const double dropped[2] = {b->ring[2 * b->head], b->ring[2 * b->head + 1]};
+        b->head = (b->head + 1) % b->kept;           /* over du(k - kept), the oldest */
         b->ring[2 * b->head] = move[0];
         b->ring[2 * b->head + 1] = move[1];
-        advance_free(b, move, dropped, err);
+        shift_free(b, move, newest(b, b->settle), 0);
+        err->work += WORK_COST_MULTIPLY_ADD * 4ULL * (unsigned long long)(b->Np + b->settle);
         b->u0[0] = u0[0];
         b->u0[1] = u0[1];
         b->clock.next_index = next;
@@ -513,12 +537,11 @@ void model_save(const ModelBlock *b, Writer *w)
 {
     w_real(w, b->u0[0]);
     w_real(w, b->u0[1]);
-    for (int l = 0; l < b->settle; l++) {       /* du(k-1), du(k-2) ... as past_moves() */
-        const double *du = b->ring + 2 * ((b->head - l + b->settle) % b->settle);
+    for (int l = 0; l < b->kept; l++) {     /* du(k-1), du(k-2) ... (N + Np of them) */
+        const double *du = newest(b, l);
         w_real(w, du[0]);
         w_real(w, du[1]);
     }
-    for (int k = 0; k < 2 * (b->Np + 1); k++) w_real(w, b->free[k]);
     w_real(w, b->time);
     clock_save(&b->clock, w);
     w_real(w, b->u_min);
@@ -531,8 +554,8 @@ int model_load(ModelBlock *b, Reader *r, double time)
     double u0[2], now, limits[3];
     (void)time;
     if (r_real(r, &u0[0], "mpc.u0[0]") || r_real(r, &u0[1], "mpc.u0[1]")) return -1;
-    for (int l = 0; l < b->settle; l++) {       /* stored newest first: ring[settle - l] */
-        double *du = b->ring + 2 * ((b->settle - l) % b->settle);
+    for (int l = 0; l < b->kept; l++) {     /* stored newest first: ring[kept - l] */
+        double *du = b->ring + 2 * ((b->kept - l) % b->kept);
         if (r_real(r, &du[0], "mpc.past_moves[%d][0]", l) ||
             r_real(r, &du[1], "mpc.past_moves[%d][1]", l))
             return -1;
@@ -540,21 +563,7 @@ int model_load(ModelBlock *b, Reader *r, double time)
     b->head = 0;
     if (!bounded(b, NULL))
         return err_set(r->err, "state mpc.past_moves: the free response they predict overflows");
-    for (int j = 0; j <= b->Np; j++)        /* P must be the moves' (to its rounding) */
-        for (int a = 0; a < 2; a++) {
-            double *kept = b->free + 2 * j + a, summed = past_response(b, j, a), scale = 0.0;
-            if (r_real(r, kept, "mpc.free_response[%d][%d]", j, a)) return -1;
-            for (int l = 0; l < b->settle; l++)
-                for (int c = 0; c < 2; c++)
-                    scale += fabs(b->S[((j + l + 1) * 2 + a) * 2 + c] *
-                                  b->ring[2 * ((b->settle - l) % b->settle) + c]);
-            if (!(fabs(*kept - summed) <= 1e-9 * scale))
-                return err_set(r->err, "state mpc.free_response[%d][%d] = %s is not the free "
-                                       "response of mpc.past_moves (%s)", j, a, R(*kept),
-                               R(summed));
-        }
-    r->err->work += WORK_COST_MULTIPLY_ADD * 8ULL * (unsigned long long)b->settle *
-                    (unsigned long long)(b->Np + 1);
+    replay_free(b, r->err);
     if (r_real(r, &now, "mpc.time") || clock_load(&b->clock, r, "mpc.clock")) return -1;
     for (int k = 0; k < 3; k++)
         if (r_real(r, &limits[k], "mpc.limits[%d]", k)) return -1;

@@ -22,6 +22,7 @@ import numpy as np
 
 from .lti import DelayedLTI
 from .plant import ELEMENTS, NOMINAL, ElementParameters, element_transfer_function
+from .plant import FIELDS as _FIELDS
 from .work import MAX_CONTROL_HORIZON, MAX_HORIZON, MAX_SETTLE, WorkMeter
 
 __all__ = ["SETTLE_TOLERANCE", "MAX_HORIZON", "MAX_CONTROL_HORIZON", "MAX_SETTLE", "NO_LIMIT",
@@ -33,7 +34,6 @@ SETTLE_TOLERANCE = 1e-12
 # MAX_CONTROL_HORIZON (Nc <= 100) and MAX_SETTLE (20000 samples) live in .work
 #: limits at or beyond this magnitude are no limits (FMI start values are finite)
 NO_LIMIT = 1e10
-_FIELDS = ("K", "zero", "T1", "T2", "delay")
 _QP_INFINITY = 1e30          # daqp's infinite bound
 
 

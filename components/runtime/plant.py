@@ -71,6 +71,8 @@ class ElementParameters:
 
 
 ELEMENTS = ("g11", "g12", "g21", "g22")
+#: the fields of an element (:class:`ElementParameters`), in its order
+FIELDS = ("K", "zero", "T1", "T2", "delay")
 
 NOMINAL = {
     "g11": ElementParameters(-0.5, -2.2, 1.2, 20.0, 8.5),

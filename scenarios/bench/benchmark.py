@@ -51,11 +51,11 @@ from .native import (block_call_case, kernel_call_case, monte_carlo_case,
 #: "libcosim" runs an archive without numWorkerThreads (libcosim's default worker
 #: pool), "libcosim_serial" the archive the scenarios write (numWorkerThreads = 0).
 RATIOS = {
-    # named for what it compares since issue 19 ("master_vs_libcosim" before): libcosim's
-    # default worker pool against the master as it runs by default (its C kernel, issue
-    # 19); the master's Python loop against the pool and the serial archive are diagnostics
-    "master_vs_libcosim_pool": (("<=", 0.3), "kernel_python", "libcosim"),
-    "master_python_loop_vs_libcosim_pool": (None, "master_gauss_seidel", "libcosim"),
+    # "master_vs_libcosim" before issue 19, redefined there: its target is now the master's
+    # C kernel (its default) against libcosim's default worker pool; "master_*" stays the
+    # master's Python loop, against the pool and the serial archive: diagnostics
+    "kernel_python_vs_libcosim_pool": (("<=", 0.3), "kernel_python", "libcosim"),
+    "master_vs_libcosim_pool": (None, "master_gauss_seidel", "libcosim"),
     "master_vs_libcosim_serial": (None, "master_gauss_seidel", "libcosim_serial"),
     "master_vs_reference": (("<=", 1.5), "master_gauss_seidel", "reference"),
     "master_vs_bare_loop": (("<=", 1.2), "master_trivial", "bare_loop"),

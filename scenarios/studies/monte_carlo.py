@@ -37,6 +37,7 @@ from components.atomic import atomic_path, write_text
 from components.commands import Parser, quiet
 from components.runtime.idob import DEFAULT_ALPHA
 from components.runtime.plant import ELEMENTS, NOMINAL, ElementParameters
+from components.runtime.plant import FIELDS as ELEMENT_FIELDS
 from components.tempdirs import remove_folder
 
 from ..api import (DEFAULT_FMUS, DEFAULT_RESULTS, add_fmu_options, ensure_fmus, fmu_folder,
@@ -48,7 +49,7 @@ from ..schemes import SCHEMES as OUTER_LOOPS
 from ..paper.sinusoidal_input_disturbance import EXCITATION
 
 NAME = "monte_carlo"
-FIELDS = ("K", "zero", "T1", "T2", "delay")
+FIELDS = ELEMENT_FIELDS
 
 
 @dataclass(frozen=True)

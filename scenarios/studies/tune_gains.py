@@ -33,12 +33,12 @@ that). All six gains are optimised jointly (the loops are coupled, g21 most,
 and the objective is one sum), by Nelder-Mead (:func:`scipy.optimize.minimize`)
 on ``log |gain|``: magnitudes stay positive and the sign of GU is fixed by the
 loop direction, the sign of the nominal ``g_ii`` gain (loop 1 negative for the paper's
-plant; :func:`loop_directions`). The search starts from the magnitudes of
+plant; :func:`components.gains.loop_directions`). The search starts from the magnitudes of
 :data:`~components.runtime.fuzzy_pi.DEFAULT_GAINS` (or ``--start``) with those
 signs, and the initial simplex steps each log-gain by ``log 1.5``. A plant file
 whose elements are not all in section 5's form is refused with exit status 3
 (the reference simulator's plant takes that form only). The result is rounded to
-two significant digits (:func:`round_significant`, half away from zero) and
+two significant digits (:func:`components.gains.round_significant`, half away from zero) and
 evaluated again.
 """
 
@@ -65,14 +65,12 @@ from components.metrics import iae, settling_time
 from components.reference import simulate
 from components.runtime.errors import SimulationError
 from components.runtime.fuzzy_pi import DEFAULT_GAINS
-from components.runtime.plant import NOMINAL
+from components.runtime.plant import FIELDS, NOMINAL
 from components.gains import checked_gains as _checked_gains
-from components.gains import loop_directions as _directions
-from components.gains import round_gains, round_significant
+from components.gains import loop_directions, round_gains
 from components.system import loop_parameters
 
-__all__ = ["Experiment", "experiments", "run_cost", "objective", "loop_directions",
-           "round_significant", "round_gains", "tune", "main"]
+__all__ = ["Experiment", "experiments", "run_cost", "objective", "tune", "main"]
 
 STEP_SIZE = 0.1
 STOP_TIME = 1500.0
@@ -132,12 +130,6 @@ def experiments(stop_time: float = STOP_TIME) -> tuple[Experiment, ...]:
                 excitation[f"{signal}_step_time"] = event_time * scale
             out.append(Experiment(f"{scheme}_{kind}", excitation, idob_enabled, stop_time))
     return tuple(out)
-
-
-def loop_directions(nominal=NOMINAL) -> dict[int, float]:
-    """Sign of GU per loop (:func:`components.gains.loop_directions`; the paper's plant by
-    default)."""
-    return _directions(nominal)
 
 
 def run_cost(gains: Mapping[int, Sequence[float]], experiment: Experiment, output_span: int = 1,
@@ -255,8 +247,10 @@ def tune(start=DEFAULT_GAINS, output_span: int = 1, inference: int = 0, alpha: f
     -------
     dict
         ``start``, ``start_objective``, ``optimum`` (unrounded), ``optimum_objective``,
-        ``gains`` (rounded), ``objective`` (at the rounded gains), ``evaluations``,
-        ``converged``, ``message``, ``seconds``.
+        ``gains`` (rounded), ``objective`` (at the rounded gains), ``directions``, the
+        settings (``output_span``, ``inference``, ``alpha``, ``stop_time``), ``nominal``
+        (each element's ``K, zero, T1, T2, delay``), ``evaluations``, ``converged``,
+        ``message``, ``seconds``.
     """
     start = _checked_gains(start)
     if any(v == 0 for values in start.values() for v in values):
@@ -292,6 +286,9 @@ def tune(start=DEFAULT_GAINS, output_span: int = 1, inference: int = 0, alpha: f
             "objective": objective(gains, output_span, inference, alpha, stop_time,
                                    nominal=nominal),
             "directions": {k: float(v) for k, v in directions.items()},
+            "output_span": output_span, "inference": inference, "alpha": alpha,
+            "stop_time": stop_time,
+            "nominal": {name: [float(getattr(p, f)) for f in FIELDS] for name, p in nominal.items()},
             "evaluations": best["count"], "converged": bool(result.success),
             "message": str(result.message), "seconds": time.perf_counter() - began}
 
