@@ -34,12 +34,18 @@ def atomic_path(path):
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp"
     try:
-        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))  # less umask
+        kept = stat.S_IMODE(os.stat(path).st_mode)     # written over: keep its mode
+    except OSError:                                    # new (or unreadable): umask's mode
+        kept = None
+    try:
+        # a new file as open() makes it; over a file, private until it has that file's mode
+        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL,
+                         0o666 if kept is None else 0o600))
         yield tmp
         with open(tmp, "rb+") as handle:
             os.fsync(handle.fileno())
-        with contextlib.suppress(FileNotFoundError):       # written over: keep its mode
-            os.chmod(tmp, stat.S_IMODE(path.stat().st_mode))
+        if kept is not None:
+            os.chmod(tmp, kept)
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)

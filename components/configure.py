@@ -106,9 +106,15 @@ def read_gains(path, plant: Plant) -> dict[int, tuple[float, float, float]]:
                              "configured for it (the FMUs take section 5's form only)")
     try:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
+        older = [key for key in ("nominal", *FUZZY_SETTINGS) if key not in data]
+        if "gains" in data and older:
+            raise ConfigureError(f"{path}: written by an older idobfuzzy tune (no {older[0]!r}); "
+                                 f"run idobfuzzy tune --plant {plant.path} --output again")
         gains = checked_gains({int(k): v for k, v in data["gains"].items()})
         tuned_on = {name: [float(v) for v in values] for name, values in data["nominal"].items()}
         settings = {key: data[key] for key in FUZZY_SETTINGS}
+    except ConfigureError:
+        raise
     except (OSError, ValueError, TypeError, KeyError, AttributeError) as error:
         raise ConfigureError(f"{path}: not a result of idobfuzzy tune --output "
                              f"({type(error).__name__}: {error})") from None
@@ -120,7 +126,7 @@ def read_gains(path, plant: Plant) -> dict[int, tuple[float, float, float]]:
             raise ConfigureError(f"{path}: the gains were tuned on another nominal {name} "
                                  f"({tuned_on.get(name)}) than {plant.path} has now "
                                  f"({[getattr(nominal[name], f) for f in _FIELDS]})")
-    if settings != FUZZY_SETTINGS:
+    if settings != FUZZY_SETTINGS or any(type(v) is not int for v in settings.values()):
         raise ConfigureError(f"{path}: the gains were tuned for the fuzzy block with "
                              f"{settings}; the configured loop runs {FUZZY_SETTINGS}")
     directions = loop_directions(nominal)

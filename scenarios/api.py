@@ -90,8 +90,6 @@ class CaseResult:
     error: str | None = None
 
 
-
-
 def add_fmu_options(parser, dask: bool = False) -> None:
     """``--fmus`` and ``--fmu-set`` on a command's parser (with ``dask``: ``--workers``,
     ``--scheduler``), as every job of the project names them."""
@@ -103,7 +101,6 @@ def add_fmu_options(parser, dask: bool = False) -> None:
         parser.add_argument("--workers", type=int, default=2, help="local Dask worker processes")
         parser.add_argument("--scheduler", default=None,
                             help="address of a running Dask scheduler (tcp://host:8786)")
-
 
 
 def ensure_fmus(fmu_dir: Path = DEFAULT_FMUS) -> Path:

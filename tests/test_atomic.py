@@ -35,7 +35,9 @@ def test_a_new_file_has_the_umask_s_mode_and_one_written_over_keeps_its_own(tmp_
     for path in (written, tmp_path / "loop.ssp"):
         assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
         path.chmod(0o640)                                   # a mode chosen for the file
-    write_text(written, "{}")
+    with atomic_path(written) as tmp:                       # private while it is written
+        assert stat.S_IMODE(tmp.stat().st_mode) == 0o600
+        tmp.write_text("{}")
     with atomic_zip(tmp_path / "loop.ssp") as archive:
         archive.writestr("a", "c")
     for path in (written, tmp_path / "loop.ssp"):

@@ -113,6 +113,8 @@ def test_tuned_gains_of_the_plant_configure_its_fuzzy_loop(tmp_path, fmu_dir):
     ({"output_span": 2}, "tuned for the fuzzy block with {'output_span': 2, 'inference': 0}"),
     ({"nominal": {}}, "tuned on another nominal g11 (None)"),
     ({"gains": {"1": [1.0, 2.0]}}, "not a result of idobfuzzy tune --output"),
+    ({"output_span": True}, "tuned for the fuzzy block with {'output_span': True"),
+    ({"nominal": None}, "not a result of idobfuzzy tune --output"),
 ])
 def test_gains_not_tuned_on_the_plant_as_it_is_are_refused(tmp_path, capsys, changes, refusal):
     out = tmp_path / "out"
@@ -121,6 +123,18 @@ def test_gains_not_tuned_on_the_plant_as_it_is_are_refused(tmp_path, capsys, cha
                      str(_gains_file(tmp_path, **changes))])
     assert refusal in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_a_gains_file_of_an_older_tune_is_refused_with_what_to_do(tmp_path, capsys):
+    path = _gains_file(tmp_path)
+    data = json.loads(path.read_text())
+    del data["nominal"], data["output_span"], data["inference"]
+    path.write_text(json.dumps(data))
+    with pytest.raises(SystemExit):
+        design.main([str(WOOD_BERRY), "--outer", "fuzzy", "--configure", str(tmp_path / "o"),
+                     "--gains", str(path)])
+    said = capsys.readouterr().err
+    assert "written by an older idobfuzzy tune (no 'nominal')" in said and "again" in said
 
 
 def test_gains_for_the_mpc_loop_alone_and_missing_fmus_are_refused(tmp_path, capsys, fmu_dir):

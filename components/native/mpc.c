@@ -332,13 +332,13 @@ static const double *newest(const ModelBlock *b, int l)
 static double window_response(const ModelBlock *b, int j, int a, int offset)
 {
     const double *S0 = b->S + ((j + 1) * 2 + a) * 2;    /* S(j + l + 1) row a: S0[4 l] */
-    int start = (int)(newest(b, offset) - b->ring) / 2;
+    int i = (int)(newest(b, offset) - b->ring) / 2;    /* the ring index of l = 0 */
     double s = 0.0;
     int l = 0;
-    for (const double *du = b->ring + 2 * start; l <= start && l < b->settle; l++, du -= 2)
-        s += S0[4 * l] * du[0] + S0[4 * l + 1] * du[1];
-    for (const double *du = b->ring + 2 * (b->kept - 1); l < b->settle; l++, du -= 2)
-        s += S0[4 * l] * du[0] + S0[4 * l + 1] * du[1];
+    for (; l < b->settle && i >= 0; l++, i--)
+        s += S0[4 * l] * b->ring[2 * i] + S0[4 * l + 1] * b->ring[2 * i + 1];
+    for (i = b->kept - 1; l < b->settle; l++, i--)
+        s += S0[4 * l] * b->ring[2 * i] + S0[4 * l + 1] * b->ring[2 * i + 1];
     return s;
 }
 
@@ -391,15 +391,17 @@ static const char *named_inputs(const double *in, char *text, size_t size)
 /* Mpc._sample: u0(k) for the inputs at a sample (checked finite, within the limits) */
 /* Whether the free response of the moves in the ring (`move`, if not NULL, in place of
  * the oldest, which the next sample overwrites) stays finite: its bound 2 max|S| sum|du|
- * is (Mpc._bounded); a step refuses a move that breaks it, so every state a step
+ * is (Mpc._bounded, over all N + Np kept moves, which the free response's updates have
+ * used: near 1e308 this block refuses a little before the Python one, which sums N).
+ * The sum runs newest first at the step and at the load alike, so every state a step
  * makes, model_load takes. */
 static int bounded(const ModelBlock *b, const double *move)
 {
-    const int oldest = (b->head + 1) % b->kept;
     double reach[2] = {0.0, 0.0}, moved[2] = {0.0, 0.0};
-    for (int l = 0; l < b->kept; l++)
-        for (int c = 0; c < 2; c++)
-            moved[c] += fabs(move && l == oldest ? move[c] : b->ring[2 * l + c]);
+    if (move)                             /* the next move, newest, in place of the oldest */
+        for (int c = 0; c < 2; c++) moved[c] += fabs(move[c]);
+    for (int l = 0; l < b->kept - (move != NULL); l++)     /* newest first, as at load */
+        for (int c = 0; c < 2; c++) moved[c] += fabs(newest(b, l)[c]);
     for (int a = 0; a < 2; a++)
         for (int c = 0; c < 2; c++) {
             double largest = 0.0;

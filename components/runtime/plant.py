@@ -19,7 +19,10 @@ from .interface import Block, Interface, Parameter, Port
 from .lti import DelayedLTI
 from .state import entries
 
-__all__ = ["ElementParameters", "NOMINAL", "REAL", "ELEMENTS",
+#: the fields of an element (:class:`ElementParameters`), in its order
+FIELDS = ("K", "zero", "T1", "T2", "delay")
+
+__all__ = ["ElementParameters", "NOMINAL", "REAL", "ELEMENTS", "FIELDS",
            "element_transfer_function", "GrindingCircuit", "INTERFACE"]
 
 
@@ -48,7 +51,7 @@ class ElementParameters:
 
     def validate(self, name: str = "element") -> None:
         """Raise ``ValueError`` naming ``name`` if a value is not allowed."""
-        for field_name in ("K", "zero", "T1", "T2", "delay"):
+        for field_name in FIELDS:
             value = getattr(self, field_name)
             if not math.isfinite(value):
                 raise ValueError(f"{name}_{field_name} must be finite, got {value}")
@@ -71,8 +74,6 @@ class ElementParameters:
 
 
 ELEMENTS = ("g11", "g12", "g21", "g22")
-#: the fields of an element (:class:`ElementParameters`), in its order
-FIELDS = ("K", "zero", "T1", "T2", "delay")
 
 NOMINAL = {
     "g11": ElementParameters(-0.5, -2.2, 1.2, 20.0, 8.5),
@@ -129,7 +130,7 @@ INTERFACE = Interface(
                   float(getattr(REAL[element], field_name)),
                   f"{element} {_FIELD_TEXT[field_name]}")
         for element in ELEMENTS
-        for field_name in ("K", "zero", "T1", "T2", "delay")),
+        for field_name in FIELDS),
 )
 
 
@@ -166,7 +167,7 @@ class GrindingCircuit(Block):
         """Build from FMU-style parameters ``g11_K ... g22_delay``."""
         p = INTERFACE.resolve(values)
         return cls({name: ElementParameters(
-            *(p[f"{name}_{f}"] for f in ("K", "zero", "T1", "T2", "delay")))
+            *(p[f"{name}_{f}"] for f in FIELDS))
             for name in ELEMENTS}, work)
 
     def reset(self) -> None:

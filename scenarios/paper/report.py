@@ -102,7 +102,7 @@ def _analysis_section(all_metrics: dict) -> list[str]:
     from components.analysis.recommend import format_table, recommend_alpha
     from components.analysis.robustness import robust_alpha_min
     from components.runtime.idob import DEFAULT_ALPHA, design_idob
-    from components.runtime.plant import NOMINAL, REAL
+    from components.runtime.plant import FIELDS, NOMINAL, REAL
 
     from ..studies.monte_carlo import SCHEMES as MC_SCHEMES
     lines = ["## Design analysis (components/analysis)", ""]
@@ -110,8 +110,8 @@ def _analysis_section(all_metrics: dict) -> list[str]:
     lines.append(f"SISO robust stability against the real element (||q Delta|| < 1): alpha > "
                  f"{bounds[0]:.3g} s (loop 1), > {bounds[1]:.3g} s (loop 2). This is a "
                  f"continuous-time bound: it needs H well below alpha.")
-    ise = [predicted_ise(design_idob(*(getattr(NOMINAL[f"g{i}{i}"], f) for f in
-                                       ("K", "zero", "T1", "T2", "delay")), DEFAULT_ALPHA))
+    ise = [predicted_ise(design_idob(*(getattr(NOMINAL[f"g{i}{i}"], f) for f in FIELDS),
+                                       DEFAULT_ALPHA))
            for i in (1, 2)]
     lines.append(f"Predicted ISE of a unit output step under the nominal Idob at alpha = "
                  f"{DEFAULT_ALPHA:g} s: {ise[0]:.4g} (loop 1), {ise[1]:.4g} (loop 2) = delay + "
