@@ -44,7 +44,8 @@ from .runtime.plant import FIELDS as _FIELDS
 from .system import COMPONENTS, FUZZY_LOOP, MPC_LOOP, loop_parameters
 
 __all__ = ["ConfigureError", "STOP_TIME", "FUZZY_SETTINGS", "check_excitation", "read_gains",
-           "loop_settings", "parameter_rows", "check_fmu_sets", "write_loop"]
+           "loop_settings", "parameter_rows", "read_parameter_table", "check_fmu_sets",
+           "write_loop"]
 
 _TOPOLOGIES = {"fuzzy": FUZZY_LOOP, "mpc": MPC_LOOP}
 #: the horizon of the written archives in s (their H is 0.1 s)
@@ -199,6 +200,39 @@ def parameter_rows(settings: Mapping[str, Mapping], outer: str) -> list[tuple]:
              str(value).lower() if isinstance(value, bool) else value,
              COMPONENTS[instances[instance]].parameter(name).description)
             for instance, values in settings.items() for name, value in values.items()]
+
+
+def read_parameter_table(path) -> dict[str, dict]:
+    """A parameter table :func:`write_loop` wrote, as instance -> {parameter: value}.
+
+    Parameters
+    ----------
+    path : path
+        The ``*_parameters.csv`` file.
+
+    Returns
+    -------
+    dict
+        Values as numbers (``true``/``false`` as Booleans), ready for
+        :func:`components.cosim.description.loop_system`.
+
+    Raises
+    ------
+    ConfigureError
+        Naming the file and the row that is not such a table's.
+    """
+    table: dict[str, dict] = {}
+    try:
+        with open(path, newline="", encoding="utf-8") as handle:
+            for number, row in enumerate(csv.DictReader(handle), start=2):
+                value = row["value"]
+                table.setdefault(row["instance"], {})[row["parameter"]] = (
+                    value == "true" if value in ("true", "false") else
+                    int(value) if value.lstrip("-").isdigit() else float(value))
+    except (OSError, KeyError, TypeError, ValueError) as error:
+        raise ConfigureError(f"{path}: not a parameter table of idobfuzzy design --configure "
+                             f"({type(error).__name__}: {error})") from None
+    return table
 
 
 def check_fmu_sets(fmu_sets: Mapping[str, Path], outers) -> None:

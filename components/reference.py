@@ -65,6 +65,10 @@ def simulate(parameters: Mapping[str, Mapping] | None = None,
     unknown = set(parameters) - set(topology.instances)
     if unknown:
         raise ValueError(f"unknown instances {sorted(unknown)}")
+    if topology.fmus:
+        raise ValueError(f"topology {topology.name}: the reference simulator runs our core "
+                         f"blocks only, not the FMUs of {sorted(topology.fmus)}; run it on "
+                         "the FMPy master")
     steps = number_of_steps(start_time, stop_time, step_size)
     names = list(topology.instances)
     blocks = [BLOCKS[topology.instances[n]].from_parameters(parameters.get(n), start_time)

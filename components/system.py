@@ -8,13 +8,13 @@ the loop from here, so it is written once.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Mapping
 
 from .runtime import fuzzy_pi, idob, mpc, plant, signals
 
 __all__ = ["BLOCK_TYPES", "COMPONENTS", "Topology", "INSTANCES", "CONNECTIONS", "FUZZY_LOOP",
-           "MPC_LOOP", "FIG6_EXCITATION", "loop_parameters"]
+           "MPC_LOOP", "FIG6_EXCITATION", "loop_parameters", "foreign_plant_loop"]
 
 #: component type -> its core block class (the FMU of the same name runs it)
 BLOCK_TYPES = {
@@ -40,11 +40,18 @@ class Topology:
     name: str
     instances: Mapping[str, str]
     connections: tuple[tuple[str, str], ...]
+    #: instance -> the FMU file of an instance whose type is no component of ours (a plant
+    #: FMU from elsewhere, the PlantPorts adapter: :func:`foreign_plant_loop`)
+    fmus: Mapping[str, object] = field(default_factory=dict)
 
     def __post_init__(self):
-        unknown = sorted(set(self.instances.values()) - set(COMPONENTS))
+        unknown = sorted({kind for name, kind in self.instances.items()
+                          if kind not in COMPONENTS and name not in self.fmus})
         if unknown:
             raise ValueError(f"topology {self.name}: unknown component types {unknown}")
+        stray = sorted(set(self.fmus) - set(self.instances))
+        if stray:
+            raise ValueError(f"topology {self.name}: FMU files for unknown instances {stray}")
 
 
 #: instance name -> component type, in a valid Gauss-Seidel order
@@ -155,3 +162,44 @@ def loop_parameters(alpha=(idob.DEFAULT_ALPHA, idob.DEFAULT_ALPHA),
         params["mpc"].update(mpc_extra or {})
     params["excitation"].update(excitation or {})
     return params
+
+
+def foreign_plant_loop(base: Topology, plant_fmu, names=("u1", "u2", "y1", "y2"),
+                       ports_fmu=None) -> Topology:
+    """``base`` (:data:`FUZZY_LOOP` or :data:`MPC_LOOP`) around a plant FMU from elsewhere.
+
+    The instance ``plant`` becomes the PlantPorts adapter (:mod:`components.runtime.ports`:
+    ``v = u + d_in``, ``y = yp + d_out``, ``y_meas = y + n``), so every connection of
+    ``base`` and every recorded name (``plant.y1``, ``plant.y1_meas``) stays; the plant FMU
+    is the instance ``process`` between ``plant.v`` and ``plant.yp``.
+
+    Parameters
+    ----------
+    base : Topology
+    plant_fmu : path
+        The FMI 2.0 co-simulation plant FMU.
+    names : (str, str, str, str)
+        Its variables for u1, u2, y1, y2.
+    ports_fmu : path, optional
+        The PlantPorts FMU (default :func:`components.native.build.adapter_fmu`, built now).
+
+    Returns
+    -------
+    Topology
+        Named ``<base.name>_foreign``; the parameters of a run give ``plant`` none.
+    """
+    if "plant" not in base.instances or "process" in base.instances:
+        raise ValueError(f"topology {base.name}: needs an instance 'plant' and none 'process'")
+    if len(names) != 4 or len(set(names)) != 4:
+        raise ValueError(f"names must be four different variables for u1 u2 y1 y2, got {names!r}")
+    if ports_fmu is None:
+        from .native.build import adapter_fmu
+        ports_fmu = adapter_fmu()
+    u1, u2, y1, y2 = names
+    instances = {name: kind for name, kind in base.instances.items()}
+    instances["plant"] = "PlantPorts"
+    instances = {**instances, "process": "ForeignPlant"}
+    connections = base.connections + (("plant.v1", f"process.{u1}"), ("plant.v2", f"process.{u2}"),
+                                      (f"process.{y1}", "plant.yp1"), (f"process.{y2}", "plant.yp2"))
+    return Topology(f"{base.name}_foreign", instances, connections,
+                    {"plant": ports_fmu, "process": plant_fmu})

@@ -272,3 +272,31 @@ def dask_scheduler():
         yield cluster.scheduler_address
     finally:
         cluster.close()
+
+
+# -- a plant FMU from another toolchain (tests/foreign_plant/) ---------------------------
+@pytest.fixture(scope="session")
+def foreign_fmu(tmp_path_factory):
+    """tests/foreign_plant/: a hand-written FMI 2.0 CS plant FMU that shares no code with
+    ours (the paper's perturbed plant, its lags in modal form, stepped exactly), built with
+    cc; its variables are ``native_helpers.FOREIGN_NAMES``."""
+    import shutil
+    import subprocess
+    import zipfile
+    from pathlib import Path
+
+    from components.native.build import fmi_headers
+    if shutil.which("cc") is None:
+        pytest.skip("no C compiler")
+    source = Path(__file__).parent / "foreign_plant"
+    folder = tmp_path_factory.mktemp("foreign")
+    library = folder / "ForeignPlant.so"
+    subprocess.run(["cc", "-std=c99", "-Wall", "-Werror", "-O2", "-fPIC", "-shared",
+                    f"-I{fmi_headers()}", "-o", str(library), str(source / "foreign_plant.c"),
+                    "-lm"], check=True, capture_output=True)
+    fmu = folder / "ForeignPlant.fmu"
+    with zipfile.ZipFile(fmu, "w") as archive:
+        archive.write(source / "modelDescription.xml", "modelDescription.xml")
+        archive.write(library, "binaries/linux64/ForeignPlant.so")
+        archive.write(source / "foreign_plant.c", "sources/foreign_plant.c")
+    return fmu

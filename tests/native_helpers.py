@@ -10,6 +10,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 NATIVE = ["GrindingCircuit", "Idob", "FuzzyPrefilter", "Excitation", "MpcPrefilter"]
+#: the variables of the plant FMU of tests/foreign_plant/ (conftest ``foreign_fmu``) for
+#: u1 u2 y1 y2
+FOREIGN_NAMES = ("ore_feed", "water", "particle_size", "circulating_load")
 SUFFIX = {"linux64": ".so", "win64": ".dll", "darwin64": ".dylib"}
 
 #: every function of the FMI 2.0 co-simulation API (common functions included)

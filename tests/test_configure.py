@@ -18,7 +18,7 @@ import pytest
 
 from components import design
 from components.analysis.recommend import recommend_alpha
-from components.configure import check_excitation
+from components.configure import ConfigureError, check_excitation, read_parameter_table
 from components.cosim import libcosim
 from components.cosim.description import loop_system
 from components.cosim.master import simulate
@@ -172,13 +172,18 @@ def test_a_written_archive_reruns_in_libcosim_as_in_the_master(wood_berry_mpc, n
     stop = 800.0                                     # past the r2 step at 750 s
     cosim = libcosim.run_ssp(folder / "wood_berry_idob_mpc_native.ssp", 0.1, stop, signals,
                              isolated=True)
-    table = _table(folder / "wood_berry_idob_mpc_parameters.csv")
-    written = {instance: {} for instance in MPC_LOOP.instances}
-    for (instance, name), value in table.items():
-        written[instance][name] = value == "true" if value in ("true", "false") else float(value)
+    written = read_parameter_table(folder / "wood_berry_idob_mpc_parameters.csv")
     assert written["excitation"] == check_excitation()
+    assert written["idob1"]["enabled"] is True and isinstance(written["mpc"]["g11_K"], float)
     master = simulate(loop_system(native_dir, written, MPC_LOOP), 0.1, stop, mode="jacobi",
                       progress=False)
     for name in signals:
         assert np.max(np.abs(cosim[name] - master[name][1:])) <= 1e-9, name
     assert np.ptp(cosim["plant.y2"]) > 0.05
+
+
+def test_a_file_that_is_no_parameter_table_is_refused_by_name(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("instance,parameter\nidob1,alpha\n")
+    with pytest.raises(ConfigureError, match="bad.csv: not a parameter table"):
+        read_parameter_table(bad)

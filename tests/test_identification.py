@@ -12,6 +12,7 @@ from components.plant_file import load_plant
 from components.runtime.mpc_design import step_response
 from components.runtime.plant import NOMINAL, REAL, ElementParameters
 from components.step_test import StepTestError, identify, read_step_test, write_step_test
+from native_helpers import FOREIGN_NAMES
 
 H = 0.1
 #: the step test: u1 steps at 10 s, u2 at 210 s (each by 1), 410 s in all
@@ -217,33 +218,6 @@ def test_a_zero_without_a_lag_has_no_step_model():
         step_model(ElementParameters(1.0, 2.0, 0.0, 0.0, 1.0), np.arange(5.0))
 
 
-FOREIGN_NAMES = ("ore_feed", "water", "particle_size", "circulating_load")
-
-
-@pytest.fixture(scope="module")
-def foreign_fmu(tmp_path_factory):
-    """tests/foreign_plant/: a hand-written FMI 2.0 CS plant FMU that shares no code with
-    ours (the paper's perturbed plant as sums of analytic step responses), built with cc."""
-    import shutil
-    import subprocess
-    import zipfile
-    from pathlib import Path
-
-    from components.native.build import fmi_headers
-    if shutil.which("cc") is None:
-        pytest.skip("no C compiler")
-    source = Path(__file__).parent / "foreign_plant"
-    folder = tmp_path_factory.mktemp("foreign")
-    library = folder / "ForeignPlant.so"
-    subprocess.run(["cc", "-std=c99", "-Wall", "-Werror", "-O2", "-fPIC", "-shared",
-                    f"-I{fmi_headers()}", "-o", str(library), str(source / "foreign_plant.c"),
-                    "-lm"], check=True, capture_output=True)
-    fmu = folder / "ForeignPlant.fmu"
-    with zipfile.ZipFile(fmu, "w") as archive:
-        archive.write(source / "modelDescription.xml", "modelDescription.xml")
-        archive.write(library, "binaries/linux64/ForeignPlant.so")
-        archive.write(source / "foreign_plant.c", "sources/foreign_plant.c")
-    return fmu
 
 
 def test_the_foreign_plant_fmu_answers_the_step_test_as_our_grinding_circuit(

@@ -69,7 +69,8 @@ def loop_system(fmu_dir: Path, parameters: Mapping[str, Mapping] | None = None,
         Naming every FMU that is missing from ``fmu_dir``.
     """
     fmu_dir = Path(fmu_dir)
-    components = {name: fmu_dir / f"{kind}.fmu" for name, kind in topology.instances.items()}
+    components = {name: Path(topology.fmus[name]) if name in topology.fmus
+                  else fmu_dir / f"{kind}.fmu" for name, kind in topology.instances.items()}
     missing = sorted({str(p) for p in components.values() if not p.is_file()})
     if missing:
         raise FileNotFoundError(f"FMUs not found: {missing} (run python build_fmus.py)")

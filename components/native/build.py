@@ -37,8 +37,8 @@ from pathlib import Path
 from .generate import guid_for, guid_header, interface_header, model_description, work_header
 from .toolchain import CACHE, TARGETS, compile_target
 
-__all__ = ["MODELS", "TRIVIAL", "C_WORK", "SOURCES", "fmi_headers", "stage_sources", "checked",
-           "build_native", "build_trivial", "build_c_work"]
+__all__ = ["MODELS", "TRIVIAL", "C_WORK", "ADAPTERS", "adapter_fmu", "SOURCES", "fmi_headers",
+           "stage_sources", "checked", "build_native", "build_trivial", "build_c_work"]
 
 #: folder of the C sources
 SOURCES = Path(__file__).resolve().parent
@@ -58,6 +58,11 @@ TRIVIAL = {name: (("trivial.c",), ()) for name in MODELS}
 #: the benchmark's measure of the C work: the loop FMUs' blocks, stepped by loop.c without
 #: the per-step saves that make a loop's step all or nothing (:func:`build_c_work`)
 C_WORK = {name: None for name in ("IdobFuzzyLoop", "IdobMpcLoop")}
+#: blocks of ours that only a loop around a plant FMU from elsewhere needs (not in fmus/:
+#: built when used, :func:`adapter_fmu`)
+ADAPTERS = {"PlantPorts": (("ports.c",), ())}
+#: where :func:`adapter_fmu` builds them
+ADAPTER_FOLDER = Path(__file__).resolve().parents[2] / "build" / "adapters"
 #: FMI version -> (its entry points beside the core, its headers from FMPy's c-code)
 LAYERS = {
     2: ("fmi2_layer.c", ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")),
@@ -85,7 +90,10 @@ def fmi_headers() -> Path:
 
 def _interface(name: str):
     from components.loops import LOOPS, loop_interface
+    from components.runtime import ports
     from components.system import COMPONENTS
+    if name in ADAPTERS:
+        return {"PlantPorts": ports.INTERFACE}[name]
     return loop_interface(LOOPS[name]) if name in LOOPS else COMPONENTS[name]
 
 
@@ -175,7 +183,7 @@ def build_native(dest: Path, only=None, validate: bool = True, verbose: bool = T
         If a compiler fails or warns, or ``validate_fmu`` reports a problem.
     """
     from components.system import COMPONENTS
-    unknown = sorted(set(only or ()) - set(COMPONENTS))
+    unknown = sorted(set(only or ()) - set(COMPONENTS) - set(ADAPTERS))
     if unknown:
         raise ValueError(f"unknown FMUs {unknown}; the native ones are {list(MODELS)}")
     names = [name for name in (only or models) if name in models]   # blocks without C: skipped
@@ -238,6 +246,23 @@ def build_c_work(dest: Path) -> Path:
     build_native(dest, validate=False, verbose=False, models=C_WORK, platforms=("linux64",),
                  cache=None)
     return Path(dest)
+
+
+def adapter_fmu(name: str = "PlantPorts", folder: Path = ADAPTER_FOLDER) -> Path:
+    """The FMU of the adapter block ``name`` (:data:`ADAPTERS`), built into ``folder``.
+
+    Built (for every platform of :data:`~components.native.toolchain.TARGETS`, through the
+    compiler cache, validated) at every call, so that it follows its sources; written
+    beside the old file and renamed over it, so a host that has it open keeps its copy.
+
+    Returns
+    -------
+    Path
+        ``folder / f"{name}.fmu"``.
+    """
+    if name not in ADAPTERS:
+        raise ValueError(f"unknown adapter {name!r}; the adapters are {list(ADAPTERS)}")
+    return build_native(folder, [name], validate=True, verbose=False, models=ADAPTERS)[0]
 
 
 def main(argv=None) -> int:

@@ -133,14 +133,6 @@ int model_evaluate(const ModelBlock *b, const double *in, double *out, Err *err)
     return 0;
 }
 
-int model_step(ModelBlock *b, double t, double h, const double *in, Err *err)
-{
-    (void)in;
-    (void)err;
-    b->time = t + h;
-    return 0;
-}
-
 int model_tune(ModelBlock *b, const double *p, Err *err)
 {
     Spec fresh[CHANNELS];
@@ -149,10 +141,4 @@ int model_tune(ModelBlock *b, const double *p, Err *err)
     return 0;
 }
 
-void model_save(const ModelBlock *b, Writer *w) { w_real(w, b->time); }
-
-int model_load(ModelBlock *b, Reader *r, double time)
-{
-    (void)time;
-    return r_real(r, &b->time, "excitation.time");
-}
+MODEL_TIME_STATE("excitation")

@@ -33,4 +33,31 @@ void model_save(const ModelBlock *b, Writer *w);
  * state that loads steps, saves and loads again. */
 int model_load(ModelBlock *b, Reader *r, double time);
 
+/* For a block whose only state is `b->time` (its outputs come from the time and the
+ * inputs alone): its step, save and load; `label` names the state's item. */
+#define MODEL_TIME_STATE(label)                                                   \
+    int model_step(ModelBlock *b, double t, double h, const double *in, Err *err) \
+    {                                                                             \
+        (void)in;                                                                 \
+        (void)err;                                                                \
+        b->time = t + h;                                                          \
+        return 0;                                                                 \
+    }                                                                             \
+    void model_save(const ModelBlock *b, Writer *w) { w_real(w, b->time); }       \
+    int model_load(ModelBlock *b, Reader *r, double time)                         \
+    {                                                                             \
+        (void)time;                                                               \
+        return r_real(r, &b->time, label ".time");                                \
+    }
+
+/* For a block without tunable parameters: model_tune takes every value as it is. */
+#define MODEL_NOT_TUNABLE                                        \
+    int model_tune(ModelBlock *b, const double *p, Err *err)     \
+    {                                                            \
+        (void)b;                                                 \
+        (void)p;                                                 \
+        (void)err;                                               \
+        return 0;                                                \
+    }
+
 #endif

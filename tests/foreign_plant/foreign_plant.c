@@ -6,11 +6,12 @@
  * The paper's perturbed grinding circuit (the second matrix):
  *   g_ij = K (zero s + 1) e^{-delay s} / ((T1 s + 1)(T2 s + 1)),
  * inputs "ore_feed" and "water" (value references 0, 1), outputs "particle_size" and
- * "circulating_load" (2, 3). The inputs are held between communication points; an input
- * that differs at fmi2DoStep(t) from the one held before is a step of the difference at
- * t, and the outputs at time t are the sum over every step so far of the step times the
- * element's analytic step response at t minus the step's time. Exact for held inputs;
- * the work per output grows with the number of steps (it is meant for step tests).
+ * "circulating_load" (2, 3). The inputs are held between communication points, and
+ * the plant starts at rest at zero inputs (its outputs 0). Each element
+ * is the sum of its two lags in modal form, c_a / (T1 s + 1) + c_b / (T2 s + 1), driven
+ * by the input held a whole number of steps ago (its delay must be a multiple of the
+ * step, which must not change) and stepped exactly for a held input: exact, in work
+ * that does not grow, so it closes a loop as well as it answers a step test.
  */
 #include <math.h>
 #include <stdlib.h>
@@ -18,7 +19,7 @@
 
 #include "fmi2Functions.h"
 
-#define N_STEPS_MAX 4096
+#define N_DELAY_MAX 4096   /* steps of the longest delay */
 
 typedef struct { double K, zero, T1, T2, delay; } Element;
 
@@ -29,33 +30,21 @@ static const Element PLANT[2][2] = {
 };
 
 typedef struct {
-    double time, held[2], pending[2];
-    double step_time[2][N_STEPS_MAX], step_size[2][N_STEPS_MAX];
-    int steps[2];
+    double time, h, pending[2];
+    double past[2][N_DELAY_MAX];    /* the inputs held over each step, ring by step index */
+    long steps;                      /* steps made */
+    int delay_steps[2][2];
+    double lag[2][2][2], decay[2][2][2], weight[2][2][2];   /* [output][input][a, b] */
     fmi2CallbackFunctions callbacks;
     char name[64];
 } Plant;
-
-/* the unit-step response of e at tau after the step (0 before its delay) */
-static double step_response(const Element *e, double tau)
-{
-    double t = tau - e->delay, a = e->T1 > e->T2 ? e->T1 : e->T2, b = e->T1 > e->T2 ? e->T2 : e->T1;
-    if (t <= 0.0) return 0.0;
-    if (a == 0.0) return e->K;
-    if (b == 0.0) return e->K * (1.0 - (1.0 - e->zero / a) * exp(-t / a));
-    if (a - b <= 1e-6 * a) {
-        double m = 0.5 * (a + b);
-        return e->K * (1.0 - (1.0 + (m - e->zero) * t / (m * m)) * exp(-t / m));
-    }
-    return e->K * (1.0 - ((a - e->zero) * exp(-t / a) - (b - e->zero) * exp(-t / b)) / (a - b));
-}
 
 static double output(const Plant *p, int i)
 {
     double y = 0.0;
     for (int j = 0; j < 2; j++)
-        for (int k = 0; k < p->steps[j]; k++)
-            y += p->step_size[j][k] * step_response(&PLANT[i][j], p->time - p->step_time[j][k]);
+        y += PLANT[i][j].K * (p->weight[i][j][0] * p->lag[i][j][0] +
+                              p->weight[i][j][1] * p->lag[i][j][1]);
     return y;
 }
 
@@ -102,8 +91,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
 fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
-    Plant *p = (Plant *)c;
-    p->held[0] = p->pending[0], p->held[1] = p->pending[1]; /* the rest it starts from */
+    (void)c;
     return fmi2OK;
 }
 fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
@@ -140,19 +128,47 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
     return fmi2OK;
 }
 
+/* the first step fixes h: each element's delay in steps, its modal weights and decays */
+static int prepare(Plant *p, double h)
+{
+    for (int i = 0; i < 2; i++)
+        for (int j = 0; j < 2; j++) {
+            const Element *e = &PLANT[i][j];
+            double steps = e->delay / h, a = e->T1, b = e->T2;
+            if (fabs(steps - floor(steps + 0.5)) > 1e-9 * (1.0 + steps) || steps + 0.5 >= N_DELAY_MAX ||
+                !(a > 0.0 && b > 0.0 && a != b))
+                return -1;
+            p->delay_steps[i][j] = (int)floor(steps + 0.5);
+            p->weight[i][j][0] = (a - e->zero) / (a - b);
+            p->weight[i][j][1] = (e->zero - b) / (a - b);
+            p->decay[i][j][0] = exp(-h / a);
+            p->decay[i][j][1] = exp(-h / b);
+        }
+    p->h = h;
+    return 0;
+}
+
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
 {
     Plant *p = (Plant *)c;
     (void)noSetPrior;
     if (fabs(t - p->time) > 1e-9 * (1.0 + fabs(t)) || !(h > 0.0))
         return say(p, fmi2Error, "not the current time, or h <= 0"), fmi2Error;
-    for (int j = 0; j < 2; j++) {
-        if (p->pending[j] == p->held[j]) continue;
-        if (p->steps[j] == N_STEPS_MAX) return say(p, fmi2Error, "too many input steps"), fmi2Error;
-        p->step_time[j][p->steps[j]] = t;
-        p->step_size[j][p->steps[j]++] = p->pending[j] - p->held[j];
-        p->held[j] = p->pending[j];
-    }
+    if (p->steps == 0 && prepare(p, h))
+        return say(p, fmi2Error, "a delay is no whole number of steps"), fmi2Error;
+    if (fabs(h - p->h) > 1e-12 * p->h)
+        return say(p, fmi2Error, "the step size changed"), fmi2Error;
+    long k = p->steps;
+    for (int j = 0; j < 2; j++) p->past[j][k % N_DELAY_MAX] = p->pending[j];
+    for (int i = 0; i < 2; i++)
+        for (int j = 0; j < 2; j++) {
+            long from = k - p->delay_steps[i][j];     /* the input held over this step */
+            double w = from >= 0 ? p->past[j][from % N_DELAY_MAX] : 0.0;
+            for (int m = 0; m < 2; m++)
+                p->lag[i][j][m] = p->decay[i][j][m] * p->lag[i][j][m] +
+                                  (1.0 - p->decay[i][j][m]) * w;
+        }
+    p->steps = k + 1;
     p->time = t + h;
     return fmi2OK;
 }

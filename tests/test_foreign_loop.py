@@ -1,0 +1,95 @@
+"""The loop closed around a plant FMU from another toolchain (issue 17, item 3).
+
+tests/foreign_plant/ is a hand-written FMI 2.0 plant FMU that shares no code with ours:
+the paper's perturbed plant (our GrindingCircuit's defaults) under names of its own, with
+no disturbance or noise inputs. :func:`components.system.foreign_plant_loop` puts our
+PlantPorts adapter around it (``v = u + d_in``, ``y = yp + d_out``, ``y_meas = y + n``).
+
+- Both outer loops, every excitation channel at once (set points, input sines, output
+  steps, noise): the loop equals the same loop on our GrindingCircuit within 1e-9, in the
+  master's Gauss-Seidel order.
+- A run of the runner keeps an ``.ssp`` that holds the foreign FMU; libcosim reruns it as
+  the master's Jacobi mode does (libcosim steps Jacobi-fashion: the adapter's
+  feedthrough then delays by a step, so the Jacobi run differs from the Gauss-Seidel one).
+"""
+
+from __future__ import annotations
+
+import zipfile
+
+import numpy as np
+import pytest
+
+from components.cosim import libcosim
+from components.cosim.description import loop_system
+from components.cosim.master import simulate
+from components.system import FUZZY_LOOP, MPC_LOOP, foreign_plant_loop, loop_parameters
+from native_helpers import FOREIGN_NAMES
+from scenarios.runner import Case, Experiment, run_case
+
+EVERY_CHANNEL = {"r1_step_amplitude": 0.1, "r1_step_time": 0.0, "r2_step_amplitude": -0.05,
+                 "r2_step_time": 60.0, "d_in1_sine_amplitude": 0.1,
+                 "d_in1_sine_frequency": 0.01, "d_in2_sine_amplitude": 0.05,
+                 "d_in2_sine_frequency": 0.02, "d_out1_step_amplitude": 0.05,
+                 "d_out1_step_time": 100.0, "d_out2_step_amplitude": 0.05,
+                 "d_out2_step_time": 150.0, "n1_noise_std": 0.002, "n2_noise_std": 0.002}
+SIGNALS = ("plant.y1", "plant.y2", "plant.y1_meas", "plant.y2_meas", "idob1.u", "idob2.u")
+
+
+@pytest.mark.parametrize("base", [FUZZY_LOOP, MPC_LOOP], ids=["fuzzy", "mpc"])
+def test_the_foreign_plant_loop_equals_the_grinding_circuit_loop(foreign_fmu, native_dir,
+                                                                 base):
+    foreign = foreign_plant_loop(base, foreign_fmu, FOREIGN_NAMES)
+    assert foreign.instances["plant"] == "PlantPorts" and "process" in foreign.instances
+    ours = simulate(loop_system(native_dir, loop_parameters(excitation=EVERY_CHANNEL,
+                                                           topology=base), base),
+                    0.1, 300.0, progress=False)
+    theirs = simulate(loop_system(native_dir, loop_parameters(excitation=EVERY_CHANNEL,
+                                                             topology=foreign), foreign),
+                      0.1, 300.0, progress=False)
+    assert np.array_equal(ours["time"], theirs["time"])
+    for name in SIGNALS:
+        assert np.max(np.abs(theirs[name] - ours[name])) <= 1e-9, name
+    assert np.ptp(ours["plant.y2"]) > 0.05 and np.ptp(ours["idob1.u"]) > 0.05
+
+
+def test_a_kept_ssp_names_the_foreign_fmu_and_reruns_in_libcosim(foreign_fmu, native_dir,
+                                                                 tmp_path):
+    pytest.importorskip("libcosimpy")
+    foreign = foreign_plant_loop(FUZZY_LOOP, foreign_fmu, FOREIGN_NAMES)
+    case = Case("foreign_fig6", "IDOB-FUZZY around a foreign plant",
+                loop_parameters(excitation=EVERY_CHANNEL, topology=foreign), topology=foreign)
+    record, rows = run_case(case, Experiment(200.0, 0.1, persistent=True), tmp_path,
+                            native_dir)                      # the sines persist
+    assert record.error is None and record.stable
+    archive = tmp_path / "foreign_fig6.ssp"
+    with zipfile.ZipFile(archive) as ssp:
+        assert {"resources/ForeignPlant.fmu", "resources/PlantPorts.fmu"} <= set(ssp.namelist())
+        assert 'name="process"' in ssp.read("SystemStructure.ssd").decode()
+    cosim = libcosim.run_ssp(archive, 0.1, 200.0, SIGNALS, isolated=True)
+    jacobi = simulate(loop_system(native_dir, case.parameters, foreign), 0.1, 200.0,
+                      mode="jacobi", progress=False)
+    for name in SIGNALS:
+        assert np.max(np.abs(cosim[name] - jacobi[name][1:])) <= 1e-9, name
+    assert np.max(np.abs(jacobi["plant.y1"] - rows["plant.y1"])) > 1e-6   # Jacobi differs
+
+
+def test_the_reference_simulator_refuses_a_foreign_plant(foreign_fmu):
+    from components.reference import simulate as reference_simulate
+    foreign = foreign_plant_loop(FUZZY_LOOP, foreign_fmu, FOREIGN_NAMES)
+    with pytest.raises(ValueError, match="not the FMUs of \\['plant', 'process'\\]"):
+        reference_simulate({}, 0.1, 1.0, topology=foreign)
+
+
+@pytest.mark.parametrize("names, message", [
+    (("a", "b", "c"), "four different variables"), (("a", "a", "c", "d"), "four different"),
+])
+def test_a_foreign_loop_needs_four_names(foreign_fmu, names, message):
+    with pytest.raises(ValueError, match=message):
+        foreign_plant_loop(FUZZY_LOOP, foreign_fmu, names, ports_fmu=foreign_fmu)
+
+
+def test_a_connection_to_a_variable_the_plant_fmu_lacks_is_named(foreign_fmu, native_dir):
+    foreign = foreign_plant_loop(FUZZY_LOOP, foreign_fmu, ("ore_feed", "water", "size", "load"))
+    with pytest.raises(Exception, match="process.size"):
+        simulate(loop_system(native_dir, {}, foreign), 0.1, 1.0, progress=False)
