@@ -93,3 +93,50 @@ def test_a_connection_to_a_variable_the_plant_fmu_lacks_is_named(foreign_fmu, na
     foreign = foreign_plant_loop(FUZZY_LOOP, foreign_fmu, ("ore_feed", "water", "size", "load"))
     with pytest.raises(Exception, match="process.size"):
         simulate(loop_system(native_dir, {}, foreign), 0.1, 1.0, progress=False)
+
+
+def test_monte_carlo_around_a_foreign_plant_perturbs_the_idobs_model(foreign_fmu, native_dir,
+                                                                     tmp_path, dask_scheduler):
+    """Two samples, IDOB-FUZZY and IDOB-MPC, 100 s: each run equals the same scheme on our
+    GrindingCircuit (its defaults, the foreign plant's equations) with the Idobs designed on
+    the sample's drawn nominal model."""
+    import json
+
+    from scenarios.studies import monte_carlo
+    schemes = ("idob_fuzzy", "idob_mpc")
+    summary = monte_carlo.run_monte_carlo(2, out=tmp_path, fmus=native_dir,
+                                          scheduler=dask_scheduler, stop=100.0, progress=False,
+                                          schemes=schemes, plant_fmu=foreign_fmu,
+                                          fmu_names=FOREIGN_NAMES)
+    assert summary["perturbed"].startswith("nominal") and not summary["failed_samples"]
+    samples = json.loads((tmp_path / "monte_carlo" / "samples.json").read_text())
+    for sample in samples:
+        drawn = monte_carlo.draw_plant(1, sample["index"], 0.1)
+        assert sample["nominal"]["g11"][0] == drawn["g11"].K
+        for scheme in schemes:
+            chosen = monte_carlo.SCHEMES[scheme]
+            outer = monte_carlo.OUTER_LOOPS[chosen.outer]
+            ours = Case("ours", "ours", outer.parameters(
+                alpha=(chosen.alpha,) * 2, excitation=monte_carlo.EXCITATION, nominal=drawn),
+                topology=outer.topology)
+            record, _ = run_case(ours, monte_carlo.experiment(100.0), tmp_path / "ours",
+                                 native_dir, traces=False)
+            for output in ("IAE_y1", "IAE_y2"):
+                expected = record.metrics[output[-2:]].IAE
+                assert sample[scheme][output] == pytest.approx(expected, rel=1e-9, abs=1e-12)
+
+
+def test_the_monte_carlo_command_takes_a_plant_fmu(foreign_fmu, native_dir, tmp_path,
+                                                   dask_scheduler, capsys):
+    import json
+
+    from scenarios.studies import monte_carlo
+    assert monte_carlo.main(["--samples", "1", "--stop-time", "20", "--scheme", "idob_fuzzy",
+                             "--plant-fmu", str(foreign_fmu), "--fmu-names", *FOREIGN_NAMES,
+                             "--scheduler", dask_scheduler, "--out", str(tmp_path),
+                             "--fmus", str(native_dir)]) == 0
+    metrics = json.loads((tmp_path / "ForeignPlant" / "monte_carlo" / "metrics.json").read_text())
+    assert metrics["plant_fmu"] == str(foreign_fmu) and metrics["fmu_names"] == list(FOREIGN_NAMES)
+    with pytest.raises(SystemExit):
+        monte_carlo.main(["--fmu-names", *FOREIGN_NAMES, "--out", str(tmp_path)])
+    assert "--fmu-names belongs to --plant-fmu" in capsys.readouterr().err

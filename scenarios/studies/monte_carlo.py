@@ -16,6 +16,12 @@ Writes ``results/monte_carlo/``: ``samples.csv`` (one row per sample and
 scheme), ``metrics.json`` (fractions of stable runs, IAE distributions) and
 ``monte_carlo_iae.png`` (histograms).
 
+With a plant FMU from elsewhere (``--plant-fmu PLANT.fmu --fmu-names U1 U2 Y1 Y2``,
+:func:`components.system.foreign_plant_loop`) the plant is that FMU, which has no
+parameters of ours: each sample scales the parameters of the *nominal model the Idobs
+use* instead (the MPC keeps the paper's model), and the study goes to
+``results/<the FMU's name>/monte_carlo/``.
+
     python -m scenarios.studies.monte_carlo [--samples 16] [--spread 0.1] [--seed 1]
                                     [--workers 2 | --scheduler tcp://host:8786]
 """
@@ -80,16 +86,33 @@ def draw_plant(seed: int, index: int, spread: float) -> dict[str, ElementParamet
             for e, name in enumerate(ELEMENTS)}
 
 
-def case(index: int, plant: dict, scheme: str, invalid: bool = False) -> Case:
-    """Scheme ``scheme`` on the drawn ``plant`` in the Fig. 6 case."""
+def case(index: int, plant: dict, scheme: str, invalid: bool = False,
+         foreign: dict | None = None) -> Case:
+    """Scheme ``scheme`` on the drawn ``plant`` in the Fig. 6 case.
+
+    ``foreign`` (``outer loop key -> Topology``, :func:`foreign_loops`): the loop runs
+    around that plant FMU, and the drawn elements are the Idobs' nominal model instead.
+    """
     chosen = SCHEMES[scheme]
     outer = OUTER_LOOPS[chosen.outer]
+    drawn = {"plant_elements": plant} if foreign is None else {"nominal": plant}
     parameters = outer.parameters(alpha=(chosen.alpha, chosen.alpha), idob_enabled=chosen.idob,
-                                  plant_elements=plant, excitation=EXCITATION)
+                                  excitation=EXCITATION, **drawn)
     if invalid:
         parameters["idob1"]["alpha"] = -1.0   # an invalid design: the FMU refuses it
     return Case(f"sample_{index}_{scheme}", f"{chosen.label}, sample {index}", parameters,
-                idob=chosen.idob, topology=outer.topology)
+                idob=chosen.idob,
+                topology=outer.topology if foreign is None else foreign[chosen.outer])
+
+
+def foreign_loops(plant_fmu, names) -> dict:
+    """Outer loop key -> its loop around the plant FMU ``plant_fmu`` (variables ``names`` for
+    u1 u2 y1 y2), the PlantPorts adapter built once (:func:`~components.system.foreign_plant_loop`)."""
+    from components.native.build import adapter_fmu
+    from components.system import foreign_plant_loop
+    ports = adapter_fmu()
+    return {key: foreign_plant_loop(OUTER_LOOPS[key].topology, Path(plant_fmu).resolve(), names,
+                                    ports) for key in {s.outer for s in SCHEMES.values()}}
 
 
 def experiment(stop: float = 1500.0) -> Experiment:
@@ -166,7 +189,8 @@ def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
                     out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, workers: int = 2,
                     scheduler: str | None = None, stop: float = 1500.0,
                     invalid_samples=(), progress: bool | None = None,
-                    schemes=tuple(SCHEMES), traces: bool = False, reuse: bool = True) -> dict:
+                    schemes=tuple(SCHEMES), traces: bool = False, reuse: bool = True,
+                    plant_fmu=None, fmu_names=("u1", "u2", "y1", "y2")) -> dict:
     """Run the study and write ``results/monte_carlo/``; returns the summary.
 
     Every (sample, scheme) is one :func:`scenarios.runner.run_case` on Dask;
@@ -175,6 +199,8 @@ def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
     Each worker extracts the FMUs once (``reuse``) and keeps only each run's
     metrics; ``traces`` also keeps its CSV and ``.ssp`` under ``runs/``.
     The results are the same whatever the workers, the reuse or the order.
+    ``plant_fmu`` (with its ``fmu_names`` for u1 u2 y1 y2): the loops run around that
+    plant FMU and the samples perturb the Idobs' nominal model (module docstring).
     """
     unknown = sorted(set(schemes) - set(SCHEMES))
     if unknown:
@@ -182,24 +208,29 @@ def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
     if not 0.0 <= spread < 1.0:
         raise ValueError(f"spread must be in [0, 1), got {spread}")
     ensure_fmus(fmus)
+    foreign = None if plant_fmu is None else foreign_loops(plant_fmu, fmu_names)
     folder = fresh_folder(out, NAME)
     try:
         plants = [draw_plant(seed, i, spread) for i in range(samples)]
         jobs = [(i, scheme) for i in range(samples) for scheme in schemes]
-        items = [{"case": case(i, plants[i], scheme, i in set(invalid_samples)),
+        items = [{"case": case(i, plants[i], scheme, i in set(invalid_samples), foreign),
                   "experiment": experiment(stop), "folder": str(folder / "runs"),
                   "fmus": str(Path(fmus).resolve()), "traces": traces, "reuse": reuse}
                  for i, scheme in jobs]
         records = run_tasks(run_case_task, items, workers, scheduler, progress,
                             label="monte carlo")
+        drawn = "plant" if foreign is None else "nominal"      # what the sample scaled
         results = [{"index": i, "error": None,
-                    "plant": {n: [float(getattr(p, f)) for f in FIELDS]
-                              for n, p in plants[i].items()}} for i in range(samples)]
+                    drawn: {n: [float(getattr(p, f)) for f in FIELDS]
+                            for n, p in plants[i].items()}} for i in range(samples)]
         for (i, scheme), record in zip(jobs, records):
             results[i][scheme] = _scheme_result(record)
             if record.get("error"):
                 results[i]["error"] = " | ".join(str(record["error"]).splitlines()[:4])
         summary = {"samples": samples, "spread": spread, "seed": seed, "stop_time": stop,
+                   "perturbed": drawn if foreign is None else "nominal (the Idobs' model)",
+                   **({} if foreign is None else {"plant_fmu": str(plant_fmu),
+                                                  "fmu_names": list(fmu_names)}),
                    **summarise(results, schemes)}
         _write_csv(folder / "samples.csv", results, schemes)
         summary["figure"] = plot(results, folder).name
@@ -227,12 +258,24 @@ def main(argv=None, prog: str = "python -m scenarios.studies.monte_carlo") -> in
                         help="give this sample an invalid Idob design (tests the failure path)")
     parser.add_argument("--keep-traces", action="store_true",
                         help="also keep every run's CSV and .ssp (under monte_carlo/runs/)")
+    parser.add_argument("--plant-fmu", type=Path, metavar="PLANT.fmu",
+                        help="close the loops around this plant FMU; the samples perturb the "
+                             "Idobs' nominal model (results under <out>/<its name>/)")
+    parser.add_argument("--fmu-names", nargs=4, metavar=("U1", "U2", "Y1", "Y2"),
+                        help="the plant FMU's variables for u1 u2 y1 y2 (default those names)")
     args = parser.parse_args(argv)
     quiet(args.verbose)
-    summary = run_monte_carlo(args.samples, args.spread, args.seed, args.out,
+    if args.fmu_names is not None and args.plant_fmu is None:
+        parser.error("--fmu-names belongs to --plant-fmu")
+    if args.plant_fmu is not None and not args.plant_fmu.is_file():
+        parser.error(f"--plant-fmu {args.plant_fmu}: no such file")
+    out = args.out if args.plant_fmu is None else args.out / args.plant_fmu.stem
+    summary = run_monte_carlo(args.samples, args.spread, args.seed, out,
                               fmu_folder(args.fmus, args.fmu_set),
                               args.workers, args.scheduler, args.stop_time, args.invalid_sample,
-                              schemes=tuple(args.scheme), traces=args.keep_traces)
+                              schemes=tuple(args.scheme), traces=args.keep_traces,
+                              plant_fmu=args.plant_fmu,
+                              fmu_names=tuple(args.fmu_names or ("u1", "u2", "y1", "y2")))
     for scheme in summary["schemes"]:
         s = summary[scheme]
         medians = [f"{s[k]['median']:.3g}" if s[k] else "none" for k in ("IAE_y1", "IAE_y2")]
