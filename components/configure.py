@@ -225,11 +225,15 @@ def read_parameter_table(path) -> dict[str, dict]:
     try:
         with open(path, newline="", encoding="utf-8") as handle:
             for number, row in enumerate(csv.DictReader(handle), start=2):
-                value = row["value"]
-                table.setdefault(row["instance"], {})[row["parameter"]] = (
-                    value == "true" if value in ("true", "false") else
-                    int(value) if value.lstrip("-").isdigit() else float(value))
-    except (OSError, KeyError, TypeError, ValueError) as error:
+                instance, name, value = row["instance"], row["parameter"], row["value"]
+                number_value = (value == "true" if value in ("true", "false") else
+                                int(value) if value.lstrip("-").isdigit() else float(value))
+                if not math.isfinite(number_value):
+                    raise ValueError(f"row {number}: {instance}.{name} = {value} is not finite")
+                if name in table.get(instance, {}):
+                    raise ValueError(f"row {number}: {instance}.{name} is given twice")
+                table.setdefault(instance, {})[name] = number_value
+    except (OSError, KeyError, TypeError, ValueError, AttributeError) as error:
         raise ConfigureError(f"{path}: not a parameter table of idobfuzzy design --configure "
                              f"({type(error).__name__}: {error})") from None
     return table

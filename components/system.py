@@ -171,35 +171,57 @@ def foreign_plant_loop(base: Topology, plant_fmu, names=("u1", "u2", "y1", "y2")
     The instance ``plant`` becomes the PlantPorts adapter (:mod:`components.runtime.ports`:
     ``v = u + d_in``, ``y = yp + d_out``, ``y_meas = y + n``), so every connection of
     ``base`` and every recorded name (``plant.y1``, ``plant.y1_meas``) stays; the plant FMU
-    is the instance ``process`` between ``plant.v`` and ``plant.yp``.
+    is the instance ``process`` between ``plant.v`` and ``plant.yp``. Its outputs must not
+    depend on its inputs at the same instant (a delayed or strictly proper plant; the
+    master refuses an algebraic loop otherwise).
 
     Parameters
     ----------
     base : Topology
+        The loop; it has an instance ``plant`` and none ``process``.
     plant_fmu : path
         The FMI 2.0 co-simulation plant FMU.
     names : (str, str, str, str)
-        Its variables for u1, u2, y1, y2.
+        Its variables for u1, u2 (inputs) and y1, y2 (outputs).
     ports_fmu : path, optional
-        The PlantPorts FMU (default :func:`components.native.build.adapter_fmu`, built now).
+        The PlantPorts FMU (default :func:`components.native.build.adapter_fmu`).
 
     Returns
     -------
     Topology
         Named ``<base.name>_foreign``; the parameters of a run give ``plant`` none.
+
+    Raises
+    ------
+    ValueError
+        If ``base`` has no ``plant`` (or has a ``process``), or ``names`` are not four
+        different variables of the FMU, u1 and u2 inputs and y1 and y2 outputs.
+    FileNotFoundError
+        If ``plant_fmu`` is missing.
     """
     if "plant" not in base.instances or "process" in base.instances:
         raise ValueError(f"topology {base.name}: needs an instance 'plant' and none 'process'")
     if len(names) != 4 or len(set(names)) != 4:
         raise ValueError(f"names must be four different variables for u1 u2 y1 y2, got {names!r}")
+    from pathlib import Path
+
+    from fmpy import read_model_description
+    plant_fmu = Path(plant_fmu).resolve()
+    if not plant_fmu.is_file():
+        raise FileNotFoundError(f"the plant FMU {plant_fmu} does not exist")
+    causality = {v.name: v.causality for v in read_model_description(str(plant_fmu)).modelVariables}
+    for name, role, wanted in zip(names, ("u1", "u2", "y1", "y2"),
+                                  ("input", "input", "output", "output")):
+        if causality.get(name) != wanted:
+            found = f"its {causality[name]}" if name in causality else "no variable of it"
+            raise ValueError(f"{plant_fmu.name}: {name!r} (for {role}) must be an {wanted} of "
+                             f"the plant FMU; it is {found}")
     if ports_fmu is None:
         from .native.build import adapter_fmu
         ports_fmu = adapter_fmu()
     u1, u2, y1, y2 = names
-    instances = {name: kind for name, kind in base.instances.items()}
-    instances["plant"] = "PlantPorts"
-    instances = {**instances, "process": "ForeignPlant"}
+    instances = {**base.instances, "plant": "PlantPorts", "process": plant_fmu.stem}
     connections = base.connections + (("plant.v1", f"process.{u1}"), ("plant.v2", f"process.{u2}"),
                                       (f"process.{y1}", "plant.yp1"), (f"process.{y2}", "plant.yp2"))
     return Topology(f"{base.name}_foreign", instances, connections,
-                    {"plant": ports_fmu, "process": plant_fmu})
+                    {"plant": Path(ports_fmu).resolve(), "process": plant_fmu})

@@ -182,8 +182,16 @@ def test_a_written_archive_reruns_in_libcosim_as_in_the_master(wood_berry_mpc, n
     assert np.ptp(cosim["plant.y2"]) > 0.05
 
 
-def test_a_file_that_is_no_parameter_table_is_refused_by_name(tmp_path):
+@pytest.mark.parametrize("text, reason", [
+    ("instance,parameter\nidob1,alpha\n", "KeyError"),
+    ("instance,fmu,parameter,value,description\nidob1,Idob,alpha\n", "AttributeError"),
+    ("instance,fmu,parameter,value,description\nidob1,Idob,alpha,nan,x\n", "not finite"),
+    ("instance,fmu,parameter,value,description\nidob1,Idob,alpha,2,x\nidob1,Idob,alpha,3,x\n",
+     "row 3: idob1.alpha is given twice"),
+])
+def test_a_file_that_is_no_parameter_table_is_refused_by_name(tmp_path, text, reason):
     bad = tmp_path / "bad.csv"
-    bad.write_text("instance,parameter\nidob1,alpha\n")
-    with pytest.raises(ConfigureError, match="bad.csv: not a parameter table"):
+    bad.write_text(text)
+    with pytest.raises(ConfigureError, match="bad.csv: not a parameter table") as refused:
         read_parameter_table(bad)
+    assert reason in str(refused.value)

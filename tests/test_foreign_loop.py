@@ -89,10 +89,21 @@ def test_a_foreign_loop_needs_four_names(foreign_fmu, names, message):
         foreign_plant_loop(FUZZY_LOOP, foreign_fmu, names, ports_fmu=foreign_fmu)
 
 
-def test_a_connection_to_a_variable_the_plant_fmu_lacks_is_named(foreign_fmu, native_dir):
-    foreign = foreign_plant_loop(FUZZY_LOOP, foreign_fmu, ("ore_feed", "water", "size", "load"))
-    with pytest.raises(Exception, match="process.size"):
-        simulate(loop_system(native_dir, {}, foreign), 0.1, 1.0, progress=False)
+@pytest.mark.parametrize("names, message", [
+    (("ore_feed", "water", "size", "load"), "'size' \\(for y1\\) must be an output of the "
+                                           "plant FMU; it is no variable of it"),
+    (("particle_size", "water", "ore_feed", "circulating_load"),
+     "'particle_size' \\(for u1\\) must be an input of the plant FMU; it is its output"),
+])
+def test_a_name_that_is_no_variable_of_its_kind_is_refused_before_a_run(foreign_fmu, names,
+                                                                        message):
+    with pytest.raises(ValueError, match=message):
+        foreign_plant_loop(FUZZY_LOOP, foreign_fmu, names, ports_fmu=foreign_fmu)
+
+
+def test_a_missing_plant_fmu_is_named(tmp_path):
+    with pytest.raises(FileNotFoundError, match="nothing.fmu does not exist"):
+        foreign_plant_loop(FUZZY_LOOP, tmp_path / "nothing.fmu")
 
 
 def test_monte_carlo_around_a_foreign_plant_perturbs_the_idobs_model(foreign_fmu, native_dir,
@@ -107,8 +118,14 @@ def test_monte_carlo_around_a_foreign_plant_perturbs_the_idobs_model(foreign_fmu
     summary = monte_carlo.run_monte_carlo(2, out=tmp_path, fmus=native_dir,
                                           scheduler=dask_scheduler, stop=100.0, progress=False,
                                           schemes=schemes, plant_fmu=foreign_fmu,
-                                          fmu_names=FOREIGN_NAMES)
+                                          fmu_names=FOREIGN_NAMES, traces=True)
     assert summary["perturbed"].startswith("nominal") and not summary["failed_samples"]
+    with zipfile.ZipFile(tmp_path / "monte_carlo" / "runs" / "sample_0_idob_mpc.ssp") as ssp:
+        assert "resources/ForeignPlant.fmu" in ssp.namelist()      # the runs were around it
+    with pytest.raises(ValueError, match="schemes without Idobs \\['fuzzy'\\]"):
+        monte_carlo.run_monte_carlo(1, out=tmp_path / "b", fmus=native_dir,
+                                    scheduler=dask_scheduler, schemes=("idob_fuzzy", "fuzzy"),
+                                    plant_fmu=foreign_fmu, fmu_names=FOREIGN_NAMES)
     samples = json.loads((tmp_path / "monte_carlo" / "samples.json").read_text())
     for sample in samples:
         drawn = monte_carlo.draw_plant(1, sample["index"], 0.1)
@@ -131,12 +148,13 @@ def test_the_monte_carlo_command_takes_a_plant_fmu(foreign_fmu, native_dir, tmp_
     import json
 
     from scenarios.studies import monte_carlo
-    assert monte_carlo.main(["--samples", "1", "--stop-time", "20", "--scheme", "idob_fuzzy",
+    assert monte_carlo.main(["--samples", "1", "--stop-time", "20",
                              "--plant-fmu", str(foreign_fmu), "--fmu-names", *FOREIGN_NAMES,
                              "--scheduler", dask_scheduler, "--out", str(tmp_path),
                              "--fmus", str(native_dir)]) == 0
     metrics = json.loads((tmp_path / "ForeignPlant" / "monte_carlo" / "metrics.json").read_text())
     assert metrics["plant_fmu"] == str(foreign_fmu) and metrics["fmu_names"] == list(FOREIGN_NAMES)
+    assert metrics["schemes"] == ["idob_fuzzy", "idob_mpc"]       # the default: with the Idobs
     with pytest.raises(SystemExit):
         monte_carlo.main(["--fmu-names", *FOREIGN_NAMES, "--out", str(tmp_path)])
     assert "--fmu-names belongs to --plant-fmu" in capsys.readouterr().err

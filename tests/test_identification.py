@@ -218,8 +218,6 @@ def test_a_zero_without_a_lag_has_no_step_model():
         step_model(ElementParameters(1.0, 2.0, 0.0, 0.0, 1.0), np.arange(5.0))
 
 
-
-
 def test_the_foreign_plant_fmu_answers_the_step_test_as_our_grinding_circuit(
         foreign_fmu, native_dir):
     from components.step_test import run_on_fmu

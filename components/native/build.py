@@ -26,9 +26,12 @@ report no problem. Usage::
 from __future__ import annotations
 
 import argparse
+import hashlib
 import importlib.util
 import io
+import os
 import sys
+import threading
 import tempfile
 import zipfile
 from concurrent.futures import ThreadPoolExecutor
@@ -146,7 +149,8 @@ def _write_fmu(final: Path, members: dict[str, bytes]) -> Path:
             info.external_attr = (0o755 if member.startswith("binaries/") else 0o644) << 16
             info.compress_type = zipfile.ZIP_DEFLATED
             archive.writestr(info, data)
-    part = final.with_name(f".{final.name}.tmp")
+    # a name of this process and thread: builders of one FMU at once never share it
+    part = final.with_name(f".{final.name}.{os.getpid()}.{threading.get_ident()}.tmp")
     part.write_bytes(buffer.getvalue())
     part.replace(final)     # never rewrite an FMU a host may have open
     return final
@@ -249,20 +253,35 @@ def build_c_work(dest: Path) -> Path:
 
 
 def adapter_fmu(name: str = "PlantPorts", folder: Path = ADAPTER_FOLDER) -> Path:
-    """The FMU of the adapter block ``name`` (:data:`ADAPTERS`), built into ``folder``.
+    """The FMU of the adapter block ``name`` (:data:`ADAPTERS`), built once for its sources.
 
-    Built (for every platform of :data:`~components.native.toolchain.TARGETS`, through the
-    compiler cache, validated) at every call, so that it follows its sources; written
-    beside the old file and renamed over it, so a host that has it open keeps its copy.
+    Parameters
+    ----------
+    name : str
+        A key of :data:`ADAPTERS`.
+    folder : Path
+        Where the builds go: ``<folder>/<a hash of the sources>/<name>.fmu``, built (every
+        platform of :data:`~components.native.toolchain.TARGETS`, through the compiler
+        cache, validated) only if missing, so later calls reuse it; builders that race
+        each write their own temporary file and rename the same bytes into place.
 
     Returns
     -------
     Path
-        ``folder / f"{name}.fmu"``.
+
+    Raises
+    ------
+    ValueError
+        For a name that is no adapter.
     """
     if name not in ADAPTERS:
         raise ValueError(f"unknown adapter {name!r}; the adapters are {list(ADAPTERS)}")
-    return build_native(folder, [name], validate=True, verbose=False, models=ADAPTERS)[0]
+    with tempfile.TemporaryDirectory(prefix="adapter_") as tmp:
+        _, guid = stage_sources(name, Path(tmp), ADAPTERS)
+    dest = Path(folder) / hashlib.sha256(guid.encode()).hexdigest()[:16]
+    if (dest / f"{name}.fmu").is_file():
+        return dest / f"{name}.fmu"
+    return build_native(dest, [name], validate=True, verbose=False, models=ADAPTERS)[0]
 
 
 def main(argv=None) -> int:

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from .interface import Interface, Port
 
-__all__ = ["INTERFACE", "ports"]
+__all__ = ["INTERFACE"]
 
 INTERFACE = Interface(
     name="PlantPorts",
@@ -40,8 +40,3 @@ INTERFACE = Interface(
     parameters=(),
 )
 
-
-def ports(u1, u2, d_in1, d_in2, yp1, yp2, d_out1, d_out2, n1, n2) -> tuple[float, ...]:
-    """``(v1, v2, y1, y2, y1_meas, y2_meas)`` of the inputs (the C model's arithmetic)."""
-    y1, y2 = yp1 + d_out1, yp2 + d_out2
-    return u1 + d_in1, u2 + d_in2, y1, y2, y1 + n1, y2 + n2

@@ -19,8 +19,9 @@ scheme), ``metrics.json`` (fractions of stable runs, IAE distributions) and
 With a plant FMU from elsewhere (``--plant-fmu PLANT.fmu --fmu-names U1 U2 Y1 Y2``,
 :func:`components.system.foreign_plant_loop`) the plant is that FMU, which has no
 parameters of ours: each sample scales the parameters of the *nominal model the Idobs
-use* instead (the MPC keeps the paper's model), and the study goes to
-``results/<the FMU's name>/monte_carlo/``.
+use* instead (their g11 and g22; the MPC keeps the paper's model). So only the schemes
+with the Idobs run (the baselines would repeat one run), and the command line puts the
+study in ``<out>/<the FMU's name>/monte_carlo/``.
 
     python -m scenarios.studies.monte_carlo [--samples 16] [--spread 0.1] [--seed 1]
                                     [--workers 2 | --scheduler tcp://host:8786]
@@ -106,8 +107,21 @@ def case(index: int, plant: dict, scheme: str, invalid: bool = False,
 
 
 def foreign_loops(plant_fmu, names) -> dict:
-    """Outer loop key -> its loop around the plant FMU ``plant_fmu`` (variables ``names`` for
-    u1 u2 y1 y2), the PlantPorts adapter built once (:func:`~components.system.foreign_plant_loop`)."""
+    """The loops of the study around a plant FMU.
+
+    Parameters
+    ----------
+    plant_fmu : path
+        The plant FMU.
+    names : (str, str, str, str)
+        Its variables for u1 u2 y1 y2.
+
+    Returns
+    -------
+    dict
+        Outer loop key -> :func:`~components.system.foreign_plant_loop` of its topology (the
+        PlantPorts adapter looked up once).
+    """
     from components.native.build import adapter_fmu
     from components.system import foreign_plant_loop
     ports = adapter_fmu()
@@ -162,11 +176,11 @@ def _write_csv(path: Path, samples: list[dict], schemes) -> None:
                                  r.get("IAE_y2"), r.get("peak"), r.get("error") or ""])
 
 
-def plot(samples: list[dict], folder: Path) -> Path:
+def plot(samples: list[dict], folder: Path, drawn: str = "plants") -> Path:
     from ..plots import pyplot
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    fig.suptitle(f"Monte Carlo, Fig. 6 case, {len(samples)} plants: IAE of the stable runs")
+    fig.suptitle(f"Monte Carlo, Fig. 6 case, {len(samples)} {drawn}: IAE of the stable runs")
     for ax, output in zip(axes, ("IAE_y1", "IAE_y2")):
         for scheme, chosen in SCHEMES.items():
             values = [s[scheme][output] for s in samples
@@ -174,7 +188,7 @@ def plot(samples: list[dict], folder: Path) -> Path:
             if values:
                 ax.hist(values, bins=12, alpha=0.5, label=f"{chosen.label} ({len(values)} stable)")
         ax.set_xlabel(f"IAE of {output[-2:]}")
-        ax.set_ylabel("number of plants")
+        ax.set_ylabel(f"number of {drawn}")
         ax.legend(fontsize=8)
     # fixed margins: what tight_layout finds for these panels, without its extra draw
     fig.subplots_adjust(left=0.07, right=0.985, top=0.89, bottom=0.13, wspace=0.22)
@@ -207,6 +221,10 @@ def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
         raise ValueError(f"unknown Monte Carlo schemes {unknown}; they are {sorted(SCHEMES)}")
     if not 0.0 <= spread < 1.0:
         raise ValueError(f"spread must be in [0, 1), got {spread}")
+    if plant_fmu is not None and any(not SCHEMES[s].idob for s in schemes):
+        raise ValueError(f"around a plant FMU the samples change only the Idobs' model: the "
+                         f"schemes without Idobs {[s for s in schemes if not SCHEMES[s].idob]} "
+                         "would repeat one run; run them with the FMU's own parameters instead")
     ensure_fmus(fmus)
     foreign = None if plant_fmu is None else foreign_loops(plant_fmu, fmu_names)
     folder = fresh_folder(out, NAME)
@@ -233,7 +251,8 @@ def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
                                                   "fmu_names": list(fmu_names)}),
                    **summarise(results, schemes)}
         _write_csv(folder / "samples.csv", results, schemes)
-        summary["figure"] = plot(results, folder).name
+        summary["figure"] = plot(results, folder, "plants" if foreign is None else
+                                 "nominal models").name
         write_text(folder / "samples.json", json.dumps(results, indent=1, allow_nan=False))
         write_text(folder / "metrics.json", json.dumps(summary, indent=2, allow_nan=False))
         publish(folder, out, NAME)
@@ -252,8 +271,9 @@ def main(argv=None, prog: str = "python -m scenarios.studies.monte_carlo") -> in
     parser.add_argument("--out", type=Path, default=DEFAULT_RESULTS)
     add_fmu_options(parser, dask=True)
     parser.add_argument("--stop-time", type=float, default=1500.0)
-    parser.add_argument("--scheme", nargs="+", choices=tuple(SCHEMES), default=list(SCHEMES),
-                        help="the schemes to run (default all)")
+    parser.add_argument("--scheme", nargs="+", choices=tuple(SCHEMES), default=None,
+                        help="the schemes to run (default all; with --plant-fmu those with "
+                             "the Idobs)")
     parser.add_argument("--invalid-sample", type=int, action="append", default=[],
                         help="give this sample an invalid Idob design (tests the failure path)")
     parser.add_argument("--keep-traces", action="store_true",
@@ -273,7 +293,9 @@ def main(argv=None, prog: str = "python -m scenarios.studies.monte_carlo") -> in
     summary = run_monte_carlo(args.samples, args.spread, args.seed, out,
                               fmu_folder(args.fmus, args.fmu_set),
                               args.workers, args.scheduler, args.stop_time, args.invalid_sample,
-                              schemes=tuple(args.scheme), traces=args.keep_traces,
+                              schemes=tuple(args.scheme or [s for s in SCHEMES if SCHEMES[s].idob
+                                                             or args.plant_fmu is None]),
+                              traces=args.keep_traces,
                               plant_fmu=args.plant_fmu,
                               fmu_names=tuple(args.fmu_names or ("u1", "u2", "y1", "y2")))
     for scheme in summary["schemes"]:

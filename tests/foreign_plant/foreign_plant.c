@@ -1,7 +1,8 @@
 /*
  * foreign_plant.c -- a 2x2 delayed plant as an FMI 2.0 co-simulation FMU written by hand
  * in the style of the Modelica Reference FMUs, sharing no code with this project's FMUs
- * (tests/test_identification.py: a plant FMU "from another toolchain").
+ * (tests/test_identification.py, tests/test_foreign_loop.py: a plant FMU "from another
+ * toolchain", in a step test and in the closed loop).
  *
  * The paper's perturbed grinding circuit (the second matrix):
  *   g_ij = K (zero s + 1) e^{-delay s} / ((T1 s + 1)(T2 s + 1)),
@@ -128,16 +129,18 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
     return fmi2OK;
 }
 
-/* the first step fixes h: each element's delay in steps, its modal weights and decays */
-static int prepare(Plant *p, double h)
+/* the first step fixes h: each element's delay in steps, its modal weights and decays;
+ * the reason it cannot, or NULL */
+static const char *prepare(Plant *p, double h)
 {
     for (int i = 0; i < 2; i++)
         for (int j = 0; j < 2; j++) {
             const Element *e = &PLANT[i][j];
             double steps = e->delay / h, a = e->T1, b = e->T2;
-            if (fabs(steps - floor(steps + 0.5)) > 1e-9 * (1.0 + steps) || steps + 0.5 >= N_DELAY_MAX ||
-                !(a > 0.0 && b > 0.0 && a != b))
-                return -1;
+            if (!(steps >= 0.0) || fabs(steps - floor(steps + 0.5)) > 1e-9 * (1.0 + steps))
+                return "a delay is no whole number of steps";
+            if (steps + 0.5 >= N_DELAY_MAX) return "a delay is longer than 4095 steps";
+            if (!(a > 0.0 && b > 0.0 && a != b)) return "an element is not two distinct lags";
             p->delay_steps[i][j] = (int)floor(steps + 0.5);
             p->weight[i][j][0] = (a - e->zero) / (a - b);
             p->weight[i][j][1] = (e->zero - b) / (a - b);
@@ -145,7 +148,7 @@ static int prepare(Plant *p, double h)
             p->decay[i][j][1] = exp(-h / b);
         }
     p->h = h;
-    return 0;
+    return NULL;
 }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
@@ -154,9 +157,9 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     (void)noSetPrior;
     if (fabs(t - p->time) > 1e-9 * (1.0 + fabs(t)) || !(h > 0.0))
         return say(p, fmi2Error, "not the current time, or h <= 0"), fmi2Error;
-    if (p->steps == 0 && prepare(p, h))
-        return say(p, fmi2Error, "a delay is no whole number of steps"), fmi2Error;
-    if (fabs(h - p->h) > 1e-12 * p->h)
+    const char *why = p->steps == 0 ? prepare(p, h) : NULL;
+    if (why) return say(p, fmi2Error, why), fmi2Error;
+    if (fabs(h - p->h) > 1e-9 * p->h)    /* the step is fixed (modelDescription) */
         return say(p, fmi2Error, "the step size changed"), fmi2Error;
     long k = p->steps;
     for (int j = 0; j < 2; j++) p->past[j][k % N_DELAY_MAX] = p->pending[j];
