@@ -55,6 +55,7 @@ struct ModelBlock {
     double *ring;     /* the realised moves: kept x 2, ring[head] = du(k-1) */
     int head, kept;   /* kept = settle + Np moves */
     double *free;     /* P(j)[a] at free[2 j + a], j = 0 .. Np: the past moves' response */
+    double largest[4];  /* max_l |S(l)[a][b]| over l = 1 .. settle + Np, at [a * 2 + b] */
     double *scratch;  /* the QP's work and vectors */
 };
 
@@ -296,6 +297,8 @@ ModelBlock *model_new(const double *p, double t_start, Err *err)
             for (int c = 0; c < 2; c++) b->rows[(long)(2 * i + c) * n + 2 * j + c] = 1.0;
     int status = clock_init(&b->clock, T, t_start, err);
     for (int e = 0; e < 4 && !status; e++) status = response(b, p, e, count, err);
+    for (int l = 1; l <= count && !status; l++)         /* for bounded(), once */
+        for (int e = 0; e < 4; e++) b->largest[e] = fmax(b->largest[e], fabs(b->S[l * 4 + e]));
     if (!status) status = gain(b, wy, wu, err);
     if (!status) status = checked(b->u_min, b->u_max, b->du_max, err);   /* as Mpc.__init__ */
     if (status) {
@@ -403,14 +406,7 @@ static int bounded(const ModelBlock *b, const double *move)
     for (int l = 0; l < b->kept - (move != NULL); l++)     /* newest first, as at load */
         for (int c = 0; c < 2; c++) moved[c] += fabs(newest(b, l)[c]);
     for (int a = 0; a < 2; a++)
-        for (int c = 0; c < 2; c++) {
-            double largest = 0.0;
-            for (int l = 1; l <= b->settle + b->Np; l++) {
-                double s = fabs(b->S[(l * 2 + a) * 2 + c]);
-                largest = s > largest ? s : largest;
-            }
-            reach[a] += 2.0 * largest * moved[c];
-        }
+        for (int c = 0; c < 2; c++) reach[a] += 2.0 * b->largest[a * 2 + c] * moved[c];
     return isfin(reach[0]) && isfin(reach[1]);
 }
 
