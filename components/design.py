@@ -222,7 +222,7 @@ def main(argv=None, prog: str = "python -m components.design") -> int:
         else:
             path = args.plant or DEFAULT_PLANT
         plant = load_plant(path)
-        gains = None if args.gains is None else read_gains(args.gains, load_plant(path))
+        gains = None if args.gains is None else read_gains(args.gains, plant)
     except (PlantFileError, StepTestError, ConfigureError) as error:
         parser.error(str(error))
     print(f"{plant.title} ({plant.path})")

@@ -189,7 +189,8 @@ def build_native(dest: Path, only=None, validate: bool = True, verbose: bool = T
     from components.system import COMPONENTS
     unknown = sorted(set(only or ()) - set(COMPONENTS) - set(ADAPTERS))
     if unknown:
-        raise ValueError(f"unknown FMUs {unknown}; the native ones are {list(MODELS)}")
+        raise ValueError(f"unknown FMUs {unknown}; the native ones are "
+                         f"{list(MODELS) + list(ADAPTERS)}")
     names = [name for name in (only or models) if name in models]   # blocks without C: skipped
     if models is MODELS:          # and every loop that holds a block built here (DESIGN 12)
         from components.loops import LOOPS

@@ -273,7 +273,7 @@ ModelBlock *model_new(const double *p, double t_start, Err *err)
         b->weighted = (double *)calloc((size_t)n * 2 * Np, sizeof(double));
         b->H = (double *)calloc((size_t)n * n, sizeof(double));
         b->rows = (double *)calloc((size_t)n * n, sizeof(double));
-        b->ring = (double *)calloc((size_t)(settle + Np) * 2, sizeof(double));
+        b->ring = (double *)calloc((size_t)count * 2, sizeof(double));   /* kept moves */
         b->free = (double *)calloc((size_t)(Np + 1) * 2, sizeof(double));   /* no moves: 0 */
         b->scratch = (double *)calloc((size_t)qp_work_size(n, n) + 8 * (size_t)n, sizeof(double));
     }
@@ -403,8 +403,13 @@ static int bounded(const ModelBlock *b, const double *move)
     double reach[2] = {0.0, 0.0}, moved[2] = {0.0, 0.0};
     if (move)                             /* the next move, newest, in place of the oldest */
         for (int c = 0; c < 2; c++) moved[c] += fabs(move[c]);
-    for (int l = 0; l < b->kept - (move != NULL); l++)     /* newest first, as at load */
-        for (int c = 0; c < 2; c++) moved[c] += fabs(newest(b, l)[c]);
+    /* the kept moves newest first, as at load: ring[head] down to ring[0], then from the
+     * end (no modulo), the oldest left out when `move` takes its place */
+    int l = 0, count = b->kept - (move != NULL);
+    for (int i = b->head; i >= 0 && l < count; i--, l++)
+        for (int c = 0; c < 2; c++) moved[c] += fabs(b->ring[2 * i + c]);
+    for (int i = b->kept - 1; l < count; i--, l++)
+        for (int c = 0; c < 2; c++) moved[c] += fabs(b->ring[2 * i + c]);
     for (int a = 0; a < 2; a++)
         for (int c = 0; c < 2; c++) reach[a] += 2.0 * b->largest[a * 2 + c] * moved[c];
     return isfin(reach[0]) && isfin(reach[1]);

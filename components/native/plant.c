@@ -79,13 +79,8 @@ int model_step(ModelBlock *b, double t, double h, const double *in, Err *err)
     return 0;
 }
 
-int model_tune(ModelBlock *b, const double *p, Err *err)
-{
-    (void)b;
-    (void)p;
-    (void)err;
-    return 0; /* no tunable parameters: the FMI layer refuses changes of fixed ones */
-}
+/* no tunable parameters: the FMI layer refuses changes of fixed ones */
+MODEL_NOT_TUNABLE
 
 void model_save(const ModelBlock *b, Writer *w)
 {

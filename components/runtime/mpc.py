@@ -46,11 +46,12 @@ import math
 import numpy as np
 
 from .interface import Block, Interface, Parameter, Port, checked_limits
-from .mpc_design import (_FIELDS, _QP_INFINITY, MAX_CONTROL_HORIZON, MAX_HORIZON, MAX_SETTLE,
+from .mpc_design import (_QP_INFINITY, MAX_CONTROL_HORIZON, MAX_HORIZON, MAX_SETTLE,
                          NO_LIMIT,
                          SETTLE_TOLERANCE, MpcDesign, design_mpc, dynamic_matrix, mpc_gain,
                          settling_samples, step_response)
 from .plant import ELEMENTS, NOMINAL, ElementParameters
+from .plant import FIELDS as _FIELDS
 from .plant import INTERFACE as PLANT_INTERFACE
 from .sampling import SampleClock
 from .state import entries, finite, finite_list

@@ -43,8 +43,7 @@ import numpy as np
 from components.atomic import atomic_path, write_text
 from components.commands import Parser, quiet
 from components.runtime.idob import DEFAULT_ALPHA
-from components.runtime.plant import ELEMENTS, NOMINAL, ElementParameters
-from components.runtime.plant import FIELDS as ELEMENT_FIELDS
+from components.runtime.plant import ELEMENTS, FIELDS, NOMINAL, ElementParameters
 from components.tempdirs import remove_folder
 
 from ..api import (DEFAULT_FMUS, DEFAULT_RESULTS, add_fmu_options, ensure_fmus, fmu_folder,
@@ -56,7 +55,6 @@ from ..schemes import SCHEMES as OUTER_LOOPS
 from ..paper.sinusoidal_input_disturbance import EXCITATION
 
 NAME = "monte_carlo"
-FIELDS = ELEMENT_FIELDS
 
 
 @dataclass(frozen=True)
@@ -125,8 +123,8 @@ def foreign_loops(plant_fmu, names) -> dict:
     from components.native.build import adapter_fmu
     from components.system import foreign_plant_loop
     ports = adapter_fmu()
-    return {key: foreign_plant_loop(OUTER_LOOPS[key].topology, Path(plant_fmu).resolve(), names,
-                                    ports) for key in {s.outer for s in SCHEMES.values()}}
+    return {key: foreign_plant_loop(OUTER_LOOPS[key].topology, plant_fmu, names, ports)
+            for key in {s.outer for s in SCHEMES.values()}}
 
 
 def experiment(stop: float = 1500.0) -> Experiment:
