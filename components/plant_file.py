@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .runtime.coefficients import coefficient_values
 from .runtime.idob_design import MAX_DEGREE, design_eq1
 from .runtime.plant import ELEMENTS, FIELDS, ElementParameters, element_transfer_function
 
@@ -99,10 +100,35 @@ class Plant:
 
     def paper_parameters(self, which: str = "nominal") -> dict[str, ElementParameters] | None:
         """``{g11: ElementParameters ...}`` if every element of ``which`` is in section 5's
-        form (what the plant and Idob FMUs take today), else ``None``."""
+        form (what the MpcPrefilter's model and the loop FMUs take), else ``None``."""
         elements = getattr(self, which)
         found = {k: e.parameters for k, e in elements.items()}
         return found if all(p is not None for p in found.values()) else None
+
+    def plant_values(self, which: str = "real") -> dict[str, float]:
+        """The GrindingCircuit FMU's parameters that make it the ``which`` plant.
+
+        Each element in its own form: ``g11_K ... g11_delay``, or ``g11_num[1..9]``,
+        ``g11_den[1..9]`` and ``g11_delay`` (:mod:`components.runtime.coefficients`).
+        """
+        values = {}
+        for name, element in getattr(self, which).items():
+            values.update(_element_values(name, element, name))
+        return values
+
+    def idob_values(self, loop: int) -> dict[str, float]:
+        """The Idob FMU's model parameters for loop ``loop`` (1 or 2): the nominal ``g_ii``."""
+        return _element_values(f"g{loop}{loop}", self.nominal[f"g{loop}{loop}"], "nominal")
+
+
+def _element_values(name: str, element: Element, prefix: str) -> dict[str, float]:
+    """``element`` as FMU parameters: ``<name>_K ...`` (the plant) or ``K ...`` (an Idob,
+    ``prefix == "nominal"``) in section 5's form, else the coefficient form ``<prefix>_num``."""
+    head = "" if prefix == "nominal" else f"{name}_"
+    if element.parameters is not None:
+        return {f"{head}{f}": float(getattr(element.parameters, f)) for f in FIELDS}
+    return {**coefficient_values(prefix, element.num, element.den),
+            f"{head}delay": float(element.delay)}
 
 
 def _number(where: str, key: str, value, low: float | None = None) -> float:

@@ -16,6 +16,7 @@ from components.runtime.idob import Idob
 from components.runtime.idob_design import EQ1, design_eq1, design_idob, lowpass_order
 from components.runtime.lti import DelayedLTI, strip_leading_zeros
 from components.runtime.plant import NOMINAL, REAL
+from eq1_models import MODELS
 
 W = np.concatenate(([0.0], np.logspace(-3, 3, 121)))      # rad/s
 
@@ -34,28 +35,6 @@ def at_minus_s(p):
     """``p(-s)``."""
     p = np.asarray(p, float)
     return p * (-1.0) ** np.arange(len(p) - 1, -1, -1)
-
-
-# -- known answers -------------------------------------------------------------------
-# model: (N, D, delay, RHP zeros, relative degree, q_b = B(s)/B(-s) with B, F_y's
-# denominator without q_c = N(0) l(s) r(-s) written out by hand)
-MODELS = {
-    "two real RHP zeros": (
-        [1.5, -3.75, 1.5],                                  # 1.5 (1 - 2s)(1 - 0.5s)
-        np.polymul(np.polymul([1.0, 1.0], [3.0, 1.0]), np.polymul([0.2, 1.0], [5.0, 1.0])),
-        1.2, (0.5, 2.0), 2, [1.0, -2.5, 1.0], 1.5 * np.array([1.0, 2.5, 1.0])),
-    "complex RHP pair": (
-        0.8 * np.polymul([1.0, -2.0, 5.0], [0.25, 1.0]),    # zeros 1 ± 2j and -4
-        np.polymul([1.0, 1.2, 4.0], np.polymul([2.0, 1.0], np.polymul([0.5, 1.0], [1.0, 3.0]))),
-        0.7, (1 + 2j, 1 - 2j), 2, [1.0, -2.0, 5.0], 0.8 * np.polymul([1.0, 2.0, 5.0], [0.25, 1.0])),
-    "real and complex RHP, no LHP": (
-        -0.4 * np.polymul([1.0, -3.0], [1.0, -1.0, 2.5]),   # zeros 3 and 0.5 ± 1.5j
-        np.polymul([1.0, 0.8, 2.0], np.polymul([1.0, 1.0], [4.0, 1.0])),
-        0.3, (3.0, 0.5 + 1.5j, 0.5 - 1.5j), 1, np.polymul([1.0, -3.0], [1.0, -1.0, 2.5]),
-        0.4 * np.polymul([1.0, 3.0], [1.0, 1.0, 2.5])),     # (-1)^3 c = 0.4
-    "minimum phase": (
-        [2.0, 0.5], np.polymul([3.0, 1.0], [1.0, 1.0]), 0.5, (), 1, [1.0], [2.0, 0.5]),
-}
 
 
 def model_design(label, alpha=2.0, order=None):

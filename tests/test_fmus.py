@@ -35,9 +35,12 @@ DESIGN_PORTS = {
 }
 DESIGN_PARAMETERS = {
     "GrindingCircuit": {f"{g}_{f}" for g in ("g11", "g12", "g21", "g22")
-                        for f in ("K", "zero", "T1", "T2", "delay")},
+                        for f in ("K", "zero", "T1", "T2", "delay",
+                                  *(f"{part}[{i}]" for part in ("num", "den")
+                                    for i in range(1, 10)))},      # DESIGN 13
     "Idob": {"K", "zero", "T1", "T2", "delay", "alpha", "order", "sample_time", "enabled",
-             "u_min", "u_max"},
+             "u_min", "u_max", *(f"nominal_{part}[{i}]" for part in ("num", "den")
+                                 for i in range(1, 10))},       # DESIGN 13's structured names
     "FuzzyPrefilter": {"GE", "GCE", "GU", "sample_time", "u_min", "u_max", "u_start",
                        "output_span", "inference"},
 }
@@ -281,6 +284,25 @@ ERROR_CASES = [
     ("Idob", in_init, lambda o: (o.set(u_min=1.0, u_max=0.0), o.fmu.exitInitializationMode()),
      "u_min must be <= u_max"),
     ("Idob", in_init, lambda o: o.set(alpha=math.nan), "alpha must be finite"),
+    # the coefficient form (DESIGN 13): contradictions name both parameters, models the root
+    ("Idob", in_init, lambda o: (o.set(**{"nominal_den[9]": 1.0, "K": 2.0}),
+                                 o.fmu.exitInitializationMode()),
+     "K = 2.0 contradicts nominal_den[9] = 1.0"),
+    ("Idob", in_init, lambda o: (o.set(**{"nominal_num[8]": 1.5}), o.fmu.exitInitializationMode()),
+     "nominal_num[8] = 1.5 is set but every nominal_den[i] is 0"),
+    ("Idob", in_init, lambda o: (o.set(**{"nominal_num[9]": 1.0, "nominal_den[8]": 1.0,
+                                          "nominal_den[9]": -0.5}),
+                                 o.fmu.exitInitializationMode()),
+     "(nominal_num, nominal_den): unstable pole s = 0.5 (right half-plane)"),
+    ("Idob", in_init, lambda o: (o.set(**{"nominal_num[7]": 1.0, "nominal_num[9]": 4.0,
+                                          "nominal_den[6]": 1.0, "nominal_den[7]": 3.0,
+                                          "nominal_den[8]": 3.0, "nominal_den[9]": 1.0}),
+                                 o.fmu.exitInitializationMode()),
+     "the zero s = 0 \u00b1 2j lies on the imaginary axis"),
+    ("Idob", in_init, lambda o: (o.set(**{"nominal_num[8]": 1.0, "nominal_den[7]": 1.0,
+                                          "nominal_den[8]": 2.0, "nominal_den[9]": 1.0}),
+                                 o.fmu.exitInitializationMode()),
+     "the zero s = 0 lies on the imaginary axis: g_n(0) = 0"),
     ("GrindingCircuit", in_init, lambda o: (o.set(g12_T1=-1.0), o.fmu.exitInitializationMode()),
      "g12_T1 must be >= 0"),
     ("GrindingCircuit", in_init,

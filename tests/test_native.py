@@ -29,6 +29,7 @@ from components.cosim.description import loop_system
 from components.cosim.master import simulate
 from components.system import COMPONENTS, FIG6_EXCITATION, loop_parameters
 from fmi_helpers import Opened, check_state_round_trip, status_of
+from eq1_models import MODELS as EQ1_MODELS, coefficient_settings
 import native_state
 from native_helpers import EXPORTS, NATIVE
 from test_fmus import CORE_CASES, ERROR_CASES, random_inputs, run_fmu
@@ -87,7 +88,7 @@ def test_model_description_equals_the_python_one(extracted, native, name):
 
 
 #: the C files that hold nothing of a model: one object per target for every native FMU
-MODEL_FREE = ("fmi2_layer.c", "fmi_core.c", "support.c", "lti.c", "element.c", "qp.c")
+MODEL_FREE = ("fmi2_layer.c", "fmi_core.c", "support.c", "lti.c", "eq1.c", "element.c", "qp.c")
 
 
 def test_only_the_model_table_and_the_model_files_include_the_model(native):
@@ -181,6 +182,9 @@ NATIVE_CASES = CORE_CASES + [
     ("Idob", 0.1, {"sample_time": 0.45, "delay": 8.53}),
     ("Idob", 0.37, {"sample_time": 1.0, "delay": 0.81, "order": 3, "alpha": 4.0,
                     "enabled": False}),
+    *[("Idob", 0.1, {**coefficient_settings(*EQ1_MODELS[label][:2]), "alpha": 2.0,
+                     "delay": EQ1_MODELS[label][2] + 0.03, "sample_time": 0.3})
+      for label in ("complex RHP pair", "real and complex RHP, no LHP")],     # Eq. (1) in C
     ("FuzzyPrefilter", 0.1, {"sample_time": 0.25, "u_min": -0.3, "u_max": 0.3}),
     ("FuzzyPrefilter", 0.37, {"sample_time": 1.0, "output_span": 2}),
     ("FuzzyPrefilter", 0.37, {"sample_time": 0.0, "output_span": 2, "inference": 1}),

@@ -330,7 +330,7 @@ def test_the_analyzer_finds_nothing(tmp_path):
     and the text)."""
     from components.native.build import COMMON_C, MODELS, stage_sources
     from fmi_fuzz import fair_jobs
-    alike = {"support.c", "lti.c", "element.c", "qp.c"}    # no model_interface.h in them
+    alike = {"support.c", "lti.c", "element.c", "eq1.c", "qp.c"}   # no model_interface.h
     if shutil.which("gcc") is None:
         pytest.skip("gcc is not installed")
     seen, jobs = set(), []

@@ -51,9 +51,10 @@ COMMON_H = ("fmi_core.h", "model.h", "support.h")
 #: model name -> its own C files (beside the common ones) and extra headers
 MODELS = {
     "Excitation": (("excitation.c",), ()),
-    "GrindingCircuit": (("element.c", "lti.c", "plant.c"), ("element.h", "lti.h")),
+    "GrindingCircuit": (("element.c", "lti.c", "eq1.c", "plant.c"),
+                        ("element.h", "lti.h", "eq1.h")),
     "FuzzyPrefilter": (("fuzzy.c",), ()),
-    "Idob": (("lti.c", "idob.c"), ("lti.h",)),
+    "Idob": (("lti.c", "eq1.c", "idob.c"), ("lti.h", "eq1.h")),
     "MpcPrefilter": (("element.c", "lti.c", "qp.c", "mpc.c"), ("element.h", "lti.h", "qp.h")),
 }
 #: the FMI-call floor of the benchmark: every model's interface with the trivial model

@@ -159,7 +159,11 @@ def interface_header(name: str, interface: Interface) -> str:
     feedthrough = {d for port in interface.outputs for d in port.depends_on}
     for prefix, items in (("IN", interface.inputs), ("OUT", interface.outputs),
                           ("P", interface.parameters)):
-        lines += [f"#define {prefix}_{item.name} {k}" for k, item in enumerate(items)]
+        lines += [f"#define {prefix}_{c_identifier(item.name)} {k}"
+                  for k, item in enumerate(items)]
+    lines += ["", "/* the parameters' defaults */"]
+    lines += [f"#define DEFAULT_{c_identifier(p.name)} ({_c_number(p.default)})"
+              for p in interface.parameters]
     rows = [f'X("{p.name}", {int(p.name in feedthrough)})' for p in interface.inputs]
     lines += ["", "/* X(name, feedthrough) */",
               "#define MODEL_INPUTS(X) " + " ".join(rows)]
@@ -175,6 +179,11 @@ def interface_header(name: str, interface: Interface) -> str:
               "#define MODEL_PARAMETERS(X) \\"] + [f"    {row} \\" for row in rows] + [""]
     lines += ["#endif", ""]
     return "\n".join(lines)
+
+
+def c_identifier(name: str) -> str:
+    """The C macro suffix of a variable name: ``nominal_num[3]`` -> ``nominal_num_3``."""
+    return name.replace("[", "_").replace("]", "")
 
 
 def _start(p) -> str:

@@ -1,18 +1,18 @@
 /*
- * idob.c -- the improved disturbance observer (DESIGN section 5;
+ * idob.c -- the improved disturbance observer (DESIGN sections 5 and 13;
  * components/runtime/idob.py): at each sample d_hat = F_y[ZOH(y - g_n[u])]
- * with F_y = (T1 s+1)(T2 s+1) / (K (1 + |zero| s)(alpha s+1)^order) and the
- * nominal model g_n driven by the u actually sent out;
+ * with F_y = q/g_n of Eq. (1) (eq1.c) for the nominal model g_n, given in the
+ * section 5 form K (zero s + 1)/((T1 s + 1)(T2 s + 1)) or the coefficient form
+ * nominal_num/nominal_den, and g_n driven by the u actually sent out;
  * u = clip(u0 - d_hat, u_min, u_max) when enabled, else u = u0.
  */
 #include <math.h>
 #include <stdlib.h>
 
+#include "eq1.h"
 #include "lti.h"
 #include "model.h"
 #include "model_interface.h"
-
-#define MAX_ORDER 8
 
 struct ModelBlock {
     Lti f_y, model;
@@ -22,72 +22,56 @@ struct ModelBlock {
     double u_min, u_max;
 };
 
-/* design_idob: the filter F_y, or -1 naming the rule a parameter breaks. */
-static int design(const double *p, double *num, int *nnum, double *den, int *nden, Err *err)
+/* The nominal model's N and D from the parameters' section 5 form or coefficient form
+ * (components/runtime/coefficients.py), with design_idob's checks of the first; its
+ * name in messages goes to *name. */
+static int nominal_model(const double *p, double *N, int *nN, double *D, int *nD,
+                         const char **name, Err *err)
 {
-    double K = p[P_K], zero = p[P_zero], T1 = p[P_T1], T2 = p[P_T2], delay = p[P_delay];
-    double alpha = p[P_alpha];
-    const char *names[3] = {"T1", "T2", "delay"};
-    double values[3] = {T1, T2, delay};
-    if (alpha <= 0.0)
-        return err_set(err, "alpha must be > 0 (the time constant of q's low-pass "
-                            "(alpha s + 1)^order), got %s", R(alpha));
+    static const int section5[4] = {P_K, P_zero, P_T1, P_T2};
+    static const char *const names[4] = {"K", "zero", "T1", "T2"};
+    static const double defaults[4] = {DEFAULT_K, DEFAULT_zero, DEFAULT_T1, DEFAULT_T2};
+    int form = coefficient_form(p, P_nominal_num_1, P_nominal_den_1, "nominal", section5,
+                                names, defaults, 4, N, nN, D, nD, err);
+    *name = form > 0 ? "the nominal model (nominal_num, nominal_den)" : "g_n";
+    if (form) return form < 0 ? -1 : 0;
+    double K = p[P_K], zero = p[P_zero], T1 = p[P_T1], T2 = p[P_T2];
     if (K == 0.0) return err_set(err, "K must be nonzero: F_y = q/g_n divides by the nominal gain K");
-    for (int k = 0; k < 3; k++)
-        if (values[k] < 0.0)
+    for (int k = 2; k < 4; k++)
+        if (p[section5[k]] < 0.0)
             return err_set(err, "%s must be >= 0 (a time constant or delay of the nominal "
-                                "model), got %s", names[k], R(values[k]));
+                                "model), got %s", names[k], R(p[section5[k]]));
     if (T1 == 0.0 && T2 == 0.0 && zero != 0.0)
         return err_set(err, "zero=%s with T1 = T2 = 0 makes the nominal model improper", R(zero));
-    int degree = (T1 != 0.0) + (T2 != 0.0) - (zero != 0.0);
-    if (degree == 0 && delay == 0.0)
-        return err_set(err, "a nominal model of relative degree 0 needs delay > 0: the "
-                            "observer compares y with the model's output before it sends u");
-    int order = (int)p[P_order];
-    if (order == 0) order = degree > 1 ? degree : 1;
-    if (order > MAX_ORDER) return err_set(err, "order must be <= %d, got %d", MAX_ORDER, order);
-    if (order < (degree > 1 ? degree : 1))
-        return err_set(err, "order must be >= max(1, relative degree %d) of the nominal model "
-                            "so that F_y = q/g_n is proper and F_u = q strictly proper, got %d",
-                       degree, order);
-    double lowpass[LTI_MAX_COEFFS] = {1.0}, factor[2] = {alpha, 1.0};
-    int nlow = 1;
-    for (int k = 0; k < order; k++) nlow = poly_mul(lowpass, nlow, factor, 2, lowpass);
-    double l1[2] = {T1, 1.0}, l2[2] = {T2, 1.0}, zf[2] = {fabs(zero), 1.0};
-    double lag[3];
-    int nlag = poly_mul(l1, 2, l2, 2, lag);
-    *nnum = poly_strip(lag, nlag, num);
-    double d[LTI_MAX_COEFFS + 1];
-    int nd = poly_mul(zf, 2, lowpass, nlow, d);
-    for (int k = 0; k < nd; k++) d[k] = K * d[k];
-    *nden = poly_strip(d, nd, den);
+    double numerator[2] = {K * zero, K}, l1[2] = {T1, 1.0}, l2[2] = {T2, 1.0};
+    *nN = poly_strip(numerator, 2, N);
+    *nD = poly_mul(l1, 2, l2, 2, D);
     return 0;
 }
 
 ModelBlock *model_new(const double *p, double t_start, Err *err)
 {
-    double num[3] = {0.0}, den[LTI_MAX_COEFFS + 1] = {0.0};
-    int nnum = 0, nden = 0;
-    if (design(p, num, &nnum, den, &nden, err)) return NULL;
+    double N[EQ1_COEFFS], D[EQ1_COEFFS], num[LTI_MAX_COEFFS], den[LTI_MAX_COEFFS];
+    int nN, nD, nnum, nden;
+    const char *name;
+    if (nominal_model(p, N, &nN, D, &nD, &name, err) ||
+        eq1_design(N, nN, D, nD, p[P_delay], p[P_alpha], (int)p[P_order], name, num, &nnum,
+                   den, &nden, err))
+        return NULL;
     ModelBlock *b = (ModelBlock *)calloc(1, sizeof *b);
     if (!b) {
         err_set(err, "out of memory");
         return NULL;
     }
-    double K = p[P_K], zero = p[P_zero], T1 = p[P_T1], T2 = p[P_T2], delay = p[P_delay];
-    double gn_num[2] = {K * zero, K}, gn_den[3], l1[2] = {T1, 1.0}, l2[2] = {T2, 1.0};
-    int ngn = poly_mul(l1, 2, l2, 2, gn_den);
     if (clock_init(&b->clock, p[P_sample_time], t_start, err) ||
         checked_limits(p[P_u_min], p[P_u_max], err))
         goto fail;
     if (lti_init(&b->f_y, num, nnum, den, nden, 0.0, err)) {
-        err_prefix(err, "F_y = q/g_n from alpha = %s, K = %s, zero = %s, T1 = %s, T2 = %s: ",
-                   R(p[P_alpha]), R(K), R(zero), R(T1), R(T2));
+        err_prefix(err, "F_y = q/g_n of %s with alpha = %s: ", name, R(p[P_alpha]));
         goto fail;
     }
-    if (lti_init(&b->model, gn_num, 2, gn_den, ngn, delay, err)) {
-        err_prefix(err, "the nominal model g_n from K = %s, zero = %s, T1 = %s, T2 = %s, "
-                        "delay = %s: ", R(K), R(zero), R(T1), R(T2), R(delay));
+    if (lti_init(&b->model, N, nN, D, nD, p[P_delay], err)) {
+        err_prefix(err, "the nominal model %s with delay = %s: ", name, R(p[P_delay]));
         goto fail;
     }
     b->enabled = p[P_enabled] != 0.0;

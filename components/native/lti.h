@@ -12,7 +12,7 @@
 #include "support.h"
 #include "work_bounds.h"
 
-#define LTI_MAX_STATES 10 /* Idob F_y: order 8 plus the zero factor */
+#define LTI_MAX_STATES 16 /* Idob F_y: deg N <= 8 plus the low-pass order <= 8 */
 #define LTI_MAX_COEFFS (LTI_MAX_STATES + 1)
 #define LTI_CACHE 16
 /* work bounds (components/runtime/work.py): queued delayed switches, squarings

@@ -1,15 +1,18 @@
-"""Improved disturbance observer (IDOB): design and sampled runtime (DESIGN section 5).
+"""Improved disturbance observer (IDOB): design and sampled runtime (DESIGN sections 5, 13).
 
-Design. The nominal model ``g_n = K (zero s + 1) e^{-delay s} / ((T1 s+1)(T2 s+1))``
-is factorised into its delay, an all-pass for its right-half-plane zero and
-a minimum-phase rest. The paper's Eq. (1) filter is
+Design. The nominal model ``g_n`` is section 5's ``K (zero s + 1) e^{-delay s} /
+((T1 s+1)(T2 s+1))`` or, in the coefficient form ``nominal_num[1..9]``,
+``nominal_den[1..9]`` (the rule that picks it: :mod:`.coefficients`), any stable
+``N(s) e^{-delay s} / D(s)`` with ``deg N <= deg D <= 8``. It is factorised into its
+delay, an all-pass over its right-half-plane zeros and a minimum-phase rest; the
+paper's Eq. (1) filter is (:mod:`.idob_design`)
 
-    q = e^{-delay s} A(s) / (alpha s + 1)^order,
-    A = (1 + zero s)/(1 - zero s) if zero < 0 (RHP zero z = -1/zero), else 1,
+    q = e^{-delay s} q_b(s) / (alpha s + 1)^order,   q_b = r(s)/r(-s)
 
+with ``r`` the RHP zeros (for section 5: ``(1 + zero s)/(1 - zero s)`` if ``zero < 0``),
 and the observer runs two stable filters
 
-    F_y = q/g_n = (T1 s+1)(T2 s+1) / (K (1 + |zero| s)(alpha s+1)^order)
+    F_y = q/g_n  (for section 5: (T1 s+1)(T2 s+1) / (K (1 + |zero| s)(alpha s+1)^order))
     F_u = q      (strictly proper, with the delay).
 
 ``order`` defaults to the relative degree of the rational part of ``g_n``
@@ -33,7 +36,10 @@ nominal model and ``F_y`` start relaxed. Standard library and numpy only.
 
 from __future__ import annotations
 
-from .idob_design import DEFAULT_ALPHA, MAX_ORDER, IdobDesign, design_idob, relative_degree
+from .coefficients import coefficient_form, coefficient_names, coefficient_parameters
+from .idob_design import (
+    DEFAULT_ALPHA, MAX_ORDER, IdobDesign, design_eq1, design_idob, relative_degree,
+)
 from .interface import Block, Interface, Parameter, Port, checked_limits
 from .lti import DelayedLTI
 from .plant import NOMINAL
@@ -45,7 +51,8 @@ __all__ = ["IdobDesign", "design_idob", "relative_degree", "Idob",
 
 _G11 = NOMINAL["g11"]
 # at the first sample d_hat = F_y(infinity) y: the design fixes the gain
-_DESIGN_PARAMETERS = ("K", "zero", "T1", "T2", "alpha", "order")
+_DESIGN_PARAMETERS = ("K", "zero", "T1", "T2", "alpha", "order",
+                      *sum(coefficient_names("nominal"), ()))
 
 INTERFACE = Interface(
     name="Idob",
@@ -79,6 +86,7 @@ INTERFACE = Interface(
                   "continues)", tunable=True),
         Parameter("u_min", -1e10, "lower limit of u", tunable=True),
         Parameter("u_max", 1e10, "upper limit of u", tunable=True),
+        *coefficient_parameters("nominal", "the nominal model N(s) e^{-delay s}/D(s)"),
     ),
 )
 
@@ -127,8 +135,13 @@ class Idob(Block):
         if order is not None and order < 0:
             raise ValueError(f"order must be >= 0 (0 selects the relative "
                              f"degree), got {order}")
-        design = design_idob(p["K"], p["zero"], p["T1"], p["T2"], p["delay"],
-                             p["alpha"], order)
+        form = coefficient_form(p, "nominal", INTERFACE.defaults())
+        if form is None:
+            design = design_idob(p["K"], p["zero"], p["T1"], p["T2"], p["delay"],
+                                 p["alpha"], order)
+        else:
+            design = design_eq1(*form, p["delay"], p["alpha"], order,
+                                "the nominal model (nominal_num, nominal_den)")
         return cls(design, p["sample_time"], p["enabled"], p["u_min"],
                    p["u_max"], t_start, work)
 

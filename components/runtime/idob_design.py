@@ -33,8 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .polynomials import (
-    AXIS_TOLERANCE, checked_coefficients, format_root, mirrored, on_imaginary_axis, root_groups,
-    unit_dc_factor,
+    AXIS_TOLERANCE, check_stable, checked_coefficients, format_root, mirrored, on_imaginary_axis,
+    root_groups, unit_dc_factor,
 )
 
 __all__ = ["IdobDesign", "design_eq1", "design_idob", "lowpass_order", "relative_degree",
@@ -161,13 +161,7 @@ def _checked_model(num, den, name: str):
     if N.size > D.size:
         raise ValueError(f"{name}: deg N = {N.size - 1} > deg D = {D.size - 1} makes "
                          f"the nominal model improper (deg N <= deg D <= {MAX_DEGREE})")
-    for pole in sum(root_groups(D), []):
-        if on_imaginary_axis(pole):
-            raise ValueError(f"{name}: the pole s = {format_root(pole)} lies on the "
-                             f"imaginary axis: Eq. (1) is for stable plants")
-        if pole.real > 0.0:
-            raise ValueError(f"{name}: unstable pole s = {format_root(pole)} (right "
-                             f"half-plane): Eq. (1) is for stable plants")
+    check_stable(D, name)
     lhp, rhp = [], []
     for zero in sum(root_groups(N), []):
         if on_imaginary_axis(zero):

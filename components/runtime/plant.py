@@ -1,7 +1,10 @@
 """The 2x2 ball-mill grinding circuit (DESIGN section 4).
 
 ``y_i = sum_j g_ij (u_j + d_in_j) + d_out_i`` and ``y_i_meas = y_i + n_i``
-with ``g_ij(s) = K (zero*s + 1) exp(-delay*s) / ((T1 s + 1)(T2 s + 1))``.
+with ``g_ij(s) = K (zero*s + 1) exp(-delay*s) / ((T1 s + 1)(T2 s + 1))`` (section 5's
+form, :class:`ElementParameters`) or any stable ``N(s) exp(-delay*s) / D(s)`` with
+``deg N <= deg D <= 8`` (DESIGN 13's coefficient form, :class:`RationalElement`; the
+FMU's ``g11_num[1..9]``, ``g11_den[1..9]``, picked by :mod:`.coefficients`' rule).
 All signals are deviations from the operating point: y1 product particle
 size, y2 circulating load, u1 fresh ore feed rate, u2 dilution water flow.
 ``NOMINAL`` is the paper's first matrix (what the Idobs are designed on),
@@ -15,14 +18,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .coefficients import coefficient_form, coefficient_parameters
 from .interface import Block, Interface, Parameter, Port
 from .lti import DelayedLTI
+from .polynomials import check_stable
+from .realisation import strip_leading_zeros
 from .state import entries
 
 #: the fields of an element (:class:`ElementParameters`), in its order
 FIELDS = ("K", "zero", "T1", "T2", "delay")
 
-__all__ = ["ElementParameters", "NOMINAL", "REAL", "ELEMENTS", "FIELDS",
+__all__ = ["ElementParameters", "RationalElement", "NOMINAL", "REAL", "ELEMENTS", "FIELDS",
            "element_transfer_function", "GrindingCircuit", "INTERFACE"]
 
 
@@ -73,6 +79,45 @@ class ElementParameters:
                 f"dependence on u; give {name}_delay > 0 or a lag")
 
 
+@dataclass(frozen=True)
+class RationalElement:
+    """``N(s) exp(-delay s) / D(s)``: an element in DESIGN 13's coefficient form.
+
+    Attributes
+    ----------
+    num, den : tuple of float
+        ``N`` and ``D``, highest power first; ``deg N <= deg D <= 8``, ``D`` stable.
+        ``N = (0,)`` is a zero element.
+    delay : float
+        Dead time in s (>= 0).
+    """
+
+    num: tuple
+    den: tuple
+    delay: float
+
+    def validate(self, name: str = "element") -> None:
+        """Raise ``ValueError`` naming ``name`` if the element is not allowed."""
+        N, D = strip_leading_zeros(self.num), strip_leading_zeros(self.den)
+        if not (np.all(np.isfinite(N)) and np.all(np.isfinite(D)) and
+                math.isfinite(self.delay)):
+            raise ValueError(f"{name}: the coefficients and the delay must be finite")
+        if D[0] == 0.0:
+            raise ValueError(f"{name}: the denominator D is the zero polynomial")
+        if N.size > D.size:
+            raise ValueError(f"{name}: deg N = {N.size - 1} > deg D = {D.size - 1} makes "
+                             f"the element improper")
+        if self.delay < 0.0:
+            raise ValueError(f"{name}_delay must be >= 0 (a time constant or delay), got "
+                             f"{self.delay}")
+        check_stable(D, name)
+        if N.size == D.size and N[0] != 0.0 and self.delay == 0.0:
+            raise ValueError(
+                f"{name}: without a delay an element of relative degree 0 passes u "
+                f"straight to y, but the plant's outputs declare no same-instant "
+                f"dependence on u; give {name}_delay > 0 or a lag")
+
+
 ELEMENTS = ("g11", "g12", "g21", "g22")
 
 NOMINAL = {
@@ -90,8 +135,10 @@ REAL = {
 }
 
 
-def element_transfer_function(p: ElementParameters):
-    """``(num, den, delay)`` of an element, polynomials highest power first."""
+def element_transfer_function(p):
+    """``(num, den, delay)`` of an element (either form), polynomials highest power first."""
+    if isinstance(p, RationalElement):
+        return np.array(p.num, float), np.array(p.den, float), p.delay
     num = p.K * np.array([p.zero, 1.0])
     den = np.polymul([p.T1, 1.0], [p.T2, 1.0])
     return num, den, p.delay
@@ -130,8 +177,11 @@ INTERFACE = Interface(
                   float(getattr(REAL[element], field_name)),
                   f"{element} {_FIELD_TEXT[field_name]}")
         for element in ELEMENTS
-        for field_name in FIELDS),
+        for field_name in FIELDS) + sum(
+        (coefficient_parameters(element, f"{element} N(s) exp(-{element}_delay s)/D(s)")
+         for element in ELEMENTS), ()),
 )
+_DEFAULTS = INTERFACE.defaults()
 
 
 class GrindingCircuit(Block):
@@ -164,11 +214,15 @@ class GrindingCircuit(Block):
     @classmethod
     def from_parameters(cls, values=None, t_start: float = 0.0,
                         work=None) -> "GrindingCircuit":
-        """Build from FMU-style parameters ``g11_K ... g22_delay``."""
+        """Build from FMU-style parameters ``g11_K ... g22_delay`` or ``g11_num[1..9] ...``."""
         p = INTERFACE.resolve(values)
-        return cls({name: ElementParameters(
-            *(p[f"{name}_{f}"] for f in FIELDS))
-            for name in ELEMENTS}, work)
+        elements = {}
+        for name in ELEMENTS:
+            section5 = tuple(f"{name}_{f}" for f in FIELDS[:4])
+            form = coefficient_form(p, name, _DEFAULTS, section5)
+            elements[name] = ElementParameters(*(p[f"{name}_{f}"] for f in FIELDS)) \
+                if form is None else RationalElement(*map(tuple, form), p[f"{name}_delay"])
+        return cls(elements, work)
 
     def reset(self) -> None:
         for row in self._blocks:
@@ -249,16 +303,15 @@ class GrindingCircuit(Block):
         self._blocks = fresh
 
 
-def _element_block(name: str, p: ElementParameters, work=None) -> DelayedLTI:
+def _element_block(name: str, p, work=None) -> DelayedLTI:
     """The exact block of one element; ``ValueError`` names its parameters."""
     try:
-        return DelayedLTI(*_num_den(p), p.delay, work)
+        return DelayedLTI(*element_transfer_function(p), work)
     except ValueError as error:
-        raise ValueError(f"{name}_K = {p.K}, {name}_zero = {p.zero}, {name}_T1 = {p.T1}, "
-                         f"{name}_T2 = {p.T2}, {name}_delay = {p.delay}: {error}") from None
-
-
-def _num_den(p: ElementParameters):
-    num, den, _ = element_transfer_function(p)
-    return num, den
+        if isinstance(p, RationalElement):
+            values = f"{name} in coefficient form with {name}_delay = {p.delay}"
+        else:
+            values = (f"{name}_K = {p.K}, {name}_zero = {p.zero}, {name}_T1 = {p.T1}, "
+                      f"{name}_T2 = {p.T2}, {name}_delay = {p.delay}")
+        raise ValueError(f"{values}: {error}") from None
 

@@ -16,7 +16,7 @@ import numpy as np
 from .realisation import strip_leading_zeros
 
 __all__ = ["AXIS_TOLERANCE", "checked_coefficients", "root_groups", "on_imaginary_axis",
-           "unit_dc_factor", "mirrored", "format_root"]
+           "check_stable", "unit_dc_factor", "mirrored", "format_root"]
 
 #: A root ``s`` with ``|Re s| <= AXIS_TOLERANCE * |s|`` counts as on the imaginary
 #: axis (the origin included): simple roots are found to ~1e-15 relative, so a
@@ -89,6 +89,31 @@ def root_groups(coefficients) -> tuple[list[float], list[complex]]:
 def on_imaginary_axis(root: complex) -> bool:
     """Whether ``root`` lies on the imaginary axis (see :data:`AXIS_TOLERANCE`)."""
     return abs(root.real) <= AXIS_TOLERANCE * abs(root)
+
+
+def check_stable(den, name: str) -> None:
+    """Refuse a denominator with a pole outside the open left half-plane.
+
+    Parameters
+    ----------
+    den : sequence of float
+        ``D``, highest power first, first coefficient nonzero.
+    name : str
+        The model's name in the message.
+
+    Raises
+    ------
+    ValueError
+        Naming the model and the pole: one on the imaginary axis (the origin
+        included) or one in the right half-plane.
+    """
+    for pole in sum(root_groups(den), []):
+        if on_imaginary_axis(pole):
+            raise ValueError(f"{name}: the pole s = {format_root(pole)} lies on the "
+                             f"imaginary axis: Eq. (1) is for stable plants")
+        if pole.real > 0.0:
+            raise ValueError(f"{name}: unstable pole s = {format_root(pole)} (right "
+                             f"half-plane): Eq. (1) is for stable plants")
 
 
 def unit_dc_factor(root: complex) -> np.ndarray:
