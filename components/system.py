@@ -9,9 +9,10 @@ the loop from here, so it is written once.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Mapping
 
-from .runtime import fuzzy_pi, idob, mpc, plant, signals
+from .runtime import fuzzy_pi, idob, mpc, plant, ports, signals
 
 __all__ = ["BLOCK_TYPES", "COMPONENTS", "Topology", "INSTANCES", "CONNECTIONS", "FUZZY_LOOP",
            "MPC_LOOP", "FIG6_EXCITATION", "loop_parameters", "foreign_plant_loop"]
@@ -41,7 +42,7 @@ class Topology:
     instances: Mapping[str, str]
     connections: tuple[tuple[str, str], ...]
     #: instance -> the FMU file of an instance whose type is no component of ours (a plant
-    #: FMU from elsewhere, the PlantPorts adapter: :func:`foreign_plant_loop`)
+    #: FMU from elsewhere in its WrappedPlant: :func:`foreign_plant_loop`)
     fmus: Mapping[str, object] = field(default_factory=dict)
 
     def __post_init__(self):
@@ -164,27 +165,26 @@ def loop_parameters(alpha=(idob.DEFAULT_ALPHA, idob.DEFAULT_ALPHA),
     return params
 
 
-def foreign_plant_loop(base: Topology, plant_fmu, names=("u1", "u2", "y1", "y2"),
-                       ports_fmu=None) -> Topology:
+def foreign_plant_loop(base: Topology, plant_fmu, names=ports.ROLES,
+                       wrapped_fmu=None) -> Topology:
     """``base`` (:data:`FUZZY_LOOP` or :data:`MPC_LOOP`) around a plant FMU from elsewhere.
 
-    The instance ``plant`` becomes the PlantPorts adapter (:mod:`components.runtime.ports`:
-    ``v = u + d_in``, ``y = yp + d_out``, ``y_meas = y + n``), so every connection of
-    ``base`` and every recorded name (``plant.y1``, ``plant.y1_meas``) stays; the plant FMU
-    is the instance ``process`` between ``plant.v`` and ``plant.yp``. Its outputs must not
-    depend on its inputs at the same instant (a delayed or strictly proper plant; the
-    master refuses an algebraic loop otherwise).
+    The instance ``plant`` becomes the WrappedPlant FMU built around the plant FMU
+    (:func:`components.native.wrapper.wrapped_plant_fmu`: ``v = u + d_in`` into it,
+    ``y = yp + d_out``, ``y_meas = y + n`` out of it, inside one FMU), so every connection
+    and every recorded name (``plant.y1``, ``plant.y1_meas``) of ``base`` stays, and every
+    host steps the same loop as with our plant.
 
     Parameters
     ----------
     base : Topology
-        The loop; it has an instance ``plant`` and none ``process``.
+        The loop; it has an instance ``plant``.
     plant_fmu : path
         The FMI 2.0 co-simulation plant FMU.
     names : (str, str, str, str)
         Its variables for u1, u2 (inputs) and y1, y2 (outputs).
-    ports_fmu : path, optional
-        The PlantPorts FMU (default :func:`components.native.build.adapter_fmu`).
+    wrapped_fmu : path, optional
+        Its WrappedPlant FMU, if already built (the Monte Carlo study builds it once).
 
     Returns
     -------
@@ -194,34 +194,15 @@ def foreign_plant_loop(base: Topology, plant_fmu, names=("u1", "u2", "y1", "y2")
     Raises
     ------
     ValueError
-        If ``base`` has no ``plant`` (or has a ``process``), or ``names`` are not four
-        different variables of the FMU, u1 and u2 inputs and y1 and y2 outputs.
+        If ``base`` has no ``plant``, or the plant FMU or ``names`` break a rule of
+        :mod:`components.native.wrapper` (the message names it).
     FileNotFoundError
         If ``plant_fmu`` is missing.
     """
-    if "plant" not in base.instances or "process" in base.instances:
-        raise ValueError(f"topology {base.name}: needs an instance 'plant' and none 'process'")
-    if len(names) != 4 or len(set(names)) != 4:
-        raise ValueError(f"names must be four different variables for u1 u2 y1 y2, got {names!r}")
-    from pathlib import Path
-
-    from fmpy import read_model_description
-    plant_fmu = Path(plant_fmu).resolve()
-    if not plant_fmu.is_file():
-        raise FileNotFoundError(f"the plant FMU {plant_fmu} does not exist")
-    causality = {v.name: v.causality for v in read_model_description(str(plant_fmu)).modelVariables}
-    for name, role, wanted in zip(names, ("u1", "u2", "y1", "y2"),
-                                  ("input", "input", "output", "output")):
-        if causality.get(name) != wanted:
-            found = f"its {causality[name]}" if name in causality else "no variable of it"
-            raise ValueError(f"{plant_fmu.name}: {name!r} (for {role}) must be an {wanted} of "
-                             f"the plant FMU; it is {found}")
-    if ports_fmu is None:
-        from .native.build import adapter_fmu
-        ports_fmu = adapter_fmu()
-    u1, u2, y1, y2 = names
-    instances = {**base.instances, "plant": "PlantPorts", "process": plant_fmu.stem}
-    connections = base.connections + (("plant.v1", f"process.{u1}"), ("plant.v2", f"process.{u2}"),
-                                      (f"process.{y1}", "plant.yp1"), (f"process.{y2}", "plant.yp2"))
-    return Topology(f"{base.name}_foreign", instances, connections,
-                    {"plant": Path(ports_fmu).resolve(), "process": plant_fmu})
+    if "plant" not in base.instances:
+        raise ValueError(f"topology {base.name}: needs an instance 'plant'")
+    if wrapped_fmu is None:
+        from .native.wrapper import wrapped_plant_fmu
+        wrapped_fmu = wrapped_plant_fmu(plant_fmu, names)
+    return Topology(f"{base.name}_foreign", {**base.instances, "plant": "WrappedPlant"},
+                    base.connections, {"plant": Path(wrapped_fmu).resolve()})

@@ -37,6 +37,7 @@ from components.runtime.errors import interrupt_behind
 from components.system import loop_parameters
 from components.tempdirs import make_temp, remove_folder
 
+from .plant_fmu import add_plant_fmu_options, around_plant_fmu, plant_fmu_out
 from .records import RunRecord
 from .runner import Case, Experiment, run_case
 
@@ -66,6 +67,8 @@ class Scenario:
         ``plot(scenario, results, out_dir) -> list of Path``.
     extra_metrics : callable, optional
         ``extra(scenario, results) -> dict`` stored under ``"scenario_metrics"``.
+    plant_fmu : str, optional
+        Recorded in ``metrics.json`` when the cases run around a plant FMU.
     """
 
     name: str
@@ -74,6 +77,8 @@ class Scenario:
     setup: Experiment = field(default_factory=lambda: Experiment(1500.0))
     plot: Callable | None = None
     extra_metrics: Callable | None = None
+    #: the plant FMU every case runs around (:mod:`scenarios.plant_fmu`), if any
+    plant_fmu: str | None = None
 
     def experiment(self, stop_time: float | None = None, engine: str = "master") -> Experiment:
         """:attr:`setup` for one run (``stop_time`` shortens it, ``engine`` picks the engine)."""
@@ -239,7 +244,8 @@ def run_scenario(scenario: Scenario, out_dir: Path = DEFAULT_RESULTS,
     folder = fresh_folder(out_dir, scenario.name)
     summary = {"scenario": scenario.name, "title": scenario.title, "engine": engine,
                "step_size": experiment.step_size, "stop_time": experiment.stop_time,
-               "interrupted": False, "cases": {}, "errors": {}}
+               "interrupted": False, "cases": {}, "errors": {},
+               **({"plant_fmu": scenario.plant_fmu} if scenario.plant_fmu else {})}
     results, current = [], None
     try:
         try:
@@ -287,8 +293,14 @@ def scenario_main(build: Callable[[], Scenario], argv=None, prog: str | None = N
     parser.add_argument("--engine", choices=("master", "reference"), default="master")
     parser.add_argument("--stop-time", type=float, default=None,
                         help=f"shorter run (default {scenario.setup.stop_time} s)")
+    add_plant_fmu_options(parser)
     args = parser.parse_args(argv)
     quiet(args.verbose)
+    args.out = plant_fmu_out(parser, args)
+    if args.plant_fmu is not None:
+        scenario = replace(scenario, cases=around_plant_fmu(scenario.cases, args.plant_fmu,
+                                                            args.fmu_names),
+                           plant_fmu=str(args.plant_fmu))
     stop_on_sigterm()
     print(f"{scenario.name}: {scenario.title}")
     try:

@@ -26,7 +26,6 @@ report no problem. Usage::
 from __future__ import annotations
 
 import argparse
-import hashlib
 import importlib.util
 import io
 import os
@@ -40,7 +39,7 @@ from pathlib import Path
 from .generate import guid_for, guid_header, interface_header, model_description, work_header
 from .toolchain import CACHE, TARGETS, compile_target
 
-__all__ = ["MODELS", "TRIVIAL", "C_WORK", "ADAPTERS", "adapter_fmu", "SOURCES", "fmi_headers",
+__all__ = ["MODELS", "TRIVIAL", "C_WORK", "WRAPPER", "SOURCES", "fmi_headers",
            "stage_sources", "checked", "build_native", "build_trivial", "build_c_work"]
 
 #: folder of the C sources
@@ -62,11 +61,9 @@ TRIVIAL = {name: (("trivial.c",), ()) for name in MODELS}
 #: the benchmark's measure of the C work: the loop FMUs' blocks, stepped by loop.c without
 #: the per-step saves that make a loop's step all or nothing (:func:`build_c_work`)
 C_WORK = {name: None for name in ("IdobFuzzyLoop", "IdobMpcLoop")}
-#: blocks of ours that only a loop around a plant FMU from elsewhere needs (not in fmus/:
-#: built when used, :func:`adapter_fmu`)
-ADAPTERS = {"PlantPorts": (("ports.c",), ())}
-#: where :func:`adapter_fmu` builds them
-ADAPTER_FOLDER = Path(__file__).resolve().parents[2] / "build" / "adapters"
+#: the wrapper of a plant FMU from elsewhere (built for that FMU when used:
+#: :func:`components.native.wrapper.wrapped_plant_fmu`)
+WRAPPER = {"WrappedPlant": (("wrapper.c",), ())}
 #: FMI version -> (its entry points beside the core, its headers from FMPy's c-code)
 LAYERS = {
     2: ("fmi2_layer.c", ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")),
@@ -96,20 +93,21 @@ def _interface(name: str):
     from components.loops import LOOPS, loop_interface
     from components.runtime import ports
     from components.system import COMPONENTS
-    if name in ADAPTERS:
-        return {"PlantPorts": ports.INTERFACE}[name]
+    if name in WRAPPER:
+        return ports.INTERFACE
     return loop_interface(LOOPS[name]) if name in LOOPS else COMPONENTS[name]
 
 
 def stage_sources(name: str, folder: Path, models: dict = MODELS,
-                  fmi: int = 2) -> tuple[list[str], str]:
+                  fmi: int = 2, extra: dict | None = None) -> tuple[list[str], str]:
     """Write the ``sources/`` of one FMU into ``folder``.
 
     ``models`` maps the model name to its own C files and headers
     (:data:`MODELS`, or :data:`TRIVIAL` for the benchmark's floor); a loop of
     :data:`components.loops.LOOPS` gets its blocks' files from :data:`MODELS` and its
     generated ones (:func:`components.native.loop_sources.loop_sources`). ``fmi`` is
-    the FMI version of the entry points (:data:`LAYERS`).
+    the FMI version of the entry points (:data:`LAYERS`); ``extra`` (file name ->
+    bytes) are further generated headers, part of the GUID (the WrappedPlant's).
 
     Returns
     -------
@@ -129,6 +127,7 @@ def stage_sources(name: str, folder: Path, models: dict = MODELS,
     files = {n: (SOURCES / n).read_bytes() for n in [*c_files, *COMMON_H, *own_h]
              if n not in generated}
     files.update(generated)
+    files.update(extra or {})
     files.update({n: (fmi_headers() / n).read_bytes() for n in headers})
     files["work_bounds.h"] = work_header().encode()
     interface = _interface(name)
@@ -188,10 +187,9 @@ def build_native(dest: Path, only=None, validate: bool = True, verbose: bool = T
         If a compiler fails or warns, or ``validate_fmu`` reports a problem.
     """
     from components.system import COMPONENTS
-    unknown = sorted(set(only or ()) - set(COMPONENTS) - set(ADAPTERS))
+    unknown = sorted(set(only or ()) - set(COMPONENTS))
     if unknown:
-        raise ValueError(f"unknown FMUs {unknown}; the native ones are "
-                         f"{list(MODELS) + list(ADAPTERS)}")
+        raise ValueError(f"unknown FMUs {unknown}; the native ones are {list(MODELS)}")
     names = [name for name in (only or models) if name in models]   # blocks without C: skipped
     if models is MODELS:          # and every loop that holds a block built here (DESIGN 12)
         from components.loops import LOOPS
@@ -252,38 +250,6 @@ def build_c_work(dest: Path) -> Path:
     build_native(dest, validate=False, verbose=False, models=C_WORK, platforms=("linux64",),
                  cache=None)
     return Path(dest)
-
-
-def adapter_fmu(name: str = "PlantPorts", folder: Path = ADAPTER_FOLDER) -> Path:
-    """The FMU of the adapter block ``name`` (:data:`ADAPTERS`), built once for its sources.
-
-    Parameters
-    ----------
-    name : str
-        A key of :data:`ADAPTERS`.
-    folder : Path
-        Where the builds go: ``<folder>/<a hash of the sources>/<name>.fmu``, built (every
-        platform of :data:`~components.native.toolchain.TARGETS`, through the compiler
-        cache, validated) only if missing, so later calls reuse it; builders that race
-        each write their own temporary file and rename the same bytes into place.
-
-    Returns
-    -------
-    Path
-
-    Raises
-    ------
-    ValueError
-        For a name that is no adapter.
-    """
-    if name not in ADAPTERS:
-        raise ValueError(f"unknown adapter {name!r}; the adapters are {list(ADAPTERS)}")
-    with tempfile.TemporaryDirectory(prefix="adapter_") as tmp:
-        _, guid = stage_sources(name, Path(tmp), ADAPTERS)
-    dest = Path(folder) / hashlib.sha256(guid.encode()).hexdigest()[:16]
-    if (dest / f"{name}.fmu").is_file():
-        return dest / f"{name}.fmu"
-    return build_native(dest, [name], validate=True, verbose=False, models=ADAPTERS)[0]
 
 
 def main(argv=None) -> int:

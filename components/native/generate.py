@@ -192,7 +192,8 @@ def _start(p) -> str:
     return str(int(p.default)) if p.kind is int else repr(float(p.default))
 
 
-def model_description(name: str, interface: Interface, guid: str, source_files) -> bytes:
+def model_description(name: str, interface: Interface, guid: str, source_files,
+                      cosimulation=None) -> bytes:
     """``modelDescription.xml`` of the native FMU, as UTF-8 bytes.
 
     Parameters
@@ -205,6 +206,9 @@ def model_description(name: str, interface: Interface, guid: str, source_files) 
         From :func:`guid_for`.
     source_files : sequence of str
         The C files under ``sources/`` a host compiles (``<SourceFiles>``).
+    cosimulation : mapping, optional
+        ``<CoSimulation>`` attributes that differ from :data:`COSIMULATION` (the
+        WrappedPlant takes the wrapped FMU's step-size flag).
 
     Returns
     -------
@@ -216,7 +220,8 @@ def model_description(name: str, interface: Interface, guid: str, source_files) 
         "generationTool": "idob-fuzzy-cosim components/native",
         "variableNamingConvention": "structured",
         "author": "IDOB-FUZZY co-simulation project", "license": "MIT", "version": "0.1.0"})
-    cosim = SubElement(root, "CoSimulation", cosimulation_attributes(name, 2))
+    cosim = SubElement(root, "CoSimulation",
+                       {**cosimulation_attributes(name, 2), **(cosimulation or {})})
     files = SubElement(cosim, "SourceFiles")
     for file_name in source_files:
         SubElement(files, "File", name=file_name)

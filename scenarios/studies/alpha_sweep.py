@@ -57,6 +57,7 @@ from components.tempdirs import remove_folder
 from ..api import (DEFAULT_FMUS, DEFAULT_RESULTS, add_fmu_options, ensure_fmus, fmu_folder,
                   fresh_folder, publish)
 from ..parallel import run_case_task, run_tasks
+from ..plant_fmu import ROLES, add_plant_fmu_options, around_plant_fmu, plant_fmu_out
 from ..runner import Case, Experiment
 from ..schemes import SCHEMES
 
@@ -169,12 +170,14 @@ def boundary(runs: list[dict]) -> float | None:
     return best
 
 
-def plot(runs: list[dict], predicted: float, folder: Path, outer: str = "fuzzy") -> Path:
+def plot(runs: list[dict], predicted: float, folder: Path, outer: str = "fuzzy",
+         plant_fmu=None) -> Path:
     """The figure of one outer loop: ``alpha_sweep.png`` (fuzzy), ``alpha_sweep_<outer>.png``."""
     from ..plots import pyplot
     plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
-    fig.suptitle(f"alpha sweep: real plant, {SCHEMES[outer].label}, step output disturbances")
+    plant = "real plant" if plant_fmu is None else f"plant FMU {Path(plant_fmu).stem}"
+    fig.suptitle(f"alpha sweep: {plant}, {SCHEMES[outer].label}, step output disturbances")
     panels = [("IAE", "IAE of y1 + y2"), ("settling_time", "settling time (s)"),
               ("total_variation_u", "total variation of u1 + u2")]
     for ax, (key, label) in zip(axes, panels):
@@ -221,7 +224,7 @@ def run_sweep(out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, alphas=Non
               amplitudes=(SMALL, LARGE), workers: int = 2, scheduler: str | None = None,
               stop: float = STOP, progress: bool | None = None,
               outers=OUTER_LOOPS, traces: bool = False, reuse: bool = True,
-              windows: dict | None = None) -> dict:
+              windows: dict | None = None, plant_fmu=None, fmu_names=ROLES) -> dict:
     """Run the sweep of each outer loop in ``outers`` and write ``results/alpha_sweep/``.
 
     Parameters
@@ -241,6 +244,10 @@ def run_sweep(out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, alphas=Non
     traces : bool
         Also keep every run's CSV and ``.ssp`` (each worker extracts the FMUs
         once, ``reuse``, and keeps only each run's metrics otherwise).
+    plant_fmu, fmu_names : path and four names, optional
+        Run every point around this plant FMU (:mod:`scenarios.plant_fmu`); the
+        predicted bounds stay those of the paper's plant matrices (the analysis does not
+        know the FMU's equations), and ``metrics.json`` says so.
 
     Returns the metrics dict (the module docstring's schema). The runs go to a
     fresh folder that replaces the old one when complete.
@@ -261,13 +268,19 @@ def run_sweep(out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, alphas=Non
     folder = fresh_folder(out, NAME)
     try:
         points = [(o, a, amp) for o in outers for amp in amplitudes for a in grids[o]]
-        items = [{"case": case(a, amp, o), "experiment": experiment(stop), "folder": str(folder),
+        cases = [case(a, amp, o) for o, a, amp in points]
+        if plant_fmu is not None:
+            cases = around_plant_fmu(cases, plant_fmu, fmu_names)
+        items = [{"case": c, "experiment": experiment(stop), "folder": str(folder),
                   "fmus": str(Path(fmus).resolve()), "traces": traces, "reuse": reuse}
-                 for o, a, amp in points]
+                 for c in cases]
         records = run_tasks(run_case_task, items, workers, scheduler, progress,
                             label="alpha sweep")
         summary = {"grid_ratio": RATIO, "step_size": STEP, "stop_time": stop,
                    "small_amplitude": SMALL, "large_amplitude": LARGE}
+        if plant_fmu is not None:
+            summary.update(plant_fmu=str(plant_fmu), fmu_names=list(fmu_names),
+                           predicted_for="the paper's plant matrices, not the plant FMU")
         for o in outers:
             runs = [summarise_point(a, amp, r) for (oo, a, amp), r in zip(points, records)
                     if oo == o]
@@ -277,7 +290,7 @@ def run_sweep(out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, alphas=Non
                           "simulated_alpha_min": boundary(small) if small else None,
                           "simulated_alpha_min_large_signal": boundary(large) if large else None,
                           "runs": runs,
-                          "figure": plot(runs, predicted[o], folder, o).name}
+                          "figure": plot(runs, predicted[o], folder, o, plant_fmu).name}
         write_table(folder / "runs.csv", summary, outers)
         write_text(folder / "metrics.json", json.dumps(summary, indent=2, allow_nan=False))
         publish(folder, out, NAME)
@@ -308,15 +321,18 @@ def main(argv=None, prog: str = "python -m scenarios.studies.alpha_sweep") -> in
                         help="skip the large-signal (0.1) runs")
     parser.add_argument("--keep-traces", action="store_true",
                         help="also keep every run's CSV and .ssp (under alpha_sweep/)")
+    add_plant_fmu_options(parser)
     args = parser.parse_args(argv)
     quiet(args.verbose)
+    out = plant_fmu_out(parser, args)
     alphas = None
     if args.span is not None:
         alphas = {o: window(predicted_bound(o), args.span - 1, args.span) for o in args.outer}
     amplitudes = (SMALL,) if args.small_only else (SMALL, LARGE)
-    summary = run_sweep(args.out, fmu_folder(args.fmus, args.fmu_set), alphas, amplitudes,
+    summary = run_sweep(out, fmu_folder(args.fmus, args.fmu_set), alphas, amplitudes,
                         args.workers, args.scheduler, outers=args.outer,
-                        traces=args.keep_traces)
+                        traces=args.keep_traces, plant_fmu=args.plant_fmu,
+                        fmu_names=args.fmu_names or ROLES)
     for o in args.outer:
         print(f"{o}: {bound_line(summary[o])}")
     return 0

@@ -49,6 +49,7 @@ from components.tempdirs import remove_folder
 from ..api import (DEFAULT_FMUS, DEFAULT_RESULTS, add_fmu_options, ensure_fmus, fmu_folder,
                   fresh_folder, publish)
 from ..parallel import run_case_task, run_tasks
+from ..plant_fmu import ROLES, add_plant_fmu_options, plant_fmu_out
 from ..runner import Case, Experiment
 from ..schemes import MPC_RECOMMENDED_ALPHA
 from ..schemes import SCHEMES as OUTER_LOOPS
@@ -118,12 +119,12 @@ def foreign_loops(plant_fmu, names) -> dict:
     -------
     dict
         Outer loop key -> :func:`~components.system.foreign_plant_loop` of its topology (the
-        PlantPorts adapter looked up once).
+        plant FMU's WrappedPlant built once).
     """
-    from components.native.build import adapter_fmu
+    from components.native.wrapper import wrapped_plant_fmu
     from components.system import foreign_plant_loop
-    ports = adapter_fmu()
-    return {key: foreign_plant_loop(OUTER_LOOPS[key].topology, plant_fmu, names, ports)
+    wrapped = wrapped_plant_fmu(plant_fmu, names)
+    return {key: foreign_plant_loop(OUTER_LOOPS[key].topology, plant_fmu, names, wrapped)
             for key in {s.outer for s in SCHEMES.values()}}
 
 
@@ -202,7 +203,7 @@ def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
                     scheduler: str | None = None, stop: float = 1500.0,
                     invalid_samples=(), progress: bool | None = None,
                     schemes=tuple(SCHEMES), traces: bool = False, reuse: bool = True,
-                    plant_fmu=None, fmu_names=("u1", "u2", "y1", "y2")) -> dict:
+                    plant_fmu=None, fmu_names=ROLES) -> dict:
     """Run the study and write ``results/monte_carlo/``; returns the summary.
 
     Every (sample, scheme) is one :func:`scenarios.runner.run_case` on Dask;
@@ -276,26 +277,17 @@ def main(argv=None, prog: str = "python -m scenarios.studies.monte_carlo") -> in
                         help="give this sample an invalid Idob design (tests the failure path)")
     parser.add_argument("--keep-traces", action="store_true",
                         help="also keep every run's CSV and .ssp (under monte_carlo/runs/)")
-    parser.add_argument("--plant-fmu", type=Path, metavar="PLANT.fmu",
-                        help="close the loops around this plant FMU; the samples perturb the "
-                             "Idobs' nominal model (results under <out>/<its name>/)")
-    parser.add_argument("--fmu-names", nargs=4, metavar=("U1", "U2", "Y1", "Y2"),
-                        help="the plant FMU's variables for u1 u2 y1 y2 (default those names)")
+    add_plant_fmu_options(parser)       # the samples then perturb the Idobs' nominal model
     args = parser.parse_args(argv)
     quiet(args.verbose)
-    if args.fmu_names is not None and args.plant_fmu is None:
-        parser.error("--fmu-names belongs to --plant-fmu")
-    if args.plant_fmu is not None and not args.plant_fmu.is_file():
-        parser.error(f"--plant-fmu {args.plant_fmu}: no such file")
-    out = args.out if args.plant_fmu is None else args.out / args.plant_fmu.stem
+    out = plant_fmu_out(parser, args)
     summary = run_monte_carlo(args.samples, args.spread, args.seed, out,
                               fmu_folder(args.fmus, args.fmu_set),
                               args.workers, args.scheduler, args.stop_time, args.invalid_sample,
                               schemes=tuple(args.scheme or [s for s in SCHEMES if SCHEMES[s].idob
                                                              or args.plant_fmu is None]),
                               traces=args.keep_traces,
-                              plant_fmu=args.plant_fmu,
-                              fmu_names=tuple(args.fmu_names or ("u1", "u2", "y1", "y2")))
+                              plant_fmu=args.plant_fmu, fmu_names=args.fmu_names or ROLES)
     for scheme in summary["schemes"]:
         s = summary[scheme]
         medians = [f"{s[k]['median']:.3g}" if s[k] else "none" for k in ("IAE_y1", "IAE_y2")]

@@ -176,6 +176,60 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     return fmi2OK;
 }
 
+/* -- FMU states: a copy of the plant (the callbacks and the name stay the instance's) -- */
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s)
+{
+    Plant *copy = *s ? (Plant *)*s : (Plant *)malloc(sizeof(Plant));
+    if (!copy) return say((Plant *)c, fmi2Error, "out of memory"), fmi2Error;
+    memcpy(copy, c, sizeof(Plant));
+    *s = copy;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s)
+{
+    Plant *p = (Plant *)c;
+    if (!s) return say(p, fmi2Error, "no state"), fmi2Error;
+    fmi2CallbackFunctions callbacks = p->callbacks;
+    char name[64];
+    memcpy(name, p->name, sizeof name);
+    memcpy(p, s, sizeof(Plant));
+    p->callbacks = callbacks;
+    memcpy(p->name, name, sizeof name);
+    return fmi2OK;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)
+{
+    (void)c;
+    if (s) free(*s), *s = NULL;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n)
+{
+    (void)c, (void)s;
+    *n = sizeof(Plant);
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n)
+{
+    if (n < sizeof(Plant)) return say((Plant *)c, fmi2Error, "buffer too small"), fmi2Error;
+    memcpy(b, s, sizeof(Plant));
+    return fmi2OK;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s)
+{
+    if (n != sizeof(Plant)) return say((Plant *)c, fmi2Error, "not a state of this plant"), fmi2Error;
+    Plant *copy = (Plant *)malloc(sizeof(Plant));
+    if (!copy) return say((Plant *)c, fmi2Error, "out of memory"), fmi2Error;
+    memcpy(copy, b, sizeof(Plant));
+    *s = copy;
+    return fmi2OK;
+}
+
 /* -- what a plant FMU for step tests does not need ------------------------------------ */
 #define REFUSE(...) { (void)c; return fmi2Error; }
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference v[], size_t n, fmi2Integer x[]) REFUSE()
@@ -184,12 +238,6 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference v[], size_t n
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference v[], size_t n, const fmi2Integer x[]) REFUSE()
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference v[], size_t n, const fmi2Boolean x[]) REFUSE()
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference v[], size_t n, const fmi2String x[]) REFUSE()
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) REFUSE()
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) REFUSE()
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) REFUSE()
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n) REFUSE()
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) REFUSE()
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s) REFUSE()
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference a[], size_t na,
                                         const fmi2ValueReference b[], size_t nb,
                                         const fmi2Real x[], fmi2Real y[]) REFUSE()

@@ -4,7 +4,8 @@
 <fmiModelDescription fmiVersion="2.0" modelName="ForeignPlant"
   guid="{5f1c2a4e-9b7d-4e3a-8c21-7d9e0a6b3f14}" generationTool="hand-written (tests)"
   variableNamingConvention="flat" numberOfEventIndicators="0">
-  <CoSimulation modelIdentifier="ForeignPlant" canHandleVariableCommunicationStepSize="false"/>
+  <CoSimulation modelIdentifier="ForeignPlant" canHandleVariableCommunicationStepSize="false"
+    canGetAndSetFMUstate="true" canSerializeFMUstate="true"/>
   <ModelVariables>
     <ScalarVariable name="ore_feed" valueReference="0" causality="input" variability="continuous">
       <Real start="0"/>
