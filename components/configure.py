@@ -104,7 +104,7 @@ def read_gains(path, plant: Plant) -> dict[int, tuple[float, float, float]]:
     nominal = plant.paper_parameters("nominal")
     if nominal is None:
         raise ConfigureError(f"{plant.path}: an element is in coefficient form; no loop is "
-                             "configured for it (the FMUs take section 5's form only)")
+                             "configured for it (the gain tuning takes section 5's form only)")
     try:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
         older = [key for key in ("nominal", *FUZZY_SETTINGS) if key not in data]
@@ -165,8 +165,9 @@ def loop_settings(plant: Plant, outer: str, alphas: Mapping[int, float], paper: 
     """
     nominal, real = plant.paper_parameters("nominal"), plant.paper_parameters("real")
     if nominal is None or real is None:
-        raise ConfigureError(f"{plant.path}: an element is in coefficient form; the FMUs' "
-                             "plant and Idob take section 5's form only so far")
+        raise ConfigureError(f"{plant.path}: an element is in coefficient form; the MPC's "
+                             "model, the loop analysis and the gain tuning take section 5's "
+                             "form only so far")
     if outer == "fuzzy" and gains is None and not paper:
         raise ConfigureError(
             f"the IDOB-FUZZY loop of {plant.name} is not configured: its fuzzy gains must be "

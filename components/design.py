@@ -249,7 +249,8 @@ def main(argv=None, prog: str = "python -m components.design") -> int:
             "5's form (K, zero, T1, T2, delay) only so far, and an element of this file is "
             "in coefficient form. No other plant's settings are used instead.", 88))
         if args.configure is not None:
-            print(f"\nnothing written to {args.configure}: the FMUs take section 5's form only")
+            print(f"\nnothing written to {args.configure}: the loop's MPC model and the gain "
+                  f"tuning take section 5's form only")
     elif args.configure is not None:
         status = _configure(args, plant, tables, gains)
     return status

@@ -314,8 +314,8 @@ def test_invariants_on_random_stable_models(poles, zeros, signs, gain, alpha):
 
 
 def test_a_filter_refused_from_coefficients_names_them():
-    """The runtime's refusal of a coefficient-form design names its polynomials, not K."""
+    """The runtime's refusal of a coefficient-form design names its parameters, not K."""
     design = design_eq1([1e300, 1.0], [1e-300, 1.0, 1.0], 0.5, alpha=5.0, name="g")
-    with pytest.raises(ValueError, match=r"numerator = \[1e\+300, 1\.0\], denominator = "
-                                         r"\[1e-300, 1\.0, 1\.0\], delay = 0\.5: .*overflows"):
+    with pytest.raises(ValueError, match=r"from nominal_num, nominal_den and delay = 0\.5: "
+                                         r".*overflows"):
         Idob(design)

@@ -36,7 +36,8 @@ H = 0.1
 
 
 def nominal_response(num, den, delay, u):
-    """``g_n[u]`` at ``t_k = k H`` for ``u`` held on ``[t_k, t_k+1)``: exact ZOH (scipy)."""
+    """``g[u]`` at ``t_k = k H`` for ``u`` held on ``[t_k, t_k+1)``: exact ZOH (scipy); the
+    output at ``t_k`` includes the feedthrough of ``u_k`` (``g`` proper)."""
     A, B, C, D = scipy.signal.tf2ss(num, den)
     Ad, Bd, Cd, Dd, _ = scipy.signal.cont2discrete((A, B, C, D), H, "zoh")
     lag = int(round(delay / H))
@@ -88,6 +89,26 @@ def test_the_estimate_is_zero_on_the_nominal_plant(idob_fmu, label):
     assert np.ptp(y) > 0.1                                  # the plant really moved
     assert np.array_equal(rows[:, 0], u0)                   # enabled = false: u = u0
     assert np.max(np.abs(rows[:, 1])) < 1e-12
+
+
+@pytest.mark.parametrize("label", list(MODELS))
+def test_the_estimate_of_an_output_disturbance_is_f_y_of_it(idob_fmu, label):
+    """y = g_n[u] + d with d held between samples: d_hat = F_y[d], F_y the Python design's
+    (known answers in tests/test_eq1.py) simulated by scipy, so the native FMU's own Eq. (1)
+    design is checked against it at every frequency the random d excites."""
+    from components.runtime.idob_design import design_eq1
+    num, den, delay = MODELS[label][:3]
+    rng = np.random.default_rng(8)
+    u0 = np.repeat(rng.uniform(-1.0, 1.0, 40), 5)
+    d = np.repeat(rng.uniform(-0.5, 0.5, 100), 2)
+    y = nominal_response(num, den, delay, u0) + d
+    parameters = {**coefficient_settings(num, den), "delay": delay, "alpha": 1.5,
+                  "enabled": False}
+    rows = idob_run(idob_fmu, parameters, u0, y)
+    design = design_eq1(num, den, delay, 1.5)
+    expected = nominal_response(design.fy_num, design.fy_den, 0.0, d)
+    assert np.ptp(expected) > 0.1
+    assert np.max(np.abs(rows[:, 1] - expected)) < 1e-9 * max(1.0, np.max(np.abs(expected)))
 
 
 @pytest.mark.parametrize("label", ["two real RHP zeros", "complex RHP pair"])

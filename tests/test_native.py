@@ -185,6 +185,9 @@ NATIVE_CASES = CORE_CASES + [
     *[("Idob", 0.1, {**coefficient_settings(*EQ1_MODELS[label][:2]), "alpha": 2.0,
                      "delay": EQ1_MODELS[label][2] + 0.03, "sample_time": 0.3})
       for label in ("complex RHP pair", "real and complex RHP, no LHP")],     # Eq. (1) in C
+    ("Idob", 0.1, {**coefficient_settings(np.polymul([1.0, -1.0], np.poly([-2.0] * 4)),
+                                          np.poly([-1.0] * 6)),
+                   "alpha": 1.5, "delay": 1.2}),       # zeros on both sides, one repeated
     ("FuzzyPrefilter", 0.1, {"sample_time": 0.25, "u_min": -0.3, "u_max": 0.3}),
     ("FuzzyPrefilter", 0.37, {"sample_time": 1.0, "output_span": 2}),
     ("FuzzyPrefilter", 0.37, {"sample_time": 0.0, "output_span": 2, "inference": 1}),

@@ -18,6 +18,8 @@
 
 /* polynomials.AXIS_TOLERANCE: |Re s| <= this * |s| lies on the imaginary axis */
 #define AXIS_TOLERANCE 1e-8
+/* polynomials.CLUSTER: roots this close (relative) are one cluster in the axis test */
+#define CLUSTER 1e-3
 #define ABERTH_PASSES 500
 
 typedef struct {
@@ -26,58 +28,105 @@ typedef struct {
 
 static Cx c_sub(Cx a, Cx b) { return (Cx){a.re - b.re, a.im - b.im}; }
 static Cx c_mul(Cx a, Cx b) { return (Cx){a.re * b.re - a.im * b.im, a.re * b.im + a.im * b.re}; }
+/* a / b by Smith's method (no overflow from squaring b) */
 static Cx c_div(Cx a, Cx b)
 {
-    double m = b.re * b.re + b.im * b.im;
-    return (Cx){(a.re * b.re + a.im * b.im) / m, (a.im * b.re - a.re * b.im) / m};
+    if (fabs(b.re) >= fabs(b.im)) {
+        double r = b.im / b.re, d = b.re + b.im * r;
+        return (Cx){(a.re + a.im * r) / d, (a.im - a.re * r) / d};
+    }
+    double r = b.re / b.im, d = b.re * r + b.im;
+    return (Cx){(a.re * r + a.im) / d, (a.im * r - a.re) / d};
+}
+
+/* p(x) and p'(x) of the monic a[0..n] (Horner) */
+static void horner(const double *a, int n, Cx x, Cx *p, Cx *dp)
+{
+    *p = (Cx){1.0, 0.0}, *dp = (Cx){0.0, 0.0};
+    for (int j = 1; j <= n; j++) {
+        *dp = c_mul(*dp, x);
+        dp->re += p->re, dp->im += p->im;
+        *p = c_mul(*p, x);
+        p->re += a[j];
+    }
+}
+
+/* polynomials.ordered_roots' order: the origin first, then by falling real part, then
+ * by falling imaginary part (a real part within the axis test taken as 0) */
+static int before(double re1, double im1, double re2, double im2)
+{
+    int origin1 = re1 == 0.0 && im1 == 0.0, origin2 = re2 == 0.0 && im2 == 0.0;
+    if (origin1 != origin2) return origin1;
+    if (fabs(re1) <= AXIS_TOLERANCE * hypot(re1, im1)) re1 = 0.0; /* 0 within the axis test */
+    if (fabs(re2) <= AXIS_TOLERANCE * hypot(re2, im2)) re2 = 0.0;
+    return re1 != re2 ? re1 > re2 : im1 > im2;
+}
+
+/* Aberth-Ehrlich on the monic polynomial of x = s / scale (its roots about 1 in size);
+ * each root's backward error is checked at the end */
+static int aberth(const double *a, int degree, Cx *z)
+{
+    for (int k = 0; k < degree; k++) { /* guesses in conjugate pairs on the unit circle */
+        double angle = 3.14159265358979323846 * (2 * (k / 2) + 1) / (degree + 1);
+        z[k] = (Cx){cos(angle), k % 2 ? -sin(angle) : sin(angle)};
+    }
+    int settled = 0;
+    for (int pass = 0; pass < ABERTH_PASSES && settled < 2; pass++) {
+        int moved = 0;
+        for (int k = 0; k < degree; k++) {
+            Cx p, dp, sum = {0.0, 0.0};
+            horner(a, degree, z[k], &p, &dp);
+            if (p.re == 0.0 && p.im == 0.0) continue; /* exactly a root */
+            for (int j = 0; j < degree; j++)
+                if (j != k) {
+                    Cx inverse = c_div((Cx){1.0, 0.0}, c_sub(z[k], z[j]));
+                    sum.re += inverse.re, sum.im += inverse.im;
+                }
+            Cx w = c_div((Cx){1.0, 0.0}, c_sub(c_div(dp, p), sum)); /* 1/(p'/p - sum) */
+            if (!isfin(w.re) || !isfin(w.im)) {
+                moved = 1; /* not settled: a coincident guess, tried again next pass */
+                continue;
+            }
+            z[k] = c_sub(z[k], w);
+            moved |= hypot(w.re, w.im) > 4.0 * DBL_EPSILON * hypot(z[k].re, z[k].im);
+        }
+        settled = moved ? 0 : settled + 1;
+    }
+    for (int k = 0; k < degree; k++) { /* |p(z)| within rounding of sum |a_j| |z|^(n-j) */
+        Cx p, dp;
+        horner(a, degree, z[k], &p, &dp);
+        double size = hypot(z[k].re, z[k].im), bound = 0.0;
+        for (int j = 0; j <= degree; j++) bound = bound * size + fabs(a[j]);
+        if (!isfin(p.re) || !isfin(p.im) || hypot(p.re, p.im) > 1e3 * DBL_EPSILON * bound)
+            return -1;
+    }
+    return 0;
 }
 
 int poly_roots(const double *c, int n, double *re, double *im)
 {
     int degree = n - 1, zeros = 0;
     while (degree > 0 && c[degree] == 0.0) degree--, zeros++; /* exact roots at s = 0 */
-    for (int k = 0; k < zeros; k++) re[degree + k] = im[degree + k] = 0.0;
+    int out = 0;
+    for (int k = 0; k < zeros; k++) re[out] = im[out] = 0.0, out++;
     if (degree == 0) return 0;
-    double a[EQ1_COEFFS] = {0.0};
-    for (int k = 0; k <= degree; k++) a[k] = c[k] / c[0];
+    /* x = s / scale, scale the geometric mean of the roots' sizes (in logarithms: the
+     * coefficients may span far more than a double's range) */
+    double log_scale = (log(fabs(c[degree])) - log(fabs(c[0]))) / degree, a[EQ1_COEFFS] = {1.0};
+    for (int k = 1; k <= degree; k++)
+        a[k] = c[k] == 0.0 ? 0.0
+                           : copysign(exp(log(fabs(c[k])) - log(fabs(c[0])) - k * log_scale),
+                                      c[k] * c[0]);
     Cx z[EQ1_MAX_DEGREE];
-    double radius = pow(fabs(a[degree]), 1.0 / degree);
+    if (aberth(a, degree, z)) return -1;
+    double scale = exp(log_scale);
     for (int k = 0; k < degree; k++) {
-        double angle = 2.0 * 3.14159265358979323846 * k / degree + 0.4;
-        z[k] = (Cx){radius * cos(angle), radius * sin(angle)};
-    }
-    int settled = 0;
-    for (int pass = 0; pass < ABERTH_PASSES && settled < 2; pass++) {
-        double largest = 0.0;
-        for (int k = 0; k < degree; k++) {
-            Cx p = {1.0, 0.0}, dp = {0.0, 0.0};
-            for (int j = 1; j <= degree; j++) {
-                dp = (Cx){dp.re * z[k].re - dp.im * z[k].im + p.re,
-                          dp.re * z[k].im + dp.im * z[k].re + p.im};
-                p = c_mul(p, z[k]);
-                p.re += a[j];
-            }
-            if (p.re == 0.0 && p.im == 0.0) continue;
-            Cx ratio = c_div(p, dp), sum = {0.0, 0.0};
-            for (int j = 0; j < degree; j++)
-                if (j != k) {
-                    Cx inverse = c_div((Cx){1.0, 0.0}, c_sub(z[k], z[j]));
-                    sum.re += inverse.re;
-                    sum.im += inverse.im;
-                }
-            Cx w = c_div(ratio, c_sub((Cx){1.0, 0.0}, c_mul(ratio, sum)));
-            if (!isfin(w.re) || !isfin(w.im)) continue; /* a coincident guess: left as is */
-            z[k] = c_sub(z[k], w);
-            double size = hypot(z[k].re, z[k].im), step = hypot(w.re, w.im);
-            if (size > 0.0 && step / size > largest) largest = step / size;
-        }
-        settled = largest <= 4.0 * DBL_EPSILON ? settled + 1 : 0;
-    }
-    for (int k = 0; k < degree; k++)
+        z[k].re *= scale, z[k].im *= scale;
         if (!isfin(z[k].re) || !isfin(z[k].im)) return -1;
+    }
     /* conjugate pairs: a root nearer its own mirror image than any other root's is real
      * (a multiple real root converges only to ~eps^(1/m), off the axis) */
-    int used[EQ1_MAX_DEGREE] = {0}, out = 0;
+    int used[EQ1_MAX_DEGREE] = {0};
     for (int k = 0; k < degree; k++) {
         if (used[k]) continue;
         used[k] = 1;
@@ -98,7 +147,37 @@ int poly_roots(const double *c, int n, double *re, double *im)
         re[out] = mean_re, im[out++] = mean_im;
         re[out] = mean_re, im[out++] = -mean_im;
     }
+    for (int k = 1; k < out; k++) /* insertion sort into the order of the refusals */
+        for (int j = k; j > 0 && before(re[j], im[j], re[j - 1], im[j - 1]); j--) {
+            double r = re[j], i = im[j];
+            re[j] = re[j - 1], im[j] = im[j - 1], re[j - 1] = r, im[j - 1] = i;
+        }
     return 0;
+}
+
+/* polynomials.cluster_mean: the mean of the roots within CLUSTER (relative) of root k,
+ * and in *spread the largest distance of one of them from it */
+static Cx cluster_mean(const double *re, const double *im, int n, int k, double *spread)
+{
+    double size = hypot(re[k], im[k]), sum_re = 0.0, sum_im = 0.0;
+    int count = 0;
+    for (int j = 0; j < n; j++)
+        if (hypot(re[j] - re[k], im[j] - im[k]) <= CLUSTER * size)
+            sum_re += re[j], sum_im += im[j], count++;
+    Cx mean = {sum_re / count, sum_im / count};
+    *spread = 0.0;
+    for (int j = 0; j < n; j++)
+        if (hypot(re[j] - re[k], im[j] - im[k]) <= CLUSTER * size) {
+            double gap = hypot(re[j] - mean.re, im[j] - mean.im);
+            if (gap > *spread) *spread = gap;
+        }
+    return mean;
+}
+
+/* polynomials.on_imaginary_axis */
+static int on_axis(Cx z, double spread)
+{
+    return fabs(z.re) <= AXIS_TOLERANCE * hypot(z.re, z.im) + spread;
 }
 
 /* polynomials.format_root */
@@ -174,16 +253,33 @@ static int product_of_factors(const double *re, const double *im, int n, double 
 int eq1_check_poles(const double *D, int nD, const char *name, Err *err)
 {
     double re[EQ1_MAX_DEGREE], im[EQ1_MAX_DEGREE];
-    if (poly_roots(D, nD, re, im)) return err_set(err, "%s: the roots of D did not converge", name);
+    if (poly_roots(D, nD, re, im))
+        return err_set(err, "%s: the roots of D did not converge (the coefficients span too "
+                            "wide a range)", name);
     for (int k = 0; k < nD - 1; k++) {
-        if (fabs(re[k]) <= AXIS_TOLERANCE * hypot(re[k], im[k]))
+        double spread;
+        Cx mean = cluster_mean(re, im, nD - 1, k, &spread);
+        if (on_axis(mean, spread))
             return err_set(err, "%s: the pole s = %s lies on the imaginary axis: Eq. (1) is "
-                                "for stable plants", name, ROOT(re[k], im[k]));
+                                "for stable plants", name, ROOT(mean.re, mean.im));
         if (re[k] > 0.0)
             return err_set(err, "%s: unstable pole s = %s (right half-plane): Eq. (1) is for "
                                 "stable plants", name, ROOT(re[k], im[k]));
     }
     return 0;
+}
+
+/* numpy.polydiv's quotient of a by b (na >= nb, b[0] != 0) */
+static int poly_quotient(const double *a, int na, const double *b, int nb, double *q)
+{
+    double r[EQ1_COEFFS], scale = 1.0 / b[0];
+    memcpy(r, a, sizeof(double) * na);
+    int nq = na - nb + 1;
+    for (int k = 0; k < nq; k++) {
+        q[k] = scale * r[k];
+        for (int j = 0; j < nb; j++) r[k + j] -= q[k] * b[j];
+    }
+    return nq;
 }
 
 int eq1_design(const double *num, int nnum, const double *den, int nden, double delay,
@@ -209,17 +305,20 @@ int eq1_design(const double *num, int nnum, const double *den, int nden, double 
                             "(deg N <= deg D <= %d)", name, nnum - 1, nden - 1, EQ1_MAX_DEGREE);
     if (eq1_check_poles(D, nden, name, err)) return -1;
     if (poly_roots(N, nnum, re, im))
-        return err_set(err, "%s: the roots of N did not converge", name);
+        return err_set(err, "%s: the roots of N did not converge (the coefficients span too "
+                            "wide a range)", name);
     double lhp_re[EQ1_MAX_DEGREE], lhp_im[EQ1_MAX_DEGREE], rhp_re[EQ1_MAX_DEGREE],
         rhp_im[EQ1_MAX_DEGREE];
     int nlhp = 0, nrhp = 0;
     for (int k = 0; k < nnum - 1; k++) {
-        if (fabs(re[k]) <= AXIS_TOLERANCE * hypot(re[k], im[k])) {
-            if (re[k] == 0.0 && im[k] == 0.0)
+        double spread;
+        Cx mean = cluster_mean(re, im, nnum - 1, k, &spread);
+        if (on_axis(mean, spread)) {
+            if (mean.re == 0.0 && mean.im == 0.0)
                 return err_set(err, "%s: the zero s = 0 lies on the imaginary axis: g_n(0) = "
                                     "0 leaves no inverse at steady state", name);
             return err_set(err, "%s: the zero s = %s lies on the imaginary axis: |Re s| <= "
-                                "1e-08 |s|, so q cannot cancel it", name, ROOT(re[k], im[k]));
+                                "1e-08 |s|, so q cannot cancel it", name, ROOT(mean.re, mean.im));
         }
         if (re[k] > 0.0)
             rhp_re[nrhp] = re[k], rhp_im[nrhp++] = im[k];
@@ -238,7 +337,8 @@ int eq1_design(const double *num, int nnum, const double *den, int nden, double 
         return err_set(err, "order must be >= max(1, relative degree %d) of the nominal model "
                             "so that F_y = q/g_n is proper and F_u = q strictly proper, got %d",
                        degree, order);
-    /* N = N(0) l r: taken from N itself when one side is empty (exact for section 5) */
+    /* N = N(0) l r: taken from N itself when one side is empty (exact for section 5),
+     * else the side with fewer roots from its roots and the other divided out of N */
     double gain = N[nnum - 1], unit[EQ1_COEFFS], lhp[EQ1_COEFFS], rhp[EQ1_COEFFS];
     int nl, nr;
     for (int k = 0; k < nnum; k++) unit[k] = N[k] / gain;
@@ -248,9 +348,12 @@ int eq1_design(const double *num, int nnum, const double *den, int nden, double 
     } else if (nlhp == 0) {
         nl = 1, lhp[0] = 1.0, nr = nnum;
         memcpy(rhp, unit, sizeof(double) * nnum);
+    } else if (nrhp <= nlhp) {
+        nr = product_of_factors(rhp_re, rhp_im, nrhp, rhp);
+        nl = poly_quotient(unit, nnum, rhp, nr, lhp);
     } else {
         nl = product_of_factors(lhp_re, lhp_im, nlhp, lhp);
-        nr = product_of_factors(rhp_re, rhp_im, nrhp, rhp);
+        nr = poly_quotient(unit, nnum, lhp, nl, rhp);
     }
     for (int k = 0; k < nr; k++) /* r(-s): the odd powers change sign */
         if ((nr - 1 - k) % 2 == 1) rhp[k] = -rhp[k];

@@ -16,7 +16,8 @@
 
 /* The n - 1 roots of the real polynomial c[0..n-1] (highest power first, c[0] != 0,
  * n <= EQ1_COEFFS): real ones with im = 0, complex ones in exact conjugate pairs.
- * 0, or -1 if an iterate is not finite. */
+ * Roots are sorted as polynomials.ordered_roots sorts them. 0, or -1 if the iteration
+ * did not converge (a root's backward error above rounding, or a value not finite). */
 int poly_roots(const double *c, int n, double *re, double *im);
 
 /* The coefficient form of the FMU parameters p: the model's stripped num/den in

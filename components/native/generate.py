@@ -157,6 +157,11 @@ def interface_header(name: str, interface: Interface) -> str:
              f"#define N_PARAMETERS {len(interface.parameters)}", "",
              '#include "work_bounds.h"', ""]
     feedthrough = {d for port in interface.outputs for d in port.depends_on}
+    macros = [c_identifier(v.name) for v in interface.inputs + interface.outputs +
+              interface.parameters]
+    if len(set(macros)) != len(macros):
+        raise ValueError(f"{name}: two variable names give one C macro name: "
+                         f"{sorted({m for m in macros if macros.count(m) > 1})}")
     for prefix, items in (("IN", interface.inputs), ("OUT", interface.outputs),
                           ("P", interface.parameters)):
         lines += [f"#define {prefix}_{c_identifier(item.name)} {k}"

@@ -23,17 +23,17 @@ struct ModelBlock {
 };
 
 /* The nominal model's N and D from the parameters' section 5 form or coefficient form
- * (components/runtime/coefficients.py), with design_idob's checks of the first; its
- * name in messages goes to *name. */
+ * (components/runtime/coefficients.py; *coefficients says which), with design_idob's
+ * checks of the first. */
 static int nominal_model(const double *p, double *N, int *nN, double *D, int *nD,
-                         const char **name, Err *err)
+                         int *coefficients, Err *err)
 {
     static const int section5[4] = {P_K, P_zero, P_T1, P_T2};
     static const char *const names[4] = {"K", "zero", "T1", "T2"};
     static const double defaults[4] = {DEFAULT_K, DEFAULT_zero, DEFAULT_T1, DEFAULT_T2};
     int form = coefficient_form(p, P_nominal_num_1, P_nominal_den_1, "nominal", section5,
                                 names, defaults, 4, N, nN, D, nD, err);
-    *name = form > 0 ? "the nominal model (nominal_num, nominal_den)" : "g_n";
+    *coefficients = form > 0;
     if (form) return form < 0 ? -1 : 0;
     double K = p[P_K], zero = p[P_zero], T1 = p[P_T1], T2 = p[P_T2];
     if (K == 0.0) return err_set(err, "K must be nonzero: F_y = q/g_n divides by the nominal gain K");
@@ -52,11 +52,11 @@ static int nominal_model(const double *p, double *N, int *nN, double *D, int *nD
 ModelBlock *model_new(const double *p, double t_start, Err *err)
 {
     double N[EQ1_COEFFS], D[EQ1_COEFFS], num[LTI_MAX_COEFFS], den[LTI_MAX_COEFFS];
-    int nN, nD, nnum, nden;
-    const char *name;
-    if (nominal_model(p, N, &nN, D, &nD, &name, err) ||
-        eq1_design(N, nN, D, nD, p[P_delay], p[P_alpha], (int)p[P_order], name, num, &nnum,
-                   den, &nden, err))
+    int nN, nD, nnum, nden, coefficients;
+    if (nominal_model(p, N, &nN, D, &nD, &coefficients, err) ||
+        eq1_design(N, nN, D, nD, p[P_delay], p[P_alpha], (int)p[P_order],
+                   coefficients ? "the nominal model (nominal_num, nominal_den)" : "g_n", num,
+                   &nnum, den, &nden, err))
         return NULL;
     ModelBlock *b = (ModelBlock *)calloc(1, sizeof *b);
     if (!b) {
@@ -67,11 +67,22 @@ ModelBlock *model_new(const double *p, double t_start, Err *err)
         checked_limits(p[P_u_min], p[P_u_max], err))
         goto fail;
     if (lti_init(&b->f_y, num, nnum, den, nden, 0.0, err)) {
-        err_prefix(err, "F_y = q/g_n of %s with alpha = %s: ", name, R(p[P_alpha]));
+        if (coefficients)
+            err_prefix(err, "F_y = q/g_n from alpha = %s and nominal_num, nominal_den: ",
+                       R(p[P_alpha]));
+        else
+            err_prefix(err, "F_y = q/g_n from alpha = %s, K = %s, zero = %s, T1 = %s, T2 = %s: ",
+                       R(p[P_alpha]), R(p[P_K]), R(p[P_zero]), R(p[P_T1]), R(p[P_T2]));
         goto fail;
     }
     if (lti_init(&b->model, N, nN, D, nD, p[P_delay], err)) {
-        err_prefix(err, "the nominal model %s with delay = %s: ", name, R(p[P_delay]));
+        if (coefficients)
+            err_prefix(err, "the nominal model g_n from nominal_num, nominal_den and delay = %s: ",
+                       R(p[P_delay]));
+        else
+            err_prefix(err, "the nominal model g_n from K = %s, zero = %s, T1 = %s, T2 = %s, "
+                            "delay = %s: ", R(p[P_K]), R(p[P_zero]), R(p[P_T1]), R(p[P_T2]),
+                       R(p[P_delay]));
         goto fail;
     }
     b->enabled = p[P_enabled] != 0.0;

@@ -56,8 +56,8 @@ _DESIGN_PARAMETERS = ("K", "zero", "T1", "T2", "alpha", "order",
 
 INTERFACE = Interface(
     name="Idob",
-    description="SISO improved disturbance observer for a delayed model "
-                "with a right-half-plane zero",
+    description="SISO improved disturbance observer (Eq. (1)) for a stable delayed "
+                "model with right-half-plane zeros",
     inputs=(
         Port("u0", "control action from the outer-loop controller"),
         Port("y", "measured output of the loop"),
@@ -119,10 +119,16 @@ class Idob(Block):
         self.clock = SampleClock(sample_time, t_start)
         self.set_limits(u_min, u_max)
         self.enabled = bool(enabled)
-        self.f_y = _filter(design, "F_y = q/g_n", ("alpha", "K", "zero", "T1", "T2"),
-                           design.fy_num, design.fy_den, 0.0, work)
-        self.model = _filter(design, "the nominal model g_n", ("K", "zero", "T1", "T2", "delay"),
-                             *design.nominal_num_den(), design.delay, work)
+        d = design
+        if d.K is None:                 # the coefficient form: its parameters, not its values
+            fy_from = f"alpha = {d.alpha} and nominal_num, nominal_den"
+            model_from = f"nominal_num, nominal_den and delay = {d.delay}"
+        else:
+            section5 = f"K = {d.K}, zero = {d.zero}, T1 = {d.T1}, T2 = {d.T2}"
+            fy_from, model_from = f"alpha = {d.alpha}, {section5}", f"{section5}, delay = {d.delay}"
+        self.f_y = _filter(f"F_y = q/g_n from {fy_from}", d.fy_num, d.fy_den, 0.0, work)
+        self.model = _filter(f"the nominal model g_n from {model_from}", *d.nominal_num_den(),
+                             d.delay, work)
         self.t_start = float(t_start)
         self.time = self.t_start
         self.held = (0.0, 0.0)
@@ -253,17 +259,9 @@ class Idob(Block):
         self.u_min, self.u_max = fresh.u_min, fresh.u_max
 
 
-def _filter(design: IdobDesign, what: str, parameters, num, den, delay,
-            work=None) -> DelayedLTI:
-    """An exact filter of the design; ``ValueError`` names the parameters it comes from."""
+def _filter(what: str, num, den, delay, work=None) -> DelayedLTI:
+    """An exact filter of the design; ``ValueError`` says which (``what``: its parameters)."""
     try:
         return DelayedLTI(num, den, delay, work)
     except ValueError as error:
-        if design.K is None:            # a design from coefficients: name them instead
-            parameters = ("alpha", "numerator", "denominator", "delay")
-        values = ", ".join(f"{name} = {_shown(getattr(design, name))}" for name in parameters)
-        raise ValueError(f"{what} from {values}: {error}") from None
-
-
-def _shown(value) -> str:
-    return str([float(v) for v in value]) if hasattr(value, "tolist") else str(value)
+        raise ValueError(f"{what}: {error}") from None

@@ -33,8 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .polynomials import (
-    AXIS_TOLERANCE, check_stable, checked_coefficients, format_root, mirrored, on_imaginary_axis,
-    root_groups, unit_dc_factor,
+    AXIS_TOLERANCE, check_stable, checked_coefficients, cluster_mean, format_root, mirrored,
+    on_imaginary_axis, ordered_roots, unit_dc_product,
 )
 
 __all__ = ["IdobDesign", "design_eq1", "design_idob", "lowpass_order", "relative_degree",
@@ -163,21 +163,16 @@ def _checked_model(num, den, name: str):
                          f"the nominal model improper (deg N <= deg D <= {MAX_DEGREE})")
     check_stable(D, name)
     lhp, rhp = [], []
-    for zero in sum(root_groups(N), []):
-        if on_imaginary_axis(zero):
-            why = ("g_n(0) = 0 leaves no inverse at steady state" if zero == 0.0
+    roots = ordered_roots(N, f"{name}: the roots of N")
+    for zero in roots:
+        mean, spread = cluster_mean(zero, roots)
+        if on_imaginary_axis(mean, spread):
+            why = ("g_n(0) = 0 leaves no inverse at steady state" if mean == 0.0
                    else f"|Re s| <= {AXIS_TOLERANCE:g} |s|, so q cannot cancel it")
-            raise ValueError(f"{name}: the zero s = {format_root(zero)} lies on the "
+            raise ValueError(f"{name}: the zero s = {format_root(mean)} lies on the "
                              f"imaginary axis: {why}")
         (rhp if zero.real > 0.0 else lhp).append(zero)
     return N, D, lhp, rhp
-
-
-def _product(factors) -> np.ndarray:
-    result = np.array([1.0])
-    for factor in factors:
-        result = np.polymul(result, factor)
-    return result
 
 
 def design_eq1(num, den, delay: float, alpha: float = DEFAULT_ALPHA, order=None,
@@ -228,22 +223,27 @@ def design_eq1(num, den, delay: float, alpha: float = DEFAULT_ALPHA, order=None,
                          f"sends u")
     order = lowpass_order(degree, order)
     # N = N(0) l r with l(0) = r(0) = 1; taken from N itself when one side is empty
-    # (exact for section 5's models), else from the roots
+    # (exact for section 5's models), else the side with fewer roots from its roots and
+    # the other divided out of N (a repeated root is found only to ~eps^(1/m), so the
+    # side that holds it is better divided out than rebuilt)
     gain, unit = N[-1], N / N[-1]
     one = np.array([1.0])
     if not rhp:
         lhp_part, rhp_part = unit, one
     elif not lhp:
         lhp_part, rhp_part = one, unit
+    elif len(rhp) <= len(lhp):
+        rhp_part = unit_dc_product(rhp)
+        lhp_part = np.polydiv(unit, rhp_part)[0]
     else:
-        lhp_part = _product(unit_dc_factor(z) for z in lhp)
-        rhp_part = _product(unit_dc_factor(z) for z in rhp)
+        lhp_part = unit_dc_product(lhp)
+        rhp_part = np.polydiv(unit, lhp_part)[0]
     rhp_mirrored = mirrored(rhp_part)
     lowpass = one
     for _ in range(order):
         lowpass = np.polymul(lowpass, [alpha, 1.0])
     fy_den = gain * np.polymul(np.polymul(lhp_part, rhp_mirrored), lowpass)
-    zeros = tuple(w for z in rhp for w in ((z.real,) if z.imag == 0.0 else (z, z.conjugate())))
+    zeros = tuple(z.real if z.imag == 0.0 else z for z in rhp)
     return IdobDesign(None, None, None, None, float(delay), float(alpha), order,
                       D.copy(), fy_den, rhp_part.copy(), np.polymul(rhp_mirrored, lowpass),
                       N, D, zeros, str(name))

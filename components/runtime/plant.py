@@ -189,7 +189,7 @@ class GrindingCircuit(Block):
 
     Parameters
     ----------
-    elements : mapping of str to ElementParameters, optional
+    elements : mapping of str to ElementParameters or RationalElement, optional
         ``g11 g12 g21 g22``; the real plant by default.
     work : WorkMeter, optional
         Where the elements count their work (:mod:`.work`).

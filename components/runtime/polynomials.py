@@ -1,11 +1,13 @@
-"""Real polynomials for the Idob design (pure): checked coefficients, roots, factors.
+"""Real polynomials for the Idob design and the plant (pure): checked coefficients, roots.
 
 Polynomials are coefficient vectors, highest power first (as ``numpy.polyval``
-and ``scipy.signal``). This module checks a coefficient vector, sorts the
-roots of a real polynomial into real roots and complex-conjugate pairs,
-builds the real factors normalised to 1 at ``s = 0``, mirrors a polynomial
-(``p(s) -> p(-s)``) and formats roots for error messages. It is what
-:mod:`components.runtime.idob_design` factorises the nominal model with.
+and ``scipy.signal``). This module checks a coefficient vector, finds the roots of a
+real polynomial in the order refusals name them, tests them against the imaginary
+axis (a repeated root by its cluster's mean), refuses an unstable denominator
+(:func:`check_stable`: the Idob's model and the plant's elements), builds the real
+factors normalised to 1 at ``s = 0``, mirrors a polynomial (``p(s) -> p(-s)``) and
+formats roots for error messages. It is what :mod:`components.runtime.idob_design`
+factorises the nominal model with; ``components/native/eq1.c`` does the same in C.
 Standard library and numpy only.
 """
 
@@ -15,14 +17,18 @@ import numpy as np
 
 from .realisation import strip_leading_zeros
 
-__all__ = ["AXIS_TOLERANCE", "checked_coefficients", "root_groups", "on_imaginary_axis",
-           "check_stable", "unit_dc_factor", "mirrored", "format_root"]
+__all__ = ["AXIS_TOLERANCE", "CLUSTER", "checked_coefficients", "ordered_roots",
+           "cluster_mean", "on_imaginary_axis", "check_stable", "unit_dc_product",
+           "unit_dc_factor", "mirrored", "format_root"]
 
 #: A root ``s`` with ``|Re s| <= AXIS_TOLERANCE * |s|`` counts as on the imaginary
 #: axis (the origin included): simple roots are found to ~1e-15 relative, so a
 #: root on the axis never escapes, and a genuine root this close to the axis
 #: would leave a filter pole just as close to it.
 AXIS_TOLERANCE = 1e-8
+#: roots within this distance (relative) of each other are one cluster for the axis
+#: test (:func:`cluster_mean`)
+CLUSTER = 1e-3
 
 
 def checked_coefficients(values, what: str) -> np.ndarray:
@@ -63,32 +69,71 @@ def checked_coefficients(values, what: str) -> np.ndarray:
     return c
 
 
-def root_groups(coefficients) -> tuple[list[float], list[complex]]:
-    """The roots of a real polynomial: the real ones and one of each conjugate pair.
+def ordered_roots(coefficients, what: str) -> list[complex]:
+    """Every root of a real polynomial, in the order a refusal names them.
 
     Parameters
     ----------
     coefficients : sequence of float
         Real coefficients, highest power first, first one nonzero.
+    what : str
+        The polynomial in the message (``"g11: the roots of D"``).
 
     Returns
     -------
-    real : list of float
-        The real roots, with multiplicity.
-    pairs : list of complex
-        The member with positive imaginary part of each complex-conjugate
-        pair (LAPACK returns the eigenvalues of a real matrix in exact
-        conjugate pairs, so the partner is ``conj`` of it).
+    list of complex
+        Both members of each complex-conjugate pair (LAPACK returns the eigenvalues
+        of a real matrix with real ones exactly real and pairs exactly conjugate);
+        roots at the origin first, then by falling real part (taken as 0 within
+        :data:`AXIS_TOLERANCE`), then by falling imaginary part
+        (components/native/eq1.c orders them alike).
+
+    Raises
+    ------
+    ValueError
+        ``"<what> did not converge ..."`` if the eigenvalue solver fails or returns a
+        non-finite root (coefficients that span too wide a range).
     """
-    roots = np.roots(np.asarray(coefficients, dtype=float))
-    real = [float(z.real) for z in roots if z.imag == 0.0]
-    pairs = [complex(z) for z in roots if z.imag > 0.0]
-    return real, pairs
+    try:
+        with np.errstate(all="ignore"):
+            roots = np.roots(np.asarray(coefficients, dtype=float))
+    except np.linalg.LinAlgError:
+        roots = None
+    if roots is None or not np.all(np.isfinite(roots)):
+        raise ValueError(f"{what} did not converge (the coefficients span too wide a range)")
+    return sorted((complex(z) for z in roots), key=_refusal_order)
 
 
-def on_imaginary_axis(root: complex) -> bool:
-    """Whether ``root`` lies on the imaginary axis (see :data:`AXIS_TOLERANCE`)."""
-    return abs(root.real) <= AXIS_TOLERANCE * abs(root)
+def _refusal_order(z: complex) -> tuple:
+    # the origin first, then by falling real part (0 within the axis test), then imaginary
+    return (z != 0, -(0.0 if on_imaginary_axis(z) else z.real), -z.imag)
+
+
+def cluster_mean(root: complex, roots) -> tuple[complex, float]:
+    """The mean of the roots within :data:`CLUSTER` (relative) of ``root`` and their spread.
+
+    A root of multiplicity m is found only to about eps^(1/m) relative, so a repeated
+    root on the imaginary axis can come back off it, on either side.
+
+    Returns
+    -------
+    mean : complex
+        Of the cluster, ``root`` included.
+    spread : float
+        The largest distance of a member from the mean (0 for a simple root).
+    """
+    near = [z for z in roots if abs(z - root) <= CLUSTER * abs(root)]
+    mean = sum(near) / len(near)
+    return mean, max(abs(z - mean) for z in near)
+
+
+def on_imaginary_axis(root: complex, spread: float = 0.0) -> bool:
+    """Whether ``root`` lies on the imaginary axis: ``|Re s| <= AXIS_TOLERANCE |s| + spread``.
+
+    ``spread`` (:func:`cluster_mean`) is how far the roots of a repeated root scatter: the
+    axis within it counts as through it.
+    """
+    return abs(root.real) <= AXIS_TOLERANCE * abs(root) + spread
 
 
 def check_stable(den, name: str) -> None:
@@ -104,16 +149,30 @@ def check_stable(den, name: str) -> None:
     Raises
     ------
     ValueError
-        Naming the model and the pole: one on the imaginary axis (the origin
-        included) or one in the right half-plane.
+        Naming the model and the first pole in :func:`ordered_roots`' order that is on
+        the imaginary axis (the origin included; a repeated pole by its cluster,
+        :func:`cluster_mean`) or in the right half-plane; or saying that the roots did
+        not converge.
     """
-    for pole in sum(root_groups(den), []):
-        if on_imaginary_axis(pole):
-            raise ValueError(f"{name}: the pole s = {format_root(pole)} lies on the "
+    roots = ordered_roots(den, f"{name}: the roots of D")
+    for pole in roots:
+        mean, spread = cluster_mean(pole, roots)
+        if on_imaginary_axis(mean, spread):
+            raise ValueError(f"{name}: the pole s = {format_root(mean)} lies on the "
                              f"imaginary axis: Eq. (1) is for stable plants")
         if pole.real > 0.0:
             raise ValueError(f"{name}: unstable pole s = {format_root(pole)} (right "
                              f"half-plane): Eq. (1) is for stable plants")
+
+
+def unit_dc_product(roots) -> np.ndarray:
+    """The real polynomial with these roots (pairs given by both members), 1 at ``s = 0``:
+    the product of :func:`unit_dc_factor` over the real roots and one member of each pair."""
+    result = np.array([1.0])
+    for root in roots:
+        if root.imag >= 0.0:
+            result = np.polymul(result, unit_dc_factor(root))
+    return result
 
 
 def unit_dc_factor(root: complex) -> np.ndarray:
