@@ -300,3 +300,9 @@ def foreign_fmu(tmp_path_factory):
         archive.write(library, "binaries/linux64/ForeignPlant.so")
         archive.write(source / "foreign_plant.c", "sources/foreign_plant.c")
     return fmu
+
+
+def pytest_collection_modifyitems(config, items):
+    """The longest tests first on both workers (tests/longest_first.py)."""
+    from longest_first import longest_first
+    items[:] = longest_first(items)
