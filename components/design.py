@@ -11,9 +11,10 @@ loop asked for. For a plant other than the paper's it says which settings the an
 took and from where (:data:`SETTINGS`): the MPC's model is that plant's nominal matrix,
 and the fuzzy loop's gains do not enter its small-signal bound.
 
-For a plant with an element in coefficient form the loop analysis is not computed (the
-sampled-loop analysis takes section 5's form only so far); the command says so, shows
-the filters at the default alpha and exits with status 3.
+For a plant with an element in coefficient form the IDOB-FUZZY analysis runs as for any
+plant (every bound takes either form), but the IDOB-MPC one is not computed: the
+MpcPrefilter's model takes section 5's form only so far. The command says so and exits
+with status 3 when that loop was asked for (the default), and writes no configured loop.
 
     python -m components.design plants/wood_berry.toml
     idobfuzzy design plants/grinding_circuit.toml --outer mpc
@@ -226,32 +227,36 @@ def main(argv=None, prog: str = "python -m components.design") -> int:
     except (PlantFileError, StepTestError, ConfigureError) as error:
         parser.error(str(error))
     print(f"{plant.title} ({plant.path})")
-    alphas, why, status = {}, "the default alpha: no analysis for this plant", NOT_ANALYSED
-    nominal, real = plant.paper_parameters("nominal"), plant.paper_parameters("real")
-    if nominal is not None and real is not None:
+    alphas, why, status = {}, "the default alpha: no analysis for this plant", 0
+    section5 = all(plant.paper_parameters(w) is not None for w in ("nominal", "real"))
+    outers = [o for o in args.outer if o != "mpc" or section5]   # the MPC's model: section 5
+    if outers:
         from .analysis.recommend import print_recommendations
         if not is_paper_plant(plant):
             print(textwrap.fill(SETTINGS + (" The real plant is the file's [real] table."
                                             if plant.real_given else
                                             " No [real] table: the real plant is the "
                                             "nominal one, so the robust bound is 0."), 88))
-        tables = print_recommendations(args.outer, plant=real, nominal=nominal)
-        alphas = {r.loop: r.alpha for r in tables[args.outer[0]]}
-        why, status = f"recommended for the {args.outer[0]} outer loop", 0
+        tables = print_recommendations(outers, plant=plant.elements("real"),
+                                       nominal=plant.elements("nominal"))
+        alphas = {r.loop: r.alpha for r in tables[outers[0]]}
+        why = f"recommended for the {outers[0]} outer loop"
     for i in (1, 2):
         name = f"g{i}{i}"
         print(f"\nloop {i}: {plant.inputs[i - 1].name} -> {plant.outputs[i - 1].name}")
         print("\n".join(idob_lines(name, plant.nominal[name], alphas.get(i, DEFAULT_ALPHA), why)))
-    if status:
+    if outers != list(args.outer):
+        status = NOT_ANALYSED
         print("\n" + textwrap.fill(
-            "loop analysis (robust, coupled and noise bounds, recommended alpha): not "
-            "computed for this plant: the sampled-loop analysis takes elements in section "
-            "5's form (K, zero, T1, T2, delay) only so far, and an element of this file is "
-            "in coefficient form. No other plant's settings are used instead.", 88))
-        if args.configure is not None:
-            print(f"\nnothing written to {args.configure}: the loop's MPC model and the gain "
-                  f"tuning take section 5's form only")
-    elif args.configure is not None:
+            "IDOB-MPC loop analysis (coupled bound, recommended alpha): not computed for this "
+            "plant: the MpcPrefilter's model takes elements in section 5's form (K, zero, T1, "
+            "T2, delay) only so far, and an element of this file is in coefficient form. No "
+            "other plant's settings are used instead.", 88))
+    if args.configure is not None and not section5:
+        status = NOT_ANALYSED
+        print(f"\nnothing written to {args.configure}: the loop's MPC model and the gain "
+              f"tuning take section 5's form only")
+    elif args.configure is not None and not status:
         status = _configure(args, plant, tables, gains)
     return status
 

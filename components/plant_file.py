@@ -33,9 +33,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .runtime.coefficients import coefficient_values
 from .runtime.idob_design import MAX_DEGREE, design_eq1
-from .runtime.plant import ELEMENTS, FIELDS, ElementParameters, element_transfer_function
+from .runtime.plant import (
+    ELEMENTS, FIELDS, ElementParameters, RationalElement, element_transfer_function,
+    element_values,
+)
 
 __all__ = ["PlantFileError", "Element", "Signal", "Plant", "load_plant", "plant_from_text",
            "PLANTS", "DEFAULT_PLANT"]
@@ -73,6 +75,14 @@ class Element:
         """``g(0) = N(0) / D(0)``: its sign is the loop's direction."""
         return self.num[-1] / self.den[-1]
 
+    @property
+    def runtime(self):
+        """The element as the runtime and the analysis take it: its section 5
+        :class:`ElementParameters`, or a :class:`RationalElement` in coefficient form."""
+        if self.parameters is not None:
+            return self.parameters
+        return RationalElement(tuple(self.num), tuple(self.den), self.delay)
+
 
 @dataclass(frozen=True)
 class Signal:
@@ -105,6 +115,11 @@ class Plant:
         found = {k: e.parameters for k, e in elements.items()}
         return found if all(p is not None for p in found.values()) else None
 
+    def elements(self, which: str = "nominal") -> dict:
+        """``{g11: element ...}`` of ``which`` (``"nominal"`` or ``"real"``), each in its own
+        form (:attr:`Element.runtime`)."""
+        return {name: element.runtime for name, element in getattr(self, which).items()}
+
     def plant_values(self, which: str = "real") -> dict[str, float]:
         """The GrindingCircuit FMU's parameters that make it the ``which`` plant.
 
@@ -112,23 +127,13 @@ class Plant:
         ``g11_den[1..9]`` and ``g11_delay`` (:mod:`components.runtime.coefficients`).
         """
         values = {}
-        for name, element in getattr(self, which).items():
-            values.update(_element_values(name, element, name))
+        for name, element in self.elements(which).items():
+            values.update(element_values(element, name, f"{name}_"))
         return values
 
     def idob_values(self, loop: int) -> dict[str, float]:
         """The Idob FMU's model parameters for loop ``loop`` (1 or 2): the nominal ``g_ii``."""
-        return _element_values(f"g{loop}{loop}", self.nominal[f"g{loop}{loop}"], "nominal")
-
-
-def _element_values(name: str, element: Element, prefix: str) -> dict[str, float]:
-    """``element`` as FMU parameters: ``<name>_K ...`` (the plant) or ``K ...`` (an Idob,
-    ``prefix == "nominal"``) in section 5's form, else the coefficient form ``<prefix>_num``."""
-    head = "" if prefix == "nominal" else f"{name}_"
-    if element.parameters is not None:
-        return {f"{head}{f}": float(getattr(element.parameters, f)) for f in FIELDS}
-    return {**coefficient_values(prefix, element.num, element.den),
-            f"{head}delay": float(element.delay)}
+        return element_values(self.nominal[f"g{loop}{loop}"].runtime, "nominal", "")
 
 
 def _number(where: str, key: str, value, low: float | None = None) -> float:

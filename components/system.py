@@ -122,9 +122,11 @@ def loop_parameters(alpha=(idob.DEFAULT_ALPHA, idob.DEFAULT_ALPHA),
         False gives the FUZZY-only baseline (estimation continues).
     nominal : mapping, optional
         Nominal elements the Idobs are designed on (``g11`` for loop 1,
-        ``g22`` for loop 2); the paper's nominal model by default.
+        ``g22`` for loop 2), each an ``ElementParameters`` or a ``RationalElement``
+        (:func:`components.runtime.plant.element_values`); the paper's nominal model by
+        default.
     plant_elements : mapping, optional
-        Plant elements; the plant's defaults (the real plant) if omitted.
+        Plant elements (either form); the plant's defaults (the real plant) if omitted.
     gains : mapping int -> (GE, GCE, GU), optional
         Fuzzy gains per loop; :data:`components.runtime.fuzzy_pi.DEFAULT_GAINS` by default.
     excitation : mapping, optional
@@ -147,13 +149,10 @@ def loop_parameters(alpha=(idob.DEFAULT_ALPHA, idob.DEFAULT_ALPHA),
     params: dict[str, dict] = {name: {} for name in topology.instances}
     if plant_elements is not None:
         for element, p in plant_elements.items():
-            for field in plant.FIELDS:
-                params["plant"][f"{element}_{field}"] = float(getattr(p, field))
+            params["plant"].update(plant.element_values(p, element, f"{element}_"))
     for i in (1, 2):
-        g = nominal[f"g{i}{i}"]
-        params[f"idob{i}"].update(K=g.K, zero=g.zero, T1=g.T1, T2=g.T2,
-                                  delay=g.delay, alpha=float(alpha[i - 1]),
-                                  enabled=bool(idob_enabled))
+        params[f"idob{i}"].update(plant.element_values(nominal[f"g{i}{i}"], "nominal", ""),
+                                  alpha=float(alpha[i - 1]), enabled=bool(idob_enabled))
         params[f"idob{i}"].update(idob_extra or {})
         if f"fuzzy{i}" in params:
             GE, GCE, GU = gains[i]

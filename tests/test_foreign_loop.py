@@ -75,9 +75,9 @@ def test_a_kept_ssp_holds_the_foreign_fmu_and_reruns_in_libcosim_and_ecos(
     assert record.error is None and record.stable
     archive = tmp_path / "foreign_fig6.ssp"
     with zipfile.ZipFile(archive) as ssp:
-        assert "resources/WrappedPlant.fmu" in ssp.namelist()
-        ssp.extract("resources/WrappedPlant.fmu", tmp_path)
-    with zipfile.ZipFile(tmp_path / "resources" / "WrappedPlant.fmu") as wrapped:
+        assert "resources/ForeignPlant_wrapped.fmu" in ssp.namelist()     # names it
+        ssp.extract("resources/ForeignPlant_wrapped.fmu", tmp_path)
+    with zipfile.ZipFile(tmp_path / "resources" / "ForeignPlant_wrapped.fmu") as wrapped:
         assert "resources/plant/binaries/linux64/ForeignPlant.so" in wrapped.namelist()
     ours = simulate(loop_system(native_dir, loop_parameters(excitation=excitation)), 0.1, 200.0,
                     mode="jacobi", progress=False)
@@ -192,7 +192,7 @@ def test_monte_carlo_around_a_foreign_plant_perturbs_the_idobs_model(foreign_fmu
                                           fmu_names=FOREIGN_NAMES, traces=True)
     assert summary["perturbed"].startswith("nominal") and not summary["failed_samples"]
     with zipfile.ZipFile(tmp_path / "monte_carlo" / "runs" / "sample_0_idob_mpc.ssp") as ssp:
-        assert "resources/WrappedPlant.fmu" in ssp.namelist()      # the runs were around it
+        assert "resources/ForeignPlant_wrapped.fmu" in ssp.namelist()   # the runs: around it
     with pytest.raises(ValueError, match="schemes without Idobs \\['fuzzy'\\]"):
         monte_carlo.run_monte_carlo(1, out=tmp_path / "b", fmus=native_dir,
                                     scheduler=dask_scheduler, schemes=("idob_fuzzy", "fuzzy"),

@@ -27,7 +27,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..runtime.idob import design_idob
+from ..runtime.idob_design import design_for
 from ..runtime.lti import realise
 from ..runtime.plant import NOMINAL, REAL, element_transfer_function
 from ..runtime.timing import TIME_TOLERANCE
@@ -116,7 +116,7 @@ class SampledLoop:
         self.models, self.filters = {}, {}
         for i in (1, 2):
             g = nominal[f"g{i}{i}"]
-            design = design_idob(g.K, g.zero, g.T1, g.T2, g.delay, float(alpha[i - 1]), order)
+            design = design_for(g, float(alpha[i - 1]), order)
             self.models[i] = _element(*design.nominal_num_den(), g.delay, step, i)
             A, B, C, D = realise(design.fy_num, design.fy_den)
             phi, _, gamma, _ = zoh_discretise(A, B, 0.0, step)

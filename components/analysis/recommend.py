@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..runtime.idob import design_idob
+from ..runtime.idob_design import design_for
 from ..runtime.plant import NOMINAL, REAL
 from . import mpc_loop, sampled_loop
 from .bisection import boundary
@@ -50,7 +50,7 @@ class Recommendation:
 
 def noise_gain(nominal, alpha: float, order=None) -> float:
     """``max_w |F_y(jw)|``: how much of the measurement noise reaches u."""
-    d = design_idob(nominal.K, nominal.zero, nominal.T1, nominal.T2, nominal.delay, alpha, order)
+    d = design_for(nominal, alpha, order)
     s = 1j * FREQUENCIES
     return float(np.max(np.abs(np.polyval(d.fy_num, s) / np.polyval(d.fy_den, s))))
 

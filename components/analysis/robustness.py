@@ -16,9 +16,12 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ..runtime.idob import design_idob
-from ..runtime.plant import ElementParameters, element_transfer_function
+from ..runtime.idob_design import design_for
+from ..runtime.plant import ElementParameters, RationalElement, element_transfer_function
 from .bisection import boundary
+
+#: a nominal or real element in either form (components.runtime.plant)
+Element = ElementParameters | RationalElement
 
 __all__ = ["FREQUENCIES", "uncertainty_magnitude", "q_magnitude", "robust_norm",
            "robust_margin", "robust_alpha_min"]
@@ -27,14 +30,14 @@ __all__ = ["FREQUENCIES", "uncertainty_magnitude", "q_magnitude", "robust_norm",
 FREQUENCIES = np.logspace(-4, 2, 20001)
 
 
-def _response(p: ElementParameters, w: np.ndarray) -> np.ndarray:
+def _response(p: Element, w: np.ndarray) -> np.ndarray:
     num, den, delay = element_transfer_function(p)
     s = 1j * w
     return np.polyval(num, s) / np.polyval(den, s) * np.exp(-delay * s)
 
 
-def uncertainty_magnitude(nominal: ElementParameters,
-                          plants: Sequence[ElementParameters] | None = None,
+def uncertainty_magnitude(nominal: Element,
+                          plants: Sequence[Element] | None = None,
                           weight: Callable[[np.ndarray], np.ndarray] | None = None,
                           w: np.ndarray = FREQUENCIES) -> np.ndarray:
     """``max over plants |g/g_n - 1|`` (or ``|weight(jw)|``) on the grid ``w``.
@@ -57,25 +60,24 @@ def q_magnitude(alpha: float, order: int, w: np.ndarray = FREQUENCIES) -> np.nda
     return (1.0 + (alpha * w) ** 2) ** (-order / 2.0)
 
 
-def _order(nominal: ElementParameters, order: int | None) -> int:
-    return design_idob(nominal.K, nominal.zero, nominal.T1, nominal.T2, nominal.delay,
-                       1.0, order).order
+def _order(nominal: Element, order: int | None) -> int:
+    return design_for(nominal, 1.0, order).order
 
 
-def robust_norm(nominal: ElementParameters, alpha: float, order: int | None = None,
+def robust_norm(nominal: Element, alpha: float, order: int | None = None,
                 plants=None, weight=None, w: np.ndarray = FREQUENCIES) -> float:
     """``max_w |q(jw) Delta(jw)|`` at ``alpha``."""
     delta = uncertainty_magnitude(nominal, plants, weight, w)
     return float(np.max(q_magnitude(alpha, _order(nominal, order), w) * delta))
 
 
-def robust_margin(nominal: ElementParameters, alpha: float, order: int | None = None,
+def robust_margin(nominal: Element, alpha: float, order: int | None = None,
                   plants=None, weight=None) -> float:
     """``1 - ||q Delta||_inf``: positive means robustly stable, with that much to spare."""
     return 1.0 - robust_norm(nominal, alpha, order, plants, weight)
 
 
-def robust_alpha_min(nominal: ElementParameters, order: int | None = None, plants=None,
+def robust_alpha_min(nominal: Element, order: int | None = None, plants=None,
                      weight=None, w: np.ndarray = FREQUENCIES,
                      bracket=(1e-3, 1e4), bound: float = 1.0) -> float:
     """Smallest alpha with ``||q Delta||_inf < bound`` (to a relative 1e-6).

@@ -104,7 +104,8 @@ def wrapped_plant_fmu(plant_fmu, names=ROLES, folder: Path = WRAPPED_FOLDER,
     names : (str, str, str, str)
         Its variables for u1, u2 (inputs) and y1, y2 (outputs).
     folder : Path
-        Where the builds go: ``<folder>/<hash>/WrappedPlant.fmu``; builders that race each
+        Where the builds go: ``<folder>/<hash>/<plant FMU's name>_wrapped.fmu`` (so an
+        ``.ssp`` that holds it names the plant FMU); builders that race each
         write their own temporary file and rename the same bytes into place.
     cache : Path or None
         The compiler cache.
@@ -130,7 +131,7 @@ def wrapped_plant_fmu(plant_fmu, names=ROLES, folder: Path = WRAPPED_FOLDER,
         sources = Path(tmp) / "sources"
         c_files, guid = stage_sources(_NAME, sources, WRAPPER, extra={"wrapped.h": header})
         digest = hashlib.sha256(guid.encode() + plant_fmu.read_bytes()).hexdigest()[:16]
-        final = Path(folder) / digest / f"{_NAME}.fmu"
+        final = Path(folder) / digest / f"{plant_fmu.stem}_wrapped.fmu"
         if final.is_file():
             return final
         binary = compile_target("linux64", _NAME, sources, c_files, cache)

@@ -37,7 +37,8 @@ from .polynomials import (
     on_imaginary_axis, ordered_roots, unit_dc_product,
 )
 
-__all__ = ["IdobDesign", "design_eq1", "design_idob", "lowpass_order", "relative_degree",
+__all__ = ["IdobDesign", "design_eq1", "design_idob", "design_for", "lowpass_order",
+           "relative_degree",
            "DEFAULT_ALPHA", "MAX_ORDER", "MAX_DEGREE", "EQ1"]
 
 #: Default filter time constant alpha in s; how it was chosen: docs/design-analysis.md.
@@ -298,3 +299,26 @@ def design_idob(K: float, zero: float, T1: float, T2: float, delay: float,
                         delay, alpha, order, name)
     return dataclasses.replace(design, K=float(K), zero=float(zero), T1=float(T1),
                                T2=float(T2))
+
+
+def design_for(element, alpha: float = DEFAULT_ALPHA, order=None,
+               name: str = "g_n") -> IdobDesign:
+    """The Idob design for a nominal element in either form.
+
+    Parameters
+    ----------
+    element : ElementParameters or RationalElement
+        Section 5's ``K, zero, T1, T2, delay`` (:func:`design_idob`) or the coefficient
+        form's ``num, den, delay`` (:func:`design_eq1`), as in
+        :mod:`components.runtime.plant`.
+    alpha, order, name
+        As for :func:`design_eq1`.
+
+    Returns
+    -------
+    IdobDesign
+    """
+    if hasattr(element, "K"):
+        return design_idob(element.K, element.zero, element.T1, element.T2, element.delay,
+                           alpha, order, name)
+    return design_eq1(element.num, element.den, element.delay, alpha, order, name)

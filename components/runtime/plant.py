@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .coefficients import coefficient_form, coefficient_parameters
+from .coefficients import coefficient_form, coefficient_parameters, coefficient_values
 from .interface import Block, Interface, Parameter, Port
 from .lti import DelayedLTI
 from .polynomials import check_stable
@@ -29,7 +29,7 @@ from .state import entries
 FIELDS = ("K", "zero", "T1", "T2", "delay")
 
 __all__ = ["ElementParameters", "RationalElement", "NOMINAL", "REAL", "ELEMENTS", "FIELDS",
-           "element_transfer_function", "GrindingCircuit", "INTERFACE"]
+           "element_transfer_function", "element_values", "GrindingCircuit", "INTERFACE"]
 
 
 @dataclass(frozen=True)
@@ -142,6 +142,31 @@ def element_transfer_function(p):
     num = p.K * np.array([p.zero, 1.0])
     den = np.polymul([p.T1, 1.0], [p.T2, 1.0])
     return num, den, p.delay
+
+
+def element_values(element, prefix: str, head: str) -> dict[str, float]:
+    """An element (either form) as FMU parameter values.
+
+    Parameters
+    ----------
+    element : ElementParameters or RationalElement
+    prefix : str
+        The coefficient form's prefix: ``"g11"`` for the plant's element, ``"nominal"``
+        for an Idob's model (:mod:`.coefficients`).
+    head : str
+        Before the section 5 names and ``delay``: ``"g11_"`` for the plant, ``""`` for an
+        Idob.
+
+    Returns
+    -------
+    dict
+        ``<head>K ... <head>delay``, or ``<prefix>_num[i]``, ``<prefix>_den[i]`` and
+        ``<head>delay``.
+    """
+    if isinstance(element, RationalElement):
+        return {**coefficient_values(prefix, element.num, element.den),
+                f"{head}delay": float(element.delay)}
+    return {f"{head}{f}": float(getattr(element, f)) for f in FIELDS}
 
 
 _FIELD_TEXT = {
