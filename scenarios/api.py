@@ -67,7 +67,7 @@ class Scenario:
         ``plot(scenario, results, out_dir) -> list of Path``.
     extra_metrics : callable, optional
         ``extra(scenario, results) -> dict`` stored under ``"scenario_metrics"``.
-    plant_fmu : str, optional
+    plant_fmu, fmu_names : str and four names, optional
         Recorded in ``metrics.json`` when the cases run around a plant FMU.
     """
 
@@ -77,8 +77,10 @@ class Scenario:
     setup: Experiment = field(default_factory=lambda: Experiment(1500.0))
     plot: Callable | None = None
     extra_metrics: Callable | None = None
-    #: the plant FMU every case runs around (:mod:`scenarios.plant_fmu`), if any
+    #: the plant FMU every case runs around (:mod:`scenarios.plant_fmu`) and its names
+    #: for u1 u2 y1 y2, if any
     plant_fmu: str | None = None
+    fmu_names: tuple = ()
 
     def experiment(self, stop_time: float | None = None, engine: str = "master") -> Experiment:
         """:attr:`setup` for one run (``stop_time`` shortens it, ``engine`` picks the engine)."""
@@ -245,7 +247,8 @@ def run_scenario(scenario: Scenario, out_dir: Path = DEFAULT_RESULTS,
     summary = {"scenario": scenario.name, "title": scenario.title, "engine": engine,
                "step_size": experiment.step_size, "stop_time": experiment.stop_time,
                "interrupted": False, "cases": {}, "errors": {},
-               **({"plant_fmu": scenario.plant_fmu} if scenario.plant_fmu else {})}
+               **({"plant_fmu": scenario.plant_fmu, "fmu_names": list(scenario.fmu_names)}
+                  if scenario.plant_fmu else {})}
     results, current = [], None
     try:
         try:
@@ -298,9 +301,12 @@ def scenario_main(build: Callable[[], Scenario], argv=None, prog: str | None = N
     quiet(args.verbose)
     args.out = plant_fmu_out(parser, args)
     if args.plant_fmu is not None:
+        if args.engine != "master":
+            parser.error("--plant-fmu runs on the master only (the reference simulator "
+                         "knows only our blocks)")
         scenario = replace(scenario, cases=around_plant_fmu(scenario.cases, args.plant_fmu,
                                                             args.fmu_names),
-                           plant_fmu=str(args.plant_fmu))
+                           plant_fmu=str(args.plant_fmu), fmu_names=args.fmu_names)
     stop_on_sigterm()
     print(f"{scenario.name}: {scenario.title}")
     try:

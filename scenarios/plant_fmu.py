@@ -6,8 +6,10 @@ sweep and the Monte Carlo study closes every case's loop around that FMU
 the disturbances and the noise as our plant does). The FMU is the plant of every case:
 a case's own plant settings (the paper's real plant, or the nominal one where a
 scenario asks for no mismatch) do not apply to it and are dropped, and each case's label
-says which FMU it ran on. The results go to ``<out>/<the FMU's name>/``, and each study
-records the FMU and its names. Standard library only here.
+says which FMU it ran on. The results go to ``<out>/<the FMU's name>/``, and each study's
+``metrics.json`` records the FMU and its names (``plant_fmu``, ``fmu_names``). The
+reference simulator knows only our blocks: a scenario with ``--engine reference`` refuses
+``--plant-fmu``. Standard library only here.
 """
 
 from __future__ import annotations

@@ -275,31 +275,44 @@ def dask_scheduler():
 
 
 # -- a plant FMU from another toolchain (tests/foreign_plant/) ---------------------------
+def _hand_written_fmu(tmp_path_factory, folder_name: str, identifier: str) -> Path:
+    """The FMU of ``tests/<folder_name>/`` (one C file and its modelDescription), built with
+    cc for linux64."""
+    import shutil
+    import subprocess
+    import zipfile
+
+    from components.native.build import fmi_headers
+    if shutil.which("cc") is None:
+        pytest.skip("no C compiler")
+    source = Path(__file__).parent / folder_name
+    c_file = next(source.glob("*.c"))
+    folder = tmp_path_factory.mktemp(folder_name)
+    library = folder / f"{identifier}.so"
+    subprocess.run(["cc", "-std=c99", "-Wall", "-Werror", "-O2", "-fPIC", "-shared",
+                    f"-I{fmi_headers()}", "-o", str(library), str(c_file), "-lm"],
+                   check=True, capture_output=True)
+    fmu = folder / f"{identifier}.fmu"
+    with zipfile.ZipFile(fmu, "w") as archive:
+        archive.write(source / "modelDescription.xml", "modelDescription.xml")
+        archive.write(library, f"binaries/linux64/{identifier}.so")
+        archive.write(c_file, f"sources/{c_file.name}")
+    return fmu
+
+
 @pytest.fixture(scope="session")
 def foreign_fmu(tmp_path_factory):
     """tests/foreign_plant/: a hand-written FMI 2.0 CS plant FMU that shares no code with
     ours (the paper's perturbed plant, its lags in modal form, stepped exactly), built with
     cc; its variables are ``native_helpers.FOREIGN_NAMES``."""
-    import shutil
-    import subprocess
-    import zipfile
-    from pathlib import Path
+    return _hand_written_fmu(tmp_path_factory, "foreign_plant", "ForeignPlant")
 
-    from components.native.build import fmi_headers
-    if shutil.which("cc") is None:
-        pytest.skip("no C compiler")
-    source = Path(__file__).parent / "foreign_plant"
-    folder = tmp_path_factory.mktemp("foreign")
-    library = folder / "ForeignPlant.so"
-    subprocess.run(["cc", "-std=c99", "-Wall", "-Werror", "-O2", "-fPIC", "-shared",
-                    f"-I{fmi_headers()}", "-o", str(library), str(source / "foreign_plant.c"),
-                    "-lm"], check=True, capture_output=True)
-    fmu = folder / "ForeignPlant.fmu"
-    with zipfile.ZipFile(fmu, "w") as archive:
-        archive.write(source / "modelDescription.xml", "modelDescription.xml")
-        archive.write(library, "binaries/linux64/ForeignPlant.so")
-        archive.write(source / "foreign_plant.c", "sources/foreign_plant.c")
-    return fmu
+
+@pytest.fixture(scope="session")
+def faulty_fmu(tmp_path_factory):
+    """tests/faulty_plant/: a first-order plant FMU that fails on purpose (the faults: the
+    environment variable FAULTY_PLANT, read when it is instantiated; variables v1 v2 y1 y2)."""
+    return _hand_written_fmu(tmp_path_factory, "faulty_plant", "FaultyPlant")
 
 
 def pytest_collection_modifyitems(config, items):

@@ -867,7 +867,8 @@ int core_get_state(Instance *m, void **handle, const char *call)
     Writer w = {NULL, 0, 0, 0};
     if (serialize(m, &w)) {
         free(w.data);
-        return refuse(m, "%s: out of memory", call);
+        return refuse(m, "%s: the FMU state could not be written (out of memory, or a "
+                         "wrapped plant FMU could not save its own)", call);
     }
     return store(m, handle, w.data, w.size);
 }

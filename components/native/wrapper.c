@@ -45,7 +45,8 @@ struct ModelBlock {
     fmi2Component plant;
     fmi2CallbackFunctions callbacks;
     double yp[2];
-    char said[512]; /* the plant FMU's last log message */
+    char said[512];   /* the plant FMU's last warning or error during the current call */
+    char broken[ERR_SIZE]; /* why the plant FMU takes no further call (fatal, a lost state) */
 };
 
 static const fmi2ValueReference U[2] = WRAPPED_U, Y[2] = WRAPPED_Y;
@@ -53,8 +54,9 @@ static const fmi2ValueReference U[2] = WRAPPED_U, Y[2] = WRAPPED_Y;
 static void heard(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
                   fmi2String category, fmi2String message, ...)
 {
-    (void)instance, (void)status, (void)category;
+    (void)instance, (void)category;
     ModelBlock *b = (ModelBlock *)env;
+    if (status < fmi2Warning) return; /* what a refusal is blamed on: warnings and worse */
     va_list args;
     va_start(args, message);
     vsnprintf(b->said, sizeof b->said, message ? message : "", args);
@@ -64,15 +66,28 @@ static void heard(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status 
 /* -1 naming the plant FMU's call and status, with what it said */
 static int plant_refused(ModelBlock *b, const char *call, fmi2Status status, Err *err)
 {
-    return err_set(err, "the plant FMU %s: fmi2%s returned status %d%s%s", WRAPPED_IDENTIFIER,
-                   call, (int)status, b->said[0] ? ": " : "", b->said);
+    err_set(err, "the plant FMU %s: fmi2%s returned status %d%s%s", WRAPPED_IDENTIFIER, call,
+            (int)status, b->said[0] ? ": " : "", b->said);
+    if (status == fmi2Fatal) /* FMI 2.0: after fatal the instance takes no further call */
+        snprintf(b->broken, sizeof b->broken, "%.900s", err->text);
+    return -1;
 }
 
+/* one call into the plant FMU: its messages of this call only, a refusal named */
 #define CALL(b, name, ...)                                                                 \
     do {                                                                                   \
+        (b)->said[0] = '\0';                                                               \
         fmi2Status status_ = (b)->name(__VA_ARGS__);                                       \
         if (status_ > fmi2Warning) return plant_refused((b), #name, status_, err);         \
     } while (0)
+
+/* -1 if the plant FMU can take no further call, saying why */
+static int usable(const ModelBlock *b, Err *err)
+{
+    return b->broken[0] ? err_set(err, "WrappedPlant: the plant FMU takes no further call: %s",
+                                  b->broken)
+                        : 0;
+}
 
 /* the wrapper's root folder (its binary is <root>/binaries/linux64/<id>.so) into `root` */
 static int wrapper_root(char *root, Err *err)
@@ -80,6 +95,10 @@ static int wrapper_root(char *root, Err *err)
     Dl_info info;
     if (!dladdr((void *)wrapper_root, &info) || !info.dli_fname)
         return err_set(err, "cannot find the wrapper's own binary (dladdr)");
+    /* the plant FMU holds a pointer to `heard` in this library: keep the library mapped
+     * while it lives, even if the host unloads and reloads the wrapper (ecos does) */
+    if (!dlopen(info.dli_fname, RTLD_LAZY | RTLD_NOLOAD | RTLD_NODELETE))
+        return err_set(err, "cannot pin the wrapper's own binary: %s", dlerror());
     if (!realpath(info.dli_fname, root)) return err_set(err, "cannot resolve %s", info.dli_fname);
     for (int up = 0; up < 3; up++) { /* <id>.so, linux64, binaries */
         char *slash = strrchr(root, '/');
@@ -107,7 +126,11 @@ static int load(ModelBlock *b, double t_start, Err *err)
     if (wrapper_root(root, err)) return -1;
     snprintf(path, sizeof path, "%s/resources/%s/binaries/linux64/%s.so", root, WRAPPED_FOLDER,
              WRAPPED_IDENTIFIER);
+#ifdef RTLD_DEEPBIND /* the plant's own fmi2 functions, even if the host loaded ours globally */
+    b->library = dlopen(path, RTLD_NOW | RTLD_LOCAL | RTLD_DEEPBIND);
+#else
     b->library = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+#endif
     if (!b->library) return err_set(err, "cannot load the plant FMU's binary: %s", dlerror());
 #define RESOLVE(name)                                                                      \
     b->name = (fmi2##name##TYPE *)dlsym(b->library, "fmi2" #name);                         \
@@ -119,7 +142,9 @@ static int load(ModelBlock *b, double t_start, Err *err)
     b->callbacks = (fmi2CallbackFunctions){heard, calloc, free, NULL, b};
     b->plant = b->Instantiate("plant", fmi2CoSimulation, WRAPPED_GUID, uri, &b->callbacks,
                               fmi2False, fmi2False);
-    if (!b->plant) return plant_refused(b, "Instantiate", fmi2Error, err);
+    if (!b->plant)
+        return err_set(err, "the plant FMU %s: fmi2Instantiate returned no instance%s%s",
+                       WRAPPED_IDENTIFIER, b->said[0] ? ": " : "", b->said);
     CALL(b, SetupExperiment, b->plant, fmi2False, 0.0, t_start, fmi2False, 0.0);
     CALL(b, EnterInitializationMode, b->plant);
     CALL(b, ExitInitializationMode, b->plant);
@@ -147,7 +172,7 @@ void model_free(ModelBlock *b)
 {
     if (!b) return;
     if (b->plant) {
-        b->Terminate(b->plant);
+        if (!b->broken[0]) b->Terminate(b->plant);
         b->FreeInstance(b->plant);
     }
     if (b->library) dlclose(b->library);
@@ -156,6 +181,7 @@ void model_free(ModelBlock *b)
 
 int model_evaluate(const ModelBlock *b, const double *in, double *out, Err *err)
 {
+    if (usable(b, err)) return -1;
     double d_out1 = in[IN_d_out1], d_out2 = in[IN_d_out2], n1 = in[IN_n1], n2 = in[IN_n2];
     out[OUT_y1] = b->yp[0] + d_out1;
     out[OUT_y2] = b->yp[1] + d_out2;
@@ -183,27 +209,39 @@ static int plant_step(ModelBlock *b, double t, double h, const double *v, double
 int model_step(ModelBlock *b, double t, double h, const double *in, Err *err)
 {
     double v[2] = {in[IN_u1] + in[IN_d_in1], in[IN_u2] + in[IN_d_in2]}, yp[2];
+    if (usable(b, err)) return -1;
     if (!isfin(v[0]) || !isfin(v[1]))
         return err_set(err, "WrappedPlant: u + d_in = (%s, %s) is not finite", R(v[0]),
                        R(v[1]));
     fmi2FMUstate before = NULL;
-    CALL(b, GetFMUstate, b->plant, &before);
-    int failed = plant_step(b, t, h, v, yp, err);
-    if (failed) {
-        err_prefix(err, "WrappedPlant: the step to t = %s is refused: ", R(t + h));
-        b->SetFMUstate(b->plant, before);
-    } else {
-        b->yp[0] = yp[0];
-        b->yp[1] = yp[1];
+    int failed = 0;
+    b->said[0] = '\0';
+    fmi2Status status = b->GetFMUstate(b->plant, &before);
+    if (status > fmi2Warning)
+        failed = plant_refused(b, "GetFMUstate", status, err);
+    else if ((failed = plant_step(b, t, h, v, yp, err)) != 0 && !b->broken[0]) {
+        b->said[0] = '\0';
+        status = b->SetFMUstate(b->plant, before); /* the refused step undone */
+        if (status > fmi2Warning) {
+            char refused[640];
+            snprintf(refused, sizeof refused, "%.600s", err->text);
+            err_set(err, "%s; and putting its state back failed (status %d%s%.200s)", refused,
+                    (int)status, b->said[0] ? ": " : "", b->said);
+            snprintf(b->broken, sizeof b->broken, "%.900s", err->text);
+        }
     }
-    b->FreeFMUstate(b->plant, &before);
+    if (failed)
+        err_prefix(err, "WrappedPlant: the step to t = %s is refused: ", R(t + h));
+    else
+        b->yp[0] = yp[0], b->yp[1] = yp[1];
+    if (before && !(status == fmi2Fatal)) b->FreeFMUstate(b->plant, &before);
     return failed ? -1 : 0;
 }
 
 MODEL_NOT_TUNABLE
 
-/* the plant FMU's serialized state (its size, then its bytes) and yp; a failure to
- * serialize leaves a size of 0, which model_load refuses */
+/* the plant FMU's serialized state (its size, then its bytes) and yp; if the plant FMU
+ * cannot serialize its state the writer fails, and the core refuses the FMU state */
 void model_save(const ModelBlock *b, Writer *w)
 {
     fmi2FMUstate state = NULL;
@@ -216,7 +254,7 @@ void model_save(const ModelBlock *b, Writer *w)
         w_u64(w, size);
         w_bytes(w, bytes, size);
     } else {
-        w_u64(w, 0);
+        w->failed = 1; /* the core refuses the state: the plant FMU's could not be saved */
     }
     free(bytes);
     if (state) b->FreeFMUstate(b->plant, &state);
@@ -240,6 +278,12 @@ int model_load(ModelBlock *b, Reader *r, double time)
     b->FreeFMUstate(b->plant, &state);
     if (status > fmi2Warning) return plant_refused(b, "SetFMUstate", status, err);
     r->pos += 8 + (size_t)size;
-    return r_real(r, &b->yp[0], "wrapped.yp[0]") || r_real(r, &b->yp[1], "wrapped.yp[1]") ? -1
-                                                                                          : 0;
+    double saved[2];
+    if (r_real(r, &saved[0], "wrapped.yp[0]") || r_real(r, &saved[1], "wrapped.yp[1]"))
+        return -1;
+    CALL(b, GetReal, b->plant, Y, 2, b->yp); /* the outputs are the restored plant's own */
+    if (saved[0] != b->yp[0] || saved[1] != b->yp[1])
+        return err_set(err, "wrapped.yp = (%s, %s) are not the restored plant FMU's outputs "
+                            "(%s, %s)", R(saved[0]), R(saved[1]), R(b->yp[0]), R(b->yp[1]));
+    return 0;
 }

@@ -7,12 +7,21 @@ it under ``resources/plant/``: inputs ``u1 u2 d_in1 d_in2 d_out1 d_out2 n1 n2``,
 kept in ``build/wrapped/<hash>/`` (a hash of the plant FMU's bytes, the names and our
 sources) and reused. What the plant FMU must be:
 
-- FMI 2.0 co-simulation, with a ``linux64`` binary (the wrapper runs where it is built);
+- a readable FMI 2.0 co-simulation FMU with a ``linux64`` binary (the wrapper runs where
+  it is built), a C identifier as its modelIdentifier and a GUID without quotes or
+  backslashes;
 - ``canGetAndSetFMUstate`` and ``canSerializeFMUstate`` (a refused step is put back, and
-  the runner's states hold the plant's);
+  the runner's states hold the plant's), several instances per process and no execution
+  tool (a restored state instantiates it again beside the running one);
 - the four named variables Reals of the right causality, and ``y1``, ``y2`` not
-  depending on ``u1``, ``u2`` at the same instant (declared ``dependencies`` without them:
-  FMI 2.0 reads a missing ``dependencies`` as "on every input").
+  depending on ``u1``, ``u2`` at the same instant, in ``<Outputs>`` and
+  ``<InitialUnknowns>`` (declared ``dependencies`` without them: FMI 2.0 reads a missing
+  entry or ``dependencies`` as "on every input").
+
+If the plant FMU fails fatally, or refuses a step and then cannot put its state back,
+the wrapper refuses every later call, saying why (only freeing the instance is left).
+The plant FMU's own log messages are not passed on to the host; the last warning or
+error of a refused call is part of the wrapper's message.
 
 The wrapper takes the plant FMU's ``canHandleVariableCommunicationStepSize``. Standard
 library and FMPy (to read the modelDescription).
@@ -21,6 +30,7 @@ library and FMPy (to read the modelDescription).
 from __future__ import annotations
 
 import hashlib
+import re
 import tempfile
 import zipfile
 from pathlib import Path
@@ -37,12 +47,23 @@ WRAPPED_FOLDER = Path(__file__).resolve().parents[2] / "build" / "wrapped"
 _NAME = "WrappedPlant"
 
 
+def _read(plant_fmu: Path):
+    """The plant FMU's model description and member names; ``ValueError`` names the FMU."""
+    from fmpy import read_model_description
+    try:
+        with zipfile.ZipFile(plant_fmu) as archive:
+            members = set(archive.namelist())
+        return read_model_description(str(plant_fmu)), members
+    except Exception as error:      # noqa: BLE001 - a bad zip or XML: one message
+        raise ValueError(f"{plant_fmu.name}: not a readable FMU ({type(error).__name__}: "
+                         f"{error})") from None
+
+
 def _checked(plant_fmu: Path, names) -> tuple:
     """``(model description, value references of u1 u2 y1 y2)``; ``ValueError`` says why not."""
-    from fmpy import read_model_description
     if len(names) != 4 or len(set(names)) != 4:
         raise ValueError(f"names must be four different variables for u1 u2 y1 y2, got {names!r}")
-    md = read_model_description(str(plant_fmu))
+    md, members = _read(plant_fmu)
     where = plant_fmu.name
     if md.fmiVersion != "2.0" or md.coSimulation is None:
         raise ValueError(f"{where}: the loop takes an FMI 2.0 co-simulation plant FMU, this is "
@@ -53,10 +74,18 @@ def _checked(plant_fmu: Path, names) -> tuple:
         raise ValueError(f"{where}: the plant FMU must get, set and serialize its state "
                          f"(canGetAndSetFMUstate, canSerializeFMUstate): the loop puts a "
                          f"refused step back and keeps the plant's state in its own")
-    with zipfile.ZipFile(plant_fmu) as archive:
-        if f"binaries/linux64/{cs.modelIdentifier}.so" not in archive.namelist():
-            raise ValueError(f"{where}: no binaries/linux64/{cs.modelIdentifier}.so (the "
-                             f"wrapper runs the plant FMU on this platform)")
+    if cs.canBeInstantiatedOnlyOncePerProcess or cs.needsExecutionTool:
+        raise ValueError(f"{where}: the plant FMU must allow several instances in a process "
+                         f"and need no execution tool (restoring a state instantiates it "
+                         f"again beside the running one)")
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", cs.modelIdentifier) or \
+            not re.fullmatch(r"[ -!#-\[\]-~]+", md.guid or ""):
+        raise ValueError(f"{where}: its modelIdentifier {cs.modelIdentifier!r} must be a C "
+                         f"identifier and its guid {md.guid!r} printable ASCII without a quote "
+                         f"or a backslash")
+    if f"binaries/linux64/{cs.modelIdentifier}.so" not in members:
+        raise ValueError(f"{where}: no binaries/linux64/{cs.modelIdentifier}.so (the "
+                         f"wrapper runs the plant FMU on this platform)")
     variables = {v.name: v for v in md.modelVariables}
     for name, role, wanted in zip(names, ROLES, ("input", "input", "output", "output")):
         variable = variables.get(name)
@@ -65,30 +94,39 @@ def _checked(plant_fmu: Path, names) -> tuple:
                      f"its {variable.type} {variable.causality}")
             raise ValueError(f"{where}: {name!r} (for {role}) must be a Real {wanted} of the "
                              f"plant FMU; it is {found}")
-    inputs = {variables[n] for n in names[:2]}
-    for unknown in md.outputs:
-        if unknown.variable.name not in names[2:]:
-            continue
-        if unknown.dependencies is None:
-            raise ValueError(f"{where}: {unknown.variable.name} declares no dependencies, "
-                             f"which FMI 2.0 reads as depending on every input at the same "
-                             f"instant; the loop needs a plant without feedthrough from u")
-        through = sorted(v.name for v in inputs & set(unknown.dependencies))
-        if through:
-            raise ValueError(f"{where}: {unknown.variable.name} depends on {through} at the "
-                             f"same instant; the loop needs a plant without feedthrough from u")
+    _check_no_feedthrough(where, md, {variables[n] for n in names[:2]}, names[2:])
     return md, [variables[n].valueReference for n in names]
 
 
-def _wrapped_header(md, references, names) -> str:
+def _check_no_feedthrough(where: str, md, inputs: set, outputs) -> None:
+    """y1 and y2 declared (``<Outputs>``, ``<InitialUnknowns>``) without dependence on u."""
+    for kind, unknowns in (("Outputs", md.outputs), ("InitialUnknowns", md.initialUnknowns)):
+        declared = {u.variable.name: u for u in unknowns}
+        for name in outputs:
+            unknown = declared.get(name)
+            if unknown is None and kind == "InitialUnknowns":
+                continue             # an output with initial="exact" (FMI 2.0 lists none)
+            if unknown is None or unknown.dependencies is None:
+                raise ValueError(f"{where}: {name} declares no dependencies in "
+                                 f"<ModelStructure><{kind}>, which FMI 2.0 reads as depending "
+                                 f"on every input at the same instant; the loop needs a plant "
+                                 f"without feedthrough from u")
+            through = sorted(v.name for v in inputs & set(unknown.dependencies))
+            if through:
+                raise ValueError(f"{where}: {name} depends on {through} at the same instant "
+                                 f"(<{kind}>); the loop needs a plant without feedthrough "
+                                 f"from u")
+
+
+def _wrapped_header(md, references, digest: str) -> str:
     u1, u2, y1, y2 = references
     return "\n".join([
         "/* wrapped.h of the WrappedPlant FMU: generated by components/native/wrapper.py */",
         "#ifndef WRAPPED_H", "#define WRAPPED_H",
         f'#define WRAPPED_IDENTIFIER "{md.coSimulation.modelIdentifier}"',
         f'#define WRAPPED_GUID "{md.guid}"',
+        f'#define WRAPPED_SHA256 "{digest}" /* of the plant FMU: part of the GUID */',
         '#define WRAPPED_FOLDER "plant"',
-        f"/* u1, u2 = {names[0]}, {names[1]}; y1, y2 = {names[2]}, {names[3]} */",
         f"#define WRAPPED_U {{{u1}u, {u2}u}}", f"#define WRAPPED_Y {{{y1}u, {y2}u}}",
         "#endif", ""])
 
@@ -122,15 +160,18 @@ def wrapped_plant_fmu(plant_fmu, names=ROLES, folder: Path = WRAPPED_FOLDER,
         Naming the FMU and the rule it breaks.
     """
     plant_fmu = Path(plant_fmu).resolve()
-    if not plant_fmu.is_file():
+    if not plant_fmu.exists():
         raise FileNotFoundError(f"the plant FMU {plant_fmu} does not exist")
+    if not plant_fmu.is_file():
+        raise ValueError(f"the plant FMU {plant_fmu} is not a file (give the .fmu archive)")
     names = tuple(names)
     md, references = _checked(plant_fmu, names)
-    header = _wrapped_header(md, references, names).encode()
+    header = _wrapped_header(md, references,
+                             hashlib.sha256(plant_fmu.read_bytes()).hexdigest()).encode()
     with tempfile.TemporaryDirectory(prefix="wrapped_") as tmp:
         sources = Path(tmp) / "sources"
         c_files, guid = stage_sources(_NAME, sources, WRAPPER, extra={"wrapped.h": header})
-        digest = hashlib.sha256(guid.encode() + plant_fmu.read_bytes()).hexdigest()[:16]
+        digest = hashlib.sha256(guid.encode()).hexdigest()[:16]
         final = Path(folder) / digest / f"{plant_fmu.stem}_wrapped.fmu"
         if final.is_file():
             return final
