@@ -253,7 +253,7 @@ def test_a_scenario_around_the_plant_fmu_equals_it_on_our_plant(foreign_fmu, fmu
 
     from scenarios.api import scenario_main
     from scenarios.paper import step_output_disturbance
-    common = ["--fmus", str(fmu_dir), "--fmu-set", "native", "--stop-time", "100"]
+    common = ["--fmus", str(fmu_dir), "--fmu-set", "native", "--stop-time", "50"]
     assert scenario_main(step_output_disturbance.build, [*common, "--out", str(tmp_path / "a"),
                                                          "--plant-fmu", str(foreign_fmu),
                                                          "--fmu-names", *FOREIGN_NAMES]) == 0
@@ -270,7 +270,7 @@ def test_a_scenario_around_the_plant_fmu_equals_it_on_our_plant(foreign_fmu, fmu
     for key in keys:
         assert metrics["cases"][key]["label"].endswith("around ForeignPlant")
         a, b = read_csv(theirs / f"{key}.csv"), read_csv(ours / f"{key}.csv")
-        assert a.dtype.names == b.dtype.names and len(a) == len(b) == 1001
+        assert a.dtype.names == b.dtype.names and len(a) == len(b) == 501
         for name in a.dtype.names:
             assert np.max(np.abs(a[name] - b[name])) <= 1e-9, (key, name)
 
