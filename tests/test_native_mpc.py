@@ -163,3 +163,22 @@ def test_the_native_free_response_kept_over_a_wrapped_ring_equals_the_python_sum
     actual = np.column_stack([run["mpc.u01"], run["mpc.u02"]])
     assert np.ptp(actual) > 0.0
     assert np.max(np.abs(actual - expected)) <= 1e-10 * max(1.0, np.max(np.abs(expected)))
+
+
+def test_a_sample_solves_its_qp_once(open_native):
+    """With limits, the QP of a sample is solved when its inputs are set (the outputs are
+    evaluated then) and the step takes that result: the step's own work is the free
+    response's update alone, far below one QP solve (work units: components/runtime/work.py)."""
+    from ctypes import c_ulonglong, c_void_p
+    o = open_native("MpcPrefilter")
+    o.start(0.0, {"u_min": -0.05, "u_max": 0.05, "du_max": 0.01})
+    work = o.fmu.dll.idobfuzzy_work
+    work.restype, work.argtypes = c_ulonglong, [c_void_p]
+    costs = []
+    for k, r in enumerate((0.1, -0.2, 0.3)):
+        start = work(o.fmu.component)
+        o.set(r1=r, r2=-r)                       # a sample instant: the QP, once
+        evaluated = work(o.fmu.component)
+        o.fmu.doStep(5.0 * k, 5.0)
+        costs.append((evaluated - start, work(o.fmu.component) - evaluated))
+    assert all(solve > 0 and step * 10 < solve for solve, step in costs), costs
