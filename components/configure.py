@@ -166,8 +166,7 @@ def loop_settings(plant: Plant, outer: str, alphas: Mapping[int, float], paper: 
     nominal, real = plant.paper_parameters("nominal"), plant.paper_parameters("real")
     if nominal is None or real is None:
         raise ConfigureError(f"{plant.path}: an element is in coefficient form; the MPC's "
-                             "model, the loop analysis and the gain tuning take section 5's "
-                             "form only so far")
+                             "model and the gain tuning take section 5's form only so far")
     if outer == "fuzzy" and gains is None and not paper:
         raise ConfigureError(
             f"the IDOB-FUZZY loop of {plant.name} is not configured: its fuzzy gains must be "

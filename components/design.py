@@ -2,9 +2,8 @@
 
 For each loop ``i`` it prints the nominal diagonal element ``g_ii``, its right-half-plane
 zeros, relative degree and low-pass order, the loop direction (the sign of ``g_ii(0)``)
-and Eq. (1)'s filters ``q`` and ``F_y`` as polynomials at an alpha. For a plant whose
-elements are all in section 5's form it first prints the recommendation tables of
-:mod:`components.analysis.recommend` on that plant (the robust bound against its
+and Eq. (1)'s filters ``q`` and ``F_y`` as polynomials at an alpha. It first prints the
+recommendation tables of :mod:`components.analysis.recommend` on that plant (the robust bound against its
 ``[real]`` table, the coupled sampled-loop and noise bounds, and the recommended alpha
 with its reason), and the filters are shown at the recommended alpha of the first outer
 loop asked for. For a plant other than the paper's it says which settings the analysis
@@ -229,7 +228,8 @@ def main(argv=None, prog: str = "python -m components.design") -> int:
     print(f"{plant.title} ({plant.path})")
     alphas, why, status = {}, "the default alpha: no analysis for this plant", 0
     section5 = all(plant.paper_parameters(w) is not None for w in ("nominal", "real"))
-    outers = [o for o in args.outer if o != "mpc" or section5]   # the MPC's model: section 5
+    mpc_model = plant.paper_parameters("nominal") is not None   # the MPC's model: section 5
+    outers = [o for o in args.outer if o != "mpc" or mpc_model]
     if outers:
         from .analysis.recommend import print_recommendations
         if not is_paper_plant(plant):
@@ -256,7 +256,7 @@ def main(argv=None, prog: str = "python -m components.design") -> int:
         status = NOT_ANALYSED
         print(f"\nnothing written to {args.configure}: the loop's MPC model and the gain "
               f"tuning take section 5's form only")
-    elif args.configure is not None and not status:
+    elif args.configure is not None:
         status = _configure(args, plant, tables, gains)
     return status
 

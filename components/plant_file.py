@@ -110,7 +110,8 @@ class Plant:
 
     def paper_parameters(self, which: str = "nominal") -> dict[str, ElementParameters] | None:
         """``{g11: ElementParameters ...}`` if every element of ``which`` is in section 5's
-        form (what the MpcPrefilter's model and the loop FMUs take), else ``None``."""
+        form (what the MpcPrefilter's model, the loop FMUs and the gain tuning take), else
+        ``None``; the plant and Idob FMUs take either form (:meth:`elements`)."""
         elements = getattr(self, which)
         found = {k: e.parameters for k, e in elements.items()}
         return found if all(p is not None for p in found.values()) else None

@@ -37,15 +37,15 @@ def plant_fmu_out(parser, args) -> Path:
     """The results folder of ``args`` (``<out>/<FMU name>`` with ``--plant-fmu``), checked.
 
     A ``--fmu-names`` without ``--plant-fmu``, or a plant FMU that does not exist, ends the
-    command through ``parser.error``. ``args.fmu_names`` gets its default.
+    command through ``parser.error``. ``args.fmu_names`` gets its default (:data:`ROLES`).
     """
     if args.fmu_names is not None and args.plant_fmu is None:
         parser.error("--fmu-names belongs to --plant-fmu")
+    args.fmu_names = tuple(args.fmu_names or ROLES)
     if args.plant_fmu is None:
         return args.out
     if not args.plant_fmu.is_file():
         parser.error(f"--plant-fmu {args.plant_fmu}: no such file")
-    args.fmu_names = tuple(args.fmu_names or ROLES)
     return args.out / args.plant_fmu.stem
 
 

@@ -315,6 +315,7 @@ def faulty_fmu(tmp_path_factory):
     return _hand_written_fmu(tmp_path_factory, "faulty_plant", "FaultyPlant")
 
 
+@pytest.hookimpl(trylast=True)      # after -m deselects: worksteal splits what remains
 def pytest_collection_modifyitems(config, items):
     """The longest tests first on both workers (tests/longest_first.py)."""
     from longest_first import longest_first

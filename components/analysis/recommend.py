@@ -126,7 +126,7 @@ def print_recommendations(outers=("fuzzy", "mpc"), plant=REAL,
     outers : sequence of str
         Keys of :data:`OUTER_LOOPS`; each table is followed by the one alpha both loops
         may share.
-    plant, nominal : mapping of str to ElementParameters
+    plant, nominal : mapping of str to ElementParameters or RationalElement
         The real plant and the nominal model (:func:`recommend_alpha`).
 
     Returns

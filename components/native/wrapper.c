@@ -234,7 +234,7 @@ int model_step(ModelBlock *b, double t, double h, const double *in, Err *err)
         err_prefix(err, "WrappedPlant: the step to t = %s is refused: ", R(t + h));
     else
         b->yp[0] = yp[0], b->yp[1] = yp[1];
-    if (before && !(status == fmi2Fatal)) b->FreeFMUstate(b->plant, &before);
+    if (before && !b->broken[0]) b->FreeFMUstate(b->plant, &before);
     return failed ? -1 : 0;
 }
 
@@ -247,7 +247,7 @@ void model_save(const ModelBlock *b, Writer *w)
     fmi2FMUstate state = NULL;
     size_t size = 0;
     unsigned char *bytes = NULL;
-    if (b->GetFMUstate(b->plant, &state) <= fmi2Warning &&
+    if (!b->broken[0] && b->GetFMUstate(b->plant, &state) <= fmi2Warning &&
         b->SerializedFMUstateSize(b->plant, state, &size) <= fmi2Warning && size > 0 &&
         (bytes = (unsigned char *)malloc(size)) != NULL &&
         b->SerializeFMUstate(b->plant, state, (fmi2Byte *)bytes, size) <= fmi2Warning) {

@@ -104,6 +104,8 @@ class RationalElement:
             raise ValueError(f"{name}: the coefficients and the delay must be finite")
         if D[0] == 0.0:
             raise ValueError(f"{name}: the denominator D is the zero polynomial")
+        if D.size > 9:
+            raise ValueError(f"{name}: deg D = {D.size - 1} exceeds 8 (deg N <= deg D <= 8)")
         if N.size > D.size:
             raise ValueError(f"{name}: deg N = {N.size - 1} > deg D = {D.size - 1} makes "
                              f"the element improper")

@@ -11,7 +11,7 @@ the loop's disturbances and noise enter as they do in our plant::
 
 The sums happen inside one FMU, so every host (the master in either order, libcosim,
 ecos) sees the same loop as with our plant. Only the native FMU exists. Standard
-library only.
+library only here (the GrindingCircuit's table it takes the port names from is numpy's).
 """
 
 from __future__ import annotations

@@ -5,7 +5,9 @@ under step output disturbances on both outputs at t = 50 s, twice: with a
 small amplitude (0.001, where the fuzzy PI's linearisation about the origin
 holds) and with the Fig. 4 amplitude (0.1). A run is unstable if it fails,
 or if an output is still outside a 5 % band of its peak in the last 5 % of
-the run (it diverges or does not settle). Outer loops (``--outer``, one or
+the run (it diverges or does not settle); with ``--plant-fmu PLANT.fmu`` every point runs
+around that FMU instead (:mod:`scenarios.plant_fmu`; ``metrics.json`` then adds
+``plant_fmu``, ``fmu_names`` and ``predicted_for``). Outer loops (``--outer``, one or
 more; all points go to Dask in one batch, :mod:`scenarios.parallel`):
 
 - ``fuzzy`` (default): IDOB-FUZZY, the project's fuzzy gains, on the whole
@@ -332,7 +334,7 @@ def main(argv=None, prog: str = "python -m scenarios.studies.alpha_sweep") -> in
     summary = run_sweep(out, fmu_folder(args.fmus, args.fmu_set), alphas, amplitudes,
                         args.workers, args.scheduler, outers=args.outer,
                         traces=args.keep_traces, plant_fmu=args.plant_fmu,
-                        fmu_names=args.fmu_names or ROLES)
+                        fmu_names=args.fmu_names)
     for o in args.outer:
         print(f"{o}: {bound_line(summary[o])}")
     return 0

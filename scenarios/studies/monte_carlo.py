@@ -287,7 +287,7 @@ def main(argv=None, prog: str = "python -m scenarios.studies.monte_carlo") -> in
                               schemes=tuple(args.scheme or [s for s in SCHEMES if SCHEMES[s].idob
                                                              or args.plant_fmu is None]),
                               traces=args.keep_traces,
-                              plant_fmu=args.plant_fmu, fmu_names=args.fmu_names or ROLES)
+                              plant_fmu=args.plant_fmu, fmu_names=args.fmu_names)
     for scheme in summary["schemes"]:
         s = summary[scheme]
         medians = [f"{s[k]['median']:.3g}" if s[k] else "none" for k in ("IAE_y1", "IAE_y2")]
