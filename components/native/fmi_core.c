@@ -837,7 +837,10 @@ int core_do_step(Instance *m, const char *call, double t, double h)
         return refuse(m, "the step from %s by %s ends at a non-finite time", R(t), R(h));
     Err err;
     ERR_INIT(err);
-    if (counted(m, &err, !checked_block(m, &err) || model_step(m->block, t, h, m->inputs, &err)))
+    /* the outputs, if evaluated for these inputs at t, are the step's (no second QP) */
+    if (counted(m, &err, !checked_block(m, &err) ||
+                             model_step(m->block, t, h, m->inputs,
+                                        m->outputs_valid ? m->outputs : NULL, &err)))
         return refused(m, &err);
     m->time = t_next;
     m->outputs_valid = 0;

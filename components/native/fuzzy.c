@@ -248,8 +248,10 @@ int model_evaluate(const ModelBlock *b, const double *in, double *out, Err *err)
     return compute(b, in[IN_r], in[IN_y], &out[OUT_u0], &e, err);
 }
 
-int model_step(ModelBlock *b, double t, double h, const double *in, Err *err)
+int model_step(ModelBlock *b, double t, double h, const double *in, const double *evaluated,
+               Err *err)
 {
+    (void)evaluated; /* computed again here: cheap */
     if (clock_is_due(&b->clock, t)) {
         double u0, e;
         long long next_index;

@@ -132,8 +132,10 @@ int model_evaluate(const ModelBlock *b, const double *in, double *out, Err *err)
     return 0;
 }
 
-int model_step(ModelBlock *b, double t, double h, const double *in, Err *err)
+int model_step(ModelBlock *b, double t, double h, const double *in, const double *evaluated,
+               Err *err)
 {
+    (void)evaluated; /* computed again here: cheap */
     double u0 = in[IN_u0], y = in[IN_y], t_next = t + h, held[2] = {b->held[0], b->held[1]};
     long long next_index = b->clock.next_index;
     LtiStep sf, sm;

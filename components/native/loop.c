@@ -120,9 +120,11 @@ static void restore(ModelBlock *b, int count, double t)
     }
 }
 
-int model_step(ModelBlock *b, double t, double h, const double *in, Err *err)
+int model_step(ModelBlock *b, double t, double h, const double *in, const double *evaluated,
+               Err *err)
 {
     Values outputs;
+    (void)evaluated; /* the loop's outputs; each block's own come from propagate */
     double inputs[LOOP_MAX_VALUES];
     if (propagate(b, in, outputs, err)) return -1;
     for (int k = 0; k < LOOP_N_INSTANCES; k++) {
@@ -136,7 +138,9 @@ int model_step(ModelBlock *b, double t, double h, const double *in, Err *err)
         }
 #endif
         gather(k, in, outputs, LOOP_N_INSTANCES, inputs);
-        if (LOOP[k].model->step(b->block[k], t, h, inputs, err)) {
+        /* outputs[k] depend only on k's feedthrough inputs, whose sources propagate
+         * evaluated before k: they are k's outputs for these inputs */
+        if (LOOP[k].model->step(b->block[k], t, h, inputs, outputs[k], err)) {
             restore(b, k, t);
             return err_prefix(err, "%s: ", LOOP[k].name);
         }

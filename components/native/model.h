@@ -23,8 +23,11 @@ ModelBlock *model_new(const double *p, double t_start, Err *err);
 void model_free(ModelBlock *b);
 /* Outputs at the current communication point for the inputs `in`. */
 int model_evaluate(const ModelBlock *b, const double *in, double *out, Err *err);
-/* Commit the inputs held at t and advance to t + h; nothing changes if refused. */
-int model_step(ModelBlock *b, double t, double h, const double *in, Err *err);
+/* Commit the inputs held at t and advance to t + h; nothing changes if refused.
+ * `evaluated`, if not NULL, is what model_evaluate returned for these inputs at t: a block
+ * takes it instead of computing it again (as the Python blocks' `evaluated`). */
+int model_step(ModelBlock *b, double t, double h, const double *in, const double *evaluated,
+               Err *err);
 /* Take the new values of the tunable parameters in `p` (all or none). */
 int model_tune(ModelBlock *b, const double *p, Err *err);
 void model_save(const ModelBlock *b, Writer *w);
@@ -36,9 +39,11 @@ int model_load(ModelBlock *b, Reader *r, double time);
 /* For a block whose only state is `b->time` (its outputs come from the time and the
  * inputs alone): its step, save and load; `label` names the state's item. */
 #define MODEL_TIME_STATE(label)                                                   \
-    int model_step(ModelBlock *b, double t, double h, const double *in, Err *err) \
+    int model_step(ModelBlock *b, double t, double h, const double *in,          \
+                   const double *evaluated, Err *err)                             \
     {                                                                             \
         (void)in;                                                                 \
+        (void)evaluated;                                                          \
         (void)err;                                                                \
         b->time = t + h;                                                          \
         return 0;                                                                 \

@@ -42,8 +42,6 @@ static const char *const NAMES[4] = ELEMENT_NAMES;
 static const int FIELD[4][5] = ELEMENT_FIELDS;
 static const char *const INPUT_LABELS[4] = {"r1", "r2", "y1", "y2"};
 
-typedef struct Sampled Sampled;
-
 struct ModelBlock {
     int Np, Nc, settle;
     double T, t_start, time, u0[2];
@@ -59,18 +57,9 @@ struct ModelBlock {
     double *free;     /* P(j)[a] at free[2 j + a], j = 0 .. Np: the past moves' response */
     double largest[4];  /* max_l |S(l)[a][b]| over l = 1 .. settle + Np, at [a * 2 + b] */
     double *scratch;  /* the QP's work and vectors */
-    Sampled *sampled; /* what model_evaluate computed at this sample (a pointer: it takes a
-                       * const block), so that model_step does not solve the QP again */
 };
 
 static int limited(double v) { return fabs(v) < NO_LIMIT; }
-
-/* Not state: a pure function's last result (sample() of the block and these inputs at
- * this time), used again only for the same bits; cleared by a step and a tune. */
-struct Sampled {
-    int valid;
-    double time, in[N_INPUTS], u0[2];
-};
 
 /* mpc_design.settling_samples: the first sample N with every S(l >= N) within 1e-12 |K| */
 static int settling(const double *p, int e, double T, int *out, Err *err)
@@ -287,10 +276,9 @@ ModelBlock *model_new(const double *p, double t_start, Err *err)
         b->ring = (double *)calloc((size_t)count * 2, sizeof(double));   /* kept moves */
         b->free = (double *)calloc((size_t)(Np + 1) * 2, sizeof(double));   /* no moves: 0 */
         b->scratch = (double *)calloc((size_t)qp_work_size(n, n) + 8 * (size_t)n, sizeof(double));
-        b->sampled = (Sampled *)calloc(1, sizeof *b->sampled);
     }
     if (!b || !b->S || !b->gain || !b->weighted || !b->H || !b->rows || !b->ring || !b->free ||
-        !b->scratch || !b->sampled) {
+        !b->scratch) {
         model_free(b);
         err_set(err, "out of memory");
         return NULL;
@@ -331,7 +319,6 @@ void model_free(ModelBlock *b)
     free(b->ring);
     free(b->free);
     free(b->scratch);
-    free(b->sampled);
     free(b);
 }
 
@@ -503,35 +490,25 @@ static int sample(const ModelBlock *b, const double *in, double *u0, Err *err)
     return 0;
 }
 
-/* sample() at the block's time, or its result kept from the same inputs */
-static int sampled(const ModelBlock *b, const double *in, double *u0, Err *err)
-{
-    Sampled *kept = b->sampled;
-    if (kept->valid && kept->time == b->time && !memcmp(kept->in, in, sizeof kept->in)) {
-        u0[0] = kept->u0[0], u0[1] = kept->u0[1];
-        return 0;
-    }
-    if (sample(b, in, u0, err)) return -1;
-    kept->valid = 1, kept->time = b->time, kept->u0[0] = u0[0], kept->u0[1] = u0[1];
-    memcpy(kept->in, in, sizeof kept->in);
-    return 0;
-}
-
 int model_evaluate(const ModelBlock *b, const double *in, double *out, Err *err)
 {
     double u0[2] = {b->u0[0], b->u0[1]};
-    if (clock_is_due(&b->clock, b->time) && sampled(b, in, u0, err)) return -1;
+    if (clock_is_due(&b->clock, b->time) && sample(b, in, u0, err)) return -1;
     out[OUT_u01] = u0[0];
     out[OUT_u02] = u0[1];
     return 0;
 }
 
-int model_step(ModelBlock *b, double t, double h, const double *in, Err *err)
+int model_step(ModelBlock *b, double t, double h, const double *in, const double *evaluated,
+               Err *err)
 {
     if (clock_is_due(&b->clock, t)) {
         double u0[2];
         long long next;
-        if (sampled(b, in, u0, err)) return -1;
+        if (evaluated) /* the sample's QP, solved when the outputs were evaluated */
+            u0[0] = evaluated[OUT_u01], u0[1] = evaluated[OUT_u02];
+        else if (sample(b, in, u0, err))
+            return -1;
         const double move[2] = {u0[0] - b->u0[0], u0[1] - b->u0[1]};
         if (!bounded(b, move)) {
             char names[256];
@@ -551,7 +528,6 @@ int model_step(ModelBlock *b, double t, double h, const double *in, Err *err)
         b->clock.next_index = next;
     }
     b->time = t + h;
-    b->sampled->valid = 0;
     return 0;
 }
 
@@ -561,7 +537,6 @@ int model_tune(ModelBlock *b, const double *p, Err *err)
     b->u_min = p[P_u_min];
     b->u_max = p[P_u_max];
     b->du_max = p[P_du_max];
-    b->sampled->valid = 0; /* the QP's limits changed */
     return 0;
 }
 

@@ -112,8 +112,10 @@ int model_evaluate(const ModelBlock *b, const double *in, double *out, Err *err)
     return 0;
 }
 
-int model_step(ModelBlock *b, double t, double h, const double *in, Err *err)
+int model_step(ModelBlock *b, double t, double h, const double *in, const double *evaluated,
+               Err *err)
 {
+    (void)evaluated; /* computed again here: cheap */
     double u1 = in[IN_u1], u2 = in[IN_u2], d_in1 = in[IN_d_in1], d_in2 = in[IN_d_in2];
     double w[2] = {u1 + d_in1, u2 + d_in2}, t_next = t + h;
     LtiStep s[4];

@@ -20,7 +20,8 @@ typedef struct {
     void *(*create)(const double *p, double t_start, Err *err);
     void (*destroy)(void *b);
     int (*evaluate)(const void *b, const double *in, double *out, Err *err);
-    int (*step)(void *b, double t, double h, const double *in, Err *err);
+    int (*step)(void *b, double t, double h, const double *in, const double *evaluated,
+                Err *err);
     int (*tune)(void *b, const double *p, Err *err);
     void (*save)(const void *b, Writer *w);
     int (*load)(void *b, Reader *r, double time);
@@ -50,9 +51,10 @@ static int sub_evaluate(const void *b, const double *in, double *out, Err *err)
 {
     return model_evaluate((const ModelBlock *)b, in, out, err);
 }
-static int sub_step(void *b, double t, double h, const double *in, Err *err)
+static int sub_step(void *b, double t, double h, const double *in, const double *evaluated,
+                    Err *err)
 {
-    return model_step((ModelBlock *)b, t, h, in, err);
+    return model_step((ModelBlock *)b, t, h, in, evaluated, err);
 }
 static int sub_tune(void *b, const double *p, Err *err) { return model_tune((ModelBlock *)b, p, err); }
 static void sub_save(const void *b, Writer *w) { model_save((const ModelBlock *)b, w); }

@@ -35,8 +35,10 @@ int model_evaluate(const ModelBlock *b, const double *in, double *out, Err *err)
     return 0;
 }
 
-int model_step(ModelBlock *b, double t, double h, const double *in, Err *err)
+int model_step(ModelBlock *b, double t, double h, const double *in, const double *evaluated,
+               Err *err)
 {
+    (void)evaluated; /* computed again here: cheap */
     (void)t;
     (void)h;
     (void)err;

@@ -206,8 +206,10 @@ static int plant_step(ModelBlock *b, double t, double h, const double *v, double
     return 0;
 }
 
-int model_step(ModelBlock *b, double t, double h, const double *in, Err *err)
+int model_step(ModelBlock *b, double t, double h, const double *in, const double *evaluated,
+               Err *err)
 {
+    (void)evaluated; /* computed again here: cheap */
     double v[2] = {in[IN_u1] + in[IN_d_in1], in[IN_u2] + in[IN_d_in2]}, yp[2];
     if (usable(b, err)) return -1;
     if (!isfin(v[0]) || !isfin(v[1]))
