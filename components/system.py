@@ -164,8 +164,7 @@ def loop_parameters(alpha=(idob.DEFAULT_ALPHA, idob.DEFAULT_ALPHA),
     return params
 
 
-def foreign_plant_loop(base: Topology, plant_fmu, names=ports.ROLES,
-                       wrapped_fmu=None) -> Topology:
+def foreign_plant_loop(base: Topology, plant_fmu, names=ports.ROLES) -> Topology:
     """``base`` (:data:`FUZZY_LOOP` or :data:`MPC_LOOP`) around a plant FMU from elsewhere.
 
     The instance ``plant`` becomes the WrappedPlant FMU built around the plant FMU
@@ -181,9 +180,8 @@ def foreign_plant_loop(base: Topology, plant_fmu, names=ports.ROLES,
     plant_fmu : path
         The FMI 2.0 co-simulation plant FMU.
     names : (str, str, str, str)
-        Its variables for u1, u2 (inputs) and y1, y2 (outputs).
-    wrapped_fmu : path, optional
-        Its WrappedPlant FMU, if already built (the Monte Carlo study builds it once).
+        Its variables for u1, u2 (inputs) and y1, y2 (outputs). The WrappedPlant is built
+        once per plant FMU and names, then found again (a few milliseconds).
 
     Returns
     -------
@@ -200,8 +198,7 @@ def foreign_plant_loop(base: Topology, plant_fmu, names=ports.ROLES,
     """
     if "plant" not in base.instances:
         raise ValueError(f"topology {base.name}: needs an instance 'plant'")
-    if wrapped_fmu is None:
-        from .native.wrapper import wrapped_plant_fmu
-        wrapped_fmu = wrapped_plant_fmu(plant_fmu, names)
+    from .native.wrapper import wrapped_plant_fmu
+    wrapped_fmu = wrapped_plant_fmu(plant_fmu, names)
     return Topology(f"{base.name}_foreign", {**base.instances, "plant": "WrappedPlant"},
                     base.connections, {"plant": Path(wrapped_fmu).resolve()})

@@ -50,7 +50,7 @@ def plant_fmu_out(parser, args) -> Path:
 
 
 def around_plant_fmu(cases, plant_fmu, names=ROLES) -> list[Case]:
-    """``cases`` with each loop closed around ``plant_fmu`` (its WrappedPlant built once).
+    """``cases`` with each loop closed around ``plant_fmu`` (one topology per base loop).
 
     Parameters
     ----------
@@ -71,11 +71,12 @@ def around_plant_fmu(cases, plant_fmu, names=ROLES) -> list[Case]:
     ValueError, FileNotFoundError
         From :func:`components.native.wrapper.wrapped_plant_fmu`, naming the rule.
     """
-    from components.native.wrapper import wrapped_plant_fmu
     from components.system import foreign_plant_loop
-    wrapped = wrapped_plant_fmu(plant_fmu, names)
     stem = Path(plant_fmu).stem
+    loops = {}                                  # one topology per base loop
+    for case in cases:
+        if case.topology.name not in loops:
+            loops[case.topology.name] = foreign_plant_loop(case.topology, plant_fmu, names)
     return [replace(case, label=f"{case.label} around {stem}",
                     parameters={**case.parameters, "plant": {}},
-                    topology=foreign_plant_loop(case.topology, plant_fmu, names, wrapped))
-            for case in cases]
+                    topology=loops[case.topology.name]) for case in cases]

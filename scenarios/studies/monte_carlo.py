@@ -118,13 +118,10 @@ def foreign_loops(plant_fmu, names) -> dict:
     Returns
     -------
     dict
-        Outer loop key -> :func:`~components.system.foreign_plant_loop` of its topology (the
-        plant FMU's WrappedPlant built once).
+        Outer loop key -> :func:`~components.system.foreign_plant_loop` of its topology.
     """
-    from components.native.wrapper import wrapped_plant_fmu
     from components.system import foreign_plant_loop
-    wrapped = wrapped_plant_fmu(plant_fmu, names)
-    return {key: foreign_plant_loop(OUTER_LOOPS[key].topology, plant_fmu, names, wrapped)
+    return {key: foreign_plant_loop(OUTER_LOOPS[key].topology, plant_fmu, names)
             for key in {s.outer for s in SCHEMES.values()}}
 
 
