@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from .runtime.idob_design import MAX_DEGREE, design_eq1
+from .runtime.polynomials import check_stable
 from .runtime.plant import (
     ELEMENTS, FIELDS, ElementParameters, RationalElement, element_transfer_function,
     element_values,
@@ -195,16 +196,16 @@ def _element(where: str, table, diagonal: bool, nominal: bool) -> Element:
     if den.size - 1 > MAX_DEGREE or num.size > den.size:
         raise PlantFileError(f"{where}: needs deg N <= deg D <= {MAX_DEGREE}, got deg N = "
                              f"{num.size - 1}, deg D = {den.size - 1}")
+    try:                            # the FMUs' own rule (a repeated root by its cluster)
+        check_stable(den, where)    # a zero element's too: the plant FMU realises it
+    except ValueError as error:
+        raise PlantFileError(f"{error} (DESIGN 13)") from None
     element = Element(tuple(map(float, num)), tuple(map(float, den)), delay, parameters)
     if element.is_zero:
         if diagonal and nominal:
             raise PlantFileError(f"{where}: a diagonal nominal element must not be zero: the "
                                  f"Idob divides by it (F_y = q / g_n)")
         return element
-    for pole in np.roots(den):
-        if not pole.real < 0.0:
-            raise PlantFileError(f"{where}: the pole {complex(pole):.6g} is not in the open left "
-                                 f"half-plane: only stable plants are supported (DESIGN 13)")
     if num.size == den.size and delay == 0.0:
         raise PlantFileError(f"{where}: an element of relative degree 0 needs delay > 0 "
                              f"(DESIGN 4: no algebraic loop through the plant)")

@@ -72,7 +72,7 @@ def _swap(old: str, new: str) -> str:
 #: a bad file (an edit of wood_berry.toml) -> what the message must name
 BAD = [
     ("unstable pole", _swap("K = 12.8\nT1 = 16.7", "num = [12.8]\nden = [-16.7, 1.0]"),
-     ["[nominal.g11]", "pole", "left half-plane"]),
+     ["[nominal.g11]", "unstable pole s = 0.0598802 (right half-plane)"]),
     ("imaginary-axis zero", _swap("K = 12.8\nT1 = 16.7", "num = [1.0, 0.0, 4.0]\nden = [1.0, 3.0, 3.0, 1.0]"),
      ["[nominal.g11]", "imaginary axis"]),
     ("zero at the origin", _swap("K = 12.8\nT1 = 16.7", "num = [12.8, 0.0]\nden = [16.7, 1.0, 1.0]"),
@@ -98,6 +98,12 @@ BAD = [
      ["[nominal.g21]", "relative degree 0"]),
     ("degree above 8", _swap("K = 12.8\nT1 = 16.7", "num = [1.0]\nden = " + str([1.0] * 10)),
      ["[nominal.g11]", "deg D <= 8"]),
+    ("a zero element over an unstable den",
+     _swap("K = 6.6\nT1 = 10.9\ndelay = 7.0", "num = [0.0]\nden = [2.0, -1.0]"),
+     ["[nominal.g21]", "unstable pole s = 0.5"]),     # the plant FMU realises it too
+    ("a repeated pole pair on the axis",
+     _swap("K = 12.8\nT1 = 16.7", "num = [1.0]\nden = [1.0, 1.0, 2.0, 2.0, 1.0, 1.0]"),
+     ["[nominal.g11]", "lies on the imaginary axis"]),  # (s^2 + 1)^2 (s + 1)
     ("negative time constant", _swap("T1 = 16.7", "T1 = -16.7"), ["[nominal.g11] T1", ">= 0"]),
     ("spread of 1", _swap("spread = 0.1", "spread = 1.0"), ["[monte_carlo] spread"]),
     ("a name with a slash", _swap('name = "wood_berry"', 'name = "../x"'), ["name"]),
