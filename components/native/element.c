@@ -20,11 +20,15 @@ int element_validate(const double *p, const int field[5], const char *name, Err 
         return err_set(err, "%s: zero=%s with T1 = T2 = 0 makes the element improper", name,
                        R(zero));
     int lags = (T1 != 0.0) + (T2 != 0.0);
-    if (lags == (zero != 0.0) && p[field[4]] == 0.0)
-        return err_set(err, "%s: without a delay an element of relative degree 0 passes u "
-                            "straight to y, but the plant's outputs declare no same-instant "
-                            "dependence on u; give %s_delay > 0 or a lag", name, name);
+    if (lags == (zero != 0.0) && p[field[4]] == 0.0) return element_feedthrough(name, err);
     return 0;
+}
+
+int element_feedthrough(const char *name, Err *err)
+{
+    return err_set(err, "%s: without a delay an element of relative degree 0 passes u "
+                        "straight to y, but the plant's outputs declare no same-instant "
+                        "dependence on u; give %s_delay > 0 or a lag", name, name);
 }
 
 int element_prefix(Err *err, const double *p, const int field[5], const char *name)

@@ -18,6 +18,8 @@
                         {P_g21_K, P_g21_zero, P_g21_T1, P_g21_T2, P_g21_delay},     \
                         {P_g22_K, P_g22_zero, P_g22_T1, P_g22_T2, P_g22_delay}}
 
+/* plant._feedthrough: the refusal of a relative-degree-0 element without delay; -1 */
+int element_feedthrough(const char *name, Err *err);
 /* ElementParameters.validate */
 int element_validate(const double *p, const int field[5], const char *name, Err *err);
 /* the exact block of the element; refused with the element's values named */

@@ -12,6 +12,10 @@
 #include "model.h"
 #include "model_interface.h"
 
+#if OUT_y1 != 0 || OUT_y2 != 1 || OUT_y1_meas != 2 || OUT_y2_meas != 3
+#error "plant_outputs (support.c) writes y1, y2, y1_meas, y2_meas in this order"
+#endif
+
 static const char *const NAMES[4] = ELEMENT_NAMES;
 static const int FIELD[4][5] = ELEMENT_FIELDS;
 /* the coefficient form (DESIGN 13): the first index of g_num[1..9] and g_den[1..9] */
@@ -48,9 +52,7 @@ static int rational_validate(const Rational *g, const char *name, Err *err)
                        R(g->delay));
     if (eq1_check_poles(g->den, g->nden, name, err)) return -1;
     if (g->nnum == g->nden && g->num[0] != 0.0 && g->delay == 0.0)
-        return err_set(err, "%s: without a delay an element of relative degree 0 passes u "
-                            "straight to y, but the plant's outputs declare no same-instant "
-                            "dependence on u; give %s_delay > 0 or a lag", name, name);
+        return element_feedthrough(name, err);
     return 0;
 }
 
@@ -97,19 +99,10 @@ void model_free(ModelBlock *b)
 
 int model_evaluate(const ModelBlock *b, const double *in, double *out, Err *err)
 {
-    double d_out1 = in[IN_d_out1], d_out2 = in[IN_d_out2], n1 = in[IN_n1], n2 = in[IN_n2];
-    double y1 = lti_output(&b->g[0]) + lti_output(&b->g[1]) + d_out1;
-    double y2 = lti_output(&b->g[2]) + lti_output(&b->g[3]) + d_out2;
-    out[OUT_y1] = y1;
-    out[OUT_y2] = y2;
-    out[OUT_y1_meas] = y1 + n1;
-    out[OUT_y2_meas] = y2 + n2;
-    for (int k = 0; k < 4; k++)
-        if (!isfin(out[k]))
-            return err_set(err, "GrindingCircuit: the inputs d_out1 = %s, d_out2 = %s, n1 = %s, "
-                                "n2 = %s make an output non-finite", R(d_out1), R(d_out2),
-                           R(n1), R(n2));
-    return 0;
+    double yp[2] = {lti_output(&b->g[0]) + lti_output(&b->g[1]),
+                    lti_output(&b->g[2]) + lti_output(&b->g[3])};
+    return plant_outputs("GrindingCircuit", yp, in[IN_d_out1], in[IN_d_out2], in[IN_n1],
+                         in[IN_n2], out, err);
 }
 
 int model_step(ModelBlock *b, double t, double h, const double *in, const double *evaluated,

@@ -300,3 +300,17 @@ int clock_load(SampleClock *c, Reader *r, const char *where)
     c->next_index = v;
     return 0;
 }
+
+int plant_outputs(const char *who, const double yp[2], double d_out1, double d_out2, double n1,
+                  double n2, double *out, Err *err)
+{
+    out[0] = yp[0] + d_out1;
+    out[1] = yp[1] + d_out2;
+    out[2] = out[0] + n1;
+    out[3] = out[1] + n2;
+    for (int k = 0; k < 4; k++)
+        if (!isfin(out[k]))
+            return err_set(err, "%s: the inputs d_out1 = %s, d_out2 = %s, n1 = %s, n2 = %s make "
+                                "an output non-finite", who, R(d_out1), R(d_out2), R(n1), R(n2));
+    return 0;
+}

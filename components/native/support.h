@@ -84,6 +84,12 @@ void clock_save(const SampleClock *c, Writer *w);
 /* next_index in 0 .. 2**62 - 1 (0 if sample_time is 0), into a clock from clock_init. */
 int clock_load(SampleClock *c, Reader *r, const char *where);
 
+/* The plant's outputs (DESIGN 4), in the order y1, y2, y1_meas, y2_meas of both the
+ * GrindingCircuit and the WrappedPlant: y = yp + d_out, y_meas = y + n; -1 naming `who`
+ * and the inputs if one is not finite. */
+int plant_outputs(const char *who, const double yp[2], double d_out1, double d_out2, double n1,
+                  double n2, double *out, Err *err);
+
 /* DESIGN section 2: two times closer than 1e-9*max(1, |t|, |s|) are one instant. */
 int is_close(double t, double s);
 double time_tolerance(double t);

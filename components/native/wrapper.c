@@ -26,6 +26,10 @@
 #include "fmi2FunctionTypes.h"
 #include "model.h"
 #include "model_interface.h"
+
+#if OUT_y1 != 0 || OUT_y2 != 1 || OUT_y1_meas != 2 || OUT_y2_meas != 3
+#error "plant_outputs (support.c) writes y1, y2, y1_meas, y2_meas in this order"
+#endif
 #include "wrapped.h"
 
 #define PATH_SIZE 4096
@@ -182,17 +186,8 @@ void model_free(ModelBlock *b)
 int model_evaluate(const ModelBlock *b, const double *in, double *out, Err *err)
 {
     if (usable(b, err)) return -1;
-    double d_out1 = in[IN_d_out1], d_out2 = in[IN_d_out2], n1 = in[IN_n1], n2 = in[IN_n2];
-    out[OUT_y1] = b->yp[0] + d_out1;
-    out[OUT_y2] = b->yp[1] + d_out2;
-    out[OUT_y1_meas] = out[OUT_y1] + n1;
-    out[OUT_y2_meas] = out[OUT_y2] + n2;
-    for (int k = 0; k < 4; k++)
-        if (!isfin(out[k]))
-            return err_set(err, "WrappedPlant: the inputs d_out1 = %s, d_out2 = %s, n1 = %s, "
-                                "n2 = %s make an output non-finite", R(d_out1), R(d_out2),
-                           R(n1), R(n2));
-    return 0;
+    return plant_outputs("WrappedPlant", b->yp, in[IN_d_out1], in[IN_d_out2], in[IN_n1],
+                         in[IN_n2], out, err);
 }
 
 /* the step itself; the caller puts the saved state back if it fails */

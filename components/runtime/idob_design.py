@@ -318,7 +318,8 @@ def design_for(element, alpha: float = DEFAULT_ALPHA, order=None,
     -------
     IdobDesign
     """
-    if hasattr(element, "K"):
+    from .plant import RationalElement      # (plant imports nothing of this module)
+    if not isinstance(element, RationalElement):
         return design_idob(element.K, element.zero, element.T1, element.T2, element.delay,
                            alpha, order, name)
     return design_eq1(element.num, element.den, element.delay, alpha, order, name)

@@ -32,6 +32,13 @@ __all__ = ["ElementParameters", "RationalElement", "NOMINAL", "REAL", "ELEMENTS"
            "element_transfer_function", "element_values", "GrindingCircuit", "INTERFACE"]
 
 
+def _feedthrough(name: str) -> ValueError:
+    """The refusal of a relative-degree-0 element without delay (native: element.c)."""
+    return ValueError(f"{name}: without a delay an element of relative degree 0 passes u "
+                      f"straight to y, but the plant's outputs declare no same-instant "
+                      f"dependence on u; give {name}_delay > 0 or a lag")
+
+
 @dataclass(frozen=True)
 class ElementParameters:
     """``K (zero s + 1) exp(-delay s) / ((T1 s + 1)(T2 s + 1))``.
@@ -73,10 +80,7 @@ class ElementParameters:
                 f"improper")
         lags = int(self.T1 != 0.0) + int(self.T2 != 0.0)
         if lags == int(self.zero != 0.0) and self.delay == 0.0:
-            raise ValueError(
-                f"{name}: without a delay an element of relative degree 0 passes u "
-                f"straight to y, but the plant's outputs declare no same-instant "
-                f"dependence on u; give {name}_delay > 0 or a lag")
+            raise _feedthrough(name)
 
 
 @dataclass(frozen=True)
@@ -114,10 +118,7 @@ class RationalElement:
                              f"{self.delay}")
         check_stable(D, name)
         if N.size == D.size and N[0] != 0.0 and self.delay == 0.0:
-            raise ValueError(
-                f"{name}: without a delay an element of relative degree 0 passes u "
-                f"straight to y, but the plant's outputs declare no same-instant "
-                f"dependence on u; give {name}_delay > 0 or a lag")
+            raise _feedthrough(name)
 
 
 ELEMENTS = ("g11", "g12", "g21", "g22")
