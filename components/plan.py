@@ -13,7 +13,8 @@ parameter change, at most ``chunk_size`` points long, and runs the points
 where a change is due itself.
 
 A failure keeps the rows so far: an interrupt (``KeyboardInterrupt``, also
-when an FMU re-raises it, or ``SystemExit``) becomes
+when an FMU re-raises it or :func:`~components.interrupts.raise_if_stopped`
+raises again one that Python lost, or ``SystemExit``) becomes
 :class:`~components.runtime.errors.SimulationInterrupted` ("interrupted at t
 = ..."), any other exception goes through the simulator's ``failure``
 callback, which names what failed.
@@ -25,6 +26,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from .interrupts import raise_if_stopped
 from .results import structured
 from .runtime.errors import SimulationInterrupted
 from .runtime.timing import reached
@@ -103,6 +105,7 @@ def execute(steps: int, start_time: float, step_size: float, record: Sequence[st
                 initialise()
             next_change = 0
             while True:
+                raise_if_stopped()      # a Ctrl-C that Python lost stops the run here
                 t = start_time + k * step_size
                 while next_change < pending and reached(t, changes[next_change][0]):
                     apply_change(changes[next_change][1], changes[next_change][2])

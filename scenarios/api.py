@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import json
 import math
-import signal
 import sys
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -31,6 +30,7 @@ from typing import Callable
 import numpy as np
 
 from components.atomic import write_text
+from components.interrupts import raise_if_stopped, stop_on_signals
 from components.cosim.description import FMU_SETS, fmu_folder
 from components.results import read_csv
 from components.runtime.errors import interrupt_behind
@@ -262,6 +262,7 @@ def run_scenario(scenario: Scenario, out_dir: Path = DEFAULT_RESULTS,
                 if verbose and record.error:
                     print(f"  {scenario.name}/{case.key}: failed: "
                           f"{record.error.splitlines()[0]}")
+                raise_if_stopped()      # one lost after the case's last point
         except KeyboardInterrupt as stop:       # SimulationInterrupted included
             summary["interrupted"] = str(stop) or "interrupted"
             _record_interrupted(summary["cases"], current, folder, summary["interrupted"])
@@ -276,13 +277,6 @@ def run_scenario(scenario: Scenario, out_dir: Path = DEFAULT_RESULTS,
         remove_folder(folder)    # only if it was not published
         raise
     return results
-
-
-def stop_on_sigterm() -> None:
-    """Make SIGTERM stop a run like Ctrl-C (temporary folders cleaned, results kept)."""
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt(f"signal {signum}")
-    signal.signal(signal.SIGTERM, interrupt)
 
 
 def scenario_main(build: Callable[[], Scenario], argv=None, prog: str | None = None) -> int:
@@ -307,10 +301,9 @@ def scenario_main(build: Callable[[], Scenario], argv=None, prog: str | None = N
         scenario = replace(scenario, cases=around_plant_fmu(scenario.cases, args.plant_fmu,
                                                             args.fmu_names),
                            plant_fmu=str(args.plant_fmu), fmu_names=args.fmu_names)
-    stop_on_sigterm()
     print(f"{scenario.name}: {scenario.title}")
     try:
-        with Progress(len(scenario.cases), scenario.name) as progress:
+        with stop_on_signals(), Progress(len(scenario.cases), scenario.name) as progress:
             results = run_scenario(scenario, args.out, fmu_folder(args.fmus, args.fmu_set),
                                    args.engine, args.stop_time, progress=progress)
     except KeyboardInterrupt as stop:

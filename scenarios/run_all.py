@@ -20,9 +20,9 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 from components.commands import Parser, Progress, quiet
+from components.interrupts import stop_on_signals
 
-from .api import (DEFAULT_RESULTS, add_fmu_options, ensure_fmus, fmu_folder, run_scenario,
-                  stop_on_sigterm)
+from .api import DEFAULT_RESULTS, add_fmu_options, ensure_fmus, fmu_folder, run_scenario
 from .paper import fuzzy_surfaces
 from .paper.claims import verdicts
 from .paper.report import headline, load_all, write_report
@@ -52,9 +52,9 @@ def main(argv=None, prog: str = "python -m scenarios.run_all") -> int:
                         help="skip the alpha sweep and the Monte Carlo study")
     args = parser.parse_args(argv)
     quiet(args.verbose)
-    stop_on_sigterm()
     try:
-        return _main(args)
+        with stop_on_signals():
+            return _main(args)
     except KeyboardInterrupt as stop:
         print(f"run_all: {str(stop) or 'interrupted'}; completed results are kept in {args.out}",
               file=sys.stderr)
