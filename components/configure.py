@@ -44,8 +44,8 @@ from .runtime.plant import FIELDS as _FIELDS
 from .system import COMPONENTS, FUZZY_LOOP, MPC_LOOP, loop_parameters
 
 __all__ = ["ConfigureError", "STOP_TIME", "FUZZY_SETTINGS", "check_excitation", "read_gains",
-           "loop_settings", "parameter_rows", "read_parameter_table", "check_fmu_sets",
-           "write_loop"]
+           "loop_settings", "fuzzy_gains_missing", "mpc_model_values", "parameter_rows",
+           "read_parameter_table", "check_fmu_sets", "write_loop"]
 
 _TOPOLOGIES = {"fuzzy": FUZZY_LOOP, "mpc": MPC_LOOP}
 #: the horizon of the written archives in s (their H is 0.1 s)
@@ -168,16 +168,26 @@ def loop_settings(plant: Plant, outer: str, alphas: Mapping[int, float], paper: 
         raise ConfigureError(f"{plant.path}: an element is in coefficient form; the MPC's "
                              "model and the gain tuning take section 5's form only so far")
     if outer == "fuzzy" and gains is None and not paper:
-        raise ConfigureError(
-            f"the IDOB-FUZZY loop of {plant.name} is not configured: its fuzzy gains must be "
-            f"tuned on this plant (idobfuzzy tune --plant {plant.path} --output gains.json, "
-            "then --gains gains.json); the paper's gains are not used for another plant")
-    mpc_model = {f"{name}_{field}": float(getattr(nominal[name], field))
-                 for name in ELEMENTS for field in _FIELDS}
+        raise ConfigureError(f"the IDOB-FUZZY loop of {plant.name} is not configured: "
+                             + fuzzy_gains_missing(plant))
     return loop_parameters(alpha=(alphas[1], alphas[2]), nominal=nominal, plant_elements=real,
                            gains=gains if gains is not None else DEFAULT_GAINS,
                            excitation=check_excitation(), topology=_TOPOLOGIES[outer],
-                           mpc_extra=mpc_model if outer == "mpc" else None)
+                           mpc_extra=mpc_model_values(nominal) if outer == "mpc" else None)
+
+
+def fuzzy_gains_missing(plant: Plant) -> str:
+    """Why a plant other than the paper's has no fuzzy loop without gains, and the remedy."""
+    return (f"its fuzzy gains must be tuned on this plant (idobfuzzy tune --plant {plant.path} "
+            "--output gains.json, then --gains gains.json); the paper's gains are not used "
+            "for another plant")
+
+
+def mpc_model_values(nominal: Mapping) -> dict[str, float]:
+    """The MpcPrefilter's model parameters (``g11_K ... g22_delay``) of a nominal matrix in
+    section 5's form (DESIGN 13: the MPC's model is the nominal plant)."""
+    return {f"{name}_{field}": float(getattr(nominal[name], field))
+            for name in ELEMENTS for field in _FIELDS}
 
 
 def parameter_rows(settings: Mapping[str, Mapping], outer: str) -> list[tuple]:

@@ -38,6 +38,7 @@ from components.system import loop_parameters
 from components.tempdirs import make_temp, remove_folder
 
 from .plant_fmu import add_plant_fmu_options, around_plant_fmu, plant_fmu_out
+from .plant_setup import PAPER_SETUP, PlantSetup, add_plant_options, plant_setup_of
 from .records import RunRecord
 from .runner import Case, Experiment, run_case
 
@@ -69,6 +70,9 @@ class Scenario:
         ``extra(scenario, results) -> dict`` stored under ``"scenario_metrics"``.
     plant_fmu, fmu_names : str and four names, optional
         Recorded in ``metrics.json`` when the cases run around a plant FMU.
+    plant : PlantSetup
+        The plant the cases run on (``--plant``); recorded in ``metrics.json`` when it is
+        not :data:`~scenarios.plant_setup.PAPER_SETUP`.
     """
 
     name: str
@@ -81,6 +85,8 @@ class Scenario:
     #: for u1 u2 y1 y2, if any
     plant_fmu: str | None = None
     fmu_names: tuple = ()
+    #: the plant the cases run on and its schemes' settings (:mod:`scenarios.plant_setup`)
+    plant: PlantSetup = PAPER_SETUP
 
     def experiment(self, stop_time: float | None = None, engine: str = "master") -> Experiment:
         """:attr:`setup` for one run (``stop_time`` shortens it, ``engine`` picks the engine)."""
@@ -248,7 +254,10 @@ def run_scenario(scenario: Scenario, out_dir: Path = DEFAULT_RESULTS,
                "step_size": experiment.step_size, "stop_time": experiment.stop_time,
                "interrupted": False, "cases": {}, "errors": {},
                **({"plant_fmu": scenario.plant_fmu, "fmu_names": list(scenario.fmu_names)}
-                  if scenario.plant_fmu else {})}
+                  if scenario.plant_fmu else {}),
+               **({"plant": scenario.plant.name, "plant_settings": list(scenario.plant.settings),
+                   "not_run": dict(scenario.plant.not_run)}
+                  if scenario.plant is not PAPER_SETUP else {})}
     results, current = [], None
     try:
         try:
@@ -291,9 +300,12 @@ def scenario_main(build: Callable[[], Scenario], argv=None, prog: str | None = N
     parser.add_argument("--stop-time", type=float, default=None,
                         help=f"shorter run (default {scenario.setup.stop_time} s)")
     add_plant_fmu_options(parser)
+    add_plant_options(parser)
     args = parser.parse_args(argv)
     quiet(args.verbose)
     args.out = plant_fmu_out(parser, args)
+    if args.plant is not None or args.gains is not None:
+        scenario = build(plant_setup_of(parser, args))
     if args.plant_fmu is not None:
         if args.engine != "master":
             parser.error("--plant-fmu runs on the master only (the reference simulator "

@@ -3,7 +3,9 @@
 Every panel plots one signal against time with its name and the unit of
 the deviation variable on the axis, one line per scheme, and a legend.
 The paper prints no units; ours are the usual ones of the grinding-circuit
-model (% for particle size, t/h for loads and ore feed, m^3/h for water).
+model (% for particle size, t/h for loads and ore feed, m^3/h for water). A plant
+file's own process is labelled by its signals' names and units
+(:attr:`scenarios.plant_setup.PlantSetup.labels`).
 """
 
 from __future__ import annotations
@@ -16,17 +18,8 @@ from components.atomic import atomic_path
 
 from .schemes import SCHEMES, scheme_of
 
-__all__ = ["SIGNAL_LABELS", "pyplot", "by_scheme", "disturbance_figures", "tracking_figures",
-           "save"]
+__all__ = ["pyplot", "by_scheme", "disturbance_figures", "tracking_figures", "save"]
 
-SIGNAL_LABELS = {
-    "y1": "y1 product particle size deviation (%)",
-    "y2": "y2 circulating load deviation (t/h)",
-    "u1": "u1 fresh ore feed rate deviation (t/h)",
-    "u2": "u2 dilution water flow deviation (m³/h)",
-    "d1": "disturbance in the u1 channel (t/h)",
-    "d2": "disturbance in the u2 channel (m³/h)",
-}
 TIME_LABEL = "time (s)"
 
 
@@ -63,7 +56,7 @@ def _usable(results):
     return [r for r in results if len(r.data)]
 
 
-def rejection_figure(title: str, results, reference=None):
+def rejection_figure(title: str, results, labels: dict, reference=None):
     """(a) ``y1``, ``y2`` of every case; ``reference`` adds the set point."""
     fig, axes = _panel_pair(title)
     for i, ax in enumerate(axes, start=1):
@@ -72,11 +65,11 @@ def rejection_figure(title: str, results, reference=None):
         if reference is not None:
             ax.plot(reference["time"], reference[f"excitation.r{i}"], "k--", lw=0.9,
                     label=f"set point r{i}")
-        ax.set_ylabel(SIGNAL_LABELS[f"y{i}"])
+        ax.set_ylabel(labels[f"y{i}"])
     return _finish(fig, axes)
 
 
-def estimation_figure(title: str, results, actual: dict):
+def estimation_figure(title: str, results, labels: dict, actual: dict):
     """(b) ``d_hat`` of the Idob cases against the actual disturbance ``actual[i]``."""
     fig, axes = _panel_pair(title)
     for i, ax in enumerate(axes, start=1):
@@ -86,17 +79,17 @@ def estimation_figure(title: str, results, actual: dict):
             if r.case.idob:
                 ax.plot(r.data["time"], r.data[f"idob{i}.d_hat"],
                         label=f"d_hat{i}, {r.case.label}", lw=1.1)
-        ax.set_ylabel(SIGNAL_LABELS[f"d{i}"])
+        ax.set_ylabel(labels[f"d{i}"])
     return _finish(fig, axes)
 
 
-def manipulated_figure(title: str, results):
+def manipulated_figure(title: str, results, labels: dict):
     """The manipulated variables ``u1``, ``u2`` sent to the plant."""
     fig, axes = _panel_pair(title)
     for i, ax in enumerate(axes, start=1):
         for r in _usable(results):
             ax.plot(r.data["time"], r.data[f"idob{i}.u"], label=r.case.label, lw=1.0)
-        ax.set_ylabel(SIGNAL_LABELS[f"u{i}"])
+        ax.set_ylabel(labels[f"u{i}"])
     return _finish(fig, axes)
 
 
@@ -116,28 +109,30 @@ def by_scheme(results) -> dict:
 
 def disturbance_figures(scenario, results, actual: dict) -> dict:
     """Fig. 4 / Fig. 6 layout per scheme: (a) rejection, (b) estimation, manipulated variables."""
-    figures = {}
+    figures, labels = {}, scenario.plant.labels
     for (suffix, scheme), group in by_scheme(results).items():
         head, stem = scenario.title + scheme, scenario.name + suffix
         figures.update({
             f"{stem}_a_rejection.png": rejection_figure(f"{head}\n(a) disturbance rejection",
-                                                        group),
+                                                        group, labels),
             f"{stem}_b_estimation.png": estimation_figure(
-                f"{head}\n(b) disturbance estimation", group, actual),
-            f"{stem}_u.png": manipulated_figure(f"{head}\nmanipulated variables", group)})
+                f"{head}\n(b) disturbance estimation", group, labels, actual),
+            f"{stem}_u.png": manipulated_figure(f"{head}\nmanipulated variables", group,
+                                                labels)})
     return figures
 
 
 def tracking_figures(scenario, results) -> dict:
     """Set-point tracking per scheme: outputs with the set point, and the manipulated variables."""
     reference = _usable(results)[0].data if _usable(results) else None
-    figures = {}
+    figures, labels = {}, scenario.plant.labels
     for (suffix, scheme), group in by_scheme(results).items():
         head, stem = scenario.title + scheme, scenario.name + suffix
         figures.update({
             f"{stem}_a_tracking.png": rejection_figure(f"{head}\n(a) set-point tracking", group,
-                                                       reference),
-            f"{stem}_u.png": manipulated_figure(f"{head}\nmanipulated variables", group)})
+                                                       labels, reference),
+            f"{stem}_u.png": manipulated_figure(f"{head}\nmanipulated variables", group,
+                                                labels)})
     return figures
 
 

@@ -2,10 +2,17 @@
 
     python -m scenarios.run_all [--out results] [--fmus fmus] [--workers 2]
                                 [--samples 16] [--scheduler tcp://host:8786]
+                                [--plant PLANT.toml [--gains JSON]]
 
 The four paper scenarios run in parallel worker processes (each FMU instance
 lives in its worker's interpreter); the alpha sweep and the Monte Carlo
 study run on Dask (a local cluster, or the scheduler given).
+
+With ``--plant`` the scenarios run on that plant file's process with the settings
+derived for it (:mod:`scenarios.plant_setup`) into ``<out>/<plant>/``, whose
+``REPORT.md`` (:mod:`scenarios.plant_report`) has no claims of the paper; the sweeps
+take the paper's plant only so far and do not run. The paper's plant file gives the
+paper's run and report in ``<out>/grinding_circuit/``.
 """
 
 from __future__ import annotations
@@ -23,6 +30,8 @@ from components.commands import Parser, Progress, quiet
 from components.interrupts import stop_on_signals
 
 from .api import DEFAULT_RESULTS, add_fmu_options, ensure_fmus, fmu_folder, run_scenario
+from .plant_setup import PAPER_SETUP, PlantSetup, add_plant_options, plant_setup_of
+from .plant_report import write_plant_report
 from .paper import fuzzy_surfaces
 from .paper.claims import verdicts
 from .paper.report import headline, load_all, write_report
@@ -32,9 +41,10 @@ SCENARIOS = ("step_output_disturbance", "sinusoidal_input_disturbance", "setpoin
              "measurement_noise")
 
 
-def _run(name: str, out: Path, fmus: Path, stop_time) -> tuple[str, list[str]]:
+def _run(name: str, out: Path, fmus: Path, stop_time,
+         plant: PlantSetup = PAPER_SETUP) -> tuple[str, list[str]]:
     module = importlib.import_module(f"scenarios.paper.{name}")
-    results = run_scenario(module.build(), out, fmus, stop_time=stop_time, verbose=False)
+    results = run_scenario(module.build(plant), out, fmus, stop_time=stop_time, verbose=False)
     return name, [f"{r.case.key}: " + ("ok" if not r.error else "failed: " +
                                        r.error.splitlines()[0]) for r in results]
 
@@ -50,23 +60,26 @@ def main(argv=None, prog: str = "python -m scenarios.run_all") -> int:
     parser.add_argument("--samples", type=int, default=16, help="Monte Carlo plants")
     parser.add_argument("--no-sweeps", action="store_true",
                         help="skip the alpha sweep and the Monte Carlo study")
+    add_plant_options(parser)
     args = parser.parse_args(argv)
     quiet(args.verbose)
+    plant = plant_setup_of(parser, args)
     try:
         with stop_on_signals():
-            return _main(args)
+            return _main(args, plant)
     except KeyboardInterrupt as stop:
         print(f"run_all: {str(stop) or 'interrupted'}; completed results are kept in {args.out}",
               file=sys.stderr)
         return 130
 
 
-def _main(args) -> int:
+def _main(args, plant: PlantSetup) -> int:
     args.fmus = ensure_fmus(fmu_folder(args.fmus, args.fmu_set))
     failed = False
     with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool, \
             Progress(len(args.only), "scenarios") as progress:
-        jobs = [pool.submit(_run, name, args.out, args.fmus, args.stop_time) for name in args.only]
+        jobs = [pool.submit(_run, name, args.out, args.fmus, args.stop_time, plant)
+                for name in args.only]
         for job in as_completed(jobs):
             name, lines = job.result()
             progress.done(name)
@@ -74,6 +87,12 @@ def _main(args) -> int:
                 failed |= "failed" in line
                 if "failed" in line:
                     print(f"{name}/{line}")
+    if not plant.paper:
+        report = write_plant_report(args.out, list(args.only), plant, str(args.plant))
+        print(f"wrote {report}")
+        for line in headline(load_all(args.out, list(args.only)), plant):
+            print(line)
+        return 1 if failed else 0
     if not args.no_sweeps:
         sweep = alpha_sweep.run_sweep(args.out, args.fmus, workers=args.workers,
                                       scheduler=args.scheduler)

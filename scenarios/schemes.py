@@ -18,8 +18,9 @@ The Idob alphas are :data:`ALPHAS` (15 and 40 s) for both paper schemes;
 the MPC loop adds the alpha the design analysis recommends for it
 (:data:`MPC_RECOMMENDED_ALPHA`, pinned against
 :func:`components.analysis.recommend.recommend_alpha` by a test); the
-span-2 variant runs at the default alpha only. The Idobs are always
-designed on the paper's nominal model; ``plant_elements`` picks the plant.
+span-2 variant runs at the default alpha only. These are the settings of the paper's
+plant (:data:`~scenarios.plant_setup.PAPER_SETUP`); on the process of a plant file the
+cases take that plant's own (``setup``, :func:`scenarios.plant_setup.setup_for`).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from components.loops import IDOB_MPC_ALPHA
 from components.runtime.idob import DEFAULT_ALPHA
 from components.system import FUZZY_LOOP, MPC_LOOP, Topology, loop_parameters
 
+from .plant_setup import PAPER_SETUP, PlantSetup
 from .runner import Case
 
 __all__ = ["Scheme", "SCHEMES", "ALPHAS", "MPC_RECOMMENDED_ALPHA", "scheme_cases",
@@ -92,7 +94,7 @@ SCHEMES = {
 
 
 def scheme_cases(scheme: Scheme, excitation: dict, alphas=None, with_baseline: bool = True,
-                 **kwargs) -> list[Case]:
+                 setup: PlantSetup = PAPER_SETUP, **kwargs) -> list[Case]:
     """The cases of ``scheme``: with the Idobs at each alpha, then without.
 
     Parameters
@@ -101,13 +103,22 @@ def scheme_cases(scheme: Scheme, excitation: dict, alphas=None, with_baseline: b
     excitation : dict
         Excitation parameters of the scenario.
     alphas : sequence of float, optional
-        Default ``scheme.alphas``.
+        Default: the setup's alphas of the scheme, else ``scheme.alphas``.
     with_baseline : bool
         Add the case without the Idobs (key ``scheme.key``).
+    setup : PlantSetup
+        The plant and the scheme's settings on it (default the paper's).
     **kwargs
-        Further :func:`~components.system.loop_parameters` arguments (``plant_elements`` ...).
+        Further :func:`~components.system.loop_parameters` arguments (``plant_elements`` ...),
+        over the setup's.
+
+    Raises
+    ------
+    ValueError
+        If the scheme does not run on the setup's plant (the reason is in the message).
     """
-    alphas = scheme.alphas if alphas is None else alphas
+    alphas = setup.alphas.get(scheme.key, scheme.alphas) if alphas is None else alphas
+    kwargs = {**setup.loop_kwargs(scheme.key), **kwargs}
     out = [Case(scheme.idob_key(a), f"{scheme.label}, alpha = {a:g} s",
                 scheme.parameters(alpha=(a, a), excitation=excitation, **kwargs),
                 topology=scheme.topology) for a in alphas]
@@ -118,9 +129,11 @@ def scheme_cases(scheme: Scheme, excitation: dict, alphas=None, with_baseline: b
     return out
 
 
-def paper_cases(excitation: dict) -> list[Case]:
-    """Every scheme of :data:`SCHEMES` with its alphas and its baseline, on the real plant."""
-    return [c for scheme in SCHEMES.values() for c in scheme_cases(scheme, excitation)]
+def paper_cases(excitation: dict, setup: PlantSetup = PAPER_SETUP) -> list[Case]:
+    """Every scheme of :data:`SCHEMES` that runs on the setup's plant, with its alphas and
+    its baseline, on the real plant."""
+    return [c for scheme in SCHEMES.values() if setup.runs(scheme.key)
+            for c in scheme_cases(scheme, excitation, setup=setup)]
 
 
 def scheme_of(key: str) -> str:

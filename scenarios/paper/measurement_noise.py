@@ -18,25 +18,33 @@ import numpy as np
 
 from .. import plots
 from ..api import Case, Experiment, Scenario, scenario_main
+from ..plant_setup import PAPER_SETUP, PlantSetup
 from ..schemes import SCHEMES, paper_cases, scheme_cases
-from .step_output_disturbance import STATIC_GAIN
 
 NOISE = {"n1_noise_std": 0.005, "n2_noise_std": 0.02,
          "n1_noise_period": 0.1, "n2_noise_period": 0.1}
 STEPS = {"d_out1_step_amplitude": 0.1, "d_out1_step_time": 600.0,
          "d_out2_step_amplitude": 0.1, "d_out2_step_time": 1100.0}
 NOISE_ONLY_UNTIL = 600.0
-#: an alpha below both loops' predicted bounds: the loop should go unstable
-UNSTABLE_ALPHA = 4.0
+#: an alpha below both loops' predicted bounds on the paper's plant: the loop should go
+#: unstable (``PAPER_SETUP.below_bound``; another plant has its own)
+UNSTABLE_ALPHA = PAPER_SETUP.below_bound["mpc"]
 
 
-def cases() -> list[Case]:
-    """Every scheme at its alphas and without the Idobs; IDOB-FUZZY and IDOB-MPC at
-    :data:`UNSTABLE_ALPHA`."""
+def below_bound_keys(plant: PlantSetup) -> set[str]:
+    """The keys of the IDOB-FUZZY and IDOB-MPC cases at the alpha below the bound."""
+    return {SCHEMES[name].idob_key(alpha) for name, alpha in plant.below_bound.items()
+            if plant.runs(name)}
+
+
+def cases(plant: PlantSetup = PAPER_SETUP) -> list[Case]:
+    """Every scheme at its alphas and without the Idobs; IDOB-FUZZY and IDOB-MPC at the
+    alpha below the bound (:data:`UNSTABLE_ALPHA` on the paper's plant)."""
     excitation = {**NOISE, **STEPS}
-    return paper_cases(excitation) + [
-        c for name in ("fuzzy", "mpc")
-        for c in scheme_cases(SCHEMES[name], excitation, (UNSTABLE_ALPHA,), with_baseline=False)]
+    return paper_cases(excitation, plant) + [
+        c for name in ("fuzzy", "mpc") if plant.runs(name)
+        for c in scheme_cases(SCHEMES[name], excitation, (plant.below_bound[name],),
+                              with_baseline=False, setup=plant)]
 
 
 def extra(scenario, results):
@@ -59,16 +67,17 @@ def extra(scenario, results):
 
 
 def plot(scenario, results, folder):
-    shown = [r for r in results if not r.case.key.endswith(f"_alpha{UNSTABLE_ALPHA:g}")]
+    shown = [r for r in results if r.case.key not in below_bound_keys(scenario.plant)]
     data = next(r.data for r in shown if len(r.data))
-    actual = plots.input_equivalent(data, STATIC_GAIN)
+    actual = plots.input_equivalent(data, scenario.plant.static_gain())
     return plots.save(plots.disturbance_figures(scenario, shown, actual), folder)
 
 
-def build() -> Scenario:
+def build(plant: PlantSetup = PAPER_SETUP) -> Scenario:
     return Scenario("measurement_noise", "Remark 4: measurement noise and the alpha trade-off",
-                    cases(), Experiment(1500.0, events={1: 600.0, 2: 1100.0}, persistent=True),
-                    plot=plot, extra_metrics=extra)
+                    cases(plant), Experiment(1500.0, events={1: 600.0, 2: 1100.0},
+                                             persistent=True),
+                    plot=plot, extra_metrics=extra, plant=plant)
 
 
 if __name__ == "__main__":

@@ -12,11 +12,12 @@ from pathlib import Path
 from components.atomic import write_text
 
 from .claims import CLAIM_SCHEMES, verdicts
-from .measurement_noise import UNSTABLE_ALPHA
+from .measurement_noise import below_bound_keys
+from ..plant_setup import PAPER_SETUP, PlantSetup
 from ..results_view import format_value, load_results
 from ..schemes import MPC_RECOMMENDED_ALPHA, SCHEMES
 
-__all__ = ["write_report", "headline", "load_all", "main"]
+__all__ = ["write_report", "headline", "metric_table", "scenario_sections", "load_all", "main"]
 
 
 def _fmt(value) -> str:
@@ -34,10 +35,10 @@ def _ratio(value) -> str:
     return "not finite" if value is None else f"{value:.2f}"
 
 
-def _helps(scenario, scheme) -> str:
+def _helps(scenario, scheme, below_bound: set) -> str:
     ratios = {}
     for case in scheme.idob_keys(scenario.cases):
-        if case.endswith(f"_alpha{UNSTABLE_ALPHA:g}"):
+        if case in below_bound:
             continue
         values = [scenario.metric(case, o, "IAE") for o in ("y1", "y2")]
         base = [scenario.metric(scheme.key, o, "IAE") for o in ("y1", "y2")]
@@ -59,17 +60,20 @@ SWEEP_LOOPS = (("fuzzy", "IDOB-FUZZY (fuzzy PI linearised at the origin)"),
                ("fuzzy_span2", "IDOB-FUZZY span 2 (slope 3/2 at the origin, its own gains)"))
 
 
-def headline(all_metrics: dict) -> list[str]:
-    """One line per outer loop: does the Idob help for output steps and for input sines?"""
-    lines = []
+def headline(all_metrics: dict, plant: PlantSetup = PAPER_SETUP) -> list[str]:
+    """One line per outer loop that runs on ``plant``: does the Idob help for output steps
+    and for input sines? (The cases at the alpha below the bound are left out.)"""
+    lines, below_bound = [], below_bound_keys(plant)
     for name in HEADLINE_SCHEMES:
+        if not plant.runs(name):
+            continue
         scheme = SCHEMES[name]
         parts = []
         for scenario, what in HEADLINE_SCENARIOS:
             if scenario not in all_metrics:
                 continue
             try:
-                parts.append(f"for {what} {_helps(all_metrics[scenario], scheme)}")
+                parts.append(f"for {what} {_helps(all_metrics[scenario], scheme, below_bound)}")
             except KeyError as error:
                 parts.append(f"for {what} error: {error}")
         if parts:
@@ -78,7 +82,8 @@ def headline(all_metrics: dict) -> list[str]:
     return lines
 
 
-def _metric_table(scenario) -> list[str]:
+def metric_table(scenario) -> list[str]:
+    """The metrics of every case of ``scenario`` (its ``metrics.json``) as a Markdown table."""
     keys = ["IAE", "ISE", "peak_deviation", "settling_time", "total_variation_u"]
     if any(r.metrics and r.metrics["y1"].rms_d_hat_minus_d_in is not None
            for r in scenario.cases.values()):
@@ -203,18 +208,26 @@ def write_report(results: Path, scenarios: list[str], analysis: bool = True) -> 
     lines.append("")
     if analysis:
         lines += _analysis_section(all_metrics)
+    lines += scenario_sections(all_metrics, "results")
+    return write_text(results / "REPORT.md", "\n".join(lines))
+
+
+def scenario_sections(all_metrics: dict, folder: str) -> list[str]:
+    """Each scenario's section: where its runs are (``<folder>/<name>/``), its metric table,
+    its errors and its figures."""
+    lines = []
     for name, scenario in all_metrics.items():
         if name in ("alpha_sweep", "monte_carlo"):
             continue
-        lines += [f"## {scenario.title}", "", f"`results/{name}/`, {scenario.stop_time:g} s "
+        lines += [f"## {scenario.title}", "", f"`{folder}/{name}/`, {scenario.stop_time:g} s "
                   f"at H = {scenario.step_size:g} s.", ""]
-        lines += _metric_table(scenario) + [""]
+        lines += metric_table(scenario) + [""]
         for what, error in scenario.errors.items():
             lines.append(f"Error in {what}: {error}")
         for figure in scenario.figures:
             lines.append(f"![{figure}]({name}/{figure})")
         lines.append("")
-    return write_text(results / "REPORT.md", "\n".join(lines))
+    return lines
 
 
 def main(argv=None, prog: str = "python -m scenarios.paper.report") -> int:

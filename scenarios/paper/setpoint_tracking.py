@@ -17,56 +17,69 @@ if __name__ == "__main__" and not __package__:
 
 import numpy as np
 
-from components.runtime.plant import NOMINAL
 from components.system import MPC_LOOP
 
 from .. import plots
 from ..api import Case, Experiment, Scenario, loop_parameters, scenario_main
-from ..schemes import MPC_RECOMMENDED_ALPHA, SCHEMES, scheme_cases, scheme_of
+from ..plant_setup import PAPER_SETUP, PlantSetup
+from ..schemes import SCHEMES, scheme_cases, scheme_of
 
 EXCITATION = {"r1_step_amplitude": 0.1, "r1_step_time": 0.0,
               "r2_step_amplitude": 0.1, "r2_step_time": 750.0}
 
 
-#: Remark 3's cases per scheme: (real plant with the Idobs, real plant without them,
-#: nominal plant without them, nominal plant with them)
-REMARK3_CASES = {
-    "fuzzy": ("real_idob_fuzzy", "real_fuzzy", "nominal_fuzzy", "nominal_idob_fuzzy"),
-    "mpc": (SCHEMES["mpc"].idob_key(MPC_RECOMMENDED_ALPHA), "mpc", "nominal_mpc",
-            "nominal_idob_mpc"),
-}
-#: the nominal-plant responses every real-plant case of the same scheme is compared with
-NOMINAL_REFERENCES = tuple(key for cases in REMARK3_CASES.values() for key in cases[2:])
+def remark3_cases(plant: PlantSetup = PAPER_SETUP) -> dict[str, tuple[str, str, str, str]]:
+    """Remark 3's cases of each scheme that runs on ``plant``: (real plant with the Idobs,
+    real plant without them, nominal plant without them, nominal plant with them)."""
+    keys = {"fuzzy": ("real_idob_fuzzy", "real_fuzzy", "nominal_fuzzy", "nominal_idob_fuzzy"),
+            "mpc": (SCHEMES["mpc"].idob_key(plant.recommended["mpc"]), "mpc", "nominal_mpc",
+                    "nominal_idob_mpc")}
+    return {name: cases for name, cases in keys.items() if plant.runs(name)}
 
 
-def cases() -> list[Case]:
+#: Remark 3's cases on the paper's plant (the claims')
+REMARK3_CASES = remark3_cases()
+
+
+def cases(plant: PlantSetup = PAPER_SETUP) -> list[Case]:
     """IDOB-FUZZY and FUZZY on the real and the nominal plant (Remark 3), the same for the
     MPC loop (IDOB-MPC at its alphas on the real plant, at the recommended alpha on the
-    nominal one), and the span-2 fuzzy PI on the real plant."""
-    return [
-        Case("real_idob_fuzzy", "real plant, IDOB-FUZZY", loop_parameters(excitation=EXCITATION)),
-        Case("nominal_fuzzy", "nominal plant, FUZZY",
-             loop_parameters(idob_enabled=False, plant_elements=NOMINAL, excitation=EXCITATION),
-             idob=False),
-        Case("real_fuzzy", "real plant, FUZZY",
-             loop_parameters(idob_enabled=False, excitation=EXCITATION), idob=False),
-        Case("nominal_idob_fuzzy", "nominal plant, IDOB-FUZZY",
-             loop_parameters(plant_elements=NOMINAL, excitation=EXCITATION)),
-    ] + scheme_cases(SCHEMES["mpc"], EXCITATION) + [
-        Case("nominal_mpc", "nominal plant, MPC",
-             SCHEMES["mpc"].parameters(idob_enabled=False, plant_elements=NOMINAL,
-                                       excitation=EXCITATION), idob=False, topology=MPC_LOOP),
-        Case("nominal_idob_mpc", f"nominal plant, IDOB-MPC, alpha = {MPC_RECOMMENDED_ALPHA:g} s",
-             SCHEMES["mpc"].parameters(alpha=(MPC_RECOMMENDED_ALPHA,) * 2, plant_elements=NOMINAL,
-                                       excitation=EXCITATION), topology=MPC_LOOP),
-    ] + scheme_cases(SCHEMES["fuzzy_span2"], EXCITATION)
+    nominal one), and the span-2 fuzzy PI on the real plant: those that run on ``plant``."""
+    out = []
+    if plant.runs("fuzzy"):
+        fuzzy = {"alpha": (plant.recommended["fuzzy"],) * 2, "excitation": EXCITATION}
+        real, nominal = plant.loop_kwargs("fuzzy"), plant.loop_kwargs("fuzzy", "nominal")
+        out += [
+            Case("real_idob_fuzzy", "real plant, IDOB-FUZZY", loop_parameters(**real, **fuzzy)),
+            Case("nominal_fuzzy", "nominal plant, FUZZY",
+                 loop_parameters(idob_enabled=False, **nominal, **fuzzy), idob=False),
+            Case("real_fuzzy", "real plant, FUZZY",
+                 loop_parameters(idob_enabled=False, **real, **fuzzy), idob=False),
+            Case("nominal_idob_fuzzy", "nominal plant, IDOB-FUZZY",
+                 loop_parameters(**nominal, **fuzzy)),
+        ]
+    if plant.runs("mpc"):
+        mpc, alpha = SCHEMES["mpc"], plant.recommended["mpc"]
+        nominal = plant.loop_kwargs("mpc", "nominal")
+        out += scheme_cases(mpc, EXCITATION, setup=plant) + [
+            Case("nominal_mpc", "nominal plant, MPC",
+                 mpc.parameters(idob_enabled=False, excitation=EXCITATION, **nominal),
+                 idob=False, topology=MPC_LOOP),
+            Case("nominal_idob_mpc", f"nominal plant, IDOB-MPC, alpha = {alpha:g} s",
+                 mpc.parameters(alpha=(alpha,) * 2, excitation=EXCITATION, **nominal),
+                 topology=MPC_LOOP),
+        ]
+    if plant.runs("fuzzy_span2"):
+        out += scheme_cases(SCHEMES["fuzzy_span2"], EXCITATION, setup=plant)
+    return out
 
 
 def extra(scenario, results):
     """Largest distance of each response from each nominal-plant response."""
     by_key = {r.case.key: r.data for r in results if not r.error}
     out = {}
-    for reference in NOMINAL_REFERENCES:
+    references = [key for keys in remark3_cases(scenario.plant).values() for key in keys[2:]]
+    for reference in references:
         if reference not in by_key:
             continue
         nominal = by_key[reference]
@@ -83,10 +96,10 @@ def plot(scenario, results, folder):
     return plots.save(plots.tracking_figures(scenario, results), folder)
 
 
-def build() -> Scenario:
-    return Scenario("setpoint_tracking", "Remark 3: set-point tracking", cases(),
+def build(plant: PlantSetup = PAPER_SETUP) -> Scenario:
+    return Scenario("setpoint_tracking", "Remark 3: set-point tracking", cases(plant),
                     Experiment(1500.0, events={1: 0.0, 2: 750.0}), plot=plot,
-                    extra_metrics=extra)
+                    extra_metrics=extra, plant=plant)
 
 
 if __name__ == "__main__":

@@ -18,14 +18,15 @@ from components.system import FIG6_EXCITATION
 
 from .. import plots
 from ..api import Case, Experiment, Scenario, scenario_main
+from ..plant_setup import PAPER_SETUP, PlantSetup
 from ..schemes import paper_cases
 
 EXCITATION = FIG6_EXCITATION
 
 
-def cases() -> list[Case]:
+def cases(plant: PlantSetup = PAPER_SETUP) -> list[Case]:
     """Every scheme at its alphas, and without the Idobs."""
-    return paper_cases(EXCITATION)
+    return paper_cases(EXCITATION, plant)
 
 
 def dominant_frequency(t, y) -> float:
@@ -58,10 +59,11 @@ def plot(scenario, results, folder):
     return plots.save(plots.disturbance_figures(scenario, results, actual), folder)
 
 
-def build() -> Scenario:
+def build(plant: PlantSetup = PAPER_SETUP) -> Scenario:
     return Scenario("sinusoidal_input_disturbance", "Fig. 6: sinusoidal input disturbances",
-                    cases(), Experiment(1500.0, input_disturbance=True, transient=300.0,
-                                       persistent=True), plot=plot, extra_metrics=extra)
+                    cases(plant), Experiment(1500.0, input_disturbance=True, transient=300.0,
+                                             persistent=True), plot=plot, extra_metrics=extra,
+                    plant=plant)
 
 
 if __name__ == "__main__":

@@ -14,22 +14,18 @@ if __name__ == "__main__" and not __package__:
     raise SystemExit("run it as a module from the project folder:\n"
                      "    python -m scenarios.paper.step_output_disturbance")
 
-import numpy as np
-
-from components.runtime.plant import REAL
-
 from .. import plots
 from ..api import Case, Experiment, Scenario, scenario_main
+from ..plant_setup import PAPER_SETUP, PlantSetup
 from ..schemes import paper_cases
 
 EXCITATION = {"d_out1_step_amplitude": 0.1, "d_out1_step_time": 100.0,
               "d_out2_step_amplitude": 0.1, "d_out2_step_time": 600.0}
-STATIC_GAIN = np.array([[REAL["g11"].K, REAL["g12"].K], [REAL["g21"].K, REAL["g22"].K]])
 
 
-def cases(excitation=EXCITATION) -> list[Case]:
+def cases(excitation=EXCITATION, plant: PlantSetup = PAPER_SETUP) -> list[Case]:
     """Every scheme at its alphas, and without the Idobs."""
-    return paper_cases(excitation)
+    return paper_cases(excitation, plant)
 
 
 def extra(scenario, results):
@@ -38,7 +34,7 @@ def extra(scenario, results):
     for r in results:
         if r.error or not r.case.idob:
             continue
-        actual = plots.input_equivalent(r.data, STATIC_GAIN)
+        actual = plots.input_equivalent(r.data, scenario.plant.static_gain())
         out[r.case.key] = {}
         for i in (1, 2):
             target = actual[i][1][1][-1]
@@ -49,14 +45,14 @@ def extra(scenario, results):
 
 def plot(scenario, results, folder):
     data = next(r.data for r in results if len(r.data))
-    actual = plots.input_equivalent(data, STATIC_GAIN)
+    actual = plots.input_equivalent(data, scenario.plant.static_gain())
     return plots.save(plots.disturbance_figures(scenario, results, actual), folder)
 
 
-def build() -> Scenario:
-    return Scenario("step_output_disturbance", "Fig. 4: step output disturbances", cases(),
-                    Experiment(1500.0, events={1: 100.0, 2: 600.0}), plot=plot,
-                    extra_metrics=extra)
+def build(plant: PlantSetup = PAPER_SETUP) -> Scenario:
+    return Scenario("step_output_disturbance", "Fig. 4: step output disturbances",
+                    cases(plant=plant), Experiment(1500.0, events={1: 100.0, 2: 600.0}),
+                    plot=plot, extra_metrics=extra, plant=plant)
 
 
 if __name__ == "__main__":
