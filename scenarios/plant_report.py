@@ -6,11 +6,10 @@ paper's claims, which are checked on the paper's plant only (:mod:`scenarios.pap
 - the settings and where each came from, and the schemes that did not run and why
   (:mod:`scenarios.plant_setup`);
 - the headline (does the Idob help its outer loop?);
-- the design analysis's recommendation table of each outer loop that ran;
+- the design analysis's recommendation table of each outer loop that ran, and the alpha
+  sweep against its predicted bound, when it ran;
+- the Monte Carlo study around the plant's nominal model, when it ran;
 - each scenario's metric table and figures.
-
-The alpha sweep and the Monte Carlo study take the paper's plant only so far; the
-report says so.
 """
 
 from __future__ import annotations
@@ -19,7 +18,8 @@ from pathlib import Path
 
 from components.atomic import write_text
 
-from .paper.report import headline, load_all, scenario_sections
+from .paper.report import (headline, load_all, monte_carlo_section, scenario_sections,
+                           sweep_section)
 from .plant_setup import PlantSetup
 from .schemes import SCHEMES
 
@@ -58,9 +58,7 @@ def write_plant_report(results: Path, scenarios: list[str], plant: PlantSetup,
     lines += [f"- not run: {SCHEMES[key].label} and {SCHEMES[key].baseline_label}: {why}"
               for key, why in plant.not_run.items()]
     lines += ["", "The paper's claims are checked on the paper's plant only "
-              "(`python -m scenarios.run_all`, `results/REPORT.md`); none are checked here.",
-              "The alpha sweep and the Monte Carlo study take the paper's plant only so far: "
-              "they did not run on this plant.", ""]
+              "(`python -m scenarios.run_all`, `results/REPORT.md`); none are checked here.", ""]
     interrupted = [n for n, m in all_metrics.items() if getattr(m, "interrupted", False)]
     if interrupted:
         lines += [f"**Interrupted runs** (partial): {', '.join(interrupted)}.", ""]
@@ -74,5 +72,9 @@ def write_plant_report(results: Path, scenarios: list[str], plant: PlantSetup,
             lines += [f"{SCHEMES[outer].label}, one alpha for both loops (the coupled loop "
                       f"checked on the diagonal; the cases run at {plant.recommended[outer]:g} "
                       "s, this rounded up):", "", "```", table, "```", ""]
+    if "alpha_sweep" in all_metrics:
+        lines += sweep_section(all_metrics["alpha_sweep"]) + [""]
+    if "monte_carlo" in all_metrics:
+        lines += monte_carlo_section(all_metrics["monte_carlo"])
     lines += scenario_sections(all_metrics, f"results/{plant.name}")
     return write_text(results / "REPORT.md", "\n".join(lines))

@@ -76,6 +76,12 @@ class PlantSetup:
     analysis : mapping
         ``"fuzzy"``, ``"mpc"`` -> the design analysis's table of the one shared alpha
         (:func:`components.analysis.recommend.format_table`), for the plant's report.
+    spread : float
+        The Monte Carlo study's default spread (the plant file's ``[monte_carlo]``, else 0.1).
+    bounds : mapping
+        ``"fuzzy"``, ``"mpc"`` -> the coupled loop's predicted bound with one alpha for both
+        loops (the alpha sweep's prediction); empty for the paper's plant, whose sweep
+        computes its own.
     """
 
     name: str
@@ -92,6 +98,8 @@ class PlantSetup:
     settings: tuple[str, ...] = ()
     labels: Mapping[str, str] = field(default_factory=dict)
     analysis: Mapping[str, str] = field(default_factory=dict)
+    spread: float = 0.1
+    bounds: Mapping[str, float] = field(default_factory=dict)
 
     def runs(self, scheme: str) -> bool:
         """Whether the scheme ``scheme`` (a key of :data:`scenarios.schemes.SCHEMES`) runs."""
@@ -202,14 +210,15 @@ def setup_for(plant, gains: Mapping | None = None) -> PlantSetup:
     settings = [f"the Idobs' and the MPC's model: the nominal matrix of {plant.path}",
                 "the plant: its [real] matrix" if plant.real_given else
                 "the plant: the nominal matrix (the file has no [real] table)"]
-    alphas, recommended, below, analysis = {}, {}, {}, {}
+    alphas, recommended, below, analysis, bounds = {}, {}, {}, {}, {}
     for outer in ("fuzzy", "mpc"):
         if outer in not_run:
             continue
         table = recommend_alpha(plant=real, nominal=nominal, outer=outer, equal=True)
         analysis[outer] = format_table(table)
         recommended[outer] = round_up(max(r.alpha for r in table))
-        below[outer] = round_down(min(r.coupled_bound for r in table) / 2)
+        bounds[outer] = min(r.coupled_bound for r in table)     # the diagonal's: both equal
+        below[outer] = round_down(bounds[outer] / 2)
         alphas[outer] = (recommended[outer],)
         settings.append(f"{outer}: alpha {recommended[outer]:g} s, the design analysis's one "
                         f"alpha for both loops rounded up; below the bound: {below[outer]:g} s, "
@@ -219,7 +228,8 @@ def setup_for(plant, gains: Mapping | None = None) -> PlantSetup:
     return PlantSetup(plant.name, plant.title, False, nominal, real, gains, alphas,
                       recommended, below, None if section5 is None else mpc_model_values(
                           section5), not_run, tuple(settings),
-                      signal_labels(plant.inputs, plant.outputs), analysis)
+                      signal_labels(plant.inputs, plant.outputs), analysis,
+                      0.1 if plant.spread is None else plant.spread, bounds)
 
 
 def add_plant_options(parser) -> None:

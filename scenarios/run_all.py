@@ -8,11 +8,10 @@ The four paper scenarios run in parallel worker processes (each FMU instance
 lives in its worker's interpreter); the alpha sweep and the Monte Carlo
 study run on Dask (a local cluster, or the scheduler given).
 
-With ``--plant`` the scenarios run on that plant file's process with the settings
-derived for it (:mod:`scenarios.plant_setup`) into ``<out>/<plant>/``, whose
-``REPORT.md`` (:mod:`scenarios.plant_report`) has no claims of the paper; the sweeps
-take the paper's plant only so far and do not run. The paper's plant file gives the
-paper's run and report in ``<out>/grinding_circuit/``.
+With ``--plant`` the scenarios and the sweeps run on that plant file's process with the
+settings derived for it (:mod:`scenarios.plant_setup`) into ``<out>/<plant>/``, whose
+``REPORT.md`` (:mod:`scenarios.plant_report`) has no claims of the paper. The paper's
+plant file gives the paper's run and report in ``<out>/grinding_circuit/``.
 """
 
 from __future__ import annotations
@@ -88,23 +87,15 @@ def _main(args, plant: PlantSetup) -> int:
                 if "failed" in line:
                     print(f"{name}/{line}")
     if not plant.paper:
+        if not args.no_sweeps:
+            _sweeps(args, plant)
         report = write_plant_report(args.out, list(args.only), plant, str(args.plant))
         print(f"wrote {report}")
         for line in headline(load_all(args.out, list(args.only)), plant):
             print(line)
         return 1 if failed else 0
     if not args.no_sweeps:
-        sweep = alpha_sweep.run_sweep(args.out, args.fmus, workers=args.workers,
-                                      scheduler=args.scheduler)
-        for outer in alpha_sweep.OUTER_LOOPS:
-            if outer in sweep:
-                loop = sweep[outer]
-                print(f"alpha_sweep {outer}: " + alpha_sweep.bound_line(loop))
-        study = monte_carlo.run_monte_carlo(args.samples, out=args.out, fmus=args.fmus,
-                                            workers=args.workers, scheduler=args.scheduler)
-        for scheme in study["schemes"]:
-            print(f"monte_carlo: {scheme} {study[scheme]['stable']}/{study[scheme]['samples']} "
-                  f"stable")
+        _sweeps(args, plant)
     fuzzy_surfaces.write_all(args.out)       # f(E, DE) of every fuzzy mode
     report = write_report(args.out, list(args.only))
     print(f"wrote {report}")
@@ -115,6 +106,23 @@ def _main(args, plant: PlantSetup) -> int:
     for text, measured in errors:
         print(f"claim {text!r}: {measured}", file=sys.stderr)
     return 1 if failed or errors else 0
+
+
+def _sweeps(args, plant: PlantSetup) -> None:
+    """The alpha sweep and the Monte Carlo study of ``plant`` (the outer loops and schemes
+    that run on it, its spread) into ``args.out``."""
+    outers = [o for o in alpha_sweep.OUTER_LOOPS if plant.runs(o)]
+    sweep = alpha_sweep.run_sweep(args.out, args.fmus, workers=args.workers,
+                                  scheduler=args.scheduler, outers=outers, setup=plant)
+    for outer in outers:
+        print(f"alpha_sweep {outer}: " + alpha_sweep.bound_line(sweep[outer]))
+    schemes = tuple(s for s, c in monte_carlo.SCHEMES.items() if plant.runs(c.outer))
+    study = monte_carlo.run_monte_carlo(args.samples, plant.spread, out=args.out,
+                                        fmus=args.fmus, workers=args.workers,
+                                        scheduler=args.scheduler, schemes=schemes, setup=plant)
+    for scheme in study["schemes"]:
+        print(f"monte_carlo: {scheme} {study[scheme]['stable']}/{study[scheme]['samples']} "
+              f"stable")
 
 
 if __name__ == "__main__":

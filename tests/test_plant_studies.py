@@ -5,11 +5,15 @@ Known answers: Wood-Berry's settings are its own (the analysis's alpha rounded u
 nominal matrix in the Idobs, the plant and the MPC's model, no fuzzy scheme without
 gains tuned on it); the paper's plant file gives exactly the paper's cases; ``run_all
 --plant plants/wood_berry.toml`` writes ``wood_berry/REPORT.md`` without the paper's
-claims, and every archive it kept reruns to its CSV in the master and like the Jacobi
-master in libcosim, within 1e-9.
+claims, with the alpha sweep (whose predicted bound separates the grid's unstable points
+from its stable ones) and the Monte Carlo study around Wood-Berry's own nominal model, and
+every archive it kept reruns to its CSV in the master and like the Jacobi master in
+libcosim, within 1e-9.
 """
 
 from __future__ import annotations
+
+import json
 
 import numpy as np
 import pytest
@@ -22,6 +26,7 @@ from scenarios import run_all
 from scenarios.paper import (measurement_noise, setpoint_tracking,
                              sinusoidal_input_disturbance, step_output_disturbance)
 from scenarios.plant_setup import PAPER_SETUP, round_down, round_up, setup_for
+from scenarios.studies import alpha_sweep, monte_carlo
 
 WOOD_BERRY = PLANTS / "wood_berry.toml"
 COMPLEX = PLANTS / "complex_rhp_third_order.toml"
@@ -73,6 +78,27 @@ def test_the_paper_s_plant_file_gives_the_paper_s_cases():
             [(c.key, c.label, c.parameters) for c in papers]
 
 
+def test_the_sweeps_take_wood_berry_s_settings_and_refuse_what_does_not_run(wood_berry,
+                                                                           tmp_path):
+    drawn = monte_carlo.draw_plant(1, 0, 0.1, wood_berry.nominal)
+    assert all(abs(drawn[n].K / wood_berry.nominal[n].K - 1) <= 0.1 for n in ELEMENTS)
+    case = monte_carlo.case(0, drawn, "idob_mpc", setup=wood_berry)
+    assert case.parameters["plant"]["g11_K"] == drawn["g11"].K
+    assert case.parameters["idob1"]["K"] == 12.8 and case.parameters["mpc"]["g11_K"] == 12.8
+    assert case.parameters["idob1"]["alpha"] == wood_berry.recommended["mpc"] == 3.0
+    point = alpha_sweep.case(2.0, 0.1, "mpc", wood_berry)
+    assert point.parameters["plant"]["g22_delay"] == 3.0 and point.parameters["idob2"]["K"] \
+        == -19.4
+    assert alpha_sweep.predicted_bound("mpc", wood_berry) == wood_berry.bounds["mpc"]
+    with pytest.raises(ValueError, match="fuzzy does not run on wood_berry: its fuzzy gains"):
+        alpha_sweep.run_sweep(tmp_path, tmp_path / "no_fmus", outers=["fuzzy"],
+                              setup=wood_berry)
+    with pytest.raises(ValueError, match=r"\['idob_fuzzy'\] do not run on wood_berry"):
+        monte_carlo.run_monte_carlo(1, out=tmp_path, fmus=tmp_path / "no_fmus",
+                                    schemes=("idob_fuzzy",), setup=wood_berry)
+    assert not list(tmp_path.iterdir())
+
+
 @pytest.mark.parametrize("argv, message", [
     (["--gains", "g.json"], "--gains belongs to --plant"),
     (["--plant", str(WOOD_BERRY), "--plant-fmu", "x.fmu"], "--plant and --plant-fmu"),
@@ -105,6 +131,16 @@ def test_run_all_on_wood_berry_writes_its_report_and_its_archives_rerun(fmu_dir,
     assert report.startswith("# IDOB on Wood-Berry distillation column")
     assert "not run: IDOB-FUZZY and FUZZY" in report and "**IDOB-MPC against MPC**" in report
     assert "claims against our measurements" not in report
+    assert "## Monte Carlo (16 plants" in report and "| IDOB-MPC (exact) |" in report
+    sweep = json.loads((tmp_path / "wood_berry" / "alpha_sweep" / "metrics.json").read_text())
+    predicted = sweep["mpc"]["predicted_alpha_min"]
+    assert sweep["plant"] == "wood_berry" and predicted == setup_for(
+        load_plant(WOOD_BERRY)).bounds["mpc"]
+    for run in sweep["mpc"]["runs"]:           # the prediction is exact: the MPC is linear
+        assert run["stable"] is (run["alpha"] > predicted), run
+    study = json.loads((tmp_path / "wood_berry" / "monte_carlo" / "metrics.json").read_text())
+    assert study["plant"] == "wood_berry" and study["schemes"] == ["idob_mpc", "mpc"]
+    assert study["alphas"] == {"mpc": 3.0}
     archives = sorted((tmp_path / "wood_berry").glob("*/*.ssp"))
     assert len(archives) == 4 + 2 + 3 + 2      # setpoint, the sines, the noise, the steps
     signals = ["plant.y1", "plant.y2", "idob1.u", "idob2.u"]

@@ -17,7 +17,8 @@ from ..plant_setup import PAPER_SETUP, PlantSetup
 from ..results_view import format_value, load_results
 from ..schemes import MPC_RECOMMENDED_ALPHA, SCHEMES
 
-__all__ = ["write_report", "headline", "metric_table", "scenario_sections", "load_all", "main"]
+__all__ = ["write_report", "headline", "metric_table", "scenario_sections",
+           "sweep_section", "monte_carlo_section", "load_all", "main"]
 
 
 def _fmt(value) -> str:
@@ -109,7 +110,6 @@ def _analysis_section(all_metrics: dict) -> list[str]:
     from components.runtime.idob import DEFAULT_ALPHA, design_idob
     from components.runtime.plant import FIELDS, NOMINAL, REAL
 
-    from ..studies.monte_carlo import SCHEMES as MC_SCHEMES
     lines = ["## Design analysis (components/analysis)", ""]
     bounds = [robust_alpha_min(NOMINAL[f"g{i}{i}"], plants=[REAL[f"g{i}{i}"]]) for i in (1, 2)]
     lines.append(f"SISO robust stability against the real element (||q Delta|| < 1): alpha > "
@@ -122,22 +122,7 @@ def _analysis_section(all_metrics: dict) -> list[str]:
                  f"{DEFAULT_ALPHA:g} s: {ise[0]:.4g} (loop 1), {ise[1]:.4g} (loop 2) = delay + "
                  f"2/z + alpha/2.")
     if "alpha_sweep" in all_metrics:
-        sweep = all_metrics["alpha_sweep"]
-        lines += ["", f"Coupled sampled loop (H = {sweep['step_size']:g} s), both loops' alpha "
-                  f"equal, against the co-simulation sweep (grid ratio {sweep['grid_ratio']:g}):", "",
-                  "| outer loop | predicted alpha_min (s) | simulated, steps of "
-                  f"{sweep['small_amplitude']:g} | simulated, steps of {sweep['large_amplitude']:g} |",
-                  "|---|---|---|---|"]
-        figures = []
-        for name, how in SWEEP_LOOPS:
-            if name in sweep:
-                loop = sweep[name]
-                lines.append(f"| {how} | {_fmt(loop['predicted_alpha_min'])} | "
-                             f"{_fmt(loop['simulated_alpha_min'])} | "
-                             f"{_fmt(loop.get('simulated_alpha_min_large_signal'))} |")
-                figures.append(f"![alpha sweep, {name}](alpha_sweep/{loop['figure']})")
-        lines += ["", "The paper's fuzzy PI is flat at the origin, so only large signals feel "
-                  "its gain; the MPC is linear, so its prediction is exact.", ""] + figures
+        lines += [""] + sweep_section(all_metrics["alpha_sweep"])
     for name in CLAIM_SCHEMES:
         lines += ["", f"Recommended alpha per loop, {SCHEMES[name].label} (each loop on its "
                   f"own bounds, the coupled loop checked along their ray):", "", "```",
@@ -149,23 +134,50 @@ def _analysis_section(all_metrics: dict) -> list[str]:
                   + "):", "", "```",
                   format_table(recommend_alpha(outer=name, equal=True)), "```", ""]
     if "monte_carlo" in all_metrics:
-        mc = all_metrics["monte_carlo"]
-        lines += [f"## Monte Carlo ({mc['samples']} plants, parameters x U[{1 - mc['spread']:g}, "
-                  f"{1 + mc['spread']:g}], seed {mc['seed']}, Fig. 6 case)", "",
-                  "| scheme | stable | median IAE y1 | median IAE y2 | p90 IAE y1 | p90 IAE y2 |",
-                  "|---|---|---|---|---|---|"]
-        for scheme, chosen in MC_SCHEMES.items():
-            if scheme not in mc:
-                continue
-            s, label = mc[scheme], f"{chosen.label}" + (f" (alpha {chosen.alpha:g} s)"
-                                                        if chosen.idob else "")
-            cells = [_fmt(s[o][k]) if s[o] else "-" for k in ("median",) for o in ("IAE_y1", "IAE_y2")]
-            cells += [_fmt(s[o]["p90"]) if s[o] else "-" for o in ("IAE_y1", "IAE_y2")]
-            lines.append(f"| {label} | {s['stable']}/{s['samples']} | " + " | ".join(cells) + " |")
-        if mc.get("failed_samples"):
-            lines += ["", f"Failed samples: {mc['failed_samples']}"]
-        lines += ["", f"![Monte Carlo](monte_carlo/{mc['figure']})", ""]
+        lines += monte_carlo_section(all_metrics["monte_carlo"])
     return lines
+
+
+def sweep_section(sweep: dict) -> list[str]:
+    """The alpha sweep's table (predicted against simulated bounds) and figures, from its
+    ``metrics.json``."""
+    lines = [f"Coupled sampled loop (H = {sweep['step_size']:g} s), both loops' alpha "
+             f"equal, against the co-simulation sweep (grid ratio {sweep['grid_ratio']:g}):", "",
+             "| outer loop | predicted alpha_min (s) | simulated, steps of "
+             f"{sweep['small_amplitude']:g} | simulated, steps of {sweep['large_amplitude']:g} |",
+             "|---|---|---|---|"]
+    figures = []
+    for name, how in SWEEP_LOOPS:
+        if name in sweep:
+            loop = sweep[name]
+            lines.append(f"| {how} | {_fmt(loop['predicted_alpha_min'])} | "
+                         f"{_fmt(loop['simulated_alpha_min'])} | "
+                         f"{_fmt(loop.get('simulated_alpha_min_large_signal'))} |")
+            figures.append(f"![alpha sweep, {name}](alpha_sweep/{loop['figure']})")
+    return lines + ["", "The paper's fuzzy PI is flat at the origin, so only large signals feel "
+                    "its gain; the MPC is linear, so its prediction is exact.", ""] + figures
+
+
+def monte_carlo_section(mc: dict) -> list[str]:
+    """The Monte Carlo study's section from its ``metrics.json`` (the alphas of the plant
+    it ran on: its ``alphas``, else the paper's)."""
+    from ..studies.monte_carlo import SCHEMES as MC_SCHEMES
+    alphas = mc.get("alphas") or {c.outer: c.alpha for c in MC_SCHEMES.values()}
+    lines = [f"## Monte Carlo ({mc['samples']} plants, parameters x U[{1 - mc['spread']:g}, "
+             f"{1 + mc['spread']:g}], seed {mc['seed']}, Fig. 6 case)", "",
+             "| scheme | stable | median IAE y1 | median IAE y2 | p90 IAE y1 | p90 IAE y2 |",
+             "|---|---|---|---|---|---|"]
+    for scheme, chosen in MC_SCHEMES.items():
+        if scheme not in mc:
+            continue
+        s, label = mc[scheme], f"{chosen.label}" + (f" (alpha {alphas[chosen.outer]:g} s)"
+                                                    if chosen.idob else "")
+        cells = [_fmt(s[o][k]) if s[o] else "-" for k in ("median",) for o in ("IAE_y1", "IAE_y2")]
+        cells += [_fmt(s[o]["p90"]) if s[o] else "-" for o in ("IAE_y1", "IAE_y2")]
+        lines.append(f"| {label} | {s['stable']}/{s['samples']} | " + " | ".join(cells) + " |")
+    if mc.get("failed_samples"):
+        lines += ["", f"Failed samples: {mc['failed_samples']}"]
+    return lines + ["", f"![Monte Carlo](monte_carlo/{mc['figure']})", ""]
 
 
 def load_all(results: Path, scenarios: list[str]) -> dict:

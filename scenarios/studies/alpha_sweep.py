@@ -35,6 +35,12 @@ the predicted bound). Case keys carry the outer loop (``alpha_...`` for
 fuzzy, ``mpc_alpha_...``, ``fuzzy_span2_alpha_...``); every run leaves its
 CSV and ``.ssp``.
 
+On the process of a plant file (``--plant PLANT.toml [--gains JSON]``,
+:mod:`scenarios.plant_setup`) each point runs that plant with its own settings, only the
+outer loops that run on it are swept, each on :data:`PLANT_WINDOW` around the coupled
+bound the design analysis predicts for that plant (``predicted_for`` says so), and the
+sweep goes to ``<out>/<plant>/alpha_sweep/``.
+
     python -m scenarios.studies.alpha_sweep [--outer fuzzy mpc fuzzy_span2] [--workers 2 |
                                      --scheduler tcp://host:8786] --out /tmp/sweep
 """
@@ -60,8 +66,10 @@ from ..api import (DEFAULT_FMUS, DEFAULT_RESULTS, add_fmu_options, ensure_fmus, 
                   fresh_folder, publish)
 from ..parallel import run_case_task, run_tasks
 from ..plant_fmu import ROLES, add_plant_fmu_options, around_plant_fmu, plant_fmu_out
+from ..plant_setup import PAPER_SETUP, PlantSetup, add_plant_options, plant_setup_of
 from ..runner import Case, Experiment
 from ..schemes import SCHEMES
+from .sweep_figure import plot
 
 NAME = "alpha_sweep"
 RATIO = 1.25
@@ -73,6 +81,8 @@ OUTER_LOOPS = tuple(SCHEMES)
 #: outer loop -> (grid steps below, above) the grid point at or below its prediction;
 #: None: the whole grid GRID_EXPONENTS
 WINDOWS = {"fuzzy": None, "mpc": (4, 4), "fuzzy_span2": (4, 4)}
+#: every outer loop's window on a plant file's process (the paper's grid is the paper's)
+PLANT_WINDOW = (4, 4)
 
 
 def grid(exponents=GRID_EXPONENTS) -> list[float]:
@@ -85,11 +95,12 @@ def _checked_outer(outer: str) -> str:
     return outer
 
 
-def case(alpha: float, amplitude: float, outer: str = "fuzzy") -> Case:
+def case(alpha: float, amplitude: float, outer: str = "fuzzy",
+         setup: PlantSetup = PAPER_SETUP) -> Case:
     """The sweep point: ``outer`` at ``alpha`` (both loops), steps of ``amplitude`` at EVENT.
 
     The loop's parameters are those of the scheme of the same name
-    (:data:`scenarios.schemes.SCHEMES`), as in the paper scenarios.
+    (:data:`scenarios.schemes.SCHEMES`) on ``setup``'s plant, as in the paper scenarios.
     """
     excitation = {"d_out1_step_amplitude": amplitude, "d_out1_step_time": EVENT,
                   "d_out2_step_amplitude": amplitude, "d_out2_step_time": EVENT}
@@ -97,12 +108,17 @@ def case(alpha: float, amplitude: float, outer: str = "fuzzy") -> Case:
     prefix = "" if outer == "fuzzy" else f"{outer}_"
     return Case(f"{prefix}alpha_{alpha:.4g}_amplitude_{amplitude:g}",
                 f"{SCHEMES[outer].label}, alpha = {alpha:.4g} s, steps of {amplitude:g}",
-                scheme.parameters(alpha=(alpha, alpha), excitation=excitation),
+                scheme.parameters(alpha=(alpha, alpha), excitation=excitation,
+                                  **setup.loop_kwargs(outer)),
                 topology=scheme.topology)
 
 
-def predicted_bound(outer: str = "fuzzy") -> float:
-    """The analysis' alpha_min (both loops) for ``outer`` at H = STEP."""
+def predicted_bound(outer: str = "fuzzy", setup: PlantSetup = PAPER_SETUP) -> float:
+    """The analysis' alpha_min (both loops) for ``outer`` at H = STEP: on a plant file's
+    process the coupled bound on the diagonal its setup holds
+    (:attr:`~scenarios.plant_setup.PlantSetup.bounds`)."""
+    if outer in setup.bounds:
+        return setup.bounds[outer]
     if _checked_outer(outer) == "mpc":
         return mpc_loop.predicted_alpha_min(STEP)
     if outer == "fuzzy_span2":
@@ -172,48 +188,6 @@ def boundary(runs: list[dict]) -> float | None:
     return best
 
 
-def plot(runs: list[dict], predicted: float, folder: Path, outer: str = "fuzzy",
-         plant_fmu=None) -> Path:
-    """The figure of one outer loop: ``alpha_sweep.png`` (fuzzy), ``alpha_sweep_<outer>.png``."""
-    from ..plots import pyplot
-    plt = pyplot()
-    fig, axes = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
-    plant = "real plant" if plant_fmu is None else f"plant FMU {Path(plant_fmu).stem}"
-    fig.suptitle(f"alpha sweep: {plant}, {SCHEMES[outer].label}, step output disturbances")
-    panels = [("IAE", "IAE of y1 + y2"), ("settling_time", "settling time (s)"),
-              ("total_variation_u", "total variation of u1 + u2")]
-    for ax, (key, label) in zip(axes, panels):
-        for amplitude, style, color in ((SMALL, "o-", "C0"), (LARGE, "s-", "C1")):
-            rows = sorted((r for r in runs if r["amplitude"] == amplitude),
-                          key=lambda r: r["alpha"])
-            if not rows:
-                continue
-            scale = 1.0 if key == "settling_time" else 1.0 / amplitude
-            stable = [(r["alpha"], r[key] * scale) for r in rows
-                      if r["stable"] and r.get(key) is not None]
-            if stable:
-                ax.plot(*zip(*stable), style, ms=4, color=color,
-                        label=f"steps {amplitude:g}" + ("" if scale == 1 else " (per unit step)"))
-            unstable = [r["alpha"] for r in rows if not r["stable"]]
-            if unstable:
-                top = max((v for _, v in stable), default=1.0)
-                ax.plot(unstable, [top * (1.05 if amplitude == SMALL else 1.12)] * len(unstable),
-                        "x", color=color, label=f"unstable or not settled, steps {amplitude:g}")
-        ax.axvline(predicted, color="k", ls="--", label=f"predicted bound {predicted:.3g} s")
-        ax.set_ylabel(label)
-        ax.set_xscale("log")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
-    axes[-1].set_xlabel("alpha, both loops (s)")
-    # fixed margins: what tight_layout finds for these panels, without its extra draw
-    fig.subplots_adjust(left=0.1, right=0.98, top=0.95, bottom=0.06, hspace=0.08)
-    path = folder / (f"{NAME}.png" if outer == "fuzzy" else f"{NAME}_{outer}.png")
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
-    return path
-
-
 def _alphas_of(outer: str, alphas, predicted: float, windows: dict) -> list[float]:
     if isinstance(alphas, dict):
         alphas = alphas.get(outer)
@@ -226,7 +200,8 @@ def run_sweep(out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, alphas=Non
               amplitudes=(SMALL, LARGE), workers: int = 2, scheduler: str | None = None,
               stop: float = STOP, progress: bool | None = None,
               outers=OUTER_LOOPS, traces: bool = False, reuse: bool = True,
-              windows: dict | None = None, plant_fmu=None, fmu_names=ROLES) -> dict:
+              windows: dict | None = None, plant_fmu=None, fmu_names=ROLES,
+              setup: PlantSetup = PAPER_SETUP) -> dict:
     """Run the sweep of each outer loop in ``outers`` and write ``results/alpha_sweep/``.
 
     Parameters
@@ -250,6 +225,9 @@ def run_sweep(out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, alphas=Non
         Run every point around this plant FMU (:mod:`scenarios.plant_fmu`); the
         predicted bounds stay those of the paper's plant matrices (the analysis does not
         know the FMU's equations), and ``metrics.json`` says so.
+    setup : PlantSetup
+        The plant the points run on (module docstring); an outer loop that does not run
+        on it is refused (``ValueError``, with the reason).
 
     Returns the metrics dict (the module docstring's schema). The runs go to a
     fresh folder that replaces the old one when complete.
@@ -257,20 +235,27 @@ def run_sweep(out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, alphas=Non
     outers = list(dict.fromkeys(_checked_outer(o) for o in outers))
     if not outers:
         raise ValueError("give at least one outer loop")
+    refused = [o for o in outers if not setup.runs(o)]
+    if refused:
+        raise ValueError(f"{refused[0]} does not run on {setup.name}: "
+                         f"{setup.not_run[refused[0]]}")
     ensure_fmus(fmus)
     # on the workers: the eigenvalue problems are ~10x slower with threaded BLAS on a busy machine
-    bounds = run_tasks(predicted_bound_task, [{"outer": o} for o in outers], workers, scheduler,
-                       False, label="predicted bounds")
+    computed = [o for o in outers if o not in setup.bounds]
+    bounds = run_tasks(predicted_bound_task, [{"outer": o} for o in computed], workers,
+                       scheduler, False, label="predicted bounds") if computed else []
     failed = [b for b in bounds if "predicted" not in b]
     if failed:
         raise ValueError(f"the predicted bound failed: {failed[0].get('error')}")
-    predicted = {b["outer"]: b["predicted"] for b in bounds}
-    windows = {**WINDOWS, **(windows or {})}
+    predicted = {**{o: setup.bounds[o] for o in outers if o in setup.bounds},
+                 **{b["outer"]: b["predicted"] for b in bounds}}
+    windows = {**WINDOWS, **({o: PLANT_WINDOW for o in outers} if setup.bounds else {}),
+               **(windows or {})}
     grids = {o: _alphas_of(o, alphas, predicted[o], windows) for o in outers}
     folder = fresh_folder(out, NAME)
     try:
         points = [(o, a, amp) for o in outers for amp in amplitudes for a in grids[o]]
-        cases = [case(a, amp, o) for o, a, amp in points]
+        cases = [case(a, amp, o, setup) for o, a, amp in points]
         if plant_fmu is not None:
             cases = around_plant_fmu(cases, plant_fmu, fmu_names)
         items = [{"case": c, "experiment": experiment(stop), "folder": str(folder),
@@ -283,6 +268,10 @@ def run_sweep(out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, alphas=Non
         if plant_fmu is not None:
             summary.update(plant_fmu=str(plant_fmu), fmu_names=list(fmu_names),
                            predicted_for="the paper's plant matrices, not the plant FMU")
+        if setup is not PAPER_SETUP:
+            summary.update(plant=setup.name, predicted_for=f"the matrices of {setup.name}")
+        shown = ("real plant" if setup.paper else setup.title) if plant_fmu is None else \
+            f"plant FMU {Path(plant_fmu).stem}"
         for o in outers:
             runs = [summarise_point(a, amp, r) for (oo, a, amp), r in zip(points, records)
                     if oo == o]
@@ -292,7 +281,8 @@ def run_sweep(out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, alphas=Non
                           "simulated_alpha_min": boundary(small) if small else None,
                           "simulated_alpha_min_large_signal": boundary(large) if large else None,
                           "runs": runs,
-                          "figure": plot(runs, predicted[o], folder, o, plant_fmu).name}
+                          "figure": plot(runs, predicted[o], folder, o, shown, (SMALL, LARGE),
+                                         NAME).name}
         write_table(folder / "runs.csv", summary, outers)
         write_text(folder / "metrics.json", json.dumps(summary, indent=2, allow_nan=False))
         publish(folder, out, NAME)
@@ -324,17 +314,24 @@ def main(argv=None, prog: str = "python -m scenarios.studies.alpha_sweep") -> in
     parser.add_argument("--keep-traces", action="store_true",
                         help="also keep every run's CSV and .ssp (under alpha_sweep/)")
     add_plant_fmu_options(parser)
+    add_plant_options(parser)
     args = parser.parse_args(argv)
     quiet(args.verbose)
-    out = plant_fmu_out(parser, args)
+    args.out = plant_fmu_out(parser, args)
+    setup = plant_setup_of(parser, args)
+    refused = [o for o in args.outer if not setup.runs(o)]
+    if refused:
+        parser.error(f"--outer {refused[0]} does not run on {setup.name}: "
+                     f"{setup.not_run[refused[0]]}")
     alphas = None
     if args.span is not None:
-        alphas = {o: window(predicted_bound(o), args.span - 1, args.span) for o in args.outer}
+        alphas = {o: window(predicted_bound(o, setup), args.span - 1, args.span)
+                  for o in args.outer}
     amplitudes = (SMALL,) if args.small_only else (SMALL, LARGE)
-    summary = run_sweep(out, fmu_folder(args.fmus, args.fmu_set), alphas, amplitudes,
+    summary = run_sweep(args.out, fmu_folder(args.fmus, args.fmu_set), alphas, amplitudes,
                         args.workers, args.scheduler, outers=args.outer,
                         traces=args.keep_traces, plant_fmu=args.plant_fmu,
-                        fmu_names=args.fmu_names)
+                        fmu_names=args.fmu_names, setup=setup)
     for o in args.outer:
         print(f"{o}: {bound_line(summary[o])}")
     return 0

@@ -16,6 +16,12 @@ Writes ``results/monte_carlo/``: ``samples.csv`` (one row per sample and
 scheme), ``metrics.json`` (fractions of stable runs, IAE distributions) and
 ``monte_carlo_iae.png`` (histograms).
 
+On the process of a plant file (``--plant PLANT.toml [--gains JSON]``,
+:mod:`scenarios.plant_setup`) each sample scales that file's nominal parameters (section
+5's form only), by its ``[monte_carlo]`` spread unless ``--spread`` is given; the Idobs,
+the MPC's model and the alphas are the plant's own, only the schemes that run on it run,
+and the study goes to ``<out>/<plant>/monte_carlo/``.
+
 With a plant FMU from elsewhere (``--plant-fmu PLANT.fmu --fmu-names U1 U2 Y1 Y2``,
 :func:`components.system.foreign_plant_loop`) the plant is that FMU, which has no
 parameters of ours: each sample scales the parameters of the *nominal model the Idobs
@@ -42,7 +48,6 @@ import numpy as np
 
 from components.atomic import atomic_path, write_text
 from components.commands import Parser, quiet
-from components.runtime.idob import DEFAULT_ALPHA
 from components.runtime.plant import ELEMENTS, FIELDS, NOMINAL, ElementParameters
 from components.tempdirs import remove_folder
 
@@ -50,8 +55,8 @@ from ..api import (DEFAULT_FMUS, DEFAULT_RESULTS, add_fmu_options, ensure_fmus, 
                   fresh_folder, publish)
 from ..parallel import run_case_task, run_tasks
 from ..plant_fmu import ROLES, add_plant_fmu_options, plant_fmu_out
+from ..plant_setup import PAPER_SETUP, PlantSetup, add_plant_options, plant_setup_of
 from ..runner import Case, Experiment
-from ..schemes import MPC_RECOMMENDED_ALPHA
 from ..schemes import SCHEMES as OUTER_LOOPS
 from ..paper.sinusoidal_input_disturbance import EXCITATION
 
@@ -60,7 +65,8 @@ NAME = "monte_carlo"
 
 @dataclass(frozen=True)
 class McScheme:
-    """A scheme of the study: an outer loop, with the Idobs at ``alpha`` or without."""
+    """A scheme of the study: an outer loop, with the Idobs at ``alpha`` or without
+    (``alpha``: the paper plant's; on another plant the cases take its own)."""
 
     outer: str
     idob: bool
@@ -70,34 +76,39 @@ class McScheme:
 
 #: scheme key -> what it runs (the keys are the columns of samples.csv)
 SCHEMES = {
-    "idob_fuzzy": McScheme("fuzzy", True, DEFAULT_ALPHA, "IDOB-FUZZY"),
-    "fuzzy": McScheme("fuzzy", False, DEFAULT_ALPHA, "FUZZY"),
-    "idob_mpc": McScheme("mpc", True, MPC_RECOMMENDED_ALPHA, "IDOB-MPC"),
-    "mpc": McScheme("mpc", False, MPC_RECOMMENDED_ALPHA, "MPC"),
+    "idob_fuzzy": McScheme("fuzzy", True, PAPER_SETUP.recommended["fuzzy"], "IDOB-FUZZY"),
+    "fuzzy": McScheme("fuzzy", False, PAPER_SETUP.recommended["fuzzy"], "FUZZY"),
+    "idob_mpc": McScheme("mpc", True, PAPER_SETUP.recommended["mpc"], "IDOB-MPC"),
+    "mpc": McScheme("mpc", False, PAPER_SETUP.recommended["mpc"], "MPC"),
 }
 
 
-def draw_plant(seed: int, index: int, spread: float) -> dict[str, ElementParameters]:
-    """Sample ``index``: every nominal parameter times U[1 - spread, 1 + spread]."""
+def draw_plant(seed: int, index: int, spread: float,
+               nominal=NOMINAL) -> dict[str, ElementParameters]:
+    """Sample ``index``: every parameter of ``nominal`` (section 5's form; default the
+    paper's nominal model) times U[1 - spread, 1 + spread]."""
     rng = np.random.default_rng([int(seed), int(index)])
     factors = rng.uniform(1.0 - spread, 1.0 + spread, size=(len(ELEMENTS), len(FIELDS)))
-    return {name: ElementParameters(*(getattr(NOMINAL[name], f) * factors[e, k]
+    return {name: ElementParameters(*(getattr(nominal[name], f) * factors[e, k]
                                       for k, f in enumerate(FIELDS)))
             for e, name in enumerate(ELEMENTS)}
 
 
 def case(index: int, plant: dict, scheme: str, invalid: bool = False,
-         foreign: dict | None = None) -> Case:
+         foreign: dict | None = None, setup: PlantSetup = PAPER_SETUP) -> Case:
     """Scheme ``scheme`` on the drawn ``plant`` in the Fig. 6 case.
 
     ``foreign`` (``outer loop key -> Topology``, :func:`foreign_loops`): the loop runs
     around that plant FMU, and the drawn elements are the Idobs' nominal model instead.
+    ``setup``: the process the samples are drawn around, whose settings the loop takes.
     """
     chosen = SCHEMES[scheme]
     outer = OUTER_LOOPS[chosen.outer]
+    alpha = setup.recommended[chosen.outer]
     drawn = {"plant_elements": plant} if foreign is None else {"nominal": plant}
-    parameters = outer.parameters(alpha=(chosen.alpha, chosen.alpha), idob_enabled=chosen.idob,
-                                  excitation=EXCITATION, **drawn)
+    parameters = outer.parameters(alpha=(alpha, alpha), idob_enabled=chosen.idob,
+                                  excitation=EXCITATION,
+                                  **{**setup.loop_kwargs(chosen.outer), **drawn})
     if invalid:
         parameters["idob1"]["alpha"] = -1.0   # an invalid design: the FMU refuses it
     return Case(f"sample_{index}_{scheme}", f"{chosen.label}, sample {index}", parameters,
@@ -200,7 +211,7 @@ def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
                     scheduler: str | None = None, stop: float = 1500.0,
                     invalid_samples=(), progress: bool | None = None,
                     schemes=tuple(SCHEMES), traces: bool = False, reuse: bool = True,
-                    plant_fmu=None, fmu_names=ROLES) -> dict:
+                    plant_fmu=None, fmu_names=ROLES, setup: PlantSetup = PAPER_SETUP) -> dict:
     """Run the study and write ``results/monte_carlo/``; returns the summary.
 
     Every (sample, scheme) is one :func:`scenarios.runner.run_case` on Dask;
@@ -211,12 +222,21 @@ def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
     The results are the same whatever the workers, the reuse or the order.
     ``plant_fmu`` (with its ``fmu_names`` for u1 u2 y1 y2): the loops run around that
     plant FMU and the samples perturb the Idobs' nominal model (module docstring).
+    ``setup``: the samples are drawn around its nominal model (section 5's form), and only
+    schemes that run on it are allowed.
     """
     unknown = sorted(set(schemes) - set(SCHEMES))
     if unknown:
         raise ValueError(f"unknown Monte Carlo schemes {unknown}; they are {sorted(SCHEMES)}")
     if not 0.0 <= spread < 1.0:
         raise ValueError(f"spread must be in [0, 1), got {spread}")
+    refused = [s for s in schemes if not setup.runs(SCHEMES[s].outer)]
+    if refused:
+        raise ValueError(f"the schemes {refused} do not run on {setup.name}: "
+                         + setup.not_run[SCHEMES[refused[0]].outer])
+    if any(not hasattr(e, "K") for e in setup.nominal.values()):
+        raise ValueError(f"the Monte Carlo study scales section 5's parameters (K, zero, T1, "
+                         f"T2, delay), and an element of {setup.name} is in coefficient form")
     if plant_fmu is not None and any(not SCHEMES[s].idob for s in schemes):
         raise ValueError(f"around a plant FMU the samples change only the Idobs' model: the "
                          f"schemes without Idobs {[s for s in schemes if not SCHEMES[s].idob]} "
@@ -225,9 +245,9 @@ def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
     foreign = None if plant_fmu is None else foreign_loops(plant_fmu, fmu_names)
     folder = fresh_folder(out, NAME)
     try:
-        plants = [draw_plant(seed, i, spread) for i in range(samples)]
+        plants = [draw_plant(seed, i, spread, setup.nominal) for i in range(samples)]
         jobs = [(i, scheme) for i in range(samples) for scheme in schemes]
-        items = [{"case": case(i, plants[i], scheme, i in set(invalid_samples), foreign),
+        items = [{"case": case(i, plants[i], scheme, i in set(invalid_samples), foreign, setup),
                   "experiment": experiment(stop), "folder": str(folder / "runs"),
                   "fmus": str(Path(fmus).resolve()), "traces": traces, "reuse": reuse}
                  for i, scheme in jobs]
@@ -245,6 +265,8 @@ def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
                    "perturbed": drawn if foreign is None else "nominal (the Idobs' model)",
                    **({} if foreign is None else {"plant_fmu": str(plant_fmu),
                                                   "fmu_names": list(fmu_names)}),
+                   **({} if setup is PAPER_SETUP else {"plant": setup.name,
+                                                       "alphas": dict(setup.recommended)}),
                    **summarise(results, schemes)}
         _write_csv(folder / "samples.csv", results, schemes)
         summary["figure"] = plot(results, folder, "plants" if foreign is None else
@@ -261,8 +283,9 @@ def main(argv=None, prog: str = "python -m scenarios.studies.monte_carlo") -> in
     parser = Parser(prog, "Monte Carlo robustness study on Dask",
                     f"{prog} --samples 4 --fmu-set native")
     parser.add_argument("--samples", type=int, default=16)
-    parser.add_argument("--spread", type=float, default=0.1,
-                        help="p: factors uniform in [1 - p, 1 + p]")
+    parser.add_argument("--spread", type=float, default=None,
+                        help="p: factors uniform in [1 - p, 1 + p] (default 0.1, or the "
+                             "plant file's [monte_carlo] spread)")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--out", type=Path, default=DEFAULT_RESULTS)
     add_fmu_options(parser, dask=True)
@@ -275,16 +298,19 @@ def main(argv=None, prog: str = "python -m scenarios.studies.monte_carlo") -> in
     parser.add_argument("--keep-traces", action="store_true",
                         help="also keep every run's CSV and .ssp (under monte_carlo/runs/)")
     add_plant_fmu_options(parser)       # the samples then perturb the Idobs' nominal model
+    add_plant_options(parser)
     args = parser.parse_args(argv)
     quiet(args.verbose)
-    out = plant_fmu_out(parser, args)
-    summary = run_monte_carlo(args.samples, args.spread, args.seed, out,
+    args.out = plant_fmu_out(parser, args)
+    setup = plant_setup_of(parser, args)
+    spread = args.spread if args.spread is not None else setup.spread
+    runs = [s for s in SCHEMES if (SCHEMES[s].idob or args.plant_fmu is None)
+            and setup.runs(SCHEMES[s].outer)]
+    summary = run_monte_carlo(args.samples, spread, args.seed, args.out,
                               fmu_folder(args.fmus, args.fmu_set),
                               args.workers, args.scheduler, args.stop_time, args.invalid_sample,
-                              schemes=tuple(args.scheme or [s for s in SCHEMES if SCHEMES[s].idob
-                                                             or args.plant_fmu is None]),
-                              traces=args.keep_traces,
-                              plant_fmu=args.plant_fmu, fmu_names=args.fmu_names)
+                              schemes=tuple(args.scheme or runs), traces=args.keep_traces,
+                              plant_fmu=args.plant_fmu, fmu_names=args.fmu_names, setup=setup)
     for scheme in summary["schemes"]:
         s = summary[scheme]
         medians = [f"{s[k]['median']:.3g}" if s[k] else "none" for k in ("IAE_y1", "IAE_y2")]
