@@ -39,7 +39,7 @@ from .atomic import write_text
 from .gains import checked_gains, loop_directions
 from .plant_file import Plant
 from .runtime.fuzzy_pi import DEFAULT_GAINS
-from .runtime.plant import ELEMENTS
+from .runtime.plant import ELEMENTS, element_values
 from .runtime.plant import FIELDS as _FIELDS
 from .system import COMPONENTS, FUZZY_LOOP, MPC_LOOP, loop_parameters
 
@@ -149,7 +149,8 @@ def loop_settings(plant: Plant, outer: str, alphas: Mapping[int, float], paper: 
     Parameters
     ----------
     plant : Plant
-        In section 5's form (:meth:`Plant.paper_parameters` not ``None``).
+        Either form (a plant in coefficient form has no tuned gains: its fuzzy loop is
+        refused, :func:`fuzzy_gains_missing`).
     outer : {"fuzzy", "mpc"}
     alphas : mapping
         Loop (1, 2) -> the Idob's alpha.
@@ -163,10 +164,7 @@ def loop_settings(plant: Plant, outer: str, alphas: Mapping[int, float], paper: 
     ConfigureError
         For the fuzzy loop of a plant other than the paper's without ``gains``.
     """
-    nominal, real = plant.paper_parameters("nominal"), plant.paper_parameters("real")
-    if nominal is None or real is None:
-        raise ConfigureError(f"{plant.path}: an element is in coefficient form; the MPC's "
-                             "model and the gain tuning take section 5's form only so far")
+    nominal, real = plant.elements("nominal"), plant.elements("real")
     if outer == "fuzzy" and gains is None and not paper:
         raise ConfigureError(f"the IDOB-FUZZY loop of {plant.name} is not configured: "
                              + fuzzy_gains_missing(plant))
@@ -178,16 +176,21 @@ def loop_settings(plant: Plant, outer: str, alphas: Mapping[int, float], paper: 
 
 def fuzzy_gains_missing(plant: Plant) -> str:
     """Why a plant other than the paper's has no fuzzy loop without gains, and the remedy."""
+    if plant.paper_parameters("nominal") is None:
+        return (f"an element of {plant.path} is in coefficient form, and the gain tuning "
+                "takes section 5's form only so far; the paper's gains are not used for "
+                "another plant")
     return (f"its fuzzy gains must be tuned on this plant (idobfuzzy tune --plant {plant.path} "
             "--output gains.json, then --gains gains.json); the paper's gains are not used "
             "for another plant")
 
 
 def mpc_model_values(nominal: Mapping) -> dict[str, float]:
-    """The MpcPrefilter's model parameters (``g11_K ... g22_delay``) of a nominal matrix in
-    section 5's form (DESIGN 13: the MPC's model is the nominal plant)."""
-    return {f"{name}_{field}": float(getattr(nominal[name], field))
-            for name in ELEMENTS for field in _FIELDS}
+    """The MpcPrefilter's model parameters of a nominal matrix, each element in its own form
+    (``g11_K ... g11_delay`` or ``g11_num[1..9] ...``; DESIGN 13: the MPC's model is the
+    nominal plant)."""
+    return {k: v for name in ELEMENTS for k, v in element_values(nominal[name], name,
+                                                                 f"{name}_").items()}
 
 
 def parameter_rows(settings: Mapping[str, Mapping], outer: str) -> list[tuple]:

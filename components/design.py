@@ -10,10 +10,10 @@ loop asked for. For a plant other than the paper's it says which settings the an
 took and from where (:data:`SETTINGS`): the MPC's model is that plant's nominal matrix,
 and the fuzzy loop's gains do not enter its small-signal bound.
 
-For a plant with an element in coefficient form the IDOB-FUZZY analysis runs as for any
-plant (every bound takes either form), but the IDOB-MPC one is not computed: the
-MpcPrefilter's model takes section 5's form only so far. The command says so and exits
-with status 3 when that loop was asked for (the default), and writes no configured loop.
+Every bound, and the MpcPrefilter's model, takes an element in either form (section 5's
+or DESIGN 13's coefficients), so a plant in coefficient form is analysed as any other; its
+IDOB-MPC loop is configured as any other, its IDOB-FUZZY loop not (the gain tuning takes
+section 5's form only so far: exit status 3 with the reason).
 
     python -m components.design plants/wood_berry.toml
     idobfuzzy design plants/grinding_circuit.toml --outer mpc
@@ -39,13 +39,13 @@ from pathlib import Path
 
 from .configure import ConfigureError, read_gains
 from .plant_file import DEFAULT_PLANT, Element, Plant, PlantFileError, load_plant
-from .runtime.idob_design import DEFAULT_ALPHA, IdobDesign, design_eq1
+from .runtime.idob_design import IdobDesign, design_eq1
 from .runtime.plant import NOMINAL, REAL
 from .step_test import StepTestError
 
 __all__ = ["polynomial", "idob_lines", "is_paper_plant", "main"]
 
-#: the exit status when the Idob design is printed but the loop analysis is not available
+#: the exit status when the design is printed but a loop asked for could not be configured
 NOT_ANALYSED = 3
 #: what the analysis of a plant other than the paper's takes, and from where
 SETTINGS = ("Settings of the analysis: the fuzzy outer loop enters through its linearisation "
@@ -164,9 +164,8 @@ def _identified(source: Path, plant_path: Path | None, fmu_options=None) -> Path
 
 
 def main(argv=None, prog: str = "python -m components.design") -> int:
-    """Print the Idob design of the plant file's loops, and for the paper's plant its
-    recommendation tables; 0, or :data:`NOT_ANALYSED` when the loop analysis is not
-    available for the plant."""
+    """Print the recommendation tables and the Idob design of the plant file's loops; 0, or
+    :data:`NOT_ANALYSED` when ``--configure`` could not configure a loop asked for."""
     from .commands import Parser, quiet
     parser = Parser(prog, "the Idob design of each loop of a plant file, with the recommended "
                     "alpha", f"{prog} plants/wood_berry.toml")
@@ -226,39 +225,21 @@ def main(argv=None, prog: str = "python -m components.design") -> int:
     except (PlantFileError, StepTestError, ConfigureError) as error:
         parser.error(str(error))
     print(f"{plant.title} ({plant.path})")
-    alphas, why, status = {}, "the default alpha: no analysis for this plant", 0
-    section5 = all(plant.paper_parameters(w) is not None for w in ("nominal", "real"))
-    mpc_model = plant.paper_parameters("nominal") is not None   # the MPC's model: section 5
-    outers = [o for o in args.outer if o != "mpc" or mpc_model]
-    if outers:
-        from .analysis.recommend import print_recommendations
-        if not is_paper_plant(plant):
-            print(textwrap.fill(SETTINGS + (" The real plant is the file's [real] table."
-                                            if plant.real_given else
-                                            " No [real] table: the real plant is the "
-                                            "nominal one, so the robust bound is 0."), 88))
-        tables = print_recommendations(outers, plant=plant.elements("real"),
-                                       nominal=plant.elements("nominal"))
-        alphas = {r.loop: r.alpha for r in tables[outers[0]]}
-        why = f"recommended for the {outers[0]} outer loop"
+    from .analysis.recommend import print_recommendations
+    if not is_paper_plant(plant):
+        print(textwrap.fill(SETTINGS + (" The real plant is the file's [real] table."
+                                        if plant.real_given else
+                                        " No [real] table: the real plant is the "
+                                        "nominal one, so the robust bound is 0."), 88))
+    tables = print_recommendations(args.outer, plant=plant.elements("real"),
+                                   nominal=plant.elements("nominal"))
+    alphas = {r.loop: r.alpha for r in tables[args.outer[0]]}
+    why = f"recommended for the {args.outer[0]} outer loop"
     for i in (1, 2):
         name = f"g{i}{i}"
         print(f"\nloop {i}: {plant.inputs[i - 1].name} -> {plant.outputs[i - 1].name}")
-        print("\n".join(idob_lines(name, plant.nominal[name], alphas.get(i, DEFAULT_ALPHA), why)))
-    if outers != list(args.outer):
-        status = NOT_ANALYSED
-        print("\n" + textwrap.fill(
-            "IDOB-MPC loop analysis (coupled bound, recommended alpha): not computed for this "
-            "plant: the MpcPrefilter's model takes elements in section 5's form (K, zero, T1, "
-            "T2, delay) only so far, and an element of this file is in coefficient form. No "
-            "other plant's settings are used instead.", 88))
-    if args.configure is not None and not section5:
-        status = NOT_ANALYSED
-        print(f"\nnothing written to {args.configure}: the loop's MPC model and the gain "
-              f"tuning take section 5's form only")
-    elif args.configure is not None:
-        status = _configure(args, plant, tables, gains)
-    return status
+        print("\n".join(idob_lines(name, plant.nominal[name], alphas[i], why)))
+    return 0 if args.configure is None else _configure(args, plant, tables, gains)
 
 
 def _configure(args, plant: Plant, tables: dict, gains) -> int:

@@ -13,8 +13,8 @@ another plant's (issue 16, DESIGN 13):
   ``equal=True``), rounded up to two significant digits; the measurement-noise
   scenario's alpha "below the bound" is half that loop's predicted coupled bound,
   rounded down;
-- the MPC's model: the nominal matrix (section 5's form only so far, else the MPC
-  schemes do not run); its T, horizons and weights are the paper's;
+- the MPC's model: the nominal matrix, each element in its own form; its T, horizons and
+  weights are the paper's;
 - the fuzzy gains: only gains tuned on this plant (``--gains``, a result of ``idobfuzzy
   tune --plant``, checked by :func:`components.configure.read_gains`); without them the
   IDOB-FUZZY schemes do not run. The span-2 fuzzy PI never runs on another plant (its
@@ -203,10 +203,6 @@ def setup_for(plant, gains: Mapping | None = None) -> PlantSetup:
     not_run = {"fuzzy_span2": "its gains (SPAN2_GAINS) were tuned on the paper's plant"}
     if gains is None:
         not_run["fuzzy"] = fuzzy_gains_missing(plant)
-    section5 = plant.paper_parameters("nominal")
-    if section5 is None:
-        not_run["mpc"] = ("the MpcPrefilter's model takes section 5's form only so far, and "
-                          "an element of this file is in coefficient form")
     settings = [f"the Idobs' and the MPC's model: the nominal matrix of {plant.path}",
                 "the plant: its [real] matrix" if plant.real_given else
                 "the plant: the nominal matrix (the file has no [real] table)"]
@@ -226,8 +222,7 @@ def setup_for(plant, gains: Mapping | None = None) -> PlantSetup:
     settings.append("the fuzzy gains: tuned on this plant (--gains)" if gains is not None else
                     "the fuzzy gains: none tuned on this plant, so no IDOB-FUZZY scheme runs")
     return PlantSetup(plant.name, plant.title, False, nominal, real, gains, alphas,
-                      recommended, below, None if section5 is None else mpc_model_values(
-                          section5), not_run, tuple(settings),
+                      recommended, below, mpc_model_values(nominal), not_run, tuple(settings),
                       signal_labels(plant.inputs, plant.outputs), analysis,
                       0.1 if plant.spread is None else plant.spread, bounds)
 
@@ -247,14 +242,12 @@ def plant_setup_of(parser, args) -> PlantSetup:
 
     Without ``--plant`` it is :data:`PAPER_SETUP` and ``args.out`` stays; with it
     ``args.out`` becomes ``<out>/<plant name>`` and the settings and the schemes that do
-    not run are printed. A bad file, bad gains, a plant on which no scheme runs,
+    not run are printed (the MPC schemes run on every plant). A bad file, bad gains,
     ``--gains`` without ``--plant`` or ``--plant`` with ``--plant-fmu`` end the command
     through ``parser.error``.
     """
     from components.configure import ConfigureError, read_gains
     from components.plant_file import PlantFileError, load_plant
-
-    from .schemes import SCHEMES           # (it imports this module)
     if args.plant is None:
         if args.gains is not None:
             parser.error("--gains belongs to --plant")
@@ -268,9 +261,6 @@ def plant_setup_of(parser, args) -> PlantSetup:
     except (PlantFileError, ConfigureError) as error:
         parser.error(str(error))
     setup = setup_for(plant, gains)
-    if not any(setup.runs(scheme) for scheme in SCHEMES):
-        parser.error(f"no scheme runs on {plant.name} ({plant.path}): " + "; ".join(
-            f"{scheme}: {why}" for scheme, why in setup.not_run.items()))
     args.out = args.out / setup.name
     print(f"plant: {setup.title} ({plant.path}); " + "; ".join(setup.settings))
     for scheme, why in setup.not_run.items():

@@ -153,14 +153,33 @@ def test_gains_for_the_mpc_loop_alone_and_missing_fmus_are_refused(tmp_path, cap
     assert not (tmp_path / "b").exists()
 
 
-def test_a_coefficient_form_plant_is_not_configured(tmp_path, capsys):
+def test_a_coefficient_form_plant_s_mpc_loop_is_configured_and_its_fuzzy_loop_not(
+        tmp_path, capsys, fmu_dir):
     plant = PLANTS / "complex_rhp_third_order.toml"
-    status = design.main([str(plant), "--configure", str(tmp_path / "out")])
-    assert status == design.NOT_ANALYSED
-    assert "nothing written" in capsys.readouterr().out and not (tmp_path / "out").exists()
+    folder = tmp_path / "out"
+    status = design.main([str(plant), "--configure", str(folder), "--fmus", str(fmu_dir)])
+    out = " ".join(capsys.readouterr().out.split())
+    assert status == design.NOT_ANALYSED         # the fuzzy loop, asked for by default
+    assert "the IDOB-FUZZY loop of complex_rhp_third_order is not configured: an element " \
+        "of" in out and "the gain tuning takes section 5's form only so far" in out
+    stem = "complex_rhp_third_order_idob_mpc"
+    assert sorted(p.name for p in folder.iterdir()) == [f"{stem}_native.ssp",
+                                                        f"{stem}_parameters.csv",
+                                                        f"{stem}_python.ssp"]
+    table = read_parameter_table(folder / f"{stem}_parameters.csv")
+    nominal = load_plant(plant).nominal
+    for name in ("g11", "g22"):                  # the MPC's model: the file's coefficients
+        for i, c in enumerate(nominal[name].den[::-1]):
+            assert table["mpc"][f"{name}_den[{9 - i}]"] == table["plant"][f"{name}_den[{9 - i}]"] \
+                == c
+    runs = [simulate(loop_system(fmu_dir / sub, table, MPC_LOOP), 0.1, 200.0, progress=False)
+            for sub in ("", "native")]
+    assert np.ptp(runs[0]["plant.y1"]) > 0.05
+    for name in runs[0].dtype.names:
+        assert np.max(np.abs(runs[1][name] - runs[0][name])) <= 1e-9, name
     gains = _gains_file(tmp_path, plant=load_plant(plant).name)
     with pytest.raises(SystemExit):
-        design.main([str(plant), "--outer", "fuzzy", "--configure", str(tmp_path / "out"),
+        design.main([str(plant), "--outer", "fuzzy", "--configure", str(tmp_path / "b"),
                      "--gains", str(gains)])
     assert "an element is in coefficient form" in capsys.readouterr().err
 

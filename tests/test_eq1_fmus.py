@@ -12,8 +12,8 @@ the native FMU alike:
   oracle does, to 1e-12, and its closed loop with Idobs in coefficient form is the
   same in both FMU sets;
 - the paper's matrices in coefficient form (the Idobs' g11 and g22, the plant's four
-  elements) equal the section 5 form to 1e-12 on every output of both FMU sets, in
-  both closed loops.
+  elements, the MpcPrefilter's model) equal the section 5 form to 1e-12 on every output
+  of both FMU sets, in both closed loops.
 
 The refusals (a contradictory setting names both parameters, a model its root) are
 rows of tests/test_fmus.py's ERROR_CASES, run on both sets.
@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 import scipy.signal
 
+from components.configure import mpc_model_values
 from components.cosim.description import fmu_folder, loop_system
 from components.cosim.master import simulate
 from components.plant_file import PLANTS, load_plant
@@ -165,11 +166,13 @@ def test_the_loop_on_a_plant_in_coefficient_form_is_the_same_in_both_sets(fmu_di
 
 
 def section5_as_coefficients(parameters: dict) -> dict:
-    """``parameters`` (a nominal plant) with the Idobs' g11, g22 and the plant's elements
-    replaced by the coefficient form, every K, zero, T1, T2 back at its default."""
+    """``parameters`` (a nominal plant; an MPC's model, the real matrix) with the Idobs' g11,
+    g22, the plant's elements and the MPC's model replaced by the coefficient form, every
+    K, zero, T1, T2 back at its default."""
     changed = {name: dict(values) for name, values in parameters.items()}
     models = [(f"idob{i}", "", "nominal", NOMINAL[f"g{i}{i}"]) for i in (1, 2)]
     models += [("plant", f"{e}_", e, NOMINAL[e]) for e in NOMINAL]
+    models += [("mpc", f"{e}_", e, REAL[e]) for e in REAL if "mpc" in parameters]
     for instance, head, prefix, element in models:
         for name in ("K", "zero", "T1", "T2"):
             changed[instance].pop(f"{head}{name}", None)
@@ -185,10 +188,13 @@ def test_the_papers_elements_in_coefficient_form_equal_the_section5_form(
         fmu_dir, fmu_set, topology):
     excitation = dict(FIG6_EXCITATION, r1_step_amplitude=0.02, r1_step_time=20.0,
                       d_out2_step_amplitude=0.01, d_out2_step_time=60.0)
-    parameters = loop_parameters(excitation=excitation, topology=topology, plant_elements=NOMINAL)
-    # g22 and the nominal plant are not the defaults: a form ignored would show
+    parameters = loop_parameters(excitation=excitation, topology=topology, plant_elements=NOMINAL,
+                                 mpc_extra=mpc_model_values(REAL))
+    # g22, the nominal plant and the real MPC model are not the defaults: a form ignored
+    # would show
     assert parameters["idob2"]["K"] == NOMINAL["g22"].K != NOMINAL["g11"].K   # Idob: g11
     assert parameters["plant"]["g11_K"] == NOMINAL["g11"].K != REAL["g11"].K
+    assert topology is FUZZY_LOOP or parameters["mpc"]["g11_K"] == REAL["g11"].K
     folder = fmu_folder(fmu_dir, fmu_set)
     section5 = simulate(loop_system(folder, parameters, topology), H, 150.0)
     coefficients = simulate(loop_system(folder, section5_as_coefficients(parameters),

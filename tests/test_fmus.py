@@ -315,6 +315,18 @@ ERROR_CASES = [
                                           "nominal_den[9]": 1.0, "alpha": 1e-30}),
                                  o.fmu.exitInitializationMode()),
      "F_y = q/g_n from alpha = 1e-30 and nominal_num, nominal_den: "),
+    # the MPC's model in the coefficient form
+    ("MpcPrefilter", in_init, lambda o: (o.set(**{"g11_den[9]": 1.0, "g11_K": 2.0}),
+                                         o.fmu.exitInitializationMode()),
+     "g11_K = 2.0 contradicts g11_den[9] = 1.0"),
+    ("MpcPrefilter", in_init, lambda o: (o.set(**{"g12_num[9]": 1.0, "g12_den[8]": 1.0,
+                                                  "g12_den[9]": -0.5}),
+                                         o.fmu.exitInitializationMode()),
+     "g12: unstable pole s = 0.5 (right half-plane)"),
+    ("MpcPrefilter", in_init, lambda o: (o.set(**{"g21_num[9]": 1.0, "g21_den[8]": 1e5,
+                                                  "g21_den[9]": 1.0}),
+                                         o.fmu.exitInitializationMode()),
+     "g21: the model settles only after"),
     # the plant's elements in the coefficient form
     ("GrindingCircuit", in_init, lambda o: (o.set(**{"g11_den[9]": 1.0, "g11_K": 2.0}),
                                             o.fmu.exitInitializationMode()),

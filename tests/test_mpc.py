@@ -11,7 +11,7 @@ import pytest
 from fmpy.fmi2 import fmi2Error
 from scipy.optimize import lsq_linear
 
-from components.runtime import mpc
+from components.runtime import mpc, mpc_design
 from components.runtime.plant import NOMINAL, REAL, ElementParameters, GrindingCircuit
 from components.system import COMPONENTS
 from conftest import sopdt_step
@@ -339,7 +339,9 @@ def test_fmu_is_valid_and_is_the_design(fmu_dir, extracted):
     parameters = {v.name for v in md.modelVariables if v.causality == "parameter"}
     assert parameters == {"sample_time", "Np", "Nc", "wy1", "wy2", "wu1", "wu2", "u_min",
                           "u_max", "du_max"} | {f"{g}_{f}" for g in NOMINAL
-                                                for f in ("K", "zero", "T1", "T2", "delay")}
+                                                for f in ("K", "zero", "T1", "T2", "delay")} \
+        | {f"{g}_{part}[{i}]" for g in NOMINAL for part in ("num", "den") for i in range(1, 10)}
+    assert float(variables["g22_den[9]"].start) == 0.0       # the section 5 form by default
     assert (variables["Np"].type, float(variables["Np"].min), float(variables["Np"].max)) == \
         ("Integer", 1, 500)
     assert float(variables["g11_K"].start) == NOMINAL["g11"].K
@@ -469,3 +471,43 @@ def test_fmu_state_get_set_serialize_and_reset(open_fmu):
     inputs = random_inputs(5, 300)
     check_state_round_trip(open_fmu, NAME, lambda k: inputs[k], 1.0, {"du_max": 0.3},
                            ["u01", "u02"])
+
+
+#: elements in coefficient form: (num, den, delay), with a complex pair, a RHP zero pair, a
+#: gain of 0, a stiff pair of lags and a pure gain
+RATIONAL_ELEMENTS = {
+    "first order": ((2.0,), (10.0, 1.0), 3.0),
+    "complex poles": ((1.0,), (4.0, 0.4, 1.0), 1.0),
+    "RHP zero pair": ((40.0, -8.0, 2.0), (100.0, 80.0, 17.0, 1.0), 3.0),
+    "gain 0": ((1.0, 0.0), (10.0, 1.0), 2.5),
+    "stiff": ((1.0,), (0.5, 50.01, 1.0), 0.3),
+    "pure gain": ((3.0,), (1.0,), 7.3),
+}
+
+
+@pytest.mark.parametrize("num, den, delay", RATIONAL_ELEMENTS.values(), ids=RATIONAL_ELEMENTS)
+def test_the_settling_bound_of_an_element_in_coefficient_form_holds(num, den, delay):
+    from components.runtime.lti import DelayedLTI
+    from components.runtime.plant import RationalElement
+    element = RationalElement(num, den, delay)
+    bound = mpc_design.rational_settling_samples(element, 5.0)
+    s = mpc.step_response(element, 5.0, 3 * bound + 50)
+    block = DelayedLTI(num, den)
+    x_inf = -np.linalg.solve(block.A, block.B) if block.n_states else np.zeros(0)
+    gain = num[-1] / den[-1]
+    scale = abs(gain) or float(np.linalg.norm(block.C) * np.linalg.norm(x_inf))
+    late = np.abs(s - gain) > mpc.SETTLE_TOLERANCE * scale
+    settled = int(np.nonzero(late)[0].max()) + 1 if late.any() else 0
+    assert settled <= bound <= 3 * settled + 2      # it holds, and it is not far off
+
+
+def test_an_element_in_coefficient_form_gives_the_section5_design():
+    from components.runtime.plant import RationalElement, element_transfer_function
+    section5 = mpc.design_mpc(NOMINAL)
+    coefficients = mpc.design_mpc({name: RationalElement(*map(tuple, element_transfer_function(
+        p)[:2]), p.delay) for name, p in NOMINAL.items()})
+    assert coefficients.settle >= section5.settle
+    assert np.max(np.abs(coefficients.gain - section5.gain)) <= 1e-12 * np.max(np.abs(
+        section5.gain))
+    rows = section5.S.shape[0]
+    assert np.max(np.abs(coefficients.S[:rows] - section5.S)) <= 1e-12

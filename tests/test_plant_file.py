@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from components.design import NOT_ANALYSED, main, polynomial
+from components.design import main, polynomial
 from components.plant_file import PLANTS, PlantFileError, load_plant
 from components.runtime.idob_design import design_eq1, design_idob
 from components.runtime.plant import NOMINAL, REAL
@@ -145,23 +145,23 @@ def test_the_papers_plant_gives_todays_recommendation_table(capsys, recommendati
     assert "RHP zeros: 0.454545; relative degree 1; order 1" in out     # g11: 1/2.2
 
 
-def test_a_coefficient_form_plant_gets_its_idob_design_and_no_borrowed_analysis(capsys):
-    """The IDOB-FUZZY analysis runs on the file's own elements; the IDOB-MPC one is not
-    computed (the MPC's model takes section 5's form), said, with exit status 3."""
+def test_a_coefficient_form_plant_gets_its_idob_design_and_its_own_analysis(capsys):
+    """Both outer loops' analyses run on the file's own elements (the MPC's model too, in
+    coefficient form), none borrowed."""
     from components.analysis.recommend import format_table, recommend_alpha
-    assert main([str(PLANTS / "complex_rhp_third_order.toml")]) == NOT_ANALYSED
+    assert main([str(PLANTS / "complex_rhp_third_order.toml")]) == 0
     out = capsys.readouterr().out
     plant = load_plant(PLANTS / "complex_rhp_third_order.toml")
     elements = plant.elements()
-    table = recommend_alpha(plant=elements, nominal=elements, outer="fuzzy")
-    assert format_table(table) in out                    # its own table, not the paper's
+    tables = {outer: recommend_alpha(plant=elements, nominal=elements, outer=outer)
+              for outer in ("fuzzy", "mpc")}
+    for table in tables.values():
+        assert format_table(table) in out                # its own table, not the paper's
     text = " ".join(out.split())
     assert "RHP zeros: 0.1+0.2j, 0.1-0.2j; relative degree 1; order 1" in text
     assert "RHP zeros: 0.25; relative degree 2; order 2" in text
-    assert f"at alpha = {table[0].alpha:.4g} s (recommended for the fuzzy outer loop)" in text
-    assert "IDOB-MPC loop analysis (coupled bound, recommended alpha): not computed" in text
-    assert "No other plant's settings" in text and "IDOB-MPC (outer" not in text
-    assert main([str(PLANTS / "complex_rhp_third_order.toml"), "--outer", "fuzzy"]) == 0
+    assert f"at alpha = {tables['fuzzy'][0].alpha:.4g} s (recommended for the fuzzy outer " \
+        "loop)" in text
 
 
 def test_wood_berry_is_analysed_on_its_own_model_and_says_what_it_took(capsys):
@@ -178,18 +178,22 @@ def test_wood_berry_is_analysed_on_its_own_model_and_says_what_it_took(capsys):
     assert "No [real] table: the real plant is the nominal one" in text
 
 
+@pytest.mark.parametrize("outer", ["fuzzy", "mpc"])
 def test_the_coupled_bound_of_a_coefficient_form_plant_separates_the_co_simulations(
-        native_dir):
-    """On plants/complex_rhp_third_order.toml (its nominal plant and Idobs in coefficient
-    form, both FMUs): below the predicted coupled bound (both loops at one alpha) the
-    small-signal loop diverges, above it the loop settles."""
+        native_dir, outer):
+    """On plants/complex_rhp_third_order.toml (its nominal plant, Idobs and MPC model in
+    coefficient form, the native FMUs): below the predicted coupled bound (both loops at
+    one alpha) the small-signal loop diverges, above it the loop settles, for both outer
+    loops."""
     from components.analysis.recommend import recommend_alpha
     from components.cosim.description import loop_system
     from components.cosim.master import simulate
-    from components.system import loop_parameters
+    from components.configure import mpc_model_values
+    from components.system import FUZZY_LOOP, MPC_LOOP, loop_parameters
     elements = load_plant(PLANTS / "complex_rhp_third_order.toml").elements()
-    bound = recommend_alpha(plant=elements, nominal=elements, outer="fuzzy",
+    bound = recommend_alpha(plant=elements, nominal=elements, outer=outer,
                             equal=True)[0].coupled_bound
+    topology = {"fuzzy": FUZZY_LOOP, "mpc": MPC_LOOP}[outer]
     steps = {f"d_out{i}_step_{k}": v for i in (1, 2)
              for k, v in (("amplitude", 0.001), ("time", 10.0))}
     late = {}
@@ -197,6 +201,7 @@ def test_the_coupled_bound_of_a_coefficient_form_plant_separates_the_co_simulati
         alpha = factor * bound
         run = simulate(loop_system(native_dir, loop_parameters(
             alpha=(alpha, alpha), nominal=elements, plant_elements=elements,
-            excitation=steps)), 0.1, 400.0, progress=False)
+            excitation=steps, topology=topology, mpc_extra=mpc_model_values(elements)),
+            topology), 0.1, 400.0, progress=False)
         late[factor] = max(np.max(np.abs(run[f"plant.y{i}"][-500:])) for i in (1, 2))
     assert late[0.8] > 1.0 and late[1.3] < 1e-3, (bound, late)

@@ -99,11 +99,24 @@ def test_the_sweeps_take_wood_berry_s_settings_and_refuse_what_does_not_run(wood
     assert not list(tmp_path.iterdir())
 
 
+def test_a_coefficient_form_plant_runs_its_mpc_schemes_on_its_own_model():
+    setup = setup_for(load_plant(COMPLEX))
+    assert setup.runs("mpc") and not setup.runs("fuzzy") and not setup.runs("fuzzy_span2")
+    assert "coefficient form, and the gain tuning takes section 5's form" in \
+        setup.not_run["fuzzy"]
+    assert setup.mpc_model["g11_den[6]"] == 100.0 and "g11_K" not in setup.mpc_model
+    assert setup.mpc_model["g12_K"] == 0.3           # each element in its own form
+    assert "coefficient form" in monte_carlo.unsupported(setup)
+    for case in setpoint_tracking.build(setup).cases:
+        assert case.parameters["mpc"]["g22_num[8]"] == case.parameters["plant"][
+            "g22_num[8]"] == -6.0
+        assert case.parameters["idob2"]["nominal_den[6]"] == 12.0
+
+
 @pytest.mark.parametrize("argv, message", [
     (["--gains", "g.json"], "--gains belongs to --plant"),
     (["--plant", str(WOOD_BERRY), "--plant-fmu", "x.fmu"], "--plant and --plant-fmu"),
     (["--plant", "no_such.toml"], "no_such.toml"),
-    (["--plant", str(COMPLEX)], "no scheme runs on complex_rhp_third_order"),
 ])
 def test_a_scenario_refuses_what_it_cannot_run_on_by_name(argv, message, tmp_path, capsys):
     from scenarios.api import scenario_main

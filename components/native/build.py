@@ -54,7 +54,8 @@ MODELS = {
                         ("element.h", "lti.h", "eq1.h")),
     "FuzzyPrefilter": (("fuzzy.c",), ()),
     "Idob": (("lti.c", "eq1.c", "idob.c"), ("lti.h", "eq1.h")),
-    "MpcPrefilter": (("element.c", "lti.c", "qp.c", "mpc.c"), ("element.h", "lti.h", "qp.h")),
+    "MpcPrefilter": (("element.c", "lti.c", "eq1.c", "qp.c", "mpc.c"),
+                     ("element.h", "lti.h", "eq1.h", "qp.h")),
 }
 #: the FMI-call floor of the benchmark: every model's interface with the trivial model
 TRIVIAL = {name: (("trivial.c",), ()) for name in MODELS}

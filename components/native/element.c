@@ -1,6 +1,7 @@
 /*
  * element.c -- the elements of element.h (components/runtime/plant.py:
- * ElementParameters.validate, element_transfer_function, _element_block).
+ * ElementParameters.validate, RationalElement.validate, elements_from_values,
+ * element_transfer_function, _element_block).
  */
 #include "element.h"
 
@@ -46,4 +47,44 @@ int element_block(Lti *g, const double *p, const int field[5], const char *name,
     int nden = poly_mul(l1, 2, l2, 2, den);
     if (lti_init(g, num, 2, den, nden, p[field[4]], err) == 0) return 0;
     return element_prefix(err, p, field, name);
+}
+
+/* RationalElement.validate (the coefficients are finite: the FMI layer checks them) */
+static int rational_validate(const AnyElement *g, const char *name, Err *err)
+{
+    if (g->nnum > g->nden)
+        return err_set(err, "%s: deg N = %d > deg D = %d makes the element improper", name,
+                       g->nnum - 1, g->nden - 1);
+    if (g->delay < 0.0)
+        return err_set(err, "%s_delay must be >= 0 (a time constant or delay), got %s", name,
+                       R(g->delay));
+    if (eq1_check_poles(g->den, g->nden, name, err)) return -1;
+    if (g->nnum == g->nden && g->num[0] != 0.0 && g->delay == 0.0)
+        return element_feedthrough(name, err);
+    return 0;
+}
+
+int element_read(const double *p, const ElementSlots *s, AnyElement *g, Err *err)
+{
+    g->chosen = coefficient_form(p, s->coeffs[0], s->coeffs[1], s->name, s->field,
+                                 s->section5, s->defaults, 4, g->num, &g->nnum, g->den,
+                                 &g->nden, err);
+    if (g->chosen < 0) return -1;
+    g->delay = p[s->field[4]];
+    return 0;
+}
+
+int element_check(const double *p, const ElementSlots *s, const AnyElement *g, Err *err)
+{
+    return g->chosen ? rational_validate(g, s->name, err)
+                     : element_validate(p, s->field, s->name, err);
+}
+
+int element_init(Lti *b, const double *p, const ElementSlots *s, const AnyElement *g,
+                 Err *err)
+{
+    if (!g->chosen) return element_block(b, p, s->field, s->name, err);
+    if (lti_init(b, g->num, g->nnum, g->den, g->nden, g->delay, err) == 0) return 0;
+    return err_prefix(err, "%s in coefficient form with %s_delay = %s: ", s->name, s->name,
+                      R(g->delay));
 }

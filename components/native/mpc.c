@@ -2,9 +2,10 @@
  * mpc.c -- the MpcPrefilter: the 2x2 DMC outer loop of IDOB-MPC (DESIGN 6b;
  * components/runtime/mpc.py and mpc_design.py, whose words its messages use).
  *
- * Design, at initialisation: the settling horizon N from the analytic bound of
- * mpc_design.settling_samples (refused beyond WORK_MAX_SETTLE samples before
- * anything is stepped), the exact step responses S(l) of the four elements at
+ * Design, at initialisation: the model's elements in either form (element.h), the
+ * settling horizon N from the analytic bound of mpc_design.settling_samples, or of
+ * rational_settling_samples for an element in coefficient form (refused beyond
+ * WORK_MAX_SETTLE samples before anything is stepped), the exact step responses S(l) of the four elements at
  * l T (the delayed LTI primitive, stepped sample by sample), the dynamic matrix
  * A, H = A'WY A + WU (its Cholesky factor checked like numpy's), and the gain
  * K_mpc = the first two rows of H^-1 A'WY.  At a sample: the free response of
@@ -40,6 +41,7 @@
 
 static const char *const NAMES[4] = ELEMENT_NAMES;
 static const int FIELD[4][5] = ELEMENT_FIELDS;
+static const ElementSlots SLOTS[4] = ELEMENT_SLOTS;
 static const char *const INPUT_LABELS[4] = {"r1", "r2", "y1", "y2"};
 
 struct ModelBlock {
@@ -60,6 +62,15 @@ struct ModelBlock {
 };
 
 static int limited(double v) { return fabs(v) < NO_LIMIT; }
+
+static int too_slow(double seconds, double T, const char *name, Err *err)
+{
+    char text[32];
+    snprintf(text, sizeof text, "%.6g", seconds);
+    return err_set(err, "%s: the model settles only after %s s: it needs a step-response "
+                        "horizon of more than %d samples at sample_time = %s s (limit %d)",
+                   name, text, WORK_MAX_SETTLE, R(T), WORK_MAX_SETTLE);
+}
 
 /* mpc_design.settling_samples: the first sample N with every S(l >= N) within 1e-12 |K| */
 static int settling(const double *p, int e, double T, int *out, Err *err)
@@ -86,22 +97,101 @@ static int settling(const double *p, int e, double T, int *out, Err *err)
         tau = hi * lag;
     }
     double samples = (delay + tau) / T;
-    if (!(samples < WORK_MAX_SETTLE)) {
-        char text[32];
-        snprintf(text, sizeof text, "%.6g", delay + tau);
-        return err_set(err, "%s: the model settles only after %s s: it needs a step-response "
-                            "horizon of more than %d samples at sample_time = %s s (limit %d)",
-                       NAMES[e], text, WORK_MAX_SETTLE, R(T), WORK_MAX_SETTLE);
-    }
+    if (!(samples < WORK_MAX_SETTLE)) return too_slow(delay + tau, T, NAMES[e], err);
     *out = (int)floor(samples) + 1;
     return 0;
 }
 
+static double frobenius(const double *a, int count)
+{
+    double sum = 0.0;
+    for (int i = 0; i < count; i++) sum += a[i] * a[i];
+    return sqrt(sum);
+}
+
+/* mpc_design.rational_settling_samples for the realised element g (its words); the
+ * squarings of Phi stop at L = 2^k with k the bit length of WORK_MAX_SETTLE */
+static int rational_settling(const Lti *g, const AnyElement *model, double T, const char *name,
+                             int *out, Err *err)
+{
+    int n = g->n, first = (int)ceil(g->delay / T), doublings = 0, limit = 0;
+    double c_norm = frobenius(g->C, n);
+    for (int v = WORK_MAX_SETTLE; v; v >>= 1) limit++;
+    if (n == 0 || c_norm == 0.0) {
+        double samples = floor(g->delay / T) + 1.0;
+        if (!(samples < WORK_MAX_SETTLE)) return too_slow(samples * T, T, name, err);
+        *out = (int)samples;
+        return 0;
+    }
+    double m[LTI_MAX_STATES * (LTI_MAX_STATES + 1)], x_inf[LTI_MAX_STATES];
+    for (int i = 0; i < n; i++) {              /* [A | -B], eliminated with partial pivoting */
+        for (int j = 0; j < n; j++) m[i * (n + 1) + j] = g->A[i * n + j];
+        m[i * (n + 1) + n] = -g->B[i];
+    }
+    for (int k = 0; k < n; k++) {
+        int pivot = k;
+        for (int i = k + 1; i < n; i++)
+            if (fabs(m[i * (n + 1) + k]) > fabs(m[pivot * (n + 1) + k])) pivot = i;
+        if (m[pivot * (n + 1) + k] == 0.0)
+            return err_set(err, "%s: the settling bound: A is singular", name);
+        for (int j = 0; j <= n; j++) {
+            double t = m[k * (n + 1) + j];
+            m[k * (n + 1) + j] = m[pivot * (n + 1) + j];
+            m[pivot * (n + 1) + j] = t;
+        }
+        for (int i = k + 1; i < n; i++) {
+            double f = m[i * (n + 1) + k] / m[k * (n + 1) + k];
+            for (int j = k; j <= n; j++) m[i * (n + 1) + j] -= f * m[k * (n + 1) + j];
+        }
+    }
+    for (int i = n - 1; i >= 0; i--) {
+        double sum = m[i * (n + 1) + n];
+        for (int j = i + 1; j < n; j++) sum -= m[i * (n + 1) + j] * x_inf[j];
+        x_inf[i] = sum / m[i * (n + 1) + i];
+    }
+    double gain = model->num[model->nnum - 1] / model->den[model->nden - 1];  /* N(0)/D(0) */
+    double scaled[LTI_MAX_STATES * LTI_MAX_STATES];
+    double phi[LTI_MAX_STATES * LTI_MAX_STATES], shift[LTI_MAX_STATES * LTI_MAX_STATES];
+    double square[LTI_MAX_STATES * LTI_MAX_STATES], e0[LTI_MAX_STATES] = {0};
+    for (int i = 0; i < n * n; i++) scaled[i] = g->A[i] * T;
+    int failed = lti_expm(scaled, n, phi, NULL, NULL) != 0;
+    for (int i = 0; i < n * n; i++) scaled[i] = g->A[i] * (first * T - g->delay);
+    failed = failed || lti_expm(scaled, n, shift, NULL, NULL) != 0;
+    if (failed)
+        return err_set(err, "%s: the settling bound: the matrix exponential over the sample "
+                            "time overflows or needs too many squarings", name);
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++) e0[i] += shift[i * n + j] * x_inf[j];
+    double log_m = 0.0, rho = frobenius(phi, n * n);
+    while (!(rho <= 0.5)) {
+        if (++doublings > limit || !isfin(rho))
+            return too_slow(ldexp(1.0, limit) * T, T, name, err);
+        log_m += log(rho > 1.0 ? rho : 1.0);
+        for (int i = 0; i < n; i++)
+            for (int j = 0; j < n; j++) {
+                double sum = 0.0;
+                for (int k = 0; k < n; k++) sum += phi[i * n + k] * phi[k * n + j];
+                square[i * n + j] = sum;
+            }
+        memcpy(phi, square, sizeof(double) * (size_t)(n * n));
+        rho = frobenius(phi, n * n);
+    }
+    double scale = gain != 0.0 ? fabs(gain) : c_norm * frobenius(x_inf, n);
+    double bound = c_norm * frobenius(e0, n);
+    double excess = log(bound != 0.0 ? bound : 1e-300) + log_m - log(SETTLE_TOLERANCE * scale);
+    double blocks = rho > 0.0 ? ceil(excess / -log(rho)) : 0.0;
+    double samples = first + (blocks > 0.0 ? blocks : 0.0) * ldexp(1.0, doublings);
+    if (!(samples < WORK_MAX_SETTLE)) return too_slow(samples * T, T, name, err);
+    *out = (int)samples;
+    return 0;
+}
+
 /* mpc_design.step_response: s(l T), l = 0 .. count, of element e into S[.][a][b] */
-static int response(ModelBlock *b, const double *p, int e, int count, Err *err)
+static int response(ModelBlock *b, const double *p, const AnyElement *model, int e, int count,
+                    Err *err)
 {
     Lti g;
-    if (element_block(&g, p, FIELD[e], NAMES[e], err)) return -1;
+    if (element_init(&g, p, &SLOTS[e], model, err)) return -1;
     int a = e / 2, c = e % 2, status = 0;
     double T = b->T;
     LtiStep s;
@@ -127,6 +217,9 @@ static int response(ModelBlock *b, const double *p, int e, int count, Err *err)
     }
     lti_free(&g);
     err->work += WORK_COST_RESPONSE_SAMPLE * (unsigned long long)count;
+    if (status && model->chosen)
+        return err_prefix(err, "%s in coefficient form with %s_delay = %s: ", NAMES[e],
+                          NAMES[e], R(model->delay));
     if (status) return element_prefix(err, p, FIELD[e], NAMES[e]);
     return 0;
 }
@@ -259,10 +352,21 @@ ModelBlock *model_new(const double *p, double t_start, Err *err)
             err_set(err, "%s must be finite and >= 0, got %s", weights[k], R(values[k]));
             return NULL;
         }
+    AnyElement model[4];
+    for (int e = 0; e < 4; e++)
+        if (element_read(p, &SLOTS[e], &model[e], err)) return NULL;
     for (int e = 0; e < 4; e++) {
         int n_e = 1;
-        if (element_validate(p, FIELD[e], NAMES[e], err) || settling(p, e, T, &n_e, err))
+        if (element_check(p, &SLOTS[e], &model[e], err)) return NULL;
+        if (model[e].chosen) {
+            Lti g;
+            if (element_init(&g, p, &SLOTS[e], &model[e], err)) return NULL;
+            int failed = rational_settling(&g, &model[e], T, NAMES[e], &n_e, err);
+            lti_free(&g);
+            if (failed) return NULL;
+        } else if (settling(p, e, T, &n_e, err)) {
             return NULL;
+        }
         settle = n_e > settle ? n_e : settle;
     }
     ModelBlock *b = (ModelBlock *)calloc(1, sizeof *b);
@@ -296,7 +400,7 @@ ModelBlock *model_new(const double *p, double t_start, Err *err)
         for (int j = 0; j <= i; j++)
             for (int c = 0; c < 2; c++) b->rows[(long)(2 * i + c) * n + 2 * j + c] = 1.0;
     int status = clock_init(&b->clock, T, t_start, err);
-    for (int e = 0; e < 4 && !status; e++) status = response(b, p, e, count, err);
+    for (int e = 0; e < 4 && !status; e++) status = response(b, p, &model[e], e, count, err);
     for (int l = 1; l <= count && !status; l++)         /* for bounded(), once */
         for (int e = 0; e < 4; e++) b->largest[e] = fmax(b->largest[e], fabs(b->S[l * 4 + e]));
     if (!status) status = gain(b, wy, wu, err);

@@ -17,76 +17,30 @@
 #endif
 
 static const char *const NAMES[4] = ELEMENT_NAMES;
-static const int FIELD[4][5] = ELEMENT_FIELDS;
-/* the coefficient form (DESIGN 13): the first index of g_num[1..9] and g_den[1..9] */
-static const int COEFFS[4][2] = {{P_g11_num_1, P_g11_den_1}, {P_g12_num_1, P_g12_den_1},
-                                 {P_g21_num_1, P_g21_den_1}, {P_g22_num_1, P_g22_den_1}};
-static const char *const SECTION5[4][4] = {{"g11_K", "g11_zero", "g11_T1", "g11_T2"},
-                                           {"g12_K", "g12_zero", "g12_T1", "g12_T2"},
-                                           {"g21_K", "g21_zero", "g21_T1", "g21_T2"},
-                                           {"g22_K", "g22_zero", "g22_T1", "g22_T2"}};
-static const double DEFAULTS[4][4] = {
-    {DEFAULT_g11_K, DEFAULT_g11_zero, DEFAULT_g11_T1, DEFAULT_g11_T2},
-    {DEFAULT_g12_K, DEFAULT_g12_zero, DEFAULT_g12_T1, DEFAULT_g12_T2},
-    {DEFAULT_g21_K, DEFAULT_g21_zero, DEFAULT_g21_T1, DEFAULT_g21_T2},
-    {DEFAULT_g22_K, DEFAULT_g22_zero, DEFAULT_g22_T1, DEFAULT_g22_T2}};
+static const ElementSlots SLOTS[4] = ELEMENT_SLOTS;
 
 struct ModelBlock {
     Lti g[4]; /* g11, g12, g21, g22 */
 };
 
-/* one element in coefficient form */
-typedef struct {
-    int chosen, nnum, nden;
-    double num[EQ1_COEFFS], den[EQ1_COEFFS], delay;
-} Rational;
-
-/* RationalElement.validate */
-static int rational_validate(const Rational *g, const char *name, Err *err)
-{
-    if (g->nnum > g->nden)
-        return err_set(err, "%s: deg N = %d > deg D = %d makes the element improper", name,
-                       g->nnum - 1, g->nden - 1);
-    if (g->delay < 0.0)
-        return err_set(err, "%s_delay must be >= 0 (a time constant or delay), got %s", name,
-                       R(g->delay));
-    if (eq1_check_poles(g->den, g->nden, name, err)) return -1;
-    if (g->nnum == g->nden && g->num[0] != 0.0 && g->delay == 0.0)
-        return element_feedthrough(name, err);
-    return 0;
-}
-
 ModelBlock *model_new(const double *p, double t_start, Err *err)
 {
     (void)t_start;
-    Rational g[4];
-    for (int e = 0; e < 4; e++) {
-        g[e].chosen = coefficient_form(p, COEFFS[e][0], COEFFS[e][1], NAMES[e], FIELD[e],
-                                       SECTION5[e], DEFAULTS[e], 4, g[e].num, &g[e].nnum,
-                                       g[e].den, &g[e].nden, err);
-        if (g[e].chosen < 0) return NULL;
-        g[e].delay = p[FIELD[e][4]];
-    }
+    AnyElement g[4];
     for (int e = 0; e < 4; e++)
-        if (g[e].chosen ? rational_validate(&g[e], NAMES[e], err)
-                        : element_validate(p, FIELD[e], NAMES[e], err))
-            return NULL;
+        if (element_read(p, &SLOTS[e], &g[e], err)) return NULL;
+    for (int e = 0; e < 4; e++)
+        if (element_check(p, &SLOTS[e], &g[e], err)) return NULL;
     ModelBlock *b = (ModelBlock *)calloc(1, sizeof *b);
     if (!b) {
         err_set(err, "out of memory");
         return NULL;
     }
-    for (int e = 0; e < 4; e++) {
-        int failed = g[e].chosen ? lti_init(&b->g[e], g[e].num, g[e].nnum, g[e].den, g[e].nden,
-                                            g[e].delay, err) &&
-                                       err_prefix(err, "%s in coefficient form with %s_delay = "
-                                                       "%s: ", NAMES[e], NAMES[e], R(g[e].delay))
-                                 : element_block(&b->g[e], p, FIELD[e], NAMES[e], err);
-        if (failed) {
+    for (int e = 0; e < 4; e++)
+        if (element_init(&b->g[e], p, &SLOTS[e], &g[e], err)) {
             model_free(b);
             return NULL;
         }
-    }
     return b;
 }
 

@@ -50,7 +50,8 @@ from .mpc_design import (_QP_INFINITY, MAX_CONTROL_HORIZON, MAX_HORIZON, MAX_SET
                          NO_LIMIT,
                          SETTLE_TOLERANCE, MpcDesign, design_mpc, dynamic_matrix, mpc_gain,
                          settling_samples, step_response)
-from .plant import ELEMENTS, NOMINAL, ElementParameters
+from .coefficients import coefficient_parameters
+from .plant import ELEMENTS, NOMINAL, elements_from_values
 from .plant import FIELDS as _FIELDS
 from .plant import INTERFACE as PLANT_INTERFACE
 from .sampling import SampleClock
@@ -75,7 +76,9 @@ _PARAMETERS = (
     Parameter("du_max", NO_LIMIT, "limit of |u0(k) - u0(k-1)| (>= 1e10: none)", tunable=True),
 ) + tuple(Parameter(f"{name}_{f}", float(getattr(NOMINAL[name], f)),
                 "model " + PLANT_INTERFACE.parameter(f"{name}_{f}").description)
-          for name in ELEMENTS for f in _FIELDS)
+          for name in ELEMENTS for f in _FIELDS) + sum(
+    (coefficient_parameters(name, f"model {name} N(s) exp(-{name}_delay s)/D(s)")
+     for name in ELEMENTS), ())
 _INPUTS = ("r1", "r2", "y1", "y2")
 _ALL = tuple(p.name for p in _PARAMETERS)
 
@@ -121,8 +124,7 @@ class Mpc(Block):
     def from_parameters(cls, values=None, t_start: float = 0.0, work=None) -> "Mpc":
         """Build from the parameters of :data:`INTERFACE`."""
         p = INTERFACE.resolve(values)
-        elements = {name: ElementParameters(*(p[f"{name}_{f}"] for f in _FIELDS))
-                    for name in ELEMENTS}
+        elements = elements_from_values(p, INTERFACE.defaults())
         design = design_mpc(elements, p["sample_time"], p["Np"], p["Nc"],
                             (p["wy1"], p["wy2"]), (p["wu1"], p["wu2"]), work)
         return cls(design, p["u_min"], p["u_max"], p["du_max"], t_start, work)

@@ -7,7 +7,8 @@ matrix and the unconstrained first-move gain follow DESIGN 6b. The runtime
 block is :mod:`components.runtime.mpc`. Standard library and numpy only.
 
 Work bound (:mod:`.work`): the settling horizon ``N`` is found from an
-analytic bound before anything is stepped and refused beyond
+analytic bound before anything is stepped (section 5's closed form, or for an element
+in coefficient form :func:`rational_settling_samples`) and refused beyond
 ``MAX_SETTLE`` samples; each response is the exact primitive up to the
 delayed step, then the held recursion ``x <- Phi x + Gamma`` in chunks of
 about sqrt(N) samples.
@@ -20,13 +21,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .expm import expm
 from .lti import DelayedLTI
-from .plant import ELEMENTS, NOMINAL, ElementParameters, element_transfer_function
-from .plant import FIELDS as _FIELDS
-from .work import MAX_CONTROL_HORIZON, MAX_HORIZON, MAX_SETTLE, WorkMeter
+from .plant import (ELEMENTS, NOMINAL, ElementParameters, RationalElement,
+                    element_transfer_function, element_values)
+from .work import MAX_CONTROL_HORIZON, MAX_HORIZON, MAX_SETTLE, MAX_SQUARINGS, WorkMeter
 
 __all__ = ["SETTLE_TOLERANCE", "MAX_HORIZON", "MAX_CONTROL_HORIZON", "MAX_SETTLE", "NO_LIMIT",
-           "settling_samples", "step_response", "dynamic_matrix", "mpc_gain", "MpcDesign", "design_mpc"]
+           "settling_samples", "rational_settling_samples", "step_response", "dynamic_matrix",
+           "mpc_gain", "MpcDesign", "design_mpc"]
 
 #: relative distance from the gain at which an element counts as settled
 SETTLE_TOLERANCE = 1e-12
@@ -42,8 +45,11 @@ def settling_samples(p: ElementParameters, sample_time: float,
     """First sample ``N`` with ``|s(l T) - K| <= tolerance |K|`` for all ``l >= N``.
 
     From the bound ``B`` of the module docstring, for a validated element
-    ``p`` and ``T = sample_time > 0``; ``ValueError`` beyond :data:`MAX_SETTLE`.
+    ``p`` and ``T = sample_time > 0``; ``ValueError`` beyond :data:`MAX_SETTLE`. An
+    element in coefficient form takes :func:`rational_settling_samples`.
     """
+    if isinstance(p, RationalElement):
+        return rational_settling_samples(p, sample_time, tolerance)
     lag = max(p.T1, p.T2)
     tau = 0.0
     if p.K != 0.0 and lag > 0.0:
@@ -63,10 +69,67 @@ def settling_samples(p: ElementParameters, sample_time: float,
         tau = hi * lag
     samples = (p.delay + tau) / sample_time
     if not samples < MAX_SETTLE:
-        raise ValueError(f"the model settles only after {p.delay + tau:.6g} s: it needs a "
-                         f"step-response horizon of more than {MAX_SETTLE} samples at "
-                         f"sample_time = {sample_time} s (limit {MAX_SETTLE})")
+        raise _too_slow(p.delay + tau, sample_time)
     return math.floor(samples) + 1
+
+
+def _too_slow(seconds: float, sample_time: float) -> ValueError:
+    return ValueError(f"the model settles only after {seconds:.6g} s: it needs a "
+                      f"step-response horizon of more than {MAX_SETTLE} samples at "
+                      f"sample_time = {sample_time} s (limit {MAX_SETTLE})")
+
+
+#: squarings of ``Phi`` that :func:`rational_settling_samples` tries: L = 2^k < 2 MAX_SETTLE
+_MAX_DOUBLINGS = MAX_SETTLE.bit_length()
+
+
+def rational_settling_samples(p: RationalElement, sample_time: float,
+                              tolerance: float = SETTLE_TOLERANCE) -> int:
+    """A sample ``N`` after which the step response of ``p`` stays within ``tolerance``
+    of its gain: an upper bound, found before anything is stepped.
+
+    For ``t >= delay`` the held unit step leaves ``x(t) - x_inf = -exp(A (t - delay))
+    x_inf`` (``x_inf = -A^-1 B``), so at the samples ``l >= l_d = ceil(delay / T)``
+    ``|s(lT) - K| <= |C| |Phi^(l - l_d)| |e0|`` with ``Phi = exp(A T)`` and ``e0 =
+    exp(A (l_d T - delay)) x_inf`` (Frobenius norms, which bound the spectral ones).
+    Squaring ``Phi`` until ``rho = |Phi^L| <= 1/2`` (``L = 2^k``) bounds ``|Phi^(qL +
+    r)|`` by ``M rho^q``, where ``M``, the product of ``max(1, |Phi^(2^j)|)`` for ``j <
+    k``, bounds every ``|Phi^r|``, ``r < L``. ``N = l_d + q L`` with the smallest ``q``
+    that brings the bound to ``tolerance`` times the scale ``|K|`` (``|C| |x_inf|`` for
+    an element of gain 0). ``ValueError`` beyond :data:`MAX_SETTLE` (the native block:
+    mpc.c).
+    """
+    block = DelayedLTI(*element_transfer_function(p))
+    first = math.ceil(p.delay / sample_time)
+    if block.n_states == 0 or not np.any(block.C):      # settled once the delay is over
+        samples = math.floor(p.delay / sample_time) + 1
+        if not samples < MAX_SETTLE:
+            raise _too_slow(samples * sample_time, sample_time)
+        return samples
+    x_inf = -np.linalg.solve(block.A, block.B)
+    gain = p.num[-1] / p.den[-1]               # N(0) / D(0): exactly 0 where N(0) = 0
+    try:
+        phi = expm(block.A * sample_time, MAX_SQUARINGS)
+        e0 = expm(block.A * (first * sample_time - p.delay), MAX_SQUARINGS) @ x_inf
+    except ValueError as error:
+        raise ValueError(f"the settling bound: {error}") from None
+    log_m, power, doublings = 0.0, phi, 0
+    rho = float(np.linalg.norm(power))
+    while not rho <= 0.5:
+        doublings += 1
+        if doublings > _MAX_DOUBLINGS or not math.isfinite(rho):
+            raise _too_slow(2 ** _MAX_DOUBLINGS * sample_time, sample_time)
+        log_m += math.log(max(1.0, rho))
+        power = power @ power
+        rho = float(np.linalg.norm(power))
+    scale = abs(gain) if gain != 0.0 else float(np.linalg.norm(block.C) * np.linalg.norm(x_inf))
+    excess = (math.log(float(np.linalg.norm(block.C) * np.linalg.norm(e0)) or 1e-300) + log_m
+              - math.log(tolerance * scale))
+    blocks = max(0, math.ceil(excess / -math.log(rho))) if rho > 0.0 else 0
+    samples = first + blocks * 2 ** doublings
+    if not samples < MAX_SETTLE:
+        raise _too_slow(samples * sample_time, sample_time)
+    return samples
 
 
 def step_response(p: ElementParameters, sample_time: float, count: int,
@@ -251,6 +314,10 @@ def _responses(elements: dict, sample_time: float, count: int, work) -> np.ndarr
             try:
                 S[:, i, j] = step_response(p, sample_time, count, work)
             except ValueError as error:
-                values = ", ".join(f"{name}_{f} = {getattr(p, f)}" for f in _FIELDS)
+                if isinstance(p, RationalElement):      # the plant's words (mpc.c too)
+                    values = f"{name} in coefficient form with {name}_delay = {p.delay}"
+                else:
+                    values = ", ".join(f"{k} = {v}" for k, v in
+                                       element_values(p, name, f"{name}_").items())
                 raise ValueError(f"{values}: {error}") from None
     return S

@@ -29,7 +29,8 @@ from .state import entries
 FIELDS = ("K", "zero", "T1", "T2", "delay")
 
 __all__ = ["ElementParameters", "RationalElement", "NOMINAL", "REAL", "ELEMENTS", "FIELDS",
-           "element_transfer_function", "element_values", "GrindingCircuit", "INTERFACE"]
+           "element_transfer_function", "element_values", "elements_from_values",
+           "GrindingCircuit", "INTERFACE"]
 
 
 def _feedthrough(name: str) -> ValueError:
@@ -172,6 +173,17 @@ def element_values(element, prefix: str, head: str) -> dict[str, float]:
     return {f"{head}{f}": float(getattr(element, f)) for f in FIELDS}
 
 
+def elements_from_values(p, defaults) -> dict:
+    """``g11 .. g22`` of resolved FMU parameters, each in the form :mod:`.coefficients`'
+    rule picks (``ValueError`` names a contradiction); ``defaults`` are the FMU's."""
+    elements = {}
+    for name in ELEMENTS:
+        form = coefficient_form(p, name, defaults, tuple(f"{name}_{f}" for f in FIELDS[:4]))
+        elements[name] = ElementParameters(*(p[f"{name}_{f}"] for f in FIELDS)) \
+            if form is None else RationalElement(*map(tuple, form), p[f"{name}_delay"])
+    return elements
+
+
 _FIELD_TEXT = {
     "K": "static gain",
     "zero": "numerator time constant in s (negative: right-half-plane zero)",
@@ -243,14 +255,7 @@ class GrindingCircuit(Block):
     def from_parameters(cls, values=None, t_start: float = 0.0,
                         work=None) -> "GrindingCircuit":
         """Build from FMU-style parameters ``g11_K ... g22_delay`` or ``g11_num[1..9] ...``."""
-        p = INTERFACE.resolve(values)
-        elements = {}
-        for name in ELEMENTS:
-            section5 = tuple(f"{name}_{f}" for f in FIELDS[:4])
-            form = coefficient_form(p, name, _DEFAULTS, section5)
-            elements[name] = ElementParameters(*(p[f"{name}_{f}"] for f in FIELDS)) \
-                if form is None else RationalElement(*map(tuple, form), p[f"{name}_delay"])
-        return cls(elements, work)
+        return cls(elements_from_values(INTERFACE.resolve(values), _DEFAULTS), work)
 
     def reset(self) -> None:
         for row in self._blocks:

@@ -48,7 +48,7 @@ import numpy as np
 
 from components.atomic import atomic_path, write_text
 from components.commands import Parser, quiet
-from components.runtime.plant import ELEMENTS, FIELDS, NOMINAL, ElementParameters
+from components.runtime.plant import ELEMENTS, FIELDS, NOMINAL, ElementParameters, RationalElement
 from components.tempdirs import remove_folder
 
 from ..api import (DEFAULT_FMUS, DEFAULT_RESULTS, add_fmu_options, ensure_fmus, fmu_folder,
@@ -92,6 +92,14 @@ def draw_plant(seed: int, index: int, spread: float,
     return {name: ElementParameters(*(getattr(nominal[name], f) * factors[e, k]
                                       for k, f in enumerate(FIELDS)))
             for e, name in enumerate(ELEMENTS)}
+
+
+def unsupported(setup: PlantSetup) -> str | None:
+    """Why the study cannot draw around ``setup``'s nominal model, or None."""
+    if any(isinstance(e, RationalElement) for e in setup.nominal.values()):
+        return (f"the Monte Carlo study scales section 5's parameters (K, zero, T1, T2, "
+                f"delay), and an element of {setup.name} is in coefficient form")
+    return None
 
 
 def case(index: int, plant: dict, scheme: str, invalid: bool = False,
@@ -234,9 +242,8 @@ def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
     if refused:
         raise ValueError(f"the schemes {refused} do not run on {setup.name}: "
                          + setup.not_run[SCHEMES[refused[0]].outer])
-    if any(not hasattr(e, "K") for e in setup.nominal.values()):
-        raise ValueError(f"the Monte Carlo study scales section 5's parameters (K, zero, T1, "
-                         f"T2, delay), and an element of {setup.name} is in coefficient form")
+    if unsupported(setup):
+        raise ValueError(unsupported(setup))
     if plant_fmu is not None and any(not SCHEMES[s].idob for s in schemes):
         raise ValueError(f"around a plant FMU the samples change only the Idobs' model: the "
                          f"schemes without Idobs {[s for s in schemes if not SCHEMES[s].idob]} "
@@ -303,6 +310,8 @@ def main(argv=None, prog: str = "python -m scenarios.studies.monte_carlo") -> in
     quiet(args.verbose)
     args.out = plant_fmu_out(parser, args)
     setup = plant_setup_of(parser, args)
+    if unsupported(setup):
+        parser.error(unsupported(setup))
     spread = args.spread if args.spread is not None else setup.spread
     runs = [s for s in SCHEMES if (SCHEMES[s].idob or args.plant_fmu is None)
             and setup.runs(SCHEMES[s].outer)]
