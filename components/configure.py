@@ -103,8 +103,8 @@ def read_gains(path, plant: Plant) -> dict[int, tuple[float, float, float]]:
     """
     nominal = plant.paper_parameters("nominal")
     if nominal is None:
-        raise ConfigureError(f"{plant.path}: an element is in coefficient form; no loop is "
-                             "configured for it (the gain tuning takes section 5's form only)")
+        raise ConfigureError(f"{path}: no fuzzy gains can be tuned on {plant.name}: "
+                             + fuzzy_gains_missing(plant))
     try:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
         older = [key for key in ("nominal", *FUZZY_SETTINGS) if key not in data]

@@ -111,8 +111,10 @@ def idob_lines(name: str, element: Element, alpha: float, why: str) -> list[str]
     -------
     list of str
         The lines: the element, its RHP zeros, relative degree and order, the loop
-        direction, ``q`` and ``F_y``.
+        direction, ``q``, ``F_y`` and the predicted ISE of a unit output step
+        (:func:`components.analysis.ise.predicted_ise`).
     """
+    from .analysis.ise import predicted_ise
     design: IdobDesign = design_eq1(element.num, element.den, element.delay, alpha, name=name)
     degree = len(design.denominator) - len(design.numerator)
     zeros = ", ".join(f"{z:.6g}" for z in design.rhp_zeros) or "none"
@@ -123,7 +125,8 @@ def idob_lines(name: str, element: Element, alpha: float, why: str) -> list[str]
             f"  loop direction {direction} (the sign of {name}(0) = {element.gain:.6g})",
             f"  at alpha = {alpha:.4g} s ({why}):",
             f"    q   = {_ratio(design.fu_num, design.fu_den, design.delay)}",
-            f"    F_y = {_ratio(design.fy_num, design.fy_den)}"]
+            f"    F_y = {_ratio(design.fy_num, design.fy_den)}",
+            f"    predicted ISE of a unit output step: {predicted_ise(design):.6g}"]
 
 
 def is_paper_plant(plant: Plant) -> bool:

@@ -288,8 +288,9 @@ def run_scenario(scenario: Scenario, out_dir: Path = DEFAULT_RESULTS,
     return results
 
 
-def scenario_main(build: Callable[[], Scenario], argv=None, prog: str | None = None) -> int:
-    """Command line of one scenario script (``idobfuzzy scenario NAME``)."""
+def scenario_main(build: Callable[..., Scenario], argv=None, prog: str | None = None) -> int:
+    """Command line of one scenario script (``idobfuzzy scenario NAME``); ``build(plant)``
+    builds it on a :class:`~scenarios.plant_setup.PlantSetup` (``build()``: the paper's)."""
     from components.commands import Parser, Progress, quiet
     scenario = build()
     prog = prog or f"python -m scenarios.paper.{scenario.name}"

@@ -105,6 +105,14 @@ class PlantSetup:
         """Whether the scheme ``scheme`` (a key of :data:`scenarios.schemes.SCHEMES`) runs."""
         return scheme not in self.not_run
 
+    def check_runs(self, schemes) -> None:
+        """Raise ``ValueError`` naming the first of ``schemes`` that does not run here, and
+        why."""
+        refused = [scheme for scheme in schemes if not self.runs(scheme)]
+        if refused:
+            raise ValueError(f"{refused[0]} does not run on {self.name}: "
+                             f"{self.not_run[refused[0]]}")
+
     def loop_kwargs(self, scheme: str, plant: str = "real") -> dict:
         """The :func:`~components.system.loop_parameters` arguments of ``scheme`` on the
         ``plant`` (``"real"`` or ``"nominal"``) matrix.
@@ -114,8 +122,7 @@ class PlantSetup:
         ValueError
             If ``scheme`` does not run on this plant (the reason is in the message).
         """
-        if not self.runs(scheme):
-            raise ValueError(f"{scheme} does not run on {self.name}: {self.not_run[scheme]}")
+        self.check_runs([scheme])
         elements = {"real": self.real, "nominal": self.nominal}[plant]
         kwargs = {"nominal": self.nominal, "plant_elements": elements}
         if scheme == "fuzzy":
@@ -212,13 +219,20 @@ def setup_for(plant, gains: Mapping | None = None) -> PlantSetup:
             continue
         table = recommend_alpha(plant=real, nominal=nominal, outer=outer, equal=True)
         analysis[outer] = format_table(table)
+        if not max(r.alpha for r in table) > 0.0:
+            raise ValueError(f"the design analysis of {plant.name} ({plant.path}) bounds "
+                             f"alpha from below by nothing for the {outer} outer loop (every "
+                             "bound is 0), so no alpha is recommended: choose it yourself "
+                             "with idobfuzzy design --configure and your own table")
         recommended[outer] = round_up(max(r.alpha for r in table))
         bounds[outer] = min(r.coupled_bound for r in table)     # the diagonal's: both equal
-        below[outer] = round_down(bounds[outer] / 2)
         alphas[outer] = (recommended[outer],)
+        if bounds[outer] > 0.0:        # else the coupled loop is stable at every alpha tried
+            below[outer] = round_down(bounds[outer] / 2)
         settings.append(f"{outer}: alpha {recommended[outer]:g} s, the design analysis's one "
-                        f"alpha for both loops rounded up; below the bound: {below[outer]:g} s, "
-                        "half its coupled bound")
+                        "alpha for both loops rounded up; " +
+                        (f"below the bound: {below[outer]:g} s, half its coupled bound"
+                         if outer in below else "no coupled bound, so no case below it"))
     settings.append("the fuzzy gains: tuned on this plant (--gains)" if gains is not None else
                     "the fuzzy gains: none tuned on this plant, so no IDOB-FUZZY scheme runs")
     return PlantSetup(plant.name, plant.title, False, nominal, real, gains, alphas,
@@ -258,9 +272,9 @@ def plant_setup_of(parser, args) -> PlantSetup:
     try:
         plant = load_plant(args.plant)
         gains = None if args.gains is None else read_gains(args.gains, plant)
-    except (PlantFileError, ConfigureError) as error:
+        setup = setup_for(plant, gains)
+    except (PlantFileError, ConfigureError, ValueError) as error:
         parser.error(str(error))
-    setup = setup_for(plant, gains)
     args.out = args.out / setup.name
     print(f"plant: {setup.title} ({plant.path}); " + "; ".join(setup.settings))
     for scheme, why in setup.not_run.items():

@@ -181,7 +181,8 @@ def test_a_coefficient_form_plant_s_mpc_loop_is_configured_and_its_fuzzy_loop_no
     with pytest.raises(SystemExit):
         design.main([str(plant), "--outer", "fuzzy", "--configure", str(tmp_path / "b"),
                      "--gains", str(gains)])
-    assert "an element is in coefficient form" in capsys.readouterr().err
+    assert "no fuzzy gains can be tuned on complex_rhp_third_order: an element of" in \
+        capsys.readouterr().err
 
 
 def test_a_written_archive_reruns_in_libcosim_as_in_the_master(wood_berry_mpc, native_dir):

@@ -326,7 +326,7 @@ ERROR_CASES = [
     ("MpcPrefilter", in_init, lambda o: (o.set(**{"g21_num[9]": 1.0, "g21_den[8]": 1e5,
                                                   "g21_den[9]": 1.0}),
                                          o.fmu.exitInitializationMode()),
-     "g21: the model settles only after"),
+     "g21: the bound on the model's settling time reaches"),
     # the plant's elements in the coefficient form
     ("GrindingCircuit", in_init, lambda o: (o.set(**{"g11_den[9]": 1.0, "g11_K": 2.0}),
                                             o.fmu.exitInitializationMode()),

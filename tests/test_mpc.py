@@ -474,7 +474,7 @@ def test_fmu_state_get_set_serialize_and_reset(open_fmu):
 
 
 #: elements in coefficient form: (num, den, delay), with a complex pair, a RHP zero pair, a
-#: gain of 0, a stiff pair of lags and a pure gain
+#: gain of 0, a stiff pair of lags, a pure gain and a pole so fast that Phi underflows
 RATIONAL_ELEMENTS = {
     "first order": ((2.0,), (10.0, 1.0), 3.0),
     "complex poles": ((1.0,), (4.0, 0.4, 1.0), 1.0),
@@ -482,6 +482,7 @@ RATIONAL_ELEMENTS = {
     "gain 0": ((1.0, 0.0), (10.0, 1.0), 2.5),
     "stiff": ((1.0,), (0.5, 50.01, 1.0), 0.3),
     "pure gain": ((3.0,), (1.0,), 7.3),
+    "fast pole, delay 2 T": ((1000.0,), (1.0, 1000.0), 10.0),    # |Phi|_F underflows to 0
 }
 
 

@@ -176,6 +176,9 @@ def test_wood_berry_is_analysed_on_its_own_model_and_says_what_it_took(capsys):
     text = " ".join(out.split())
     assert "the MPC's model is this plant's nominal matrix" in text
     assert "No [real] table: the real plant is the nominal one" in text
+    for i, delay in ((1, 1.0), (2, 3.0)):       # minimum phase, first order: delay + alpha/2
+        assert f"predicted ISE of a unit output step: {delay + table[i - 1].alpha / 2:.6g}" \
+            in text
 
 
 @pytest.mark.parametrize("outer", ["fuzzy", "mpc"])

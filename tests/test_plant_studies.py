@@ -93,7 +93,7 @@ def test_the_sweeps_take_wood_berry_s_settings_and_refuse_what_does_not_run(wood
     with pytest.raises(ValueError, match="fuzzy does not run on wood_berry: its fuzzy gains"):
         alpha_sweep.run_sweep(tmp_path, tmp_path / "no_fmus", outers=["fuzzy"],
                               setup=wood_berry)
-    with pytest.raises(ValueError, match=r"\['idob_fuzzy'\] do not run on wood_berry"):
+    with pytest.raises(ValueError, match="fuzzy does not run on wood_berry: its fuzzy gains"):
         monte_carlo.run_monte_carlo(1, out=tmp_path, fmus=tmp_path / "no_fmus",
                                     schemes=("idob_fuzzy",), setup=wood_berry)
     assert not list(tmp_path.iterdir())

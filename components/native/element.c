@@ -85,6 +85,12 @@ int element_init(Lti *b, const double *p, const ElementSlots *s, const AnyElemen
 {
     if (!g->chosen) return element_block(b, p, s->field, s->name, err);
     if (lti_init(b, g->num, g->nnum, g->den, g->nden, g->delay, err) == 0) return 0;
+    return element_describe(err, p, s, g);
+}
+
+int element_describe(Err *err, const double *p, const ElementSlots *s, const AnyElement *g)
+{
+    if (!g->chosen) return element_prefix(err, p, s->field, s->name);
     return err_prefix(err, "%s in coefficient form with %s_delay = %s: ", s->name, s->name,
                       R(g->delay));
 }

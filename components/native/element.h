@@ -12,14 +12,6 @@
 #include "eq1.h"
 #include "lti.h"
 
-/* the elements' names and (where model_interface.h is included) the parameter index
- * of field f of element e: FIELD[e][f] */
-#define ELEMENT_NAMES {"g11", "g12", "g21", "g22"}
-#define ELEMENT_FIELDS {{P_g11_K, P_g11_zero, P_g11_T1, P_g11_T2, P_g11_delay},     \
-                        {P_g12_K, P_g12_zero, P_g12_T1, P_g12_T2, P_g12_delay},     \
-                        {P_g21_K, P_g21_zero, P_g21_T1, P_g21_T2, P_g21_delay},     \
-                        {P_g22_K, P_g22_zero, P_g22_T1, P_g22_T2, P_g22_delay}}
-
 /* The parameter slots of the four elements in a model with both forms (DESIGN 13): the
  * section 5 fields, the first of g_num[1..9] and g_den[1..9], the section 5 names and
  * their defaults (where model_interface.h is included). */
@@ -54,6 +46,8 @@ int element_check(const double *p, const ElementSlots *s, const AnyElement *g, E
 /* The exact block of an element read by element_read; refused with its values named. */
 int element_init(Lti *b, const double *p, const ElementSlots *s, const AnyElement *g,
                  Err *err);
+/* Its parameters before the message of a refusal (plant.describe_element); returns -1 */
+int element_describe(Err *err, const double *p, const ElementSlots *s, const AnyElement *g);
 
 /* plant._feedthrough: the refusal of a relative-degree-0 element without delay; -1 */
 int element_feedthrough(const char *name, Err *err);

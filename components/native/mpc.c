@@ -39,8 +39,6 @@
 #define NO_LIMIT 1e10            /* limits at or beyond are none (mpc_design.NO_LIMIT) */
 #define SETTLE_TOLERANCE 1e-12   /* mpc_design.SETTLE_TOLERANCE */
 
-static const char *const NAMES[4] = ELEMENT_NAMES;
-static const int FIELD[4][5] = ELEMENT_FIELDS;
 static const ElementSlots SLOTS[4] = ELEMENT_SLOTS;
 static const char *const INPUT_LABELS[4] = {"r1", "r2", "y1", "y2"};
 
@@ -63,26 +61,30 @@ struct ModelBlock {
 
 static int limited(double v) { return fabs(v) < NO_LIMIT; }
 
-static int too_slow(double seconds, double T, const char *name, Err *err)
+/* mpc_design._too_slow: beyond WORK_MAX_SETTLE samples (`bound`: by the realisation's
+ * bound, which may exceed the model's true settling time) */
+static int too_slow(double seconds, double T, int bound, const char *name, Err *err)
 {
     char text[32];
     snprintf(text, sizeof text, "%.6g", seconds);
-    return err_set(err, "%s: the model settles only after %s s: it needs a step-response "
-                        "horizon of more than %d samples at sample_time = %s s (limit %d)",
-                   name, text, WORK_MAX_SETTLE, R(T), WORK_MAX_SETTLE);
+    return err_set(err, "%s: %s %s s: it needs a step-response horizon of more than %d "
+                        "samples at sample_time = %s s (limit %d)", name,
+                   bound ? "the bound on the model's settling time reaches"
+                         : "the model settles only after",
+                   text, WORK_MAX_SETTLE, R(T), WORK_MAX_SETTLE);
 }
 
 /* mpc_design.settling_samples: the first sample N with every S(l >= N) within 1e-12 |K| */
 static int settling(const double *p, int e, double T, int *out, Err *err)
 {
-    const int *f = FIELD[e];
+    const int *f = SLOTS[e].field;
     double K = p[f[0]], zero = p[f[1]], T1 = p[f[2]], T2 = p[f[3]], delay = p[f[4]];
     double lag = T1 > T2 ? T1 : T2, tau = 0.0;
     if (K != 0.0 && lag > 0.0) {
         double c = fabs(lag - zero) / lag, lo = 2.0, hi = 2.0, limit = log(SETTLE_TOLERANCE);
 #define SETTLED(u) ((c * (u) < 1e300 ? log1p(c * (u)) : log(c) + log(u)) - (u) <= limit)
         if (!isfin(c))
-            return err_set(err, "%s: zero = %s over the lag %s overflows", NAMES[e], R(zero),
+            return err_set(err, "%s: zero = %s over the lag %s overflows", SLOTS[e].name, R(zero),
                            R(lag));
         while (!SETTLED(hi)) {
             lo = hi;
@@ -97,7 +99,7 @@ static int settling(const double *p, int e, double T, int *out, Err *err)
         tau = hi * lag;
     }
     double samples = (delay + tau) / T;
-    if (!(samples < WORK_MAX_SETTLE)) return too_slow(delay + tau, T, NAMES[e], err);
+    if (!(samples < WORK_MAX_SETTLE)) return too_slow(delay + tau, T, 0, SLOTS[e].name, err);
     *out = (int)floor(samples) + 1;
     return 0;
 }
@@ -109,17 +111,19 @@ static double frobenius(const double *a, int count)
     return sqrt(sum);
 }
 
-/* mpc_design.rational_settling_samples for the realised element g (its words); the
- * squarings of Phi stop at L = 2^k with k the bit length of WORK_MAX_SETTLE */
+/* mpc_design.rational_settling_samples for the realised element g (its words and its
+ * work); the squarings of Phi stop at L = 2^k, k the bit length of WORK_MAX_SETTLE */
 static int rational_settling(const Lti *g, const AnyElement *model, double T, const char *name,
                              int *out, Err *err)
 {
+    if (!(g->delay / T < WORK_MAX_SETTLE)) return too_slow(g->delay, T, 0, name, err);
     int n = g->n, first = (int)ceil(g->delay / T), doublings = 0, limit = 0;
     double c_norm = frobenius(g->C, n);
+    unsigned long long cube = WORK_COST_MULTIPLY_ADD * (unsigned long long)(n * n * n);
     for (int v = WORK_MAX_SETTLE; v; v >>= 1) limit++;
-    if (n == 0 || c_norm == 0.0) {
+    if (n == 0 || c_norm == 0.0) {           /* settled once the delay is over */
         double samples = floor(g->delay / T) + 1.0;
-        if (!(samples < WORK_MAX_SETTLE)) return too_slow(samples * T, T, name, err);
+        if (!(samples < WORK_MAX_SETTLE)) return too_slow(samples * T, T, 0, name, err);
         *out = (int)samples;
         return 0;
     }
@@ -128,12 +132,10 @@ static int rational_settling(const Lti *g, const AnyElement *model, double T, co
         for (int j = 0; j < n; j++) m[i * (n + 1) + j] = g->A[i * n + j];
         m[i * (n + 1) + n] = -g->B[i];
     }
-    for (int k = 0; k < n; k++) {
+    for (int k = 0; k < n; k++) {              /* A is regular: D(0) != 0 (D is stable) */
         int pivot = k;
         for (int i = k + 1; i < n; i++)
             if (fabs(m[i * (n + 1) + k]) > fabs(m[pivot * (n + 1) + k])) pivot = i;
-        if (m[pivot * (n + 1) + k] == 0.0)
-            return err_set(err, "%s: the settling bound: A is singular", name);
         for (int j = 0; j <= n; j++) {
             double t = m[k * (n + 1) + j];
             m[k * (n + 1) + j] = m[pivot * (n + 1) + j];
@@ -149,23 +151,28 @@ static int rational_settling(const Lti *g, const AnyElement *model, double T, co
         for (int j = i + 1; j < n; j++) sum -= m[i * (n + 1) + j] * x_inf[j];
         x_inf[i] = sum / m[i * (n + 1) + i];
     }
+    err->work += cube;                         /* the elimination */
     double gain = model->num[model->nnum - 1] / model->den[model->nden - 1];  /* N(0)/D(0) */
-    double scaled[LTI_MAX_STATES * LTI_MAX_STATES];
-    double phi[LTI_MAX_STATES * LTI_MAX_STATES], shift[LTI_MAX_STATES * LTI_MAX_STATES];
-    double square[LTI_MAX_STATES * LTI_MAX_STATES], e0[LTI_MAX_STATES] = {0};
+    double scale = gain != 0.0 ? fabs(gain) : c_norm * frobenius(x_inf, n);
+    if (!(SETTLE_TOLERANCE * scale > 0.0))
+        return err_set(err, "%s: the gain %s is too small to settle within %s of it", name,
+                       R(gain), R(SETTLE_TOLERANCE));
+    double scaled[LTI_MAX_STATES * LTI_MAX_STATES], phi[LTI_MAX_STATES * LTI_MAX_STATES];
+    double shift[LTI_MAX_STATES * LTI_MAX_STATES], square[LTI_MAX_STATES * LTI_MAX_STATES];
+    double e0[LTI_MAX_STATES] = {0};
     for (int i = 0; i < n * n; i++) scaled[i] = g->A[i] * T;
-    int failed = lti_expm(scaled, n, phi, NULL, NULL) != 0;
+    int failed = lti_expm(scaled, n, phi, NULL, &err->work) != 0;
     for (int i = 0; i < n * n; i++) scaled[i] = g->A[i] * (first * T - g->delay);
-    failed = failed || lti_expm(scaled, n, shift, NULL, NULL) != 0;
+    failed = failed || lti_expm(scaled, n, shift, NULL, &err->work) != 0;
     if (failed)
-        return err_set(err, "%s: the settling bound: the matrix exponential over the sample "
-                            "time overflows or needs too many squarings", name);
+        return err_set(err, "%s: the settling bound: its matrix exponential overflows or "
+                            "needs more than %d squarings", name, LTI_MAX_SQUARINGS);
     for (int i = 0; i < n; i++)
         for (int j = 0; j < n; j++) e0[i] += shift[i * n + j] * x_inf[j];
     double log_m = 0.0, rho = frobenius(phi, n * n);
     while (!(rho <= 0.5)) {
         if (++doublings > limit || !isfin(rho))
-            return too_slow(ldexp(1.0, limit) * T, T, name, err);
+            return too_slow(ldexp(1.0, limit) * T, T, 1, name, err);
         log_m += log(rho > 1.0 ? rho : 1.0);
         for (int i = 0; i < n; i++)
             for (int j = 0; j < n; j++) {
@@ -174,14 +181,15 @@ static int rational_settling(const Lti *g, const AnyElement *model, double T, co
                 square[i * n + j] = sum;
             }
         memcpy(phi, square, sizeof(double) * (size_t)(n * n));
+        err->work += cube;
         rho = frobenius(phi, n * n);
     }
-    double scale = gain != 0.0 ? fabs(gain) : c_norm * frobenius(x_inf, n);
     double bound = c_norm * frobenius(e0, n);
-    double excess = log(bound != 0.0 ? bound : 1e-300) + log_m - log(SETTLE_TOLERANCE * scale);
-    double blocks = rho > 0.0 ? ceil(excess / -log(rho)) : 0.0;
-    double samples = first + (blocks > 0.0 ? blocks : 0.0) * ldexp(1.0, doublings);
-    if (!(samples < WORK_MAX_SETTLE)) return too_slow(samples * T, T, name, err);
+    double excess = (bound > 0.0 ? log(bound) : -INFINITY) + log_m -
+                    log(SETTLE_TOLERANCE * scale);
+    double blocks = !(excess > 0.0) ? 0.0 : rho > 0.0 ? ceil(excess / -log(rho)) : 1.0;
+    double samples = first + blocks * ldexp(1.0, doublings);
+    if (!(samples < WORK_MAX_SETTLE)) return too_slow(samples * T, T, 1, name, err);
     *out = (int)samples;
     return 0;
 }
@@ -217,10 +225,7 @@ static int response(ModelBlock *b, const double *p, const AnyElement *model, int
     }
     lti_free(&g);
     err->work += WORK_COST_RESPONSE_SAMPLE * (unsigned long long)count;
-    if (status && model->chosen)
-        return err_prefix(err, "%s in coefficient form with %s_delay = %s: ", NAMES[e],
-                          NAMES[e], R(model->delay));
-    if (status) return element_prefix(err, p, FIELD[e], NAMES[e]);
+    if (status) return element_describe(err, p, &SLOTS[e], model);
     return 0;
 }
 
@@ -271,7 +276,7 @@ static int gain(ModelBlock *b, const double *wy, const double *wu, Err *err)
         status = err_set(err, "wy1 = %s, wy2 = %s, wu1 = %s, wu2 = %s and the step responses "
                               "(up to %s) make A'WY A + WU non-finite (the largest step "
                               "response is %s's)", R(wy[0]), R(wy[1]), R(wu[0]), R(wu[1]), text,
-                         NAMES[worst]);
+                         SLOTS[worst].name);
     }
     /* Cholesky, with numpy's test: a pivot below 1e-12 of the largest diagonal is singular */
     double diagonal = 0.0;
@@ -361,7 +366,7 @@ ModelBlock *model_new(const double *p, double t_start, Err *err)
         if (model[e].chosen) {
             Lti g;
             if (element_init(&g, p, &SLOTS[e], &model[e], err)) return NULL;
-            int failed = rational_settling(&g, &model[e], T, NAMES[e], &n_e, err);
+            int failed = rational_settling(&g, &model[e], T, SLOTS[e].name, &n_e, err);
             lti_free(&g);
             if (failed) return NULL;
         } else if (settling(p, e, T, &n_e, err)) {

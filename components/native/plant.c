@@ -16,7 +16,6 @@
 #error "plant_outputs (support.c) writes y1, y2, y1_meas, y2_meas in this order"
 #endif
 
-static const char *const NAMES[4] = ELEMENT_NAMES;
 static const ElementSlots SLOTS[4] = ELEMENT_SLOTS;
 
 struct ModelBlock {
@@ -93,6 +92,6 @@ void model_save(const ModelBlock *b, Writer *w)
 int model_load(ModelBlock *b, Reader *r, double time)
 {
     for (int e = 0; e < 4; e++)
-        if (lti_load(&b->g[e], r, NAMES[e], time)) return -1;
+        if (lti_load(&b->g[e], r, SLOTS[e].name, time)) return -1;
     return 0;
 }

@@ -1,7 +1,9 @@
 """MpcPrefilter: the 2x2 DMC outer loop of the IDOB-MPC scheme (DESIGN section 6b).
 
 Model. Element ``g_ij = K (zero s + 1) e^{-delay s} / ((T1 s + 1)(T2 s + 1))``
-(the nominal plant by default). ``S(l)`` is the 2x2 response at ``t = l T`` to
+(the nominal plant by default), or any stable ``N(s) e^{-delay s} / D(s)`` in DESIGN 13's
+coefficient form (``g11_num[1..9]``, ``g11_den[1..9]``; the plant's rule,
+:func:`~components.runtime.plant.elements_from_values`). ``S(l)`` is the 2x2 response at ``t = l T`` to
 unit steps applied at ``t = 0`` and held, computed with the exact delayed LTI
 primitive (DESIGN 3), so a delay that is not a multiple of ``T`` is exact too.
 
@@ -12,7 +14,9 @@ Settling. With ``T1 >= T2`` the larger lag and ``tau = t - delay``,
 ``|s(t) - K| <= |K| B(tau)``, ``B(tau) = (1 + |T1 - zero| tau/T1^2) e^{-tau/T1}``.
 ``N`` is the first sample after ``delay + tau*``, ``B(tau*) <= 1e-12``, of the
 slowest element: every ``S(l)``, ``l >= N``, is within ``1e-12 |K|`` of the
-gain, so the moves ``du(k-1) ... du(k-N)`` (a ring buffer: the state) suffice.
+gain, so the moves ``du(k-1) ... du(k-N)`` (a ring buffer: the state) suffice. An
+element in coefficient form takes the bound on its realisation instead
+(:func:`~components.runtime.mpc_design.rational_settling_samples`).
 
 Prediction at sample ``k`` (``j = 1..Np``, ``du(k+m) = 0`` for ``m >= Nc``)::
 

@@ -24,7 +24,7 @@ import numpy as np
 from .expm import expm
 from .lti import DelayedLTI
 from .plant import (ELEMENTS, NOMINAL, ElementParameters, RationalElement,
-                    element_transfer_function, element_values)
+                    describe_element, element_transfer_function)
 from .work import MAX_CONTROL_HORIZON, MAX_HORIZON, MAX_SETTLE, MAX_SQUARINGS, WorkMeter
 
 __all__ = ["SETTLE_TOLERANCE", "MAX_HORIZON", "MAX_CONTROL_HORIZON", "MAX_SETTLE", "NO_LIMIT",
@@ -41,15 +41,16 @@ _QP_INFINITY = 1e30          # daqp's infinite bound
 
 
 def settling_samples(p: ElementParameters, sample_time: float,
-                     tolerance: float = SETTLE_TOLERANCE) -> int:
+                     tolerance: float = SETTLE_TOLERANCE, work: WorkMeter | None = None) -> int:
     """First sample ``N`` with ``|s(l T) - K| <= tolerance |K|`` for all ``l >= N``.
 
     From the bound ``B`` of the module docstring, for a validated element
     ``p`` and ``T = sample_time > 0``; ``ValueError`` beyond :data:`MAX_SETTLE`. An
-    element in coefficient form takes :func:`rational_settling_samples`.
+    element in coefficient form takes :func:`rational_settling_samples` (``work`` counts
+    its matrix work).
     """
     if isinstance(p, RationalElement):
-        return rational_settling_samples(p, sample_time, tolerance)
+        return rational_settling_samples(p, sample_time, tolerance, work)
     lag = max(p.T1, p.T2)
     tau = 0.0
     if p.K != 0.0 and lag > 0.0:
@@ -73,62 +74,87 @@ def settling_samples(p: ElementParameters, sample_time: float,
     return math.floor(samples) + 1
 
 
-def _too_slow(seconds: float, sample_time: float) -> ValueError:
-    return ValueError(f"the model settles only after {seconds:.6g} s: it needs a "
-                      f"step-response horizon of more than {MAX_SETTLE} samples at "
-                      f"sample_time = {sample_time} s (limit {MAX_SETTLE})")
+def _too_slow(seconds: float, sample_time: float, bound: bool = False) -> ValueError:
+    """The refusal of a model beyond :data:`MAX_SETTLE` (``bound``: by the realisation's
+    bound, which may exceed the model's true settling time)."""
+    what = "the bound on the model's settling time reaches" if bound else \
+        "the model settles only after"
+    return ValueError(f"{what} {seconds:.6g} s: it needs a step-response horizon of more "
+                      f"than {MAX_SETTLE} samples at sample_time = {sample_time} s (limit "
+                      f"{MAX_SETTLE})")
 
 
 #: squarings of ``Phi`` that :func:`rational_settling_samples` tries: L = 2^k < 2 MAX_SETTLE
-_MAX_DOUBLINGS = MAX_SETTLE.bit_length()
+MAX_DOUBLINGS = MAX_SETTLE.bit_length()
 
 
 def rational_settling_samples(p: RationalElement, sample_time: float,
-                              tolerance: float = SETTLE_TOLERANCE) -> int:
+                              tolerance: float = SETTLE_TOLERANCE,
+                              work: WorkMeter | None = None) -> int:
     """A sample ``N`` after which the step response of ``p`` stays within ``tolerance``
     of its gain: an upper bound, found before anything is stepped.
 
     For ``t >= delay`` the held unit step leaves ``x(t) - x_inf = -exp(A (t - delay))
     x_inf`` (``x_inf = -A^-1 B``), so at the samples ``l >= l_d = ceil(delay / T)``
     ``|s(lT) - K| <= |C| |Phi^(l - l_d)| |e0|`` with ``Phi = exp(A T)`` and ``e0 =
-    exp(A (l_d T - delay)) x_inf`` (Frobenius norms, which bound the spectral ones).
-    Squaring ``Phi`` until ``rho = |Phi^L| <= 1/2`` (``L = 2^k``) bounds ``|Phi^(qL +
-    r)|`` by ``M rho^q``, where ``M``, the product of ``max(1, |Phi^(2^j)|)`` for ``j <
-    k``, bounds every ``|Phi^r|``, ``r < L``. ``N = l_d + q L`` with the smallest ``q``
-    that brings the bound to ``tolerance`` times the scale ``|K|`` (``|C| |x_inf|`` for
-    an element of gain 0). ``ValueError`` beyond :data:`MAX_SETTLE` (the native block:
-    mpc.c).
+    exp(A (l_d T - delay)) x_inf`` (spectral norms, each bounded by the Frobenius norm
+    computed). Squaring ``Phi`` until ``rho = |Phi^L|_F <= 1/2`` (``L = 2^k``) bounds
+    ``|Phi^(qL + r)|`` by ``M rho^q``, where ``M``, the product of ``max(1,
+    |Phi^(2^j)|_F)`` for ``j < k``, bounds every ``|Phi^r|``, ``r < L`` (write ``r`` in
+    binary). ``N = l_d + q L`` with the smallest ``q`` that brings the bound to
+    ``tolerance`` times the scale ``|K|`` (``|C| |x_inf|`` for an element of gain 0); if
+    ``Phi^L`` underflows to 0, ``q = 1`` does. ``work`` counts the two exponentials, the
+    squarings and the elimination.
+
+    Raises
+    ------
+    ValueError
+        Where the bound needs more than :data:`MAX_SETTLE` samples (or the squarings run
+        out), the exponentials fail, or the scale underflows (the native block: mpc.c).
     """
+    if not p.delay / sample_time < MAX_SETTLE:
+        raise _too_slow(p.delay, sample_time)
     block = DelayedLTI(*element_transfer_function(p))
-    first = math.ceil(p.delay / sample_time)
-    if block.n_states == 0 or not np.any(block.C):      # settled once the delay is over
+    first, n = math.ceil(p.delay / sample_time), block.n_states
+    c_norm = float(np.linalg.norm(block.C)) if n else 0.0
+    if c_norm == 0.0:                                   # settled once the delay is over
         samples = math.floor(p.delay / sample_time) + 1
         if not samples < MAX_SETTLE:
             raise _too_slow(samples * sample_time, sample_time)
         return samples
     x_inf = -np.linalg.solve(block.A, block.B)
     gain = p.num[-1] / p.den[-1]               # N(0) / D(0): exactly 0 where N(0) = 0
+    scale = abs(gain) if gain != 0.0 else c_norm * float(np.linalg.norm(x_inf))
+    if not tolerance * scale > 0.0:
+        raise ValueError(f"the gain {gain} is too small to settle within {tolerance} of it")
     try:
-        phi = expm(block.A * sample_time, MAX_SQUARINGS)
-        e0 = expm(block.A * (first * sample_time - p.delay), MAX_SQUARINGS) @ x_inf
+        phi = expm(block.A * sample_time, MAX_SQUARINGS, work)
+        e0 = expm(block.A * (first * sample_time - p.delay), MAX_SQUARINGS, work) @ x_inf
     except ValueError as error:
         raise ValueError(f"the settling bound: {error}") from None
+    if work is not None:
+        work.add("multiply_add", n ** 3)               # the elimination
     log_m, power, doublings = 0.0, phi, 0
     rho = float(np.linalg.norm(power))
     while not rho <= 0.5:
         doublings += 1
-        if doublings > _MAX_DOUBLINGS or not math.isfinite(rho):
-            raise _too_slow(2 ** _MAX_DOUBLINGS * sample_time, sample_time)
+        if doublings > MAX_DOUBLINGS or not math.isfinite(rho):
+            raise _too_slow(2 ** MAX_DOUBLINGS * sample_time, sample_time, bound=True)
         log_m += math.log(max(1.0, rho))
         power = power @ power
+        if work is not None:
+            work.add("multiply_add", n ** 3)
         rho = float(np.linalg.norm(power))
-    scale = abs(gain) if gain != 0.0 else float(np.linalg.norm(block.C) * np.linalg.norm(x_inf))
-    excess = (math.log(float(np.linalg.norm(block.C) * np.linalg.norm(e0)) or 1e-300) + log_m
-              - math.log(tolerance * scale))
-    blocks = max(0, math.ceil(excess / -math.log(rho))) if rho > 0.0 else 0
+    bound = c_norm * float(np.linalg.norm(e0))
+    excess = (math.log(bound) if bound > 0.0 else -math.inf) + log_m - \
+        math.log(tolerance * scale)
+    if excess <= 0.0:
+        blocks = 0
+    else:
+        blocks = math.ceil(excess / -math.log(rho)) if rho > 0.0 else 1
     samples = first + blocks * 2 ** doublings
     if not samples < MAX_SETTLE:
-        raise _too_slow(samples * sample_time, sample_time)
+        raise _too_slow(samples * sample_time, sample_time, bound=True)
     return samples
 
 
@@ -270,8 +296,9 @@ def design_mpc(elements=None, sample_time: float = 5.0, Np: int = 60, Nc: int = 
     ValueError
         Naming the parameter: ``sample_time <= 0``, ``Np``/``Nc`` outside
         ``[1, MAX_HORIZON]``, ``Nc > Np``, a negative weight, a model element
-        against :meth:`ElementParameters.validate` or realising into non-finite
-        numbers, a model too slow for :data:`MAX_SETTLE`, a singular problem.
+        against :meth:`ElementParameters.validate` or :meth:`RationalElement.validate`
+        or realising into non-finite numbers, a model too slow for :data:`MAX_SETTLE`
+        (by its settling bound), a singular problem.
     """
     elements = dict(NOMINAL if elements is None else elements)
     if not (math.isfinite(sample_time) and sample_time > 0.0):
@@ -289,7 +316,7 @@ def design_mpc(elements=None, sample_time: float = 5.0, Np: int = 60, Nc: int = 
     for name in ELEMENTS:
         elements[name].validate(name)
         try:
-            settle = max(settle, settling_samples(elements[name], sample_time))
+            settle = max(settle, settling_samples(elements[name], sample_time, work=work))
         except ValueError as error:
             raise ValueError(f"{name}: {error}") from None
     S = _responses(elements, sample_time, settle + Np, work)
@@ -314,10 +341,5 @@ def _responses(elements: dict, sample_time: float, count: int, work) -> np.ndarr
             try:
                 S[:, i, j] = step_response(p, sample_time, count, work)
             except ValueError as error:
-                if isinstance(p, RationalElement):      # the plant's words (mpc.c too)
-                    values = f"{name} in coefficient form with {name}_delay = {p.delay}"
-                else:
-                    values = ", ".join(f"{k} = {v}" for k, v in
-                                       element_values(p, name, f"{name}_").items())
-                raise ValueError(f"{values}: {error}") from None
+                raise ValueError(f"{describe_element(name, p)}: {error}") from None
     return S

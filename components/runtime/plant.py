@@ -30,7 +30,7 @@ FIELDS = ("K", "zero", "T1", "T2", "delay")
 
 __all__ = ["ElementParameters", "RationalElement", "NOMINAL", "REAL", "ELEMENTS", "FIELDS",
            "element_transfer_function", "element_values", "elements_from_values",
-           "GrindingCircuit", "INTERFACE"]
+           "describe_element", "GrindingCircuit", "INTERFACE"]
 
 
 def _feedthrough(name: str) -> ValueError:
@@ -208,16 +208,13 @@ INTERFACE = Interface(
     outputs=(
         Port("y1", "product particle size (deviation), true", ("d_out1",)),
         Port("y2", "circulating load (deviation), true", ("d_out2",)),
-        Port("y1_meas", "measured product particle size y1 + n1",
-             ("d_out1", "n1")),
+        Port("y1_meas", "measured product particle size y1 + n1", ("d_out1", "n1")),
         Port("y2_meas", "measured circulating load y2 + n2", ("d_out2", "n2")),
     ),
     parameters=tuple(
-        Parameter(f"{element}_{field_name}",
-                  float(getattr(REAL[element], field_name)),
+        Parameter(f"{element}_{field_name}", float(getattr(REAL[element], field_name)),
                   f"{element} {_FIELD_TEXT[field_name]}")
-        for element in ELEMENTS
-        for field_name in FIELDS) + sum(
+        for element in ELEMENTS for field_name in FIELDS) + sum(
         (coefficient_parameters(element, f"{element} N(s) exp(-{element}_delay s)/D(s)")
          for element in ELEMENTS), ()),
 )
@@ -336,15 +333,17 @@ class GrindingCircuit(Block):
         self._blocks = fresh
 
 
+def describe_element(name: str, p) -> str:
+    """An element's parameters before a refusal (the native element.c's words)."""
+    if isinstance(p, RationalElement):
+        return f"{name} in coefficient form with {name}_delay = {p.delay}"
+    return ", ".join(f"{name}_{f} = {getattr(p, f)}" for f in FIELDS)
+
+
 def _element_block(name: str, p, work=None) -> DelayedLTI:
     """The exact block of one element; ``ValueError`` names its parameters."""
     try:
         return DelayedLTI(*element_transfer_function(p), work)
     except ValueError as error:
-        if isinstance(p, RationalElement):
-            values = f"{name} in coefficient form with {name}_delay = {p.delay}"
-        else:
-            values = (f"{name}_K = {p.K}, {name}_zero = {p.zero}, {name}_T1 = {p.T1}, "
-                      f"{name}_T2 = {p.T2}, {name}_delay = {p.delay}")
-        raise ValueError(f"{values}: {error}") from None
+        raise ValueError(f"{describe_element(name, p)}: {error}") from None
 

@@ -109,11 +109,15 @@ def _mpc_sample() -> int:
 
 
 def _mpc_design() -> int:
-    """The DMC design: four step responses, their realisations, the dense problem."""
+    """The DMC design: four step responses, their realisations, the dense problem, and the
+    settling bound of an element in coefficient form (two exponentials, an elimination
+    and up to ``MAX_SETTLE.bit_length()`` squarings of its at most 8 x 8 ``Phi``)."""
     samples = 4 * 2 * (MAX_SETTLE + MAX_HORIZON + 1) * COST["response_sample"]
     n, rows = 2 * MAX_CONTROL_HORIZON, 2 * MAX_HORIZON
     dense = (n * rows * n + 2 * n * n * n) * COST["multiply_add"]   # A'WY A, Cholesky, solve
-    return samples + 4 * 3 * expm_cost(MAX_SQUARINGS) + dense
+    settling = 2 * expm_cost(MAX_SQUARINGS) + \
+        (MAX_SETTLE.bit_length() + 1) * 8 ** 3 * COST["multiply_add"]
+    return samples + 4 * (3 * expm_cost(MAX_SQUARINGS) + settling) + dense
 
 
 #: the most work one call of each FMU may do, in units (derivation in the functions above)

@@ -42,7 +42,7 @@ def cases(plant: PlantSetup = PAPER_SETUP) -> list[Case]:
     alpha below the bound (:data:`UNSTABLE_ALPHA` on the paper's plant)."""
     excitation = {**NOISE, **STEPS}
     return paper_cases(excitation, plant) + [
-        c for name in ("fuzzy", "mpc") if plant.runs(name)
+        c for name in ("fuzzy", "mpc") if plant.runs(name) and name in plant.below_bound
         for c in scheme_cases(SCHEMES[name], excitation, (plant.below_bound[name],),
                               with_baseline=False, setup=plant)]
 

@@ -235,10 +235,7 @@ def run_sweep(out: Path = DEFAULT_RESULTS, fmus: Path = DEFAULT_FMUS, alphas=Non
     outers = list(dict.fromkeys(_checked_outer(o) for o in outers))
     if not outers:
         raise ValueError("give at least one outer loop")
-    refused = [o for o in outers if not setup.runs(o)]
-    if refused:
-        raise ValueError(f"{refused[0]} does not run on {setup.name}: "
-                         f"{setup.not_run[refused[0]]}")
+    setup.check_runs(outers)
     ensure_fmus(fmus)
     # on the workers: the eigenvalue problems are ~10x slower with threaded BLAS on a busy machine
     computed = [o for o in outers if o not in setup.bounds]
@@ -319,10 +316,10 @@ def main(argv=None, prog: str = "python -m scenarios.studies.alpha_sweep") -> in
     quiet(args.verbose)
     args.out = plant_fmu_out(parser, args)
     setup = plant_setup_of(parser, args)
-    refused = [o for o in args.outer if not setup.runs(o)]
-    if refused:
-        parser.error(f"--outer {refused[0]} does not run on {setup.name}: "
-                     f"{setup.not_run[refused[0]]}")
+    try:
+        setup.check_runs(args.outer)
+    except ValueError as error:
+        parser.error(f"--outer {error}")
     alphas = None
     if args.span is not None:
         alphas = {o: window(predicted_bound(o, setup), args.span - 1, args.span)

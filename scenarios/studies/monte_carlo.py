@@ -238,10 +238,7 @@ def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
         raise ValueError(f"unknown Monte Carlo schemes {unknown}; they are {sorted(SCHEMES)}")
     if not 0.0 <= spread < 1.0:
         raise ValueError(f"spread must be in [0, 1), got {spread}")
-    refused = [s for s in schemes if not setup.runs(SCHEMES[s].outer)]
-    if refused:
-        raise ValueError(f"the schemes {refused} do not run on {setup.name}: "
-                         + setup.not_run[SCHEMES[refused[0]].outer])
+    setup.check_runs([SCHEMES[s].outer for s in schemes])
     if unsupported(setup):
         raise ValueError(unsupported(setup))
     if plant_fmu is not None and any(not SCHEMES[s].idob for s in schemes):
@@ -312,6 +309,10 @@ def main(argv=None, prog: str = "python -m scenarios.studies.monte_carlo") -> in
     setup = plant_setup_of(parser, args)
     if unsupported(setup):
         parser.error(unsupported(setup))
+    try:
+        setup.check_runs([SCHEMES[s].outer for s in args.scheme or ()])
+    except ValueError as error:
+        parser.error(f"--scheme: {error}")
     spread = args.spread if args.spread is not None else setup.spread
     runs = [s for s in SCHEMES if (SCHEMES[s].idob or args.plant_fmu is None)
             and setup.runs(SCHEMES[s].outer)]
