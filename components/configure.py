@@ -36,11 +36,10 @@ from pathlib import Path
 from typing import Mapping
 
 from .atomic import write_text
-from .gains import checked_gains, loop_directions
+from .gains import checked_gains, loop_directions, recorded_model
 from .plant_file import Plant
 from .runtime.fuzzy_pi import DEFAULT_GAINS
 from .runtime.plant import ELEMENTS, element_values
-from .runtime.plant import FIELDS as _FIELDS
 from .system import COMPONENTS, FUZZY_LOOP, MPC_LOOP, loop_parameters
 
 __all__ = ["ConfigureError", "STOP_TIME", "FUZZY_SETTINGS", "check_excitation", "read_gains",
@@ -85,7 +84,7 @@ def read_gains(path, plant: Plant) -> dict[int, tuple[float, float, float]]:
     path : path
         The JSON file ``idobfuzzy tune --plant FILE --output`` wrote.
     plant : Plant
-        The plant file the loop is configured for (in section 5's form).
+        The plant file the loop is configured for (its elements in either form).
 
     Returns
     -------
@@ -95,16 +94,12 @@ def read_gains(path, plant: Plant) -> dict[int, tuple[float, float, float]]:
     Raises
     ------
     ConfigureError
-        If ``plant`` has an element in coefficient form, or the file cannot be read, is
-        not such a result, names another plant or another nominal model, was tuned for
-        another fuzzy block (:data:`FUZZY_SETTINGS`), holds a gain that is not finite, a
-        GE or GCE that is not > 0, or a GU whose sign is not the loop direction of
-        ``plant`` (the sign of its nominal ``g_ii`` gain).
+        If the file cannot be read, is not such a result, names another plant or another
+        nominal model, was tuned for another fuzzy block (:data:`FUZZY_SETTINGS`), holds
+        a gain that is not finite, a GE or GCE that is not > 0, or a GU whose sign is not
+        the loop direction of ``plant`` (the sign of its nominal ``g_ii(0)``).
     """
-    nominal = plant.paper_parameters("nominal")
-    if nominal is None:
-        raise ConfigureError(f"{path}: no fuzzy gains can be tuned on {plant.name}: "
-                             + fuzzy_gains_missing(plant))
+    nominal = plant.elements("nominal")
     try:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
         older = [key for key in ("nominal", *FUZZY_SETTINGS) if key not in data]
@@ -112,7 +107,7 @@ def read_gains(path, plant: Plant) -> dict[int, tuple[float, float, float]]:
             raise ConfigureError(f"{path}: written by an older idobfuzzy tune (no {older[0]!r}); "
                                  f"run idobfuzzy tune --plant {plant.path} --output again")
         gains = checked_gains({int(k): v for k, v in data["gains"].items()})
-        tuned_on = {name: [float(v) for v in values] for name, values in data["nominal"].items()}
+        tuned_on = dict(data["nominal"])
         settings = {key: data[key] for key in FUZZY_SETTINGS}
     except ConfigureError:
         raise
@@ -122,11 +117,12 @@ def read_gains(path, plant: Plant) -> dict[int, tuple[float, float, float]]:
     if data.get("plant") != plant.name:
         raise ConfigureError(f"{path}: the gains were tuned on the plant "
                              f"{data.get('plant')!r}, not on {plant.name!r} ({plant.path})")
+    recorded = recorded_model(nominal)
     for name in ELEMENTS:
-        if tuned_on.get(name) != [float(getattr(nominal[name], f)) for f in _FIELDS]:
+        if tuned_on.get(name) != recorded[name]:
             raise ConfigureError(f"{path}: the gains were tuned on another nominal {name} "
                                  f"({tuned_on.get(name)}) than {plant.path} has now "
-                                 f"({[getattr(nominal[name], f) for f in _FIELDS]})")
+                                 f"({recorded[name]})")
     if settings != FUZZY_SETTINGS or any(type(v) is not int for v in settings.values()):
         raise ConfigureError(f"{path}: the gains were tuned for the fuzzy block with "
                              f"{settings}; the configured loop runs {FUZZY_SETTINGS}")
@@ -149,8 +145,7 @@ def loop_settings(plant: Plant, outer: str, alphas: Mapping[int, float], paper: 
     Parameters
     ----------
     plant : Plant
-        Either form (a plant in coefficient form has no tuned gains: its fuzzy loop is
-        refused, :func:`fuzzy_gains_missing`).
+        Its elements in either form.
     outer : {"fuzzy", "mpc"}
     alphas : mapping
         Loop (1, 2) -> the Idob's alpha.
@@ -176,10 +171,6 @@ def loop_settings(plant: Plant, outer: str, alphas: Mapping[int, float], paper: 
 
 def fuzzy_gains_missing(plant: Plant) -> str:
     """Why a plant other than the paper's has no fuzzy loop without gains, and the remedy."""
-    if plant.paper_parameters("nominal") is None:
-        return (f"an element of {plant.path} is in coefficient form, and the gain tuning "
-                "takes section 5's form only so far; the paper's gains are not used for "
-                "another plant")
     return (f"its fuzzy gains must be tuned on this plant (idobfuzzy tune --plant {plant.path} "
             "--output gains.json, then --gains gains.json); the paper's gains are not used "
             "for another plant")

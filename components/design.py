@@ -10,10 +10,9 @@ loop asked for. For a plant other than the paper's it says which settings the an
 took and from where (:data:`SETTINGS`): the MPC's model is that plant's nominal matrix,
 and the fuzzy loop's gains do not enter its small-signal bound.
 
-Every bound, and the MpcPrefilter's model, takes an element in either form (section 5's
-or DESIGN 13's coefficients), so a plant in coefficient form is analysed as any other; its
-IDOB-MPC loop is configured as any other, its IDOB-FUZZY loop not (the gain tuning takes
-section 5's form only so far: exit status 3 with the reason).
+Every bound, the MpcPrefilter's model and the gain tuning take an element in either form
+(section 5's or DESIGN 13's coefficients), so a plant in coefficient form is analysed and
+configured as any other.
 
     python -m components.design plants/wood_berry.toml
     idobfuzzy design plants/grinding_circuit.toml --outer mpc

@@ -10,24 +10,39 @@ from typing import Mapping
 
 import numpy as np
 
-__all__ = ["checked_gains", "loop_directions", "round_significant", "round_gains"]
+__all__ = ["checked_gains", "loop_directions", "recorded_model", "round_significant",
+           "round_gains"]
 
 
 def loop_directions(nominal) -> dict[int, float]:
-    """Sign of GU per loop: the sign of the nominal diagonal element's gain.
+    """Sign of GU per loop: the sign of the nominal diagonal element's gain ``g_ii(0)``.
 
     Parameters
     ----------
     nominal : mapping
-        ``g11`` and ``g22`` (at least) -> elements with a gain ``K``
-        (:class:`~components.runtime.plant.ElementParameters`).
+        ``g11`` and ``g22`` (at least) -> elements in either form
+        (:class:`~components.runtime.plant.ElementParameters`, ``RationalElement``).
 
     Returns
     -------
     dict
         Loop (1, 2) -> +1.0 or -1.0.
     """
-    return {i: math.copysign(1.0, nominal[f"g{i}{i}"].K) for i in (1, 2)}
+    from .runtime.plant import element_transfer_function
+    directions = {}
+    for i in (1, 2):
+        num, den, _ = element_transfer_function(nominal[f"g{i}{i}"])
+        directions[i] = math.copysign(1.0, num[-1] / den[-1])
+    return directions
+
+
+def recorded_model(nominal) -> dict:
+    """The nominal model as a gain file records what its gains were tuned on: each element
+    ``[K, zero, T1, T2, delay]`` (section 5's form) or ``{"num", "den", "delay"}``."""
+    from .runtime.plant import FIELDS, RationalElement
+    return {name: {"num": [float(c) for c in p.num], "den": [float(c) for c in p.den],
+                   "delay": float(p.delay)} if isinstance(p, RationalElement)
+            else [float(getattr(p, f)) for f in FIELDS] for name, p in nominal.items()}
 
 
 def checked_gains(gains) -> dict[int, tuple[float, float, float]]:

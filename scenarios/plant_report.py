@@ -22,7 +22,6 @@ from .paper.report import (headline, load_all, monte_carlo_section, scenario_sec
                            sweep_section)
 from .plant_setup import PlantSetup
 from .schemes import SCHEMES
-from .studies.monte_carlo import unsupported
 
 __all__ = ["write_plant_report"]
 
@@ -77,7 +76,5 @@ def write_plant_report(results: Path, scenarios: list[str], plant: PlantSetup,
         lines += sweep_section(all_metrics["alpha_sweep"]) + [""]
     if "monte_carlo" in all_metrics:
         lines += monte_carlo_section(all_metrics["monte_carlo"])
-    elif unsupported(plant):
-        lines += ["## Monte Carlo", "", f"Not run: {unsupported(plant)}.", ""]
     lines += scenario_sections(all_metrics, f"results/{plant.name}")
     return write_text(results / "REPORT.md", "\n".join(lines))

@@ -116,9 +116,6 @@ def _sweeps(args, plant: PlantSetup) -> None:
                                   scheduler=args.scheduler, outers=outers, setup=plant)
     for outer in outers:
         print(f"alpha_sweep {outer}: " + alpha_sweep.bound_line(sweep[outer]))
-    if monte_carlo.unsupported(plant):
-        print(f"monte_carlo: not run: {monte_carlo.unsupported(plant)}")
-        return
     schemes = tuple(s for s, c in monte_carlo.SCHEMES.items() if plant.runs(c.outer))
     study = monte_carlo.run_monte_carlo(args.samples, plant.spread, out=args.out,
                                         fmus=args.fmus, workers=args.workers,

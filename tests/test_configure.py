@@ -160,8 +160,8 @@ def test_a_coefficient_form_plant_s_mpc_loop_is_configured_and_its_fuzzy_loop_no
     status = design.main([str(plant), "--configure", str(folder), "--fmus", str(fmu_dir)])
     out = " ".join(capsys.readouterr().out.split())
     assert status == design.NOT_ANALYSED         # the fuzzy loop, asked for by default
-    assert "the IDOB-FUZZY loop of complex_rhp_third_order is not configured: an element " \
-        "of" in out and "the gain tuning takes section 5's form only so far" in out
+    assert "the IDOB-FUZZY loop of complex_rhp_third_order is not configured: its fuzzy " \
+        "gains must be tuned on this plant" in out
     stem = "complex_rhp_third_order_idob_mpc"
     assert sorted(p.name for p in folder.iterdir()) == [f"{stem}_native.ssp",
                                                         f"{stem}_parameters.csv",
@@ -177,12 +177,11 @@ def test_a_coefficient_form_plant_s_mpc_loop_is_configured_and_its_fuzzy_loop_no
     assert np.ptp(runs[0]["plant.y1"]) > 0.05
     for name in runs[0].dtype.names:
         assert np.max(np.abs(runs[1][name] - runs[0][name])) <= 1e-9, name
-    gains = _gains_file(tmp_path, plant=load_plant(plant).name)
+    gains = _gains_file(tmp_path, plant=load_plant(plant).name)   # Wood-Berry's model
     with pytest.raises(SystemExit):
         design.main([str(plant), "--outer", "fuzzy", "--configure", str(tmp_path / "b"),
                      "--gains", str(gains)])
-    assert "no fuzzy gains can be tuned on complex_rhp_third_order: an element of" in \
-        capsys.readouterr().err
+    assert "the gains were tuned on another nominal g11" in capsys.readouterr().err
 
 
 def test_a_written_archive_reruns_in_libcosim_as_in_the_master(wood_berry_mpc, native_dir):

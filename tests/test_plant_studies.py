@@ -102,11 +102,20 @@ def test_the_sweeps_take_wood_berry_s_settings_and_refuse_what_does_not_run(wood
 def test_a_coefficient_form_plant_runs_its_mpc_schemes_on_its_own_model():
     setup = setup_for(load_plant(COMPLEX))
     assert setup.runs("mpc") and not setup.runs("fuzzy") and not setup.runs("fuzzy_span2")
-    assert "coefficient form, and the gain tuning takes section 5's form" in \
-        setup.not_run["fuzzy"]
+    assert "its fuzzy gains must be tuned on this plant" in setup.not_run["fuzzy"]
     assert setup.mpc_model["g11_den[6]"] == 100.0 and "g11_K" not in setup.mpc_model
     assert setup.mpc_model["g12_K"] == 0.3           # each element in its own form
-    assert "coefficient form" in monte_carlo.unsupported(setup)
+    drawn = monte_carlo.draw_plant(1, 3, 0.1, setup.nominal)
+    for name in ("g11", "g22"):                 # gain, time scale, delay: D stays stable
+        p, q = setup.nominal[name], drawn[name]
+        assert 0.9 <= (q.num[-1] / q.den[-1]) / (p.num[-1] / p.den[-1]) <= 1.1
+        assert 0.9 <= q.delay / p.delay <= 1.1
+        scale = np.roots(p.den)[0] / np.roots(q.den)[0]
+        assert 0.9 <= scale.real <= 1.1 and abs(scale.imag) < 1e-9
+        assert np.allclose(np.sort_complex(np.roots(q.den) * scale),
+                           np.sort_complex(np.roots(p.den)), rtol=1e-9)
+        assert np.allclose(np.sort_complex(np.roots(q.num) * scale),
+                           np.sort_complex(np.roots(p.num)), rtol=1e-9)
     for case in setpoint_tracking.build(setup).cases:
         assert case.parameters["mpc"]["g22_num[8]"] == case.parameters["plant"][
             "g22_num[8]"] == -6.0

@@ -174,10 +174,24 @@ def test_tune_on_another_plant_signs_gu_by_its_directions(wood_berry):
     assert result["nominal"]["g11"] == [12.8, 0.0, 16.7, 0.0, 1.0]
 
 
-def test_the_command_refuses_a_plant_in_coefficient_form(capsys, tmp_path):
-    from components.plant_file import PLANTS
-    output = tmp_path / "gains.json"
-    status = tune_gains.main(["--plant", str(PLANTS / "complex_rhp_third_order.toml"),
-                              "--output", str(output)])
-    assert status == tune_gains.NOT_TUNED == 3
-    assert "coefficient form" in capsys.readouterr().err and not output.exists()
+def test_the_command_tunes_on_a_plant_in_coefficient_form_and_the_design_takes_its_gains(
+        tmp_path, fmu_dir):
+    import json
+
+    from components import design
+    from components.configure import read_gains
+    from components.plant_file import PLANTS, load_plant
+    path, output = PLANTS / "complex_rhp_third_order.toml", tmp_path / "gains.json"
+    assert tune_gains.main(["--plant", str(path), "--output", str(output), "--stop-time",
+                            "100", "--max-evaluations", "2"]) == 0
+    data = json.loads(output.read_text())
+    assert data["nominal"]["g11"] == {"num": [40.0, -8.0, 2.0],
+                                      "den": [100.0, 80.0, 17.0, 1.0], "delay": 3.0}
+    assert data["nominal"]["g12"] == [0.3, 0.0, 8.0, 0.0, 2.0]      # each in its own form
+    assert data["directions"] == {"1": 1.0, "2": 1.0}             # g11(0) = 2, g22(0) = 1.5
+    assert read_gains(output, load_plant(path)) == {int(k): tuple(v)
+                                                    for k, v in data["gains"].items()}
+    folder = tmp_path / "configured"
+    assert design.main([str(path), "--outer", "fuzzy", "--configure", str(folder), "--gains",
+                        str(output), "--fmus", str(fmu_dir)]) == 0
+    assert (folder / "complex_rhp_third_order_idob_fuzzy_parameters.csv").is_file()

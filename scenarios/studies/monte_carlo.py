@@ -17,8 +17,9 @@ scheme), ``metrics.json`` (fractions of stable runs, IAE distributions) and
 ``monte_carlo_iae.png`` (histograms).
 
 On the process of a plant file (``--plant PLANT.toml [--gains JSON]``,
-:mod:`scenarios.plant_setup`) each sample scales that file's nominal parameters (section
-5's form only), by its ``[monte_carlo]`` spread unless ``--spread`` is given; the Idobs,
+:mod:`scenarios.plant_setup`) each sample scales that file's nominal parameters, by its
+``[monte_carlo]`` spread unless ``--spread`` is given; an element in coefficient form has
+three (:func:`draw_plant`: its gain, its time scale and its delay); the Idobs,
 the MPC's model and the alphas are the plant's own, only the schemes that run on it run,
 and the study goes to ``<out>/<plant>/monte_carlo/``.
 
@@ -48,6 +49,7 @@ import numpy as np
 
 from components.atomic import atomic_path, write_text
 from components.commands import Parser, quiet
+from components.gains import recorded_model
 from components.runtime.plant import ELEMENTS, FIELDS, NOMINAL, ElementParameters, RationalElement
 from components.tempdirs import remove_folder
 
@@ -83,23 +85,31 @@ SCHEMES = {
 }
 
 
-def draw_plant(seed: int, index: int, spread: float,
-               nominal=NOMINAL) -> dict[str, ElementParameters]:
-    """Sample ``index``: every parameter of ``nominal`` (section 5's form; default the
-    paper's nominal model) times U[1 - spread, 1 + spread]."""
+def draw_plant(seed: int, index: int, spread: float, nominal=NOMINAL) -> dict:
+    """Sample ``index``: every parameter of ``nominal`` (default the paper's nominal model)
+    times U[1 - spread, 1 + spread].
+
+    An element in section 5's form scales its ``K, zero, T1, T2, delay``. One in
+    coefficient form scales its gain ``N(0)/D(0)`` (by the factor drawn for ``K``), its
+    time scale ``f`` (the factor drawn for ``T1``: ``N(f s)/D(f s)``, so every pole and
+    zero moves to ``1/f`` of itself and ``D`` stays stable) and its delay.
+    """
     rng = np.random.default_rng([int(seed), int(index)])
     factors = rng.uniform(1.0 - spread, 1.0 + spread, size=(len(ELEMENTS), len(FIELDS)))
-    return {name: ElementParameters(*(getattr(nominal[name], f) * factors[e, k]
-                                      for k, f in enumerate(FIELDS)))
-            for e, name in enumerate(ELEMENTS)}
+    drawn = {}
+    for e, name in enumerate(ELEMENTS):
+        p = nominal[name]
+        if isinstance(p, RationalElement):
+            gain, scale, delay = factors[e, 0], factors[e, 2], factors[e, 4]
 
-
-def unsupported(setup: PlantSetup) -> str | None:
-    """Why the study cannot draw around ``setup``'s nominal model, or None."""
-    if any(isinstance(e, RationalElement) for e in setup.nominal.values()):
-        return (f"the Monte Carlo study scales section 5's parameters (K, zero, T1, T2, "
-                f"delay), and an element of {setup.name} is in coefficient form")
-    return None
+            def scaled(c):      # c(f s): the coefficient of s^k times f^k
+                return tuple(float(v) * scale ** (len(c) - 1 - k) for k, v in enumerate(c))
+            drawn[name] = RationalElement(tuple(gain * v for v in scaled(p.num)),
+                                          scaled(p.den), p.delay * delay)
+        else:
+            drawn[name] = ElementParameters(*(getattr(p, f) * factors[e, k]
+                                              for k, f in enumerate(FIELDS)))
+    return drawn
 
 
 def case(index: int, plant: dict, scheme: str, invalid: bool = False,
@@ -230,8 +240,8 @@ def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
     The results are the same whatever the workers, the reuse or the order.
     ``plant_fmu`` (with its ``fmu_names`` for u1 u2 y1 y2): the loops run around that
     plant FMU and the samples perturb the Idobs' nominal model (module docstring).
-    ``setup``: the samples are drawn around its nominal model (section 5's form), and only
-    schemes that run on it are allowed.
+    ``setup``: the samples are drawn around its nominal model (:func:`draw_plant`), and
+    only schemes that run on it are allowed.
     """
     unknown = sorted(set(schemes) - set(SCHEMES))
     if unknown:
@@ -239,8 +249,6 @@ def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
     if not 0.0 <= spread < 1.0:
         raise ValueError(f"spread must be in [0, 1), got {spread}")
     setup.check_runs([SCHEMES[s].outer for s in schemes])
-    if unsupported(setup):
-        raise ValueError(unsupported(setup))
     if plant_fmu is not None and any(not SCHEMES[s].idob for s in schemes):
         raise ValueError(f"around a plant FMU the samples change only the Idobs' model: the "
                          f"schemes without Idobs {[s for s in schemes if not SCHEMES[s].idob]} "
@@ -259,8 +267,7 @@ def run_monte_carlo(samples: int = 16, spread: float = 0.1, seed: int = 1,
                             label="monte carlo")
         drawn = "plant" if foreign is None else "nominal"      # what the sample scaled
         results = [{"index": i, "error": None,
-                    drawn: {n: [float(getattr(p, f)) for f in FIELDS]
-                            for n, p in plants[i].items()}} for i in range(samples)]
+                    drawn: recorded_model(plants[i])} for i in range(samples)]
         for (i, scheme), record in zip(jobs, records):
             results[i][scheme] = _scheme_result(record)
             if record.get("error"):
@@ -307,8 +314,6 @@ def main(argv=None, prog: str = "python -m scenarios.studies.monte_carlo") -> in
     quiet(args.verbose)
     args.out = plant_fmu_out(parser, args)
     setup = plant_setup_of(parser, args)
-    if unsupported(setup):
-        parser.error(unsupported(setup))
     try:
         setup.check_runs([SCHEMES[s].outer for s in args.scheme or ()])
     except ValueError as error:

@@ -35,9 +35,9 @@ on ``log |gain|``: magnitudes stay positive and the sign of GU is fixed by the
 loop direction, the sign of the nominal ``g_ii`` gain (loop 1 negative for the paper's
 plant; :func:`components.gains.loop_directions`). The search starts from the magnitudes of
 :data:`~components.runtime.fuzzy_pi.DEFAULT_GAINS` (or ``--start``) with those
-signs, and the initial simplex steps each log-gain by ``log 1.5``. A plant file
-whose elements are not all in section 5's form is refused with exit status 3
-(the reference simulator's plant takes that form only). The result is rounded to
+signs, and the initial simplex steps each log-gain by ``log 1.5``. A plant file's
+elements may take either form (the reference simulator's blocks take both). The result
+is rounded to
 two significant digits (:func:`components.gains.round_significant`, half away from zero) and
 evaluated again.
 """
@@ -50,7 +50,6 @@ if __name__ == "__main__" and not __package__:
 
 import json
 import math
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -65,9 +64,9 @@ from components.metrics import iae, settling_time
 from components.reference import simulate
 from components.runtime.errors import SimulationError
 from components.runtime.fuzzy_pi import DEFAULT_GAINS
-from components.runtime.plant import FIELDS, NOMINAL
+from components.runtime.plant import NOMINAL
 from components.gains import checked_gains as _checked_gains
-from components.gains import loop_directions, round_gains
+from components.gains import loop_directions, recorded_model, round_gains
 from components.system import loop_parameters
 
 __all__ = ["Experiment", "experiments", "run_cost", "objective", "tune", "main"]
@@ -80,8 +79,6 @@ DIVERGENCE_LIMIT = 10 * AMPLITUDE
 UNSTABLE_PENALTY = 1e4
 FAILED_RUN_COST = 1e5
 INITIAL_LOG_STEP = math.log(1.5)
-#: the exit status when the plant file cannot be tuned on (as ``idobfuzzy design``'s)
-NOT_TUNED = 3
 #: the scenarios' event times at their 1500-s horizon
 SETPOINT_TIMES = {"r1": 0.0, "r2": 750.0}
 DISTURBANCE_TIMES = {"d_out1": 100.0, "d_out2": 600.0}
@@ -288,7 +285,7 @@ def tune(start=DEFAULT_GAINS, output_span: int = 1, inference: int = 0, alpha: f
             "directions": {k: float(v) for k, v in directions.items()},
             "output_span": output_span, "inference": inference, "alpha": alpha,
             "stop_time": stop_time,
-            "nominal": {name: [float(getattr(p, f)) for f in FIELDS] for name, p in nominal.items()},
+            "nominal": recorded_model(nominal),
             "evaluations": best["count"], "converged": bool(result.success),
             "message": str(result.message), "seconds": time.perf_counter() - began}
 
@@ -316,12 +313,7 @@ def main(argv=None, prog: str = "python -m scenarios.studies.tune_gains") -> int
             plant = load_plant(args.plant)
         except PlantFileError as error:
             parser.error(str(error))
-        nominal, plant_name = plant.paper_parameters("nominal"), plant.name
-        if nominal is None:
-            print(f"{prog}: {args.plant}: the nominal model has elements in coefficient form; "
-                  "the reference simulator's plant takes section 5's form (K, zero, T1, T2, "
-                  "delay) only, so no gains are tuned", file=sys.stderr)
-            return NOT_TUNED
+        nominal, plant_name = plant.elements("nominal"), plant.name
         print(f"tuning on the nominal model of {plant.title} ({args.plant}); loop directions "
               f"{loop_directions(nominal)}")
     start = DEFAULT_GAINS if args.start is None else {1: tuple(args.start[:3]), 2: tuple(args.start[3:])}
