@@ -42,7 +42,7 @@ from .runtime.idob_design import IdobDesign, design_eq1
 from .runtime.plant import NOMINAL, REAL
 from .step_test import StepTestError
 
-__all__ = ["polynomial", "idob_lines", "is_paper_plant", "main"]
+__all__ = ["polynomial", "idob_lines", "is_paper_plant", "robust_source", "main"]
 
 #: the exit status when the design is printed but a loop asked for could not be configured
 NOT_ANALYSED = 3
@@ -126,6 +126,19 @@ def idob_lines(name: str, element: Element, alpha: float, why: str) -> list[str]
             f"    q   = {_ratio(design.fu_num, design.fu_den, design.delay)}",
             f"    F_y = {_ratio(design.fy_num, design.fy_den)}",
             f"    predicted ISE of a unit output step: {predicted_ise(design):.6g}"]
+
+
+def robust_source(plant: Plant) -> str:
+    """What the robust bound of ``plant`` is taken against, as the design states it."""
+    if plant.real_given:
+        return "The real plant is the file's [real] table."
+    if plant.spread:
+        return (f"No [real] table: the real plant is the nominal one, and the robust bound is "
+                f"taken against the corners of the stated spread (each parameter times 1 "
+                f"+- {plant.spread:g}; in coefficient form the gain, the time scale and the "
+                f"delay).")
+    return "No [real] table and no spread: the real plant is the nominal one, so the " \
+        "robust bound is 0."
 
 
 def is_paper_plant(plant: Plant) -> bool:
@@ -229,12 +242,10 @@ def main(argv=None, prog: str = "python -m components.design") -> int:
     print(f"{plant.title} ({plant.path})")
     from .analysis.recommend import print_recommendations
     if not is_paper_plant(plant):
-        print(textwrap.fill(SETTINGS + (" The real plant is the file's [real] table."
-                                        if plant.real_given else
-                                        " No [real] table: the real plant is the "
-                                        "nominal one, so the robust bound is 0."), 88))
+        print(textwrap.fill(SETTINGS + " " + robust_source(plant), 88))
     tables = print_recommendations(args.outer, plant=plant.elements("real"),
-                                   nominal=plant.elements("nominal"))
+                                   nominal=plant.elements("nominal"),
+                                   family=plant.robust_family())
     alphas = {r.loop: r.alpha for r in tables[args.outer[0]]}
     why = f"recommended for the {args.outer[0]} outer loop"
     for i in (1, 2):

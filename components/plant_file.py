@@ -122,6 +122,15 @@ class Plant:
         form (:attr:`Element.runtime`)."""
         return {name: element.runtime for name, element in getattr(self, which).items()}
 
+    def robust_family(self) -> dict[int, list] | None:
+        """Loop -> the elements the robust bound of ``g_ii`` is taken against: ``None`` (the
+        real plant's, or none) unless the file states a spread and no ``[real]`` table,
+        then the corners of that spread (:func:`components.spread.corners`)."""
+        if self.real_given or not self.spread:
+            return None
+        from .spread import corners
+        return {i: corners(self.nominal[f"g{i}{i}"].runtime, self.spread) for i in (1, 2)}
+
     def plant_values(self, which: str = "real") -> dict[str, float]:
         """The GrindingCircuit FMU's parameters that make it the ``which`` plant.
 

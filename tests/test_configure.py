@@ -77,7 +77,8 @@ def test_wood_berry_s_mpc_loop_is_designed_on_its_nominal_model(wood_berry_mpc, 
     assert status == 0
     table = _table(folder / "wood_berry_idob_mpc_parameters.csv")
     plant = load_plant(WOOD_BERRY).paper_parameters("nominal")
-    recommended = recommend_alpha(plant=plant, nominal=plant, outer="mpc")
+    recommended = recommend_alpha(plant=plant, nominal=plant, outer="mpc",
+                                  family=load_plant(WOOD_BERRY).robust_family())
     for i, row in enumerate(recommended, start=1):
         assert float(table[(f"idob{i}", "alpha")]) == row.alpha
         assert float(table[(f"idob{i}", "K")]) == plant[f"g{i}{i}"].K

@@ -166,16 +166,26 @@ def test_a_coefficient_form_plant_gets_its_idob_design_and_its_own_analysis(caps
 
 def test_wood_berry_is_analysed_on_its_own_model_and_says_what_it_took(capsys):
     """The table is recommend_alpha's on the file's own matrix (the MPC's model follows it:
-    tests/test_mpc_analysis.py), and the command says which settings it took."""
+    tests/test_mpc_analysis.py), its robust bounds against the corners of the file's spread
+    (no [real] table), and the command says which settings it took."""
     from components.analysis.recommend import format_table, recommend_alpha
+    from components.analysis.robustness import robust_alpha_min
+    from components.spread import corners
     assert main([str(PLANTS / "wood_berry.toml"), "--outer", "fuzzy"]) == 0
     out = capsys.readouterr().out
-    column = load_plant(PLANTS / "wood_berry.toml").paper_parameters()
-    table = recommend_alpha(plant=column, nominal=column, outer="fuzzy")
-    assert format_table(table) in out and all(r.robust_bound == 0.0 for r in table)
+    file = load_plant(PLANTS / "wood_berry.toml")
+    column = file.paper_parameters()
+    table = recommend_alpha(plant=column, nominal=column, outer="fuzzy",
+                            family=file.robust_family())
+    assert format_table(table) in out
+    for i, row in enumerate(table, start=1):    # margin 0.5 against the eight corners
+        g = column[f"g{i}{i}"]
+        assert len(corners(g, 0.1)) == 8        # K, T1, delay: zero = T2 = 0 stay 0
+        assert row.robust_bound == robust_alpha_min(g, plants=corners(g, 0.1), bound=0.5) > 0
     text = " ".join(out.split())
     assert "the MPC's model is this plant's nominal matrix" in text
-    assert "No [real] table: the real plant is the nominal one" in text
+    assert "No [real] table: the real plant is the nominal one, and the robust bound is " \
+        "taken against the corners of the stated spread" in text
     for i, delay in ((1, 1.0), (2, 3.0)):       # minimum phase, first order: delay + alpha/2
         assert f"predicted ISE of a unit output step: {delay + table[i - 1].alpha / 2:.6g}" \
             in text
@@ -208,3 +218,24 @@ def test_the_coupled_bound_of_a_coefficient_form_plant_separates_the_co_simulati
             topology), 0.1, 400.0, progress=False)
         late[factor] = max(np.max(np.abs(run[f"plant.y{i}"][-500:])) for i in (1, 2))
     assert late[0.8] > 1.0 and late[1.3] < 1e-3, (bound, late)
+
+
+def test_the_corners_of_a_spread_are_the_box_of_each_form():
+    from components.runtime.plant import RationalElement
+    from components.spread import corners, perturbed
+    column = load_plant(PLANTS / "wood_berry.toml").paper_parameters()
+    g = column["g11"]
+    assert perturbed(g, [1.0] * 5) == g
+    for corner in corners(g, 0.1):
+        assert {round(corner.K / g.K, 12), round(corner.T1 / g.T1, 12),
+                round(corner.delay / g.delay, 12)} <= {0.9, 1.1}
+        assert corner.zero == corner.T2 == 0.0
+    rational = load_plant(PLANTS / "complex_rhp_third_order.toml").nominal["g22"].runtime
+    assert isinstance(rational, RationalElement)
+    found = corners(rational, 0.1)
+    assert len(found) == 8
+    for corner in found:                        # the gain, the time scale, the delay
+        gain = (corner.num[-1] / corner.den[-1]) / (rational.num[-1] / rational.den[-1])
+        scale = corner.den[-2] / rational.den[-2]     # the s coefficient: times f
+        assert {round(gain, 12), round(scale, 12), round(corner.delay / rational.delay, 12)} \
+            <= {0.9, 1.1}

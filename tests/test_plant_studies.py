@@ -48,7 +48,8 @@ def test_rounding_to_two_significant_digits(value, up, down):
 
 def test_wood_berry_s_settings_are_its_own(wood_berry):
     nominal = load_plant(WOOD_BERRY).paper_parameters("nominal")
-    table = recommend_alpha(plant=nominal, nominal=nominal, outer="mpc", equal=True)
+    table = recommend_alpha(plant=nominal, nominal=nominal, outer="mpc", equal=True,
+                            family=load_plant(WOOD_BERRY).robust_family())
     assert wood_berry.recommended == {"mpc": round_up(max(r.alpha for r in table))} \
         == {"mpc": 3.0}
     assert wood_berry.below_bound == {"mpc": round_down(table[0].coupled_bound / 2)}

@@ -57,7 +57,8 @@ def noise_gain(nominal, alpha: float, order=None) -> float:
 
 def recommend_alpha(step: float = 0.1, plant=REAL, nominal=NOMINAL, margin: float = 0.5,
                     safety: float = 1.5, noise_gain_limit: float = 5.0,
-                    outer: str = "fuzzy", equal: bool = False) -> list[Recommendation]:
+                    outer: str = "fuzzy", equal: bool = False,
+                    family=None) -> list[Recommendation]:
     """One :class:`Recommendation` per loop.
 
     First each loop's own bounds (robust stability with ``margin``, noise
@@ -68,7 +69,9 @@ def recommend_alpha(step: float = 0.1, plant=REAL, nominal=NOMINAL, margin: floa
     With ``equal`` both loops share one alpha: the coupled loop is checked on
     the diagonal ``(c, c)`` instead (its bound is then that loop's
     ``predicted_alpha_min``) and the shared value is the larger of the two
-    recommendations.
+    recommendations. ``family`` (loop -> elements) takes each loop's robust bound against
+    those elements instead of the real ``g_ii`` (a plant file's stated spread,
+    :meth:`components.plant_file.Plant.robust_family`).
 
     Raises
     ------
@@ -81,7 +84,8 @@ def recommend_alpha(step: float = 0.1, plant=REAL, nominal=NOMINAL, margin: floa
     own, robust, noise = {}, {}, {}
     for i in (1, 2):
         g_n, g = nominal[f"g{i}{i}"], plant[f"g{i}{i}"]
-        robust[i] = robust_alpha_min(g_n, plants=[g], bound=1.0 - margin)
+        robust[i] = robust_alpha_min(g_n, plants=[g] if family is None else family[i],
+                                     bound=1.0 - margin)
         def noisy(a, g_n=g_n):
             return noise_gain(g_n, a) > noise_gain_limit
         noise[i] = boundary(noisy, 1e-3, 1e4) if noisy(1e-3) else 0.0
@@ -117,8 +121,8 @@ def format_table(recommendations) -> str:
     return "\n".join(lines)
 
 
-def print_recommendations(outers=("fuzzy", "mpc"), plant=REAL,
-                          nominal=NOMINAL) -> dict[str, list[Recommendation]]:
+def print_recommendations(outers=("fuzzy", "mpc"), plant=REAL, nominal=NOMINAL,
+                          family=None) -> dict[str, list[Recommendation]]:
     """Print the SISO robust bounds and each outer loop's table (default the paper's plant).
 
     Parameters
@@ -128,21 +132,25 @@ def print_recommendations(outers=("fuzzy", "mpc"), plant=REAL,
         may share.
     plant, nominal : mapping of str to ElementParameters or RationalElement
         The real plant and the nominal model (:func:`recommend_alpha`).
+    family : mapping, optional
+        Loop -> the elements of the robust bounds (:func:`recommend_alpha`).
 
     Returns
     -------
     dict of str to list of Recommendation
         Each outer loop's table, in the order of ``outers``.
     """
-    bounds = [robust_alpha_min(nominal[f"g{i}{i}"], plants=[plant[f"g{i}{i}"]]) for i in (1, 2)]
+    bounds = [robust_alpha_min(nominal[f"g{i}{i}"], plants=[plant[f"g{i}{i}"]] if family is None
+                               else family[i]) for i in (1, 2)]
     print("SISO robust bounds without margin: " + ", ".join(f"{b:.3g} s" for b in bounds))
     tables = {}
     for name in outers:
         title = {"fuzzy": "IDOB-FUZZY", "mpc": "IDOB-MPC"}[name]
         print(f"\n{title} (outer = {name!r}), H = 0.1 s")
-        tables[name] = recommend_alpha(plant=plant, nominal=nominal, outer=name)
+        tables[name] = recommend_alpha(plant=plant, nominal=nominal, outer=name, family=family)
         print(format_table(tables[name]))
-        shared = recommend_alpha(plant=plant, nominal=nominal, outer=name, equal=True)
+        shared = recommend_alpha(plant=plant, nominal=nominal, outer=name, equal=True,
+                                 family=family)
         print(f"one alpha for both loops (coupled bound on the diagonal "
               f"{shared[0].coupled_bound:.3g} s): {max(r.alpha for r in shared):.3g} s")
     return tables

@@ -18,8 +18,8 @@ scheme), ``metrics.json`` (fractions of stable runs, IAE distributions) and
 
 On the process of a plant file (``--plant PLANT.toml [--gains JSON]``,
 :mod:`scenarios.plant_setup`) each sample scales that file's nominal parameters, by its
-``[monte_carlo]`` spread unless ``--spread`` is given; an element in coefficient form has
-three (:func:`draw_plant`: its gain, its time scale and its delay); the Idobs,
+``[monte_carlo]`` spread unless ``--spread`` is given (an element in coefficient form has
+three: its gain, its time scale and its delay, :mod:`components.spread`); the Idobs,
 the MPC's model and the alphas are the plant's own, only the schemes that run on it run,
 and the study goes to ``<out>/<plant>/monte_carlo/``.
 
@@ -50,7 +50,8 @@ import numpy as np
 from components.atomic import atomic_path, write_text
 from components.commands import Parser, quiet
 from components.gains import recorded_model
-from components.runtime.plant import ELEMENTS, FIELDS, NOMINAL, ElementParameters, RationalElement
+from components.runtime.plant import ELEMENTS, FIELDS, NOMINAL
+from components.spread import perturbed
 from components.tempdirs import remove_folder
 
 from ..api import (DEFAULT_FMUS, DEFAULT_RESULTS, add_fmu_options, ensure_fmus, fmu_folder,
@@ -87,29 +88,11 @@ SCHEMES = {
 
 def draw_plant(seed: int, index: int, spread: float, nominal=NOMINAL) -> dict:
     """Sample ``index``: every parameter of ``nominal`` (default the paper's nominal model)
-    times U[1 - spread, 1 + spread].
-
-    An element in section 5's form scales its ``K, zero, T1, T2, delay``. One in
-    coefficient form scales its gain ``N(0)/D(0)`` (by the factor drawn for ``K``), its
-    time scale ``f`` (the factor drawn for ``T1``: ``N(f s)/D(f s)``, so every pole and
-    zero moves to ``1/f`` of itself and ``D`` stays stable) and its delay.
-    """
+    times U[1 - spread, 1 + spread] (:func:`components.spread.perturbed`: an element in
+    coefficient form scales its gain, its time scale and its delay)."""
     rng = np.random.default_rng([int(seed), int(index)])
     factors = rng.uniform(1.0 - spread, 1.0 + spread, size=(len(ELEMENTS), len(FIELDS)))
-    drawn = {}
-    for e, name in enumerate(ELEMENTS):
-        p = nominal[name]
-        if isinstance(p, RationalElement):
-            gain, scale, delay = factors[e, 0], factors[e, 2], factors[e, 4]
-
-            def scaled(c):      # c(f s): the coefficient of s^k times f^k
-                return tuple(float(v) * scale ** (len(c) - 1 - k) for k, v in enumerate(c))
-            drawn[name] = RationalElement(tuple(gain * v for v in scaled(p.num)),
-                                          scaled(p.den), p.delay * delay)
-        else:
-            drawn[name] = ElementParameters(*(getattr(p, f) * factors[e, k]
-                                              for k, f in enumerate(FIELDS)))
-    return drawn
+    return {name: perturbed(nominal[name], factors[e]) for e, name in enumerate(ELEMENTS)}
 
 
 def case(index: int, plant: dict, scheme: str, invalid: bool = False,
