@@ -123,6 +123,16 @@ def test_a_coefficient_form_plant_runs_its_mpc_schemes_on_its_own_model():
         assert case.parameters["idob2"]["nominal_den[6]"] == 12.0
 
 
+def test_the_analysis_command_takes_the_plant(capsys):
+    from components.analysis import recommend
+    from components.analysis.recommend import format_table
+    assert recommend.main(["--plant", str(WOOD_BERRY), "--outer", "mpc"]) == 0
+    file = load_plant(WOOD_BERRY)
+    table = recommend_alpha(plant=file.elements("real"), nominal=file.elements("nominal"),
+                            outer="mpc", family=file.robust_family())
+    assert format_table(table) in capsys.readouterr().out
+
+
 @pytest.mark.parametrize("argv, message", [
     (["--gains", "g.json"], "--gains belongs to --plant"),
     (["--plant", str(WOOD_BERRY), "--plant-fmu", "x.fmu"], "--plant and --plant-fmu"),
@@ -151,6 +161,10 @@ def test_run_all_on_wood_berry_writes_its_report_and_its_archives_rerun(fmu_dir,
                            str(fmu_dir), "--fmu-set", "native", "--stop-time", str(stop)])
     assert status == 0
     report = (tmp_path / "wood_berry" / "REPORT.md").read_text()
+    from scenarios.paper import report as report_command      # written again from the runs
+    (tmp_path / "wood_berry" / "REPORT.md").unlink()
+    assert report_command.main(["--plant", str(WOOD_BERRY), "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "wood_berry" / "REPORT.md").read_text() == report
     assert report.startswith("# IDOB on Wood-Berry distillation column")
     assert "not run: IDOB-FUZZY and FUZZY" in report and "**IDOB-MPC against MPC**" in report
     assert "claims against our measurements" not in report

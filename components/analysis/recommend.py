@@ -157,15 +157,29 @@ def print_recommendations(outers=("fuzzy", "mpc"), plant=REAL, nominal=NOMINAL,
 
 
 def main(argv=None, prog: str = "python -m components.analysis.recommend") -> int:
-    """Print the recommended alpha of both loops under both outer loops."""
+    """Print the recommended alpha of both loops under both outer loops (``--plant``: on
+    a plant file's process, as ``idobfuzzy design`` takes it)."""
+    from pathlib import Path
+
     from components.commands import Parser, quiet
+    from components.plant_file import PlantFileError, load_plant
     parser = Parser(prog, "the recommended Idob alpha of each loop, with its reason",
-                    f"{prog} --outer mpc")
+                    f"{prog} --outer mpc --plant plants/wood_berry.toml")
     parser.add_argument("--outer", nargs="+", choices=("fuzzy", "mpc"), default=["fuzzy", "mpc"],
                         help="the outer loops (default both)")
+    parser.add_argument("--plant", type=Path, metavar="PLANT.toml",
+                        help="the plant file (default: the paper's matrices)")
     args = parser.parse_args(argv)
     quiet(args.verbose)
-    print_recommendations(args.outer)
+    if args.plant is None:
+        print_recommendations(args.outer)
+        return 0
+    try:
+        plant = load_plant(args.plant)
+    except PlantFileError as error:
+        parser.error(str(error))
+    print_recommendations(args.outer, plant=plant.elements("real"),
+                          nominal=plant.elements("nominal"), family=plant.robust_family())
     return 0
 
 

@@ -243,18 +243,25 @@ def scenario_sections(all_metrics: dict, folder: str) -> list[str]:
 
 
 def main(argv=None, prog: str = "python -m scenarios.paper.report") -> int:
-    """Write ``REPORT.md`` again from the runs already in a results folder."""
+    """Write ``REPORT.md`` again from the runs already in a results folder (``--plant``: the
+    plant's report in ``<out>/<plant>/``, :mod:`scenarios.plant_report`)."""
     from components.commands import Parser, quiet
+    from ..plant_report import write_plant_report
+    from ..plant_setup import add_plant_options, plant_setup_of
     from ..run_all import SCENARIOS
     parser = Parser(prog, "write REPORT.md from the runs in a results folder",
                     f"{prog} --out results")
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[2] / "results",
                         help="the results folder (default results/)")
+    add_plant_options(parser)
     args = parser.parse_args(argv)
     quiet(args.verbose)
+    plant = plant_setup_of(parser, args)
     if not args.out.is_dir():
         raise FileNotFoundError(f"no results in {args.out}: run `idobfuzzy run` first")
-    print(f"wrote {write_report(args.out, list(SCENARIOS))}")
+    written = write_report(args.out, list(SCENARIOS)) if plant.paper else \
+        write_plant_report(args.out, list(SCENARIOS), plant, str(args.plant))
+    print(f"wrote {written}")
     return 0
 
 
