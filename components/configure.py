@@ -134,7 +134,7 @@ def read_gains(path, plant: Plant) -> dict[int, tuple[float, float, float]]:
         if not gu * directions[loop] > 0:
             raise ConfigureError(f"{path}: GU of loop {loop} is {gu}, but the loop direction "
                                  f"of {plant.name} is {directions[loop]:+g} (the sign of its "
-                                 f"nominal g{loop}{loop} gain)")
+                                 f"nominal g{loop}{loop}(0))")
     return gains
 
 

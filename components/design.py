@@ -3,12 +3,13 @@
 For each loop ``i`` it prints the nominal diagonal element ``g_ii``, its right-half-plane
 zeros, relative degree and low-pass order, the loop direction (the sign of ``g_ii(0)``)
 and Eq. (1)'s filters ``q`` and ``F_y`` as polynomials at an alpha. It first prints the
-recommendation tables of :mod:`components.analysis.recommend` on that plant (the robust bound against its
-``[real]`` table, the coupled sampled-loop and noise bounds, and the recommended alpha
-with its reason), and the filters are shown at the recommended alpha of the first outer
-loop asked for. For a plant other than the paper's it says which settings the analysis
-took and from where (:data:`SETTINGS`): the MPC's model is that plant's nominal matrix,
-and the fuzzy loop's gains do not enter its small-signal bound.
+recommendation tables of :mod:`components.analysis.recommend` on that plant (the robust
+bound against its ``[real]`` table or the corners of its stated spread, the coupled
+sampled-loop and noise bounds, and the recommended alpha with its reason), and the
+filters are shown at the recommended alpha of the first outer loop asked for. For a
+plant other than the paper's it says which settings the analysis took and from where
+(:data:`SETTINGS`): the MPC's model is that plant's nominal matrix, and the fuzzy loop's
+gains do not enter its small-signal bound.
 
 Every bound, the MpcPrefilter's model and the gain tuning take an element in either form
 (section 5's or DESIGN 13's coefficients), so a plant in coefficient form is analysed and
@@ -42,7 +43,7 @@ from .runtime.idob_design import IdobDesign, design_eq1
 from .runtime.plant import NOMINAL, REAL
 from .step_test import StepTestError
 
-__all__ = ["polynomial", "idob_lines", "is_paper_plant", "robust_source", "main"]
+__all__ = ["polynomial", "idob_lines", "is_paper_plant", "main"]
 
 #: the exit status when the design is printed but a loop asked for could not be configured
 NOT_ANALYSED = 3
@@ -126,19 +127,6 @@ def idob_lines(name: str, element: Element, alpha: float, why: str) -> list[str]
             f"    q   = {_ratio(design.fu_num, design.fu_den, design.delay)}",
             f"    F_y = {_ratio(design.fy_num, design.fy_den)}",
             f"    predicted ISE of a unit output step: {predicted_ise(design):.6g}"]
-
-
-def robust_source(plant: Plant) -> str:
-    """What the robust bound of ``plant`` is taken against, as the design states it."""
-    if plant.real_given:
-        return "The real plant is the file's [real] table."
-    if plant.spread:
-        return (f"No [real] table: the real plant is the nominal one, and the robust bound is "
-                f"taken against the corners of the stated spread (each parameter times 1 "
-                f"+- {plant.spread:g}; in coefficient form the gain, the time scale and the "
-                f"delay).")
-    return "No [real] table and no spread: the real plant is the nominal one, so the " \
-        "robust bound is 0."
 
 
 def is_paper_plant(plant: Plant) -> bool:
@@ -240,12 +228,14 @@ def main(argv=None, prog: str = "python -m components.design") -> int:
     except (PlantFileError, StepTestError, ConfigureError) as error:
         parser.error(str(error))
     print(f"{plant.title} ({plant.path})")
-    from .analysis.recommend import print_recommendations
+    from .analysis.recommend import print_plant_recommendations
     if not is_paper_plant(plant):
-        print(textwrap.fill(SETTINGS + " " + robust_source(plant), 88))
-    tables = print_recommendations(args.outer, plant=plant.elements("real"),
-                                   nominal=plant.elements("nominal"),
-                                   family=plant.robust_family())
+        source = plant.robust_source()
+        print(textwrap.fill(f"{SETTINGS} {source[0].upper()}{source[1:]}.", 88))
+    try:
+        tables = print_plant_recommendations(args.outer, plant)
+    except ValueError as error:             # no alpha is robust against the spread
+        parser.error(f"{plant.path}: {error}")
     alphas = {r.loop: r.alpha for r in tables[args.outer[0]]}
     why = f"recommended for the {args.outer[0]} outer loop"
     for i in (1, 2):

@@ -111,8 +111,8 @@ class Plant:
 
     def paper_parameters(self, which: str = "nominal") -> dict[str, ElementParameters] | None:
         """``{g11: ElementParameters ...}`` if every element of ``which`` is in section 5's
-        form (what the MpcPrefilter's model, the loop FMUs and the gain tuning take), else
-        ``None``; the plant and Idob FMUs take either form (:meth:`elements`)."""
+        form (what the loop FMUs take), else ``None``; every other block and study takes
+        either form (:meth:`elements`)."""
         elements = getattr(self, which)
         found = {k: e.parameters for k, e in elements.items()}
         return found if all(p is not None for p in found.values()) else None
@@ -126,10 +126,22 @@ class Plant:
         """Loop -> the elements the robust bound of ``g_ii`` is taken against: ``None`` (the
         real plant's, or none) unless the file states a spread and no ``[real]`` table,
         then the corners of that spread (:func:`components.spread.corners`)."""
-        if self.real_given or not self.spread:
+        if self.real_given or self.spread is None:
             return None
         from .spread import corners
         return {i: corners(self.nominal[f"g{i}{i}"].runtime, self.spread) for i in (1, 2)}
+
+    def robust_source(self) -> str:
+        """What the robust bound is taken against (:meth:`robust_family`), as a clause."""
+        if self.real_given:
+            return "the real plant is the file's [real] table"
+        if self.spread is not None:
+            return (f"no [real] table: the real plant is the nominal one, and the robust bound "
+                    f"is taken against the corners of the stated spread (each parameter times "
+                    f"1 +- {self.spread:g}; in coefficient form the gain, the time scale and "
+                    f"the delay)")
+        return ("no [real] table and no spread: the real plant is the nominal one, so the "
+                "robust bound is 0")
 
     def plant_values(self, which: str = "real") -> dict[str, float]:
         """The GrindingCircuit FMU's parameters that make it the ``which`` plant.

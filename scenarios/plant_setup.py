@@ -202,7 +202,7 @@ def setup_for(plant, gains: Mapping | None = None) -> PlantSetup:
     """
     from components.analysis.recommend import format_table, recommend_alpha
     from components.configure import fuzzy_gains_missing, mpc_model_values
-    from components.design import is_paper_plant, robust_source
+    from components.design import is_paper_plant
     if is_paper_plant(plant):
         return replace(PAPER_SETUP, name=plant.name, title=plant.title,
                        gains=DEFAULT_GAINS if gains is None else gains)
@@ -211,15 +211,17 @@ def setup_for(plant, gains: Mapping | None = None) -> PlantSetup:
     if gains is None:
         not_run["fuzzy"] = fuzzy_gains_missing(plant)
     settings = [f"the Idobs' and the MPC's model: the nominal matrix of {plant.path}",
-                "the plant: its [real] matrix" if plant.real_given else
-                "the plant: the nominal matrix (the file has no [real] table)",
-                "the analysis: " + robust_source(plant)]
+                plant.robust_source()]
     alphas, recommended, below, analysis, bounds = {}, {}, {}, {}, {}
     for outer in ("fuzzy", "mpc"):
         if outer in not_run:
             continue
-        table = recommend_alpha(plant=real, nominal=nominal, outer=outer, equal=True,
-                                family=plant.robust_family())
+        try:
+            table = recommend_alpha(plant=real, nominal=nominal, outer=outer, equal=True,
+                                    family=plant.robust_family())
+        except ValueError as error:
+            raise ValueError(f"the design analysis of {plant.name} ({plant.path}): "
+                             f"{error}") from None
         analysis[outer] = format_table(table)
         if not max(r.alpha for r in table) > 0.0:
             raise ValueError(f"the design analysis of {plant.name} ({plant.path}) bounds "

@@ -239,3 +239,14 @@ def test_the_corners_of_a_spread_are_the_box_of_each_form():
         scale = corner.den[-2] / rational.den[-2]     # the s coefficient: times f
         assert {round(gain, 12), round(scale, 12), round(corner.delay / rational.delay, 12)} \
             <= {0.9, 1.1}
+
+
+def test_a_spread_no_alpha_is_robust_against_is_refused_naming_it(tmp_path, capsys):
+    text = (PLANTS / "wood_berry.toml").read_text().replace("spread = 0.1", "spread = 0.6")
+    wide = tmp_path / "wide.toml"
+    wide.write_text(text)
+    with pytest.raises(SystemExit):
+        main([str(wide), "--outer", "mpc"])
+    message = " ".join(capsys.readouterr().err.split())
+    assert f"{wide}: loop 1: the robust bound with margin 0.5: |Delta| = 0.6" in message
+    assert "against the corners of a stated spread" in message

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from components.analysis.recommend import recommend_alpha
+from components.gains import recorded_model
 from components.plant_file import DEFAULT_PLANT, PLANTS, load_plant
 from components.runtime.plant import ELEMENTS
 from components.system import MPC_LOOP
@@ -164,6 +165,15 @@ def test_run_all_on_wood_berry_writes_its_report_and_its_archives_rerun(fmu_dir,
     from scenarios.paper import report as report_command      # written again from the runs
     (tmp_path / "wood_berry" / "REPORT.md").unlink()
     assert report_command.main(["--plant", str(WOOD_BERRY), "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "wood_berry" / "REPORT.md").read_text() == report
+    gains = tmp_path / "gains.json"             # settings the runs did not have: refused
+    gains.write_text(json.dumps({
+        "plant": "wood_berry", "gains": {"1": [1.0, 2.0, 0.01], "2": [3.0, 4.0, -0.01]},
+        "output_span": 1, "inference": 0,
+        "nominal": recorded_model(load_plant(WOOD_BERRY).elements("nominal"))}))
+    with pytest.raises(SystemExit):
+        report_command.main(["--plant", str(WOOD_BERRY), "--gains", str(gains), "--out",
+                             str(tmp_path)])
     assert (tmp_path / "wood_berry" / "REPORT.md").read_text() == report
     assert report.startswith("# IDOB on Wood-Berry distillation column")
     assert "not run: IDOB-FUZZY and FUZZY" in report and "**IDOB-MPC against MPC**" in report

@@ -31,7 +31,7 @@ from .bisection import boundary
 from .robustness import FREQUENCIES, robust_alpha_min
 
 __all__ = ["OUTER_LOOPS", "Recommendation", "recommend_alpha", "format_table",
-           "print_recommendations"]
+           "print_recommendations", "print_plant_recommendations"]
 
 #: outer loop -> the spectral radius of its sampled loop, ``f(alpha, step, **kwargs)``
 OUTER_LOOPS = {"fuzzy": sampled_loop.spectral_radius, "mpc": mpc_loop.spectral_radius}
@@ -83,9 +83,15 @@ def recommend_alpha(step: float = 0.1, plant=REAL, nominal=NOMINAL, margin: floa
     spectral_radius = OUTER_LOOPS[outer]
     own, robust, noise = {}, {}, {}
     for i in (1, 2):
-        g_n, g = nominal[f"g{i}{i}"], plant[f"g{i}{i}"]
-        robust[i] = robust_alpha_min(g_n, plants=[g] if family is None else family[i],
-                                     bound=1.0 - margin)
+        g_n = nominal[f"g{i}{i}"]
+        try:
+            robust[i] = robust_alpha_min(g_n, plants=_robust_plants(plant, family, i),
+                                         bound=1.0 - margin)
+        except ValueError as error:
+            raise ValueError(f"loop {i}: the robust bound with margin {margin:g}: {error}"
+                             + ("" if family is None else " (against the corners of a "
+                                "stated spread: a smaller spread or a [real] table may do)")
+                             ) from None
         def noisy(a, g_n=g_n):
             return noise_gain(g_n, a) > noise_gain_limit
         noise[i] = boundary(noisy, 1e-3, 1e4) if noisy(1e-3) else 0.0
@@ -140,8 +146,8 @@ def print_recommendations(outers=("fuzzy", "mpc"), plant=REAL, nominal=NOMINAL,
     dict of str to list of Recommendation
         Each outer loop's table, in the order of ``outers``.
     """
-    bounds = [robust_alpha_min(nominal[f"g{i}{i}"], plants=[plant[f"g{i}{i}"]] if family is None
-                               else family[i]) for i in (1, 2)]
+    bounds = [robust_alpha_min(nominal[f"g{i}{i}"], plants=_robust_plants(plant, family, i))
+              for i in (1, 2)]
     print("SISO robust bounds without margin: " + ", ".join(f"{b:.3g} s" for b in bounds))
     tables = {}
     for name in outers:
@@ -154,6 +160,19 @@ def print_recommendations(outers=("fuzzy", "mpc"), plant=REAL, nominal=NOMINAL,
         print(f"one alpha for both loops (coupled bound on the diagonal "
               f"{shared[0].coupled_bound:.3g} s): {max(r.alpha for r in shared):.3g} s")
     return tables
+
+
+def _robust_plants(plant, family, loop: int) -> list:
+    """The elements loop ``loop``'s robust bound is taken against: ``family``'s, else the
+    real ``g_ii``."""
+    return [plant[f"g{loop}{loop}"]] if family is None else list(family[loop])
+
+
+def print_plant_recommendations(outers, plant) -> dict[str, list[Recommendation]]:
+    """:func:`print_recommendations` on a plant file (its real and nominal matrices, and the
+    robust family of :meth:`~components.plant_file.Plant.robust_family`)."""
+    return print_recommendations(outers, plant=plant.elements("real"),
+                                 nominal=plant.elements("nominal"), family=plant.robust_family())
 
 
 def main(argv=None, prog: str = "python -m components.analysis.recommend") -> int:
@@ -176,10 +195,10 @@ def main(argv=None, prog: str = "python -m components.analysis.recommend") -> in
         return 0
     try:
         plant = load_plant(args.plant)
-    except PlantFileError as error:
+        print(f"{plant.title} ({plant.path}): {plant.robust_source()}")
+        print_plant_recommendations(args.outer, plant)
+    except (PlantFileError, ValueError) as error:
         parser.error(str(error))
-    print_recommendations(args.outer, plant=plant.elements("real"),
-                          nominal=plant.elements("nominal"), family=plant.robust_family())
     return 0
 
 

@@ -258,7 +258,16 @@ def main(argv=None, prog: str = "python -m scenarios.paper.report") -> int:
     quiet(args.verbose)
     plant = plant_setup_of(parser, args)
     if not args.out.is_dir():
-        raise FileNotFoundError(f"no results in {args.out}: run `idobfuzzy run` first")
+        again = "" if args.plant is None else f" --plant {args.plant}"
+        raise FileNotFoundError(f"no results in {args.out}: run `idobfuzzy run{again}` first")
+    if not plant.paper:        # the runs' settings must be this command's (--gains)
+        import json
+        for name in SCENARIOS:
+            path = args.out / name / "metrics.json"
+            ran = json.loads(path.read_text()).get("not_run") if path.is_file() else None
+            if ran is not None and ran != dict(plant.not_run):
+                parser.error(f"{path}: its runs left out {sorted(ran)}, these settings leave "
+                             f"out {sorted(plant.not_run)}: give the --gains the runs had")
     written = write_report(args.out, list(SCENARIOS)) if plant.paper else \
         write_plant_report(args.out, list(SCENARIOS), plant, str(args.plant))
     print(f"wrote {written}")

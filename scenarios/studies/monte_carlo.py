@@ -1,7 +1,7 @@
 """Monte Carlo robustness: N real plants around the nominal one, IDOB-FUZZY vs FUZZY, on Dask.
 
-Sample ``i`` scales each of the 20 plant parameters of the *nominal* model
-by a factor uniform in ``[1 - p, 1 + p]`` drawn from
+Sample ``i`` scales each of the 20 plant parameters of the *nominal* model (three per
+element in coefficient form, :mod:`components.spread`) by a factor uniform in ``[1 - p, 1 + p]`` drawn from
 ``numpy.random.default_rng([seed, i])``, so a sample is the same whatever
 the number of workers or the order they finish in. Each sample runs the
 Fig. 6 case (sinusoidal input disturbances) under four schemes (:data:`SCHEMES`):

@@ -37,8 +37,7 @@ plant; :func:`components.gains.loop_directions`). The search starts from the mag
 :data:`~components.runtime.fuzzy_pi.DEFAULT_GAINS` (or ``--start``) with those
 signs, and the initial simplex steps each log-gain by ``log 1.5``. A plant file's
 elements may take either form (the reference simulator's blocks take both). The result
-is rounded to
-two significant digits (:func:`components.gains.round_significant`, half away from zero) and
+is rounded to two significant digits (:func:`components.gains.round_significant`, half away from zero) and
 evaluated again.
 """
 
