@@ -58,11 +58,9 @@ class PlantSetup:
         The plant's elements; ``None``: the plant FMU's defaults (the paper's real plant).
     gains : mapping or None
         The fuzzy gains; ``None`` with ``"fuzzy"`` in :attr:`not_run`.
-    alphas : mapping
-        Scheme key -> the Idob alphas its cases run (a scheme not listed runs its own,
-        :data:`scenarios.schemes.SCHEMES`).
     recommended : mapping
-        ``"fuzzy"``, ``"mpc"`` -> the one alpha of the set-point scenario's cases.
+        ``"fuzzy"``, ``"mpc"`` -> the one alpha of the set-point scenario's cases, and on a
+        plant other than the paper's the one alpha every case runs (:meth:`alphas`).
     below_bound : mapping
         ``"fuzzy"``, ``"mpc"`` -> the measurement-noise scenario's alpha below the bound.
     mpc_model : mapping or None
@@ -90,7 +88,6 @@ class PlantSetup:
     nominal: Mapping
     real: Mapping | None
     gains: Mapping | None
-    alphas: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
     recommended: Mapping[str, float] = field(default_factory=dict)
     below_bound: Mapping[str, float] = field(default_factory=dict)
     mpc_model: Mapping | None = None
@@ -100,6 +97,11 @@ class PlantSetup:
     analysis: Mapping[str, str] = field(default_factory=dict)
     spread: float = 0.1
     bounds: Mapping[str, float] = field(default_factory=dict)
+
+    def alphas(self, scheme) -> tuple[float, ...]:
+        """The Idob alphas the cases of ``scheme`` (a :class:`scenarios.schemes.Scheme`) run:
+        the paper's own on the paper's plant, else the plant's recommended alpha."""
+        return scheme.alphas if self.paper else (self.recommended[scheme.key],)
 
     def runs(self, scheme: str) -> bool:
         """Whether the scheme ``scheme`` (a key of :data:`scenarios.schemes.SCHEMES`) runs."""
@@ -212,13 +214,14 @@ def setup_for(plant, gains: Mapping | None = None) -> PlantSetup:
         not_run["fuzzy"] = fuzzy_gains_missing(plant)
     settings = [f"the Idobs' and the MPC's model: the nominal matrix of {plant.path}",
                 plant.robust_source()]
-    alphas, recommended, below, analysis, bounds = {}, {}, {}, {}, {}
+    recommended, below, analysis, bounds = {}, {}, {}, {}
+    family = plant.robust_family()
     for outer in ("fuzzy", "mpc"):
         if outer in not_run:
             continue
         try:
             table = recommend_alpha(plant=real, nominal=nominal, outer=outer, equal=True,
-                                    family=plant.robust_family())
+                                    family=family)
         except ValueError as error:
             raise ValueError(f"the design analysis of {plant.name} ({plant.path}): "
                              f"{error}") from None
@@ -230,7 +233,6 @@ def setup_for(plant, gains: Mapping | None = None) -> PlantSetup:
                              "with idobfuzzy design --configure and your own table")
         recommended[outer] = round_up(max(r.alpha for r in table))
         bounds[outer] = min(r.coupled_bound for r in table)     # the diagonal's: both equal
-        alphas[outer] = (recommended[outer],)
         if bounds[outer] > 0.0:        # else the coupled loop is stable at every alpha tried
             below[outer] = round_down(bounds[outer] / 2)
         settings.append(f"{outer}: alpha {recommended[outer]:g} s, the design analysis's one "
@@ -239,8 +241,8 @@ def setup_for(plant, gains: Mapping | None = None) -> PlantSetup:
                          if outer in below else "no coupled bound, so no case below it"))
     settings.append("the fuzzy gains: tuned on this plant (--gains)" if gains is not None else
                     "the fuzzy gains: none tuned on this plant, so no IDOB-FUZZY scheme runs")
-    return PlantSetup(plant.name, plant.title, False, nominal, real, gains, alphas,
-                      recommended, below, mpc_model_values(nominal), not_run, tuple(settings),
+    return PlantSetup(plant.name, plant.title, False, nominal, real, gains, recommended,
+                      below, mpc_model_values(nominal), not_run, tuple(settings),
                       signal_labels(plant.inputs, plant.outputs), analysis,
                       0.1 if plant.spread is None else plant.spread, bounds)
 

@@ -103,7 +103,7 @@ def scheme_cases(scheme: Scheme, excitation: dict, alphas=None, with_baseline: b
     excitation : dict
         Excitation parameters of the scenario.
     alphas : sequence of float, optional
-        Default: the setup's alphas of the scheme, else ``scheme.alphas``.
+        Default: the setup's alphas of the scheme (:meth:`PlantSetup.alphas`).
     with_baseline : bool
         Add the case without the Idobs (key ``scheme.key``).
     setup : PlantSetup
@@ -117,7 +117,7 @@ def scheme_cases(scheme: Scheme, excitation: dict, alphas=None, with_baseline: b
     ValueError
         If the scheme does not run on the setup's plant (the reason is in the message).
     """
-    alphas = setup.alphas.get(scheme.key, scheme.alphas) if alphas is None else alphas
+    alphas = setup.alphas(scheme) if alphas is None else alphas
     kwargs = {**setup.loop_kwargs(scheme.key), **kwargs}
     out = [Case(scheme.idob_key(a), f"{scheme.label}, alpha = {a:g} s",
                 scheme.parameters(alpha=(a, a), excitation=excitation, **kwargs),

@@ -33,6 +33,7 @@ from components.system import FIG6_EXCITATION, FUZZY_LOOP, MPC_LOOP, foreign_pla
     loop_parameters
 from fmi_helpers import Opened
 from native_helpers import FOREIGN_NAMES
+from scenarios.plant_setup import PAPER_SETUP
 from scenarios.runner import Case, Experiment, run_case
 
 EVERY_CHANNEL = {"r1_step_amplitude": 0.1, "r1_step_time": 0.0, "r2_step_amplitude": -0.05,
@@ -219,7 +220,8 @@ def test_monte_carlo_around_a_foreign_plant_perturbs_the_idobs_model(foreign_fmu
             chosen = monte_carlo.SCHEMES[scheme]
             outer = monte_carlo.OUTER_LOOPS[chosen.outer]
             ours = Case("ours", "ours", outer.parameters(
-                alpha=(chosen.alpha,) * 2, excitation=monte_carlo.EXCITATION, nominal=drawn),
+                alpha=(PAPER_SETUP.recommended[chosen.outer],) * 2,
+                excitation=monte_carlo.EXCITATION, nominal=drawn),
                 topology=outer.topology)
             record, _ = run_case(ours, monte_carlo.experiment(100.0), tmp_path / "ours",
                                  native_dir, traces=False)

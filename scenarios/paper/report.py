@@ -162,7 +162,7 @@ def monte_carlo_section(mc: dict) -> list[str]:
     """The Monte Carlo study's section from its ``metrics.json`` (the alphas of the plant
     it ran on: its ``alphas``, else the paper's)."""
     from ..studies.monte_carlo import SCHEMES as MC_SCHEMES
-    alphas = mc.get("alphas") or {c.outer: c.alpha for c in MC_SCHEMES.values()}
+    alphas = mc.get("alphas") or PAPER_SETUP.recommended
     lines = [f"## Monte Carlo ({mc['samples']} plants, parameters x U[{1 - mc['spread']:g}, "
              f"{1 + mc['spread']:g}], seed {mc['seed']}, Fig. 6 case)", "",
              "| scheme | stable | median IAE y1 | median IAE y2 | p90 IAE y1 | p90 IAE y2 |",

@@ -68,21 +68,20 @@ NAME = "monte_carlo"
 
 @dataclass(frozen=True)
 class McScheme:
-    """A scheme of the study: an outer loop, with the Idobs at ``alpha`` or without
-    (``alpha``: the paper plant's; on another plant the cases take its own)."""
+    """A scheme of the study: an outer loop, with the Idobs (at the setup's recommended
+    alpha of that loop, :attr:`~scenarios.plant_setup.PlantSetup.recommended`) or without."""
 
     outer: str
     idob: bool
-    alpha: float
     label: str
 
 
 #: scheme key -> what it runs (the keys are the columns of samples.csv)
 SCHEMES = {
-    "idob_fuzzy": McScheme("fuzzy", True, PAPER_SETUP.recommended["fuzzy"], "IDOB-FUZZY"),
-    "fuzzy": McScheme("fuzzy", False, PAPER_SETUP.recommended["fuzzy"], "FUZZY"),
-    "idob_mpc": McScheme("mpc", True, PAPER_SETUP.recommended["mpc"], "IDOB-MPC"),
-    "mpc": McScheme("mpc", False, PAPER_SETUP.recommended["mpc"], "MPC"),
+    "idob_fuzzy": McScheme("fuzzy", True, "IDOB-FUZZY"),
+    "fuzzy": McScheme("fuzzy", False, "FUZZY"),
+    "idob_mpc": McScheme("mpc", True, "IDOB-MPC"),
+    "mpc": McScheme("mpc", False, "MPC"),
 }
 
 
